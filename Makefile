@@ -1,0 +1,32 @@
+# Two commands do all set-up on a fresh machine with Python 3.11:
+#   make serve   - create .venv, install, run the service on 127.0.0.1:8000
+#   make test    - create .venv, install with test extras, run the test suite
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+HOST   ?= 127.0.0.1
+PORT   ?= 8000
+
+.PHONY: serve test venv bench clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --upgrade pip
+	$(BIN)/pip install -e '.[test,bench]'
+	touch $@
+
+venv: $(BIN)/.installed
+
+serve: venv
+	$(BIN)/stribeck serve --host $(HOST) --port $(PORT)
+
+# pytest exits 5 when it collected no tests: that is a failure here.
+test: venv
+	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
+
+bench: venv
+	$(BIN)/python bench/bench_resolvers.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache build *.egg-info

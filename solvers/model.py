@@ -1,0 +1,189 @@
+"""The free-floating manipulator as a Pinocchio model, and its generalized Jacobian (eqs. 2-4).
+
+The floating base is Pinocchio's free-flyer joint: configuration ``[p_b (3), quat_b xyzw (4), theta (n)]``
+and velocity ``[v_b, omega_b, theta_dot]`` with the base twist in the **base (LOCAL) frame**. The
+end-effector Jacobian is taken in ``LOCAL_WORLD_ALIGNED``, so twists ``x_dot_e = [v; omega]`` are the
+end-effector frame origin's linear velocity and the angular velocity, both in inertial axes.
+
+With zero initial momentum and no external wrench, the base rows of the floating-base mass matrix
+give (eq. 3)
+
+    H_b x_dot_b + H_bm theta_dot = 0   =>   x_dot_b = J_bm theta_dot,   J_bm = -H_b^{-1} H_bm,
+
+and substituting into eq. 2, ``x_dot_e = J_b x_dot_b + J_m theta_dot``, gives the generalized Jacobian
+
+    J* = J_m - J_b H_b^{-1} H_bm                                       (eq. 4)
+
+``H_b``, ``H_bm`` (rows of ``M`` from ``crba``) and ``J_b`` (the free-flyer columns of the frame
+Jacobian) all use the same base-LOCAL coordinates of the base twist, so the product is consistent.
+
+Build one :class:`FreeFloatingModel` per robot and reuse it: Pinocchio ``Data`` workspaces are kept
+per thread, never rebuilt per call.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from .robot import RobotDescription, RobotDescriptionError, paper_arm
+
+IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Kinematic quantities of one state, all as numpy arrays.
+
+    Attributes:
+        ee_position: end-effector origin in the inertial frame, m (3,).
+        ee_rotation: end-effector orientation, rotation matrix inertial <- EE (3, 3).
+        generalized_jacobian: J* (6, n), rows [v; omega] in inertial axes per joint rate (eq. 4).
+        fixed_base_jacobian: J_m (6, n), same rows, base held still.
+        base_jacobian: J_bm (6, n), base twist [v_b; omega_b] in the **base frame** per joint rate.
+        mass_matrix: floating-base M (6+n, 6+n), base block in base-frame coordinates.
+    """
+
+    ee_position: np.ndarray
+    ee_rotation: np.ndarray
+    generalized_jacobian: np.ndarray
+    fixed_base_jacobian: np.ndarray
+    base_jacobian: np.ndarray
+    mass_matrix: np.ndarray
+
+
+def _placement(position, rpy) -> pin.SE3:
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.asarray(position, dtype=float))
+
+
+def _dh_placement(alpha: float, a: float, theta_offset: float, d: float) -> pin.SE3:
+    """Rx(alpha) Tx(a) Rz(theta_offset) Tz(d) (modified DH, without the joint's own rotation)."""
+    rot_x = pin.SE3(pin.rpy.rpyToMatrix(alpha, 0.0, 0.0), np.zeros(3))
+    trans_x = pin.SE3(np.eye(3), np.array([a, 0.0, 0.0]))
+    rot_z = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, theta_offset), np.zeros(3))
+    trans_z = pin.SE3(np.eye(3), np.array([0.0, 0.0, d]))
+    return rot_x * trans_x * rot_z * trans_z
+
+
+def _inertia(body) -> pin.Inertia:
+    return pin.Inertia(body.mass, np.asarray(body.com, dtype=float), np.asarray(body.inertia, dtype=float))
+
+
+def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
+    """Pinocchio model with a free-flyer root and the end-effector frame id."""
+    if robot.urdf_path:
+        try:
+            model = pin.buildModelFromUrdf(robot.urdf_path, pin.JointModelFreeFlyer())
+        except (RuntimeError, ValueError, OSError) as exc:
+            raise RobotDescriptionError(f"cannot load URDF {robot.name!r}: {exc}") from None
+        if model.nv != model.nq - 1 or model.njoints - 2 != model.nv - 6:
+            raise RobotDescriptionError("URDF arm joints must all be 1-DOF (revolute or prismatic)")
+        if not model.existFrame(robot.end_effector):
+            raise RobotDescriptionError(f"URDF has no frame named {robot.end_effector!r}")
+        return model, model.getFrameId(robot.end_effector)
+
+    if robot.base is None or not robot.links:
+        raise RobotDescriptionError("a DH robot needs a base body and at least one link")
+    model = pin.Model()
+    model.name = robot.name
+    base = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    model.appendBodyToJoint(base, _inertia(robot.base), pin.SE3.Identity())
+    parent = base
+    mount = _placement(robot.mount_position, robot.mount_rpy)
+    for i, link in enumerate(robot.links):
+        placement = _dh_placement(link.dh.alpha, link.dh.a, link.dh.theta_offset, link.dh.d)
+        if i == 0:
+            placement = mount * placement
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, link.name)
+        model.appendBodyToJoint(parent, _inertia(link.body), pin.SE3.Identity())
+    ee = model.addFrame(
+        pin.Frame(robot.end_effector, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
+    )
+    return model, ee
+
+
+class FreeFloatingModel:
+    """A robot description built once into Pinocchio, with per-thread ``Data`` workspaces."""
+
+    def __init__(self, robot: RobotDescription | None = None):
+        self.robot = robot if robot is not None else paper_arm()
+        self.model, self.ee_frame_id = build_pinocchio_model(self.robot)
+        self.dof = self.model.nv - 6
+        self.joint_names = tuple(self.model.names[2:])
+        self._local = threading.local()
+
+    @property
+    def data(self) -> pin.Data:
+        """This thread's Pinocchio workspace (created on first use, then reused)."""
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self.model.createData()
+        return data
+
+    def configuration(self, q, base_position=None, base_orientation=None) -> np.ndarray:
+        """Full configuration [p_b, quat_b (xyzw, normalised), q]."""
+        q_full = np.empty(self.model.nq)
+        q_full[:3] = 0.0 if base_position is None else base_position
+        if base_orientation is None:
+            q_full[3:7] = IDENTITY_QUATERNION_XYZW
+        else:
+            quat = np.asarray(base_orientation, dtype=float)
+            q_full[3:7] = quat / np.linalg.norm(quat)
+        q_full[7:] = q
+        return q_full
+
+    def kinematics(self, q_full: np.ndarray) -> Kinematics:
+        """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4)."""
+        data = self.data
+        mass = pin.crba(self.model, data, q_full)
+        jac = pin.computeFrameJacobian(
+            self.model, data, q_full, self.ee_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        base_jac = _base_jacobian(mass)
+        pose = data.oMf[self.ee_frame_id]
+        return Kinematics(
+            ee_position=pose.translation.copy(),
+            ee_rotation=pose.rotation.copy(),
+            generalized_jacobian=jac[:, 6:] + jac[:, :6] @ base_jac,
+            fixed_base_jacobian=jac[:, 6:].copy(),
+            base_jacobian=base_jac,
+            mass_matrix=mass.copy(),
+        )
+
+    def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
+        """J* (6, n) only: the hot path of resolve and simulation steps (eq. 4)."""
+        data = self.data
+        mass = pin.crba(self.model, data, q_full)
+        jac = pin.computeFrameJacobian(
+            self.model, data, q_full, self.ee_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        return jac[:, 6:] + jac[:, :6] @ _base_jacobian(mass)
+
+    def base_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Momentum-conserving base twist [v_b; omega_b] in the base frame (eq. 4, J_bm theta_dot)."""
+        mass = pin.crba(self.model, self.data, q_full)
+        return _base_jacobian(mass) @ dq
+
+    def full_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Generalized velocity [base twist (base frame); dq] with zero total momentum."""
+        return np.concatenate([self.base_velocity(q_full, dq), dq])
+
+    def end_effector_pose(self, q_full: np.ndarray) -> pin.SE3:
+        """Pose of the end-effector frame in the inertial frame."""
+        data = self.data
+        pin.framesForwardKinematics(self.model, data, q_full)
+        return data.oMf[self.ee_frame_id].copy()
+
+
+def _base_jacobian(mass: np.ndarray) -> np.ndarray:
+    """J_bm = -H_b^{-1} H_bm from the floating-base mass matrix (eq. 3), by Cholesky (H_b is SPD)."""
+    # crba fills the whole matrix in Pinocchio >= 4; the base block rows are what we read and
+    # dposv reads only H_b's upper triangle, so either storage convention is fine here.
+    _, sol, info = lapack.dposv(mass[:6, :6], mass[:6, 6:])
+    if info != 0:
+        raise np.linalg.LinAlgError("base inertia H_b is not positive definite")
+    return -sol

@@ -1,0 +1,104 @@
+"""Physics checks of the free-floating model and its generalized Jacobian (eqs. 2-4)."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from solvers.model import FreeFloatingModel
+from solvers.robot import paper_arm, robot_from_dict
+from tests.conftest import PAPER_Q0
+
+
+def random_base(rng):
+    quat = rng.normal(size=4)
+    return rng.normal(size=3), quat / np.linalg.norm(quat)
+
+
+def test_mass_matrix_symmetric_positive_definite(paper_model, rng):
+    for _ in range(5):
+        q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+        mass = paper_model.kinematics(q_full).mass_matrix
+        assert np.allclose(mass, mass.T, atol=1e-9)
+        assert np.linalg.eigvalsh(mass).min() > 0
+
+
+def test_generalized_jacobian_matches_finite_difference_of_free_floating_motion(paper_model, rng):
+    """Central difference of the EE pose along the momentum-conserving motion equals J* dq."""
+    dt = 1e-4
+    for _ in range(5):
+        q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+        dq = rng.normal(size=7)
+        v = paper_model.full_velocity(q_full, dq)
+        plus = paper_model.end_effector_pose(pin.integrate(paper_model.model, q_full, v * dt))
+        minus = paper_model.end_effector_pose(pin.integrate(paper_model.model, q_full, -v * dt))
+        linear = (plus.translation - minus.translation) / (2 * dt)
+        angular = pin.log3(plus.rotation @ minus.rotation.T) / (2 * dt)
+        predicted = paper_model.generalized_jacobian(q_full) @ dq
+        measured = np.concatenate([linear, angular])
+        assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
+
+
+def test_total_momentum_is_zero_along_resolved_motion(paper_model, rng):
+    q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+    for _ in range(20):
+        dq = rng.normal(size=7) * 0.05
+        v = paper_model.full_velocity(q_full, dq)
+        data = paper_model.model.createData()
+        hg = pin.computeCentroidalMomentum(paper_model.model, data, q_full, v)
+        assert np.linalg.norm(hg.linear) < 1e-6 and np.linalg.norm(hg.angular) < 1e-5
+        q_full = pin.integrate(paper_model.model, q_full, v * 0.1)
+
+
+def test_generalized_jacobian_differs_from_fixed_base_by_about_sixteen_percent(paper_model):
+    kin = paper_model.kinematics(paper_model.configuration(PAPER_Q0))
+    rel = np.linalg.norm(kin.generalized_jacobian - kin.fixed_base_jacobian) / np.linalg.norm(
+        kin.fixed_base_jacobian
+    )
+    assert 0.12 < rel < 0.20
+
+
+def test_paper_pose_and_target_distance(paper_model):
+    """From theta_ini the paper's target is a 7.08 m move and a ~153 deg rotation."""
+    kin = paper_model.kinematics(paper_model.configuration(PAPER_Q0))
+    target_rotation = pin.rpy.rpyToMatrix(0.0, -0.5, -2.0)
+    assert np.linalg.norm(np.array([9.5, 0.0, 3.0]) - kin.ee_position) == pytest.approx(7.08, abs=0.01)
+    angle = np.linalg.norm(pin.log3(kin.ee_rotation.T @ target_rotation))
+    assert np.rad2deg(angle) == pytest.approx(153.0, abs=1.0)
+
+
+def test_modified_dh_keeps_seven_degrees_of_freedom(paper_model, rng):
+    """Read as standard DH, joints 1 and 2 would be collinear and J would lose rank."""
+    for _ in range(10):
+        jac = paper_model.generalized_jacobian(paper_model.configuration(rng.uniform(-np.pi, np.pi, 7)))
+        assert np.linalg.matrix_rank(jac, tol=1e-6) == 6
+    axes = []
+    data = paper_model.model.createData()
+    pin.forwardKinematics(paper_model.model, data, paper_model.configuration(np.zeros(7)))
+    for joint in (2, 3):
+        axes.append(data.oMi[joint].rotation[:, 2])
+    assert abs(abs(axes[0] @ axes[1]) - 1.0) > 1e-3, "joints 1 and 2 are collinear"
+
+
+def test_inertial_parameters_from_table_2():
+    robot = paper_arm()
+    assert [link.body.mass for link in robot.links] == [30, 30, 70, 75, 30, 30, 40]
+    link4 = np.asarray(robot.links[3].body.inertia)
+    assert link4[0, 2] == link4[2, 0] == -4.0
+    model = FreeFloatingModel(robot)
+    assert model.dof == 7
+    assert model.model.inertias[1].mass == 1e5
+
+
+def test_other_dh_robot_is_accepted():
+    data = {
+        "name": "planar3",
+        "base": {"mass": 100.0, "inertia": [[10, 0, 0], [0, 10, 0], [0, 0, 10]]},
+        "links": [
+            {"dh": {"alpha": 0, "a": a, "theta_offset": 0, "d": 0}, "mass": 1.0, "com": [0.5, 0, 0],
+             "inertia": [[0.01, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]}
+            for a in (0.0, 1.0, 1.0)
+        ],
+    }
+    model = FreeFloatingModel(robot_from_dict(data))
+    assert model.dof == 3
+    assert model.generalized_jacobian(model.configuration(np.array([0.1, 0.2, 0.3]))).shape == (6, 3)
