@@ -1,0 +1,197 @@
+"""Joint friction: the LuGre model of eq. 6, and the paper's random-bristle crawling mode.
+
+Per joint, with bristle deflection ``z`` (rad) and joint rate ``theta_dot`` (rad/s):
+
+    dz/dt = theta_dot - |theta_dot| z / g(theta_dot)                                   (eq. 6)
+    T_f   = sigma0 z + sigma1 dz/dt + sigma2 theta_dot                                (eq. 6)
+    g(theta_dot) = (T_c + (T_s - T_c) exp(-(theta_dot / theta_dot_e)^2)) / sigma0      (eq. 6)
+
+with the Stribeck velocity ``theta_dot_e = v_s`` (the paper's 0.2 deg/s). At steady state
+(dz/dt = 0) ``z_ss = sgn(theta_dot) g(theta_dot)`` and the friction is the Stribeck curve
+
+    T_ss(theta_dot) = sgn(theta_dot) (T_c + (T_s - T_c) exp(-(theta_dot / v_s)^2)) + sigma2 theta_dot.
+
+**Integration.** With sigma0 = 1e5 the ODE is stiff (time constant g / |theta_dot| ~ 1e-5 rad over
+the joint rate). Holding ``theta_dot`` over a sub-step of length ``h`` makes it linear in ``z``, with
+the exact solution
+
+    z(t + h) = z_ss + (z(t) - z_ss) exp(-|theta_dot| h / g(theta_dot)),
+
+which is unconditionally stable and needs no stiff solver (tested against scipy's Radau).
+
+**Paper mode.** The paper says, citing Canudas de Wit et al., that below the Stribeck velocity
+"z would be a rand vector within a certain range" and that this causes the crawling. Mode
+``paper`` does exactly that on top of the LuGre update: at every control sample where
+``|theta_dot_i| < v_s`` the bristle state is redrawn uniformly in ``[-r g, r g]`` (r =
+``bristle_range``, g = g(theta_dot_i)), and dz/dt is eq. 6 evaluated at the drawn state. Draws come
+from a seeded ``numpy.random.Generator`` (PCG64), so a run is reproducible bit for bit.
+
+**Defaults.** The paper gives no sigma0, sigma1, sigma2, T_c, T_s; the defaults are Canudas de Wit
+et al. (1995) Table I read in rotational units: sigma0 = 1e5 N m/rad, sigma1 = sqrt(1e5) N m s/rad,
+sigma2 = 0.4 N m s/rad, T_c = 1 N m, T_s = 1.5 N m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+FrictionMode = Literal["lugre", "paper", "none"]
+FRICTION_MODES = ("lugre", "paper", "none")
+
+
+class FieldValueError(ValueError):
+    """A value out of range: ``field`` names it and the message starts with ``"<field>: "``."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.reason = message
+
+
+class FrictionParameterError(FieldValueError):
+    """A friction parameter is out of range."""
+
+
+@dataclass(frozen=True)
+class FrictionParameters:
+    """LuGre parameters (eq. 6) and the friction mode, SI rotational units.
+
+    Attributes:
+        mode: ``lugre`` (the deterministic ODE), ``paper`` (LuGre plus a random bristle state
+            below v_s) or ``none`` (no friction torque).
+        sigma0: bristle stiffness, N m/rad.
+        sigma1: bristle damping, N m s/rad.
+        sigma2: viscous coefficient, N m s/rad.
+        coulomb: Coulomb torque T_c, N m.
+        stiction: stiction torque T_s >= T_c, N m.
+        stribeck_velocity: theta_dot_e, rad/s; ``None`` means the scenario's v_s.
+        bristle_range: ``paper`` mode: the drawn z lies in [-r g, r g], 0 <= r <= 1.
+    """
+
+    mode: FrictionMode = "lugre"
+    sigma0: float = 1e5
+    sigma1: float = math.sqrt(1e5)
+    sigma2: float = 0.4
+    coulomb: float = 1.0
+    stiction: float = 1.5
+    stribeck_velocity: float | None = None
+    bristle_range: float = 1.0
+
+    def check(self) -> None:
+        """Raise :class:`FrictionParameterError` naming the first parameter out of range."""
+        if self.mode not in FRICTION_MODES:
+            raise FrictionParameterError("mode", f"must be one of {', '.join(FRICTION_MODES)}, got {self.mode!r}")
+        positive = {"sigma0": self.sigma0, "coulomb": self.coulomb}
+        non_negative = {"sigma1": self.sigma1, "sigma2": self.sigma2}
+        for name, value in positive.items():
+            if not _finite(value) or value <= 0:
+                raise FrictionParameterError(name, f"must be a finite number > 0, got {value!r}")
+        for name, value in non_negative.items():
+            if not _finite(value) or value < 0:
+                raise FrictionParameterError(name, f"must be a finite number >= 0, got {value!r}")
+        if not _finite(self.stiction) or self.stiction < self.coulomb:
+            raise FrictionParameterError("stiction", f"must be finite and >= coulomb ({self.coulomb}), got {self.stiction!r}")
+        if self.stribeck_velocity is not None and (not _finite(self.stribeck_velocity) or self.stribeck_velocity <= 0):
+            raise FrictionParameterError("stribeck_velocity", f"must be null or a finite number > 0, got {self.stribeck_velocity!r}")
+        if not _finite(self.bristle_range) or not 0.0 <= self.bristle_range <= 1.0:
+            raise FrictionParameterError("bristle_range", f"must be in [0, 1], got {self.bristle_range!r}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class LuGre:
+    """Vectorised LuGre model (eq. 6) for a fixed parameter set and Stribeck velocity."""
+
+    def __init__(self, parameters: FrictionParameters, stribeck_velocity: float):
+        parameters.check()
+        self.parameters = parameters
+        self.stribeck_velocity = float(
+            parameters.stribeck_velocity if parameters.stribeck_velocity is not None else stribeck_velocity
+        )
+
+    def bristle_limit(self, velocity):
+        """g(theta_dot) (rad): the steady-state bristle deflection magnitude (eq. 6)."""
+        p = self.parameters
+        ratio = np.asarray(velocity) / self.stribeck_velocity
+        return (p.coulomb + (p.stiction - p.coulomb) * np.exp(-ratio * ratio)) / p.sigma0
+
+    def steady_state(self, velocity):
+        """The Stribeck curve T_ss(theta_dot) (N m): friction once dz/dt = 0."""
+        velocity = np.asarray(velocity, dtype=float)
+        return np.sign(velocity) * self.parameters.sigma0 * self.bristle_limit(velocity) + self.parameters.sigma2 * velocity
+
+    def derivative(self, z, velocity):
+        """dz/dt (rad/s) of eq. 6."""
+        return velocity - np.abs(velocity) * z / self.bristle_limit(velocity)
+
+    def torque(self, z, velocity):
+        """T_f = sigma0 z + sigma1 dz/dt + sigma2 theta_dot (N m), eq. 6."""
+        p = self.parameters
+        return p.sigma0 * z + p.sigma1 * self.derivative(z, velocity) + p.sigma2 * velocity
+
+    def step_coefficients(self, velocity, duration: float):
+        """(a, b) with z(t + h) = a z(t) + b exactly, for theta_dot held over h = ``duration``."""
+        limit = self.bristle_limit(velocity)
+        decay = np.exp(-np.abs(velocity) * duration / limit)
+        return decay, np.sign(velocity) * limit * (1.0 - decay)
+
+    def step(self, z, velocity, duration: float):
+        """The exact update z <- z_ss + (z - z_ss) exp(-|theta_dot| h / g) for held theta_dot."""
+        decay, offset = self.step_coefficients(velocity, duration)
+        return decay * z + offset
+
+
+def friction_series(
+    dq: np.ndarray,
+    period: float,
+    parameters: FrictionParameters,
+    stribeck_velocity: float,
+    *,
+    substeps: int = 1,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Friction torque and bristle state at every control sample of a joint-rate series.
+
+    ``dq`` (N, n) holds the joint rates at the samples ``t_k = k * period``; between two samples the
+    rate ramps linearly (the constant acceleration the torques use), and the LuGre state is advanced
+    with ``substeps`` exact updates per period, each holding the rate at the sub-step's midpoint.
+    The bristles start relaxed (z = 0). Returns ``(T_f, z)``, both (N, n).
+    """
+    dq = np.asarray(dq, dtype=float)
+    if parameters.mode == "none":
+        parameters.check()
+        return np.zeros_like(dq), np.zeros_like(dq)
+    lugre = LuGre(parameters, stribeck_velocity)
+    samples, joints = dq.shape
+    crawling = redrawn = None
+    if parameters.mode == "paper":
+        # one draw per (sample, joint) whatever the mask, so the stream does not depend on the motion
+        draws = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(samples, joints))
+        crawling = np.abs(dq) < lugre.stribeck_velocity
+        redrawn = parameters.bristle_range * lugre.bristle_limit(dq) * draws
+    z = np.zeros((samples, joints))
+    state = np.zeros(joints)
+    if samples > 1:
+        # midpoint rates of every sub-step of every period, (N-1, S, n)
+        fractions = (np.arange(substeps) + 0.5) / substeps
+        midpoints = dq[:-1, None, :] + fractions[None, :, None] * np.diff(dq, axis=0)[:, None, :]
+        decay, offset = lugre.step_coefficients(midpoints, period / substeps)
+        decay, offset = decay.reshape(-1, joints), offset.reshape(-1, joints)
+    row = 0
+    # The recurrence is sequential in time but only n wide: a plain loop of 7-element
+    # multiply-adds per sub-step is fast enough (~1 us each) and stays exact.
+    for k in range(samples):
+        if k > 0:
+            for _ in range(substeps):
+                state = decay[row] * state + offset[row]
+                row += 1
+        if crawling is not None:
+            state = np.where(crawling[k], redrawn[k], state)
+        z[k] = state
+    return lugre.torque(z, dq), z

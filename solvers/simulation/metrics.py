@@ -1,0 +1,83 @@
+"""The per-run summary: stable metric names, each recomputable from the returned series.
+
+Samples are ``t_k = k h`` (k = 0..N). "In the window" means t1 <= t_k <= t2; a *step* is a pair of
+consecutive samples (k-1, k) with both in the window. Unless named otherwise, metrics use the window:
+
+* ``low_speed_fraction``: share of (joint, sample) pairs with |theta_dot_i| < v_s (1 - 1e-6)
+  (the tolerance keeps solutions sitting exactly on the floor from counting as crawling).
+* ``low_speed_time_s``: per joint, that sample count times h, s.
+* ``velocity_jumps``: steps with any |delta theta_dot_i| > threshold; ``peak_joint_acceleration``:
+  max over steps and joints of |delta theta_dot_i| / h, rad/s^2.
+* ``sign_changes``: per joint, steps where theta_dot_i changes sign (product < 0).
+* ``peak_dq`` (rad/s), ``peak_tau`` (N m): per joint, max |.| over window samples.
+* ``torque_total_variation``: per joint, sum over steps of |delta tau_i|, N m (the jitter of Fig. 3/4).
+* ``max_task_residual``: max ||J theta_dot - x_dot_cmd|| over window samples.
+
+Over the whole run: ``final_position_error`` (m) and ``final_orientation_error`` (rad) of the last
+sample against the goal, ``base_rotation`` (max geodesic angle of the base from its initial
+attitude, rad), ``statuses`` (counts of ok/degraded/failed), ``solve_time_us`` (p50/p99 of the
+resolve calls) and ``wall_time_s`` (the whole simulate call).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..resolvers.base import FLOOR_TOLERANCE, Status
+from .trajectory import orientation_distance
+
+METRIC_NAMES = (
+    "low_speed_fraction", "low_speed_time_s", "velocity_jumps", "peak_joint_acceleration", "sign_changes",
+    "peak_dq", "peak_tau", "torque_total_variation", "max_task_residual", "final_position_error",
+    "final_orientation_error", "base_rotation", "statuses", "solve_time_us", "wall_time_s",
+)
+
+
+def window_mask(t: np.ndarray, window, period: float) -> np.ndarray:
+    """Samples with t1 <= t_k <= t2 (to a 1e-9 h tolerance, so 3.0 s at h = 0.1 s is inside)."""
+    slack = 1e-9 * period
+    return (t >= window[0] - slack) & (t <= window[1] + slack)
+
+
+def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotation, wall_time_s: float) -> dict[str, Any]:
+    """The summary dict of one run from its series (see the module docstring for definitions)."""
+    h = scenario.control_period
+    inside = window_mask(series["t"], scenario.window, h)
+    steps = inside[1:] & inside[:-1]
+    dq, tau = series["dq"], series["tau"]
+    floor = scenario.stribeck_velocity * (1.0 - FLOOR_TOLERANCE)
+    slow = np.abs(dq[inside]) < floor
+    delta_dq = np.diff(dq, axis=0)[steps]
+    delta_tau = np.diff(tau, axis=0)[steps]
+    signs = (dq[1:] * dq[:-1] < 0.0)[steps]
+    joints = dq.shape[1]
+
+    base = Rotation.from_quat(series["base_orientation"])
+    base_angle = (base[0].inv() * base).magnitude().max()
+    ee_final = Rotation.from_quat(series["ee_orientation"][-1]).as_matrix()
+    statuses = {s.value: int(np.count_nonzero(series["status"] == s.value)) for s in Status}
+    solve = series["solve_time_us"]
+
+    def per_joint_max(values):
+        return [float(v) for v in (np.abs(values).max(axis=0) if len(values) else np.zeros(joints))]
+
+    return {
+        "low_speed_fraction": float(slow.mean()) if slow.size else 0.0,
+        "low_speed_time_s": [float(c * h) for c in slow.sum(axis=0)] if slow.size else [0.0] * joints,
+        "velocity_jumps": int(np.count_nonzero((np.abs(delta_dq) > scenario.velocity_jump_threshold).any(axis=1))),
+        "peak_joint_acceleration": float(np.abs(delta_dq).max() / h) if delta_dq.size else 0.0,
+        "sign_changes": [int(c) for c in signs.sum(axis=0)],
+        "peak_dq": per_joint_max(dq[inside]),
+        "peak_tau": per_joint_max(tau[inside]),
+        "torque_total_variation": [float(v) for v in np.abs(delta_tau).sum(axis=0)],
+        "max_task_residual": float(series["task_residual"][inside].max()) if inside.any() else 0.0,
+        "final_position_error": float(np.linalg.norm(series["ee_position"][-1] - goal_position)),
+        "final_orientation_error": orientation_distance(goal_rotation, ee_final),
+        "base_rotation": float(base_angle),
+        "statuses": statuses,
+        "solve_time_us": {"p50": float(np.percentile(solve, 50)), "p99": float(np.percentile(solve, 99))},
+        "wall_time_s": float(wall_time_s),
+    }

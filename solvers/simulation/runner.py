@@ -1,0 +1,238 @@
+"""Run a scenario with a resolver: the control loop, then friction and torques along the motion.
+
+Each control sample ``t_k = k h`` (k = 0..N):
+
+1. kinematics at ``q_k``: end-effector pose, J* (eq. 4) and J_bm;
+2. commanded twist from the path plus CLIK (:mod:`.trajectory`);
+3. ``theta_dot_k = resolve(resolver, J, x_dot_cmd, theta_dot_{k-1}, v_s, optimise=t_k in [t1, t2])``;
+4. the base follows by momentum conservation, ``v_k = [J_bm theta_dot_k; theta_dot_k]`` (eq. 4),
+   and ``q_{k+1} = integrate(q_k, v_k h)`` on the free-flyer configuration (Lie-group exponential).
+
+The motion is kinematically commanded, so friction and torques do not feed back into it and are
+computed after the loop over the whole series: the joint rate ramps linearly between samples
+(``theta_ddot_k = (theta_dot_k - theta_dot_{k-1}) / h``, 0 at k = 0), the LuGre state is advanced with
+sub-steps over each ramp (:mod:`solvers.friction`) and the drive torques come from the
+free-floating dynamics (:mod:`.dynamics`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from ..friction import friction_series
+from ..model import FreeFloatingModel
+from ..resolvers.base import resolve
+from .dynamics import orbital_dynamics
+from .metrics import summarize, window_mask
+from .scenario import Scenario, ScenarioError
+from .trajectory import StraightLinePath, goal_rotation, pose_error
+
+#: progress callbacks per run, at most (about every 1 %).
+PROGRESS_UPDATES = 100
+
+
+class SimulationCancelled(Exception):
+    """``should_stop()`` returned true; ``step`` is the control step at which the run stopped."""
+
+    def __init__(self, step: int, steps: int):
+        super().__init__(f"simulation cancelled at step {step} of {steps}")
+        self.step = step
+        self.steps = steps
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One run: the summary metrics (:mod:`.metrics`) and the sampled series.
+
+    ``series`` maps names to numpy arrays with one row per sample: ``t`` (s), ``q``, ``dq``, ``ddq``
+    (rad, rad/s, rad/s^2), ``tau`` and ``friction`` (N m), ``bristle`` (LuGre z, rad),
+    ``ee_position`` (m), ``ee_orientation`` and ``base_orientation`` (quaternions xyzw),
+    ``base_position`` (m), ``base_velocity`` ([v; omega] in the base frame), ``base_acceleration``,
+    ``status`` (str), ``optimised`` (bool: inside [t1, t2]), ``task_residual``,
+    ``tracking_error_position`` (m), ``tracking_error_orientation`` (rad), ``solve_time_us``.
+    """
+
+    resolver: str
+    scenario: Scenario
+    summary: dict[str, Any]
+    series: dict[str, np.ndarray]
+    joint_names: tuple[str, ...] = ()
+
+    def decimate(self, max_points: int) -> "SimulationResult":
+        """A copy whose series keep about ``max_points`` evenly strided samples, always the last one.
+
+        The summary is unchanged (it was computed from the full series).
+        """
+        samples = len(self.series["t"])
+        if max_points < 2:
+            raise ValueError("max_points: must be >= 2")
+        if samples <= max_points:
+            return self
+        stride = int(np.ceil((samples - 1) / (max_points - 1)))
+        index = np.arange(0, samples, stride)
+        if index[-1] != samples - 1:
+            index = np.append(index, samples - 1)
+        return replace(self, series={k: v[index] for k, v in self.series.items()})
+
+    def to_json_dict(self, max_points: int | None = None) -> dict[str, Any]:
+        """Resolver, scenario, summary and series as JSON-able lists (optionally decimated)."""
+        result = self.decimate(max_points) if max_points else self
+        return {
+            "resolver": self.resolver,
+            "scenario": self.scenario.to_dict(),
+            "joint_names": list(self.joint_names),
+            "summary": self.summary,
+            "series": {k: v.tolist() for k, v in result.series.items()},
+        }
+
+    def csv_columns(self) -> tuple[list[str], np.ndarray]:
+        """Header and rows (object array) of the CSV export: one column per scalar component."""
+        header, columns = [], []
+        for name, values in self.series.items():
+            if values.ndim == 1:
+                header.append(name)
+                columns.append(values.astype(object))
+            else:
+                header.extend(f"{name}_{i}" for i in range(values.shape[1]))
+                columns.extend(values[:, i].astype(object) for i in range(values.shape[1]))
+        return header, np.column_stack(columns)
+
+    def to_csv(self, file) -> None:
+        """Write the series as CSV to a path or a text file object."""
+        header, rows = self.csv_columns()
+        if isinstance(file, io.TextIOBase) or hasattr(file, "write"):
+            _write_csv(file, header, rows)
+        else:
+            with open(file, "w", newline="") as fh:
+                _write_csv(fh, header, rows)
+
+
+def _write_csv(fh, header, rows) -> None:
+    writer = csv.writer(fh)
+    writer.writerow(header)
+    writer.writerows(rows.tolist())
+
+
+def simulate(
+    model: FreeFloatingModel,
+    scenario: Scenario,
+    resolver,
+    *,
+    progress: Callable[[float], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> SimulationResult:
+    """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here)."""
+    started = time.perf_counter()
+    n = model.dof
+    if len(scenario.q0) != n:
+        raise ScenarioError("q0", f"must have {n} entries (one per joint of {model.robot.name}), got {len(scenario.q0)}")
+    h, steps = scenario.control_period, scenario.steps
+    samples = steps + 1
+    t = np.arange(samples) * h
+    optimised = window_mask(t, scenario.window, h)
+    position_only = scenario.task == "position"
+    rows = slice(0, 3) if position_only else slice(0, 6)
+    gain, v_s = scenario.clik_gain, scenario.stribeck_velocity
+
+    q_full = model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation)
+    start = model.kinematics(q_full)
+    goal_position = np.asarray(scenario.target_pose[:3])
+    goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)
+    path = StraightLinePath(start.ee_position, start.ee_rotation, goal_position, goal_rot, scenario.duration)
+
+    q_series = np.empty((samples, model.model.nq))
+    v_series = np.empty((samples, model.model.nv))
+    ee_position = np.empty((samples, 3))
+    ee_rotation = np.empty((samples, 3, 3))
+    residual = np.empty(samples)
+    tracking = np.empty((samples, 2))
+    solve_us = np.empty(samples)
+    status = np.empty(samples, dtype=object)
+    dq = np.zeros(n)
+    report_every = max(1, samples // PROGRESS_UPDATES)
+    pin_model = model.model
+
+    for k in range(samples):
+        if should_stop is not None and should_stop():
+            raise SimulationCancelled(k, steps)
+        kin = start if k == 0 else model.kinematics(q_full)
+        desired_position, desired_rotation, path_twist = path.at(t[k])
+        error = pose_error(desired_position, desired_rotation, kin.ee_position, kin.ee_rotation)
+        twist = path_twist[rows] + gain * error[rows]
+        result = resolve(resolver, kin.generalized_jacobian[rows], twist, dq, v_s, optimise=bool(optimised[k]))
+        dq = result.dq
+        v_series[k, :6] = kin.base_jacobian @ dq
+        v_series[k, 6:] = dq
+        q_series[k] = q_full
+        ee_position[k] = kin.ee_position
+        ee_rotation[k] = kin.ee_rotation
+        residual[k] = result.diagnostics.task_residual
+        tracking[k] = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
+        solve_us[k] = result.diagnostics.solve_time_us
+        status[k] = result.status.value
+        if k < steps:
+            q_full = pin.integrate(pin_model, q_full, v_series[k] * h)
+        if progress is not None and (k % report_every == 0 or k == steps):
+            progress(0.9 * (k + 1) / samples)  # the last 10 % is friction and torques
+
+    joint_dq = v_series[:, 6:]
+    ddq = np.zeros_like(joint_dq)
+    ddq[1:] = np.diff(joint_dq, axis=0) / h
+    friction, bristle = friction_series(
+        joint_dq, h, scenario.friction, v_s, substeps=scenario.friction_substeps, seed=scenario.seed
+    )
+    tau, base_acceleration = orbital_dynamics(model).joint_torques(q_series, v_series, ddq, friction)
+    if progress is not None:
+        progress(1.0)
+
+    series = {
+        "t": t,
+        "q": q_series[:, 7:].copy(),
+        "dq": joint_dq.copy(),
+        "ddq": ddq,
+        "tau": tau,
+        "friction": friction,
+        "bristle": bristle,
+        "ee_position": ee_position,
+        "ee_orientation": Rotation.from_matrix(ee_rotation).as_quat(),
+        "base_position": q_series[:, :3].copy(),
+        "base_orientation": q_series[:, 3:7].copy(),
+        "base_velocity": v_series[:, :6].copy(),
+        "base_acceleration": base_acceleration,
+        "status": status.astype(str),
+        "optimised": optimised,
+        "task_residual": residual,
+        "tracking_error_position": tracking[:, 0].copy(),
+        "tracking_error_orientation": tracking[:, 1].copy(),
+        "solve_time_us": solve_us,
+    }
+    summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
+    return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names)
+
+
+def compare(
+    model: FreeFloatingModel,
+    scenario: Scenario,
+    resolvers: Iterable,
+    *,
+    progress: Callable[[float], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> list[SimulationResult]:
+    """The same scenario with each resolver, in order; ``progress`` spans all the runs."""
+    resolvers = list(resolvers)
+    results = []
+    for i, resolver in enumerate(resolvers):
+        def scaled(fraction, i=i):
+            if progress is not None:
+                progress((i + fraction) / len(resolvers))
+
+        results.append(simulate(model, scenario, resolver, progress=scaled, should_stop=should_stop))
+    return results

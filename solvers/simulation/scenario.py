@@ -1,0 +1,178 @@
+"""A simulation scenario: the paper's section 4 by default, every value overridable and checked.
+
+Reading of the paper's timing: ``t_ini = 0``, ``t_final = 40 s``; its ``t_0 = 0.1 s`` is read as the
+sampling (control) period, and the low-speed optimisation runs only in ``[t1, t2] = [3, 37] s``
+(outside it every resolver runs as plain pinv, as the paper does).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..friction import FieldValueError, FrictionParameterError, FrictionParameters
+from ..robot import PAPER_STRIBECK_VELOCITY
+from .trajectory import ORIENTATION_CONVENTIONS
+
+#: Largest number of control steps one run may take (e.g. 200 s at 1 kHz): bounds memory
+#: (~1 kB per step of series) and time, so a client cannot ask for 1e9 steps.
+MAX_STEPS = 200_000
+#: Largest number of friction sub-steps over a run (control steps x sub-steps per step).
+MAX_FRICTION_SUBSTEPS = 4_000_000
+#: Paper section 4.2: theta_ini = [-50, -170, 150, -60, 130, 170, 0] deg.
+PAPER_Q0 = tuple(float(v) for v in np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0]))
+#: Paper section 4.2: x_e = [9.5, 0, 3.0, 0, -0.5, -2.0] (m, then orientation in rad).
+PAPER_TARGET_POSE = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
+TASKS = ("pose", "position")
+
+
+class ScenarioError(FieldValueError):
+    """A scenario value is invalid; the message starts with the field name, also in ``field``."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One manoeuvre to simulate (defaults: paper section 4).
+
+    Attributes:
+        duration: t_final, s (t_ini = 0).
+        control_period: resolver period h, s; must divide ``duration`` (paper's t_0 = 0.1 s).
+        window: [t1, t2], s: where the resolver optimises (elsewhere plain pinv) and the metrics apply.
+        q0: initial joint angles, rad (theta_ini).
+        base_position: initial base position, m.
+        base_orientation: initial base attitude, quaternion xyzw.
+        target_pose: goal [x, y, z, o1, o2, o3]: position in m, orientation in rad read by
+            ``orientation_convention``.
+        orientation_convention: ``rpy`` (R = Rz(o3) Ry(o2) Rx(o1)) or ``rotvec``.
+        task: ``pose`` (6-D twist) or ``position`` (3-D, orientation left free).
+        clik_gain: K of the closed-loop correction, 1/s; K h < 2 for a stable loop.
+        stribeck_velocity: v_s, rad/s (paper: 0.2 deg/s).
+        friction: friction model parameters (eq. 6).
+        seed: seed of the ``paper`` friction mode's random bristle state.
+        velocity_jump_threshold: |delta theta_dot_i| per step that counts as a jump, rad/s.
+        friction_substep: longest LuGre sub-step, s (each control period is split evenly).
+    """
+
+    duration: float = 40.0
+    control_period: float = 0.1
+    window: tuple[float, float] = (3.0, 37.0)
+    q0: tuple[float, ...] = PAPER_Q0
+    base_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    base_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    target_pose: tuple[float, ...] = PAPER_TARGET_POSE
+    orientation_convention: Literal["rpy", "rotvec"] = "rpy"
+    task: Literal["pose", "position"] = "pose"
+    clik_gain: float = 1.0
+    stribeck_velocity: float = PAPER_STRIBECK_VELOCITY
+    friction: FrictionParameters = field(default_factory=FrictionParameters)
+    seed: int = 0
+    velocity_jump_threshold: float = float(np.deg2rad(0.5))
+    friction_substep: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name, length in (("window", 2), ("q0", None), ("base_position", 3), ("base_orientation", 4), ("target_pose", 6)):
+            object.__setattr__(self, name, _vector(name, getattr(self, name), length))
+        for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold", "friction_substep"):
+            _number(name, getattr(self, name))
+        if self.duration <= 0:
+            raise ScenarioError("duration", f"must be > 0, got {self.duration!r}")
+        steps = self.duration / self.control_period if self.control_period > 0 else math.nan
+        if self.control_period <= 0 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+            raise ScenarioError(
+                "control_period", f"must be > 0 and divide duration ({self.duration} s), got {self.control_period!r}"
+            )
+        if round(steps) > MAX_STEPS:
+            raise ScenarioError(
+                "control_period", f"duration / control_period = {round(steps)} steps exceeds the limit of {MAX_STEPS}"
+            )
+        t1, t2 = self.window
+        if not 0.0 <= t1 <= t2 <= self.duration:
+            raise ScenarioError("window", f"must satisfy 0 <= t1 <= t2 <= duration, got {self.window}")
+        if len(self.q0) == 0:
+            raise ScenarioError("q0", "must list one angle per joint")
+        if np.linalg.norm(self.base_orientation) < 1e-9:
+            raise ScenarioError("base_orientation", "quaternion must have a non-zero norm")
+        if self.orientation_convention not in ORIENTATION_CONVENTIONS:
+            raise ScenarioError(
+                "orientation_convention", f"must be one of {', '.join(ORIENTATION_CONVENTIONS)}, got {self.orientation_convention!r}"
+            )
+        if self.task not in TASKS:
+            raise ScenarioError("task", f"must be one of {', '.join(TASKS)}, got {self.task!r}")
+        if self.clik_gain < 0 or self.clik_gain * self.control_period >= 2.0:
+            raise ScenarioError(
+                "clik_gain", f"must satisfy 0 <= clik_gain * control_period < 2 (stable loop), got {self.clik_gain!r}"
+            )
+        for name in ("stribeck_velocity", "velocity_jump_threshold", "friction_substep"):
+            if getattr(self, name) <= 0:
+                raise ScenarioError(name, f"must be > 0, got {getattr(self, name)!r}")
+        if self.steps * self.friction_substeps > MAX_FRICTION_SUBSTEPS:
+            raise ScenarioError(
+                "friction_substep",
+                f"{self.steps} steps x {self.friction_substeps} sub-steps exceeds the limit of {MAX_FRICTION_SUBSTEPS}",
+            )
+        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ScenarioError("seed", f"must be an integer >= 0, got {self.seed!r}")
+        if not isinstance(self.friction, FrictionParameters):
+            raise ScenarioError("friction", "must be a FrictionParameters")
+        try:
+            self.friction.check()
+        except FrictionParameterError as exc:
+            raise ScenarioError(f"friction.{exc.field}", exc.reason) from None
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods; the run has ``steps + 1`` samples, t_k = k h."""
+        return int(round(self.duration / self.control_period))
+
+    @property
+    def friction_substeps(self) -> int:
+        """LuGre sub-steps per control period (at least one, each <= ``friction_substep``)."""
+        return max(1, math.ceil(self.control_period / self.friction_substep - 1e-9))
+
+    def with_changes(self, **changes: Any) -> "Scenario":
+        """A copy with some fields replaced (validated again); ``friction`` may be a dict of changes."""
+        friction = changes.get("friction")
+        if isinstance(friction, dict):
+            try:
+                changes["friction"] = dataclasses.replace(self.friction, **friction)
+            except TypeError as exc:
+                raise ScenarioError("friction", str(exc)) from None
+        try:
+            return dataclasses.replace(self, **changes)
+        except TypeError as exc:
+            raise ScenarioError(next(iter(changes), "scenario"), str(exc)) from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict of every field (tuples as lists, friction as a dict)."""
+        out = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "Scenario":
+        """Inverse of :meth:`to_dict`; unknown keys are an error naming the key."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        for key in data:
+            if key not in names:
+                raise ScenarioError(key, "unknown scenario field")
+        return cls().with_changes(**dict(data))
+
+
+def _vector(name: str, value, length: int | None) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(name, f"must be a list of numbers, got {value!r}") from None
+    if arr.ndim != 1 or (length is not None and arr.shape[0] != length):
+        raise ScenarioError(name, f"must have {length if length is not None else 'one value per joint'} entries, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ScenarioError(name, "must be finite numbers")
+    return tuple(float(v) for v in arr)
+
+
+def _number(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+        raise ScenarioError(name, f"must be a finite number, got {value!r}")

@@ -1,0 +1,92 @@
+"""Every summary metric, recomputed here from the returned series by its written definition."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from solvers.resolvers import make_resolver
+from solvers.simulation import METRIC_NAMES, FrictionParameters, Scenario, simulate
+
+
+def recompute(result):
+    """The definitions of solvers/simulation/metrics.py, written out with explicit loops."""
+    s, sc = result.series, result.scenario
+    h, (t1, t2) = sc.control_period, sc.window
+    inside = [t1 - 1e-9 * h <= t <= t2 + 1e-9 * h for t in s["t"]]
+    idx = [k for k, w in enumerate(inside) if w]
+    steps = [k for k in range(1, len(inside)) if inside[k] and inside[k - 1]]
+    n = s["dq"].shape[1]
+    floor = sc.stribeck_velocity * (1 - 1e-6)
+    slow = [[abs(s["dq"][k, i]) < floor for i in range(n)] for k in idx]
+    jumps = sum(any(abs(s["dq"][k, i] - s["dq"][k - 1, i]) > sc.velocity_jump_threshold for i in range(n)) for k in steps)
+    yaw_pitch_roll = sc.target_pose[5], sc.target_pose[4], sc.target_pose[3]
+    goal = Rotation.from_euler("ZYX", yaw_pitch_roll)  # R = Rz(yaw) Ry(pitch) Rx(roll)
+    final = Rotation.from_quat(s["ee_orientation"][-1])
+    base0 = s["base_orientation"][0]
+    return {
+        "low_speed_fraction": sum(map(sum, slow)) / (len(idx) * n),
+        "low_speed_time_s": [h * sum(row[i] for row in slow) for i in range(n)],
+        "velocity_jumps": jumps,
+        "peak_joint_acceleration": max(abs(s["dq"][k, i] - s["dq"][k - 1, i]) / h for k in steps for i in range(n)),
+        "sign_changes": [sum(s["dq"][k, i] * s["dq"][k - 1, i] < 0 for k in steps) for i in range(n)],
+        "peak_dq": [max(abs(s["dq"][k, i]) for k in idx) for i in range(n)],
+        "peak_tau": [max(abs(s["tau"][k, i]) for k in idx) for i in range(n)],
+        "torque_total_variation": [sum(abs(s["tau"][k, i] - s["tau"][k - 1, i]) for k in steps) for i in range(n)],
+        "max_task_residual": max(s["task_residual"][k] for k in idx),
+        "final_position_error": float(np.linalg.norm(s["ee_position"][-1] - np.array(sc.target_pose[:3]))),
+        "final_orientation_error": (goal.inv() * final).magnitude(),
+        "base_rotation": max(2 * np.arccos(min(1.0, abs(float(np.dot(base0, q))))) for q in s["base_orientation"]),
+        "statuses": {st: int(sum(v == st for v in s["status"])) for st in ("ok", "degraded", "failed")},
+        "solve_time_us": {"p50": float(np.median(s["solve_time_us"])), "p99": float(np.percentile(s["solve_time_us"], 99))},
+    }
+
+
+@pytest.fixture(scope="module")
+def jittery_run(paper_model):
+    """Paper friction (random bristles) and a window off the sample grid: non-trivial torques."""
+    scenario = Scenario(duration=12.0, window=(1.05, 10.95), friction=FrictionParameters(mode="paper"), seed=11)
+    return simulate(paper_model, scenario, make_resolver("gpm"))
+
+
+def check_against_series(result):
+    summary = result.summary
+    assert set(summary) == set(METRIC_NAMES)
+    for key, expected in recompute(result).items():
+        value = summary[key]
+        if isinstance(expected, dict):
+            assert value == pytest.approx(expected, rel=1e-9, abs=1e-12), key
+        else:
+            assert np.allclose(value, expected, rtol=1e-9, atol=1e-12), key
+    assert summary["wall_time_s"] > 0
+    json.dumps(summary, allow_nan=False)  # JSON-able, finite numbers only
+
+
+def test_summary_matches_series_pinv(default_runs):
+    check_against_series(default_runs["pinv"])
+
+
+def test_summary_matches_series_gpm(default_runs):
+    check_against_series(default_runs["gpm"])
+
+
+def test_summary_matches_series_with_paper_friction(jittery_run):
+    check_against_series(jittery_run)
+    summary = jittery_run.summary
+    assert summary["velocity_jumps"] > 0 and sum(summary["torque_total_variation"]) > 0
+
+
+def test_floor_tolerance_counts_solutions_on_the_floor_as_not_crawling(default_runs):
+    """A joint exactly at v_s (as QP solutions are) is not below it; just under the tolerance it is."""
+    from solvers.simulation.metrics import summarize
+    from solvers.simulation.trajectory import goal_rotation
+
+    result = default_runs["pinv"]
+    sc = result.scenario
+    series = dict(result.series)
+    dq = np.full_like(series["dq"], sc.stribeck_velocity)
+    dq[:, 0] *= 1 - 1e-5  # clearly below the floor on joint 1 only
+    series["dq"] = dq
+    summary = summarize(series, sc, np.array(sc.target_pose[:3]), goal_rotation(sc.target_pose[3:], "rpy"), 1.0)
+    assert summary["low_speed_fraction"] == pytest.approx(1 / 7)

@@ -1,0 +1,76 @@
+"""Scenario defaults (paper section 4) and validation that names the offending field."""
+
+import numpy as np
+import pytest
+
+from solvers.resolvers import make_resolver
+from solvers.robot import paper_arm, robot_from_dict
+from solvers.simulation import MAX_STEPS, FrictionParameters, Scenario, ScenarioError, simulate
+
+
+def test_defaults_are_the_papers_section_4():
+    s = Scenario()
+    assert (s.duration, s.control_period, s.window) == (40.0, 0.1, (3.0, 37.0))
+    assert np.allclose(np.rad2deg(s.q0), [-50, -170, 150, -60, 130, 170, 0])
+    assert s.target_pose == (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
+    assert np.rad2deg(s.stribeck_velocity) == pytest.approx(0.2)
+    assert s.steps == 400 and s.friction_substeps == 100
+    assert s.friction == FrictionParameters() and s.friction.sigma0 == 1e5
+
+
+@pytest.mark.parametrize("changes,field", [
+    ({"control_period": 0.3}, "control_period"),
+    ({"control_period": 0.0}, "control_period"),
+    ({"duration": -1.0}, "duration"),
+    ({"duration": float("inf")}, "duration"),
+    ({"duration": 1000.0, "control_period": 1e-3}, "control_period"),
+    ({"window": (5.0, 2.0)}, "window"),
+    ({"window": (3.0,)}, "window"),
+    ({"q0": (0.0, float("nan"))}, "q0"),
+    ({"q0": "abc"}, "q0"),
+    ({"base_orientation": (0, 0, 0, 0)}, "base_orientation"),
+    ({"target_pose": (1, 2, 3, 4, 5)}, "target_pose"),
+    ({"orientation_convention": "euler"}, "orientation_convention"),
+    ({"task": "orientation"}, "task"),
+    ({"clik_gain": 30.0}, "clik_gain"),
+    ({"clik_gain": -1.0}, "clik_gain"),
+    ({"stribeck_velocity": 0.0}, "stribeck_velocity"),
+    ({"seed": -1}, "seed"),
+    ({"seed": 1.5}, "seed"),
+    ({"friction_substep": 1e-7}, "friction_substep"),
+    ({"friction": {"sigma0": -1.0}}, "friction.sigma0"),
+    ({"friction": {"mode": "coulomb"}}, "friction.mode"),
+    ({"friction": {"stiction": 0.5}}, "friction.stiction"),
+    ({"friction": {"no_such": 1}}, "friction"),
+    ({"no_such_field": 1}, "no_such_field"),
+])
+def test_invalid_values_raise_scenario_error_naming_the_field(changes, field):
+    with pytest.raises(ScenarioError) as info:
+        Scenario().with_changes(**changes) if "no_such_field" not in changes else Scenario.from_dict(changes)
+    assert info.value.field == field
+    assert str(info.value).startswith(f"{field}: ")
+    assert isinstance(info.value, ValueError)
+
+
+def test_run_size_is_bounded():
+    Scenario(duration=MAX_STEPS * 1e-3, control_period=1e-3)  # exactly at the bound: fine
+    with pytest.raises(ScenarioError, match="exceeds the limit"):
+        Scenario(duration=MAX_STEPS * 1e-3 + 1e-3, control_period=1e-3)
+
+
+def test_one_kilohertz_divides_forty_seconds():
+    s = Scenario(control_period=1e-3)
+    assert s.steps == 40_000 and s.friction_substeps == 1
+
+
+def test_dict_round_trip():
+    s = Scenario(task="position", friction=FrictionParameters(mode="paper", sigma2=0.1), seed=3)
+    data = s.to_dict()
+    assert data["friction"]["mode"] == "paper" and isinstance(data["q0"], list)
+    assert Scenario.from_dict(data) == s
+
+
+def test_joint_count_is_checked_against_the_model(paper_model):
+    with pytest.raises(ScenarioError) as info:
+        simulate(paper_model, Scenario(q0=(0.0, 0.0, 0.0)), make_resolver("pinv"))
+    assert info.value.field == "q0"
