@@ -1,23 +1,28 @@
 """SVD-based (and, near singularities, damped) pseudo-inverse of a task Jacobian.
 
-For ``J = U diag(sigma) V^T`` (m x n, m <= n) the pseudo-inverse used everywhere is
+For ``J = U diag(sigma) V^T`` (m x n, rank r = min(m, n)) the pseudo-inverse used everywhere is
 
-    J^+ = V diag(sigma_i / (sigma_i^2 + mu^2)) U^T,
+    J^+ = V_r diag(sigma_i / (sigma_i^2 + mu^2)) U_r^T,
 
 with the damping ``mu`` zero while ``sigma_min >= singular_threshold`` and, below it, the
 Nakamura-Hanafusa schedule ``mu^2 = (1 - (sigma_min / eps)^2) mu_max^2``, which is continuous in
-``sigma_min`` and bounds ``|J^+ x_dot|`` by ``|x_dot| / (2 mu_max)`` at the singularity. The null-space
-projector is always the exact one, ``I - V_r V_r^T`` with ``V_r`` the right singular vectors of the
-``r = m`` largest singular values, so the homogeneous term of eq. 8 never disturbs the task even
-when the particular solution is damped.
+``sigma_min`` (mu = 0 at sigma_min = eps) and bounds ``|J^+ x_dot|`` by ``|x_dot| / (2 mu_max)`` at
+the singularity. Undamped, this is the Moore-Penrose inverse (J J^+ J = J, J^+ J J^+ = J^+, both
+products symmetric). The null-space projector is always the exact one, ``I - V_r V_r^T``, built
+from the right singular vectors of the ``r`` largest singular values, so the homogeneous term of
+eq. 8 never disturbs the task even when the particular solution is damped.
+
+Speed: the matrices are tiny (6 x 7), so the cost is call overhead, not arithmetic. The SVD is
+one direct LAPACK ``dgesvd`` call on ``J^T`` (a Fortran-ordered view of the C-ordered Jacobian:
+no copy), about half the time of ``numpy.linalg.svd``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 #: sigma_min below which damping starts (J* rows mix m/s and rad/s per rad/s; ~1e-2 is well inside
 #: the paper arm's workspace, whose sigma_min is ~0.7 at the initial pose).
@@ -25,23 +30,81 @@ SINGULAR_THRESHOLD = 1e-2
 #: damping at an exact singularity, mu_max.
 MAX_DAMPING = 1e-2
 
+_dgesvd = lapack.dgesvd
+_isfinite = math.isfinite
+#: Euclidean norm of a vector without overflow or underflow (BLAS dnrm2 scales), and ~4x
+#: cheaper than numpy.linalg.norm on a 7-vector.
+vector_norm = blas.dnrm2
 
-@dataclass(frozen=True)
+
 class Pseudoinverse:
-    """J^+ (n, m), an orthonormal null-space basis (n, n - m), and how it was obtained."""
+    """J^+ (n, m), an orthonormal null-space basis (n, n - r), and how they were obtained.
 
-    matrix: np.ndarray
-    null_basis: np.ndarray
-    sigma_min: float
-    damping: float
+    Stored as its SVD factors, ``J^+ = right diag(inverse_sigma) left_t``; :attr:`matrix` is formed
+    on first use only, because the resolvers need ``J^+ x_dot`` (:meth:`apply`, three small
+    products) rather than the matrix.
+
+    Attributes:
+        matrix: the (damped when ``damping > 0``) pseudo-inverse J^+, (n, m).
+        null_basis: orthonormal basis of ker J, (n, n - r); undamped, ``I - J^+ J`` equals
+            ``null_basis @ null_basis.T``.
+        sigma_min: smallest of the r = min(m, n) singular values of J.
+        damping: mu used (0 when ``sigma_min >= singular_threshold``).
+        singular_values: all r singular values, descending.
+        null_vector: the unit vector spanning ker J when it is one-dimensional, else None.
+    """
+
+    __slots__ = ("right", "inverse_sigma", "left_t", "null_basis", "sigma_min", "damping",
+                 "singular_values", "null_vector", "_matrix")
+
+    def __init__(self, right, inverse_sigma, left_t, null_basis, sigma_min: float, damping: float,
+                 singular_values=None):
+        self.right = right
+        self.inverse_sigma = inverse_sigma
+        self.left_t = left_t
+        self.null_basis = null_basis
+        self.sigma_min = sigma_min
+        self.damping = damping
+        self.singular_values = singular_values
+        self._matrix = None
+        # A one-dimensional kernel (the paper's 6-D task on 7 joints) projects with one dot product.
+        self.null_vector = null_basis[:, 0] if null_basis.shape[1] == 1 else None
+
+    @property
+    def matrix(self) -> np.ndarray:
+        if self._matrix is None:
+            self._matrix = (self.right * self.inverse_sigma) @ self.left_t
+        return self._matrix
 
     @property
     def damped(self) -> bool:
         return self.damping > 0.0
 
+    def apply(self, vector: np.ndarray) -> np.ndarray:
+        """J^+ vector, without forming J^+."""
+        return self.right @ (self.inverse_sigma * (self.left_t @ vector))
+
     def null_projection(self, vector: np.ndarray) -> np.ndarray:
         """(I - J^+ J) vector, using the exact projector onto ker J."""
-        return self.null_basis @ (self.null_basis.T @ vector)
+        null_vector = self.null_vector
+        if null_vector is not None:
+            return (null_vector @ vector) * null_vector
+        basis = self.null_basis
+        return basis @ (basis.T @ vector)
+
+    def __repr__(self) -> str:
+        return (
+            f"Pseudoinverse(shape={self.right.shape[0]}x{self.left_t.shape[1]}, "
+            f"sigma_min={self.sigma_min:.3g}, damping={self.damping:.3g})"
+        )
+
+
+def damping_for(sigma_min: float, singular_threshold: float, max_damping: float) -> float:
+    """mu^2 of the damping schedule: 0 above the threshold, rising to mu_max^2 at sigma_min = 0."""
+    if sigma_min >= singular_threshold:
+        return 0.0
+    ratio = sigma_min / singular_threshold
+    return (1.0 - ratio * ratio) * max_damping * max_damping
 
 
 def pseudoinverse(
@@ -49,21 +112,35 @@ def pseudoinverse(
     singular_threshold: float = SINGULAR_THRESHOLD,
     max_damping: float = MAX_DAMPING,
 ) -> Pseudoinverse:
-    """SVD pseudo-inverse of a wide (m <= n) Jacobian, damped near singularities."""
+    """SVD pseudo-inverse of a Jacobian (any shape), damped near singularities.
+
+    Raises ``numpy.linalg.LinAlgError`` when the SVD fails or is not finite (non-finite entries).
+    """
     rows, cols = jacobian.shape
-    u, sigma, vt, info = lapack.dgesvd(jacobian, compute_uv=1, full_matrices=1)
-    if info != 0 or not np.all(np.isfinite(sigma)):
+    rank = rows if rows <= cols else cols
+    # J^T = W diag(sigma) Z^T  <=>  J = Z diag(sigma) W^T: W's columns are J's right singular
+    # vectors (n x n, the last n - r span ker J) and Z's columns J's left ones (m x m).
+    w, sigma, zt, info = _dgesvd(jacobian.T, compute_uv=1, full_matrices=1)
+    if info != 0:
         raise np.linalg.LinAlgError("SVD of the Jacobian did not converge")
-    sigma_min = float(sigma[-1]) if rows <= cols else 0.0
-    damping_sq = 0.0
-    if sigma_min < singular_threshold:
-        damping_sq = (1.0 - (sigma_min / singular_threshold) ** 2) * max_damping**2
-    inv_sigma = sigma / (sigma * sigma + damping_sq) if damping_sq else 1.0 / sigma
-    rank = min(rows, cols)
-    matrix = (vt[:rank].T * inv_sigma) @ u[:, :rank].T
+    if rank == 0:
+        raise np.linalg.LinAlgError(f"empty Jacobian of shape {jacobian.shape}")
+    sigma_min = float(sigma[rank - 1])
+    if not (sigma_min >= 0.0 and _isfinite(sigma[0])):  # NaN compares false
+        raise np.linalg.LinAlgError("SVD of the Jacobian is not finite")
+    damping_sq = damping_for(sigma_min, singular_threshold, max_damping)
+    if damping_sq > 0.0:
+        inverse_sigma = sigma / (sigma * sigma + damping_sq)
+    elif sigma_min > 0.0:
+        inverse_sigma = 1.0 / sigma
+    else:  # exactly rank-deficient with damping disabled: truncate, never divide by zero
+        inverse_sigma = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0.0)
     return Pseudoinverse(
-        matrix=matrix,
-        null_basis=vt[rank:].T,
+        right=w[:, :rank] if rank < cols else w,
+        inverse_sigma=inverse_sigma,
+        left_t=zt if rank == rows else zt[:rank],
+        null_basis=w[:, rank:],
         sigma_min=sigma_min,
-        damping=float(np.sqrt(damping_sq)),
+        damping=damping_sq**0.5,
+        singular_values=sigma,
     )

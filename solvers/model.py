@@ -28,8 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
+from .linalg import vector_norm
 from .robot import RobotDescription, RobotDescriptionError, paper_arm
 
 IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
@@ -107,7 +108,15 @@ def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
 
 
 class FreeFloatingModel:
-    """A robot description built once into Pinocchio, with per-thread ``Data`` workspaces."""
+    """A robot description built once into Pinocchio, with per-thread ``Data`` workspaces.
+
+    Attributes:
+        robot: the :class:`RobotDescription` it was built from.
+        model: the Pinocchio model (free-flyer root joint, then the arm's 1-DOF joints).
+        ee_frame_id: Pinocchio frame id of the end effector.
+        dof: number of arm joints n.
+        joint_names: arm joint names, in configuration order.
+    """
 
     def __init__(self, robot: RobotDescription | None = None):
         self.robot = robot if robot is not None else paper_arm()
@@ -119,54 +128,94 @@ class FreeFloatingModel:
     @property
     def data(self) -> pin.Data:
         """This thread's Pinocchio workspace (created on first use, then reused)."""
-        data = getattr(self._local, "data", None)
-        if data is None:
+        try:
+            return self._local.data
+        except AttributeError:
             data = self._local.data = self.model.createData()
-        return data
+            return data
 
-    def configuration(self, q, base_position=None, base_orientation=None) -> np.ndarray:
-        """Full configuration [p_b, quat_b (xyzw, normalised), q]."""
+    def configuration(
+        self, q, base_position=None, base_orientation=None, *, base_orientation_xyzw=None
+    ) -> np.ndarray:
+        """Full configuration [p_b (m), quat_b (xyzw, normalised), q (rad)].
+
+        ``base_orientation`` (alias ``base_orientation_xyzw``) is a unit quaternion x, y, z, w of the
+        base in the inertial frame; it is normalised here, so any non-zero finite 4-vector is
+        accepted. Defaults: base at the origin with identity attitude. Raises ``ValueError`` naming
+        the argument when a length is wrong or the quaternion is zero or not finite.
+        """
+        if base_orientation is None:
+            base_orientation = base_orientation_xyzw
         q_full = np.empty(self.model.nq)
-        q_full[:3] = 0.0 if base_position is None else base_position
+        try:
+            q_full[7:] = q
+        except ValueError:
+            raise ValueError(f"q must have {self.dof} joint angles, got shape {np.shape(q)}") from None
+        if base_position is None:
+            q_full[:3] = 0.0
+        else:
+            try:
+                q_full[:3] = base_position
+            except ValueError:
+                raise ValueError(f"base_position must have 3 entries, got shape {np.shape(base_position)}") from None
         if base_orientation is None:
             q_full[3:7] = IDENTITY_QUATERNION_XYZW
         else:
-            quat = np.asarray(base_orientation, dtype=float)
-            q_full[3:7] = quat / np.linalg.norm(quat)
-        q_full[7:] = q
+            try:
+                q_full[3:7] = base_orientation
+            except ValueError:
+                raise ValueError(
+                    f"base_orientation must be a quaternion x, y, z, w (4 entries), got shape {np.shape(base_orientation)}"
+                ) from None
+            norm = vector_norm(q_full[3:7])
+            if not (norm > 0.0 and np.isfinite(norm)):
+                raise ValueError("base_orientation must be a non-zero finite quaternion x, y, z, w")
+            q_full[3:7] /= norm
         return q_full
+
+    def _jacobians(self, q_full: np.ndarray):
+        """(M, frame Jacobian [J_b | J_m], X = H_b^{-1} H_bm, J*) at ``q_full`` (eqs. 2-4)."""
+        data = self.data
+        mass = _crba(self.model, data, q_full)
+        jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
+        coupling = _solve_base_inertia(mass)
+        # J* = J_m - J_b (H_b^{-1} H_bm): one BLAS gemm, C = alpha A B + beta C (returns a new array).
+        return mass, jac, coupling, _dgemm(-1.0, jac[:, :6], coupling, 1.0, jac[:, 6:])
 
     def kinematics(self, q_full: np.ndarray) -> Kinematics:
         """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4)."""
-        data = self.data
-        mass = pin.crba(self.model, data, q_full)
-        jac = pin.computeFrameJacobian(
-            self.model, data, q_full, self.ee_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
-        base_jac = _base_jacobian(mass)
-        pose = data.oMf[self.ee_frame_id]
+        mass, jac, coupling, generalized = self._jacobians(q_full)
+        pose = self.data.oMf[self.ee_frame_id]  # placements updated by computeFrameJacobian
         return Kinematics(
             ee_position=pose.translation.copy(),
             ee_rotation=pose.rotation.copy(),
-            generalized_jacobian=jac[:, 6:] + jac[:, :6] @ base_jac,
+            generalized_jacobian=np.ascontiguousarray(generalized),
             fixed_base_jacobian=jac[:, 6:].copy(),
-            base_jacobian=base_jac,
-            mass_matrix=mass.copy(),
+            base_jacobian=-coupling,
+            mass_matrix=mass,
         )
 
     def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
-        """J* (6, n) only: the hot path of resolve and simulation steps (eq. 4)."""
+        """J* (6, n) only: the hot path of resolve and simulation steps (eq. 4).
+
+        The result is C-contiguous (so its transpose, which :func:`solvers.linalg.pseudoinverse`
+        hands to LAPACK, needs no copy).
+        """
         data = self.data
-        mass = pin.crba(self.model, data, q_full)
-        jac = pin.computeFrameJacobian(
-            self.model, data, q_full, self.ee_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
-        return jac[:, 6:] + jac[:, :6] @ _base_jacobian(mass)
+        mass = _crba(self.model, data, q_full)
+        jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
+        # Computed transposed, J*^T = J_m^T - X^T J_b^T, so that gemm's Fortran-ordered output is the
+        # C-ordered J* itself.
+        jac_t = jac.T
+        return _dgemm(-1.0, _solve_base_inertia(mass), jac_t[:6], 1.0, jac_t[6:], trans_a=1).T
+
+    def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
+        """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
+        return -_solve_base_inertia(_crba(self.model, self.data, q_full))
 
     def base_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Momentum-conserving base twist [v_b; omega_b] in the base frame (eq. 4, J_bm theta_dot)."""
-        mass = pin.crba(self.model, self.data, q_full)
-        return _base_jacobian(mass) @ dq
+        return self.base_jacobian(q_full) @ dq
 
     def full_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Generalized velocity [base twist (base frame); dq] with zero total momentum."""
@@ -179,11 +228,20 @@ class FreeFloatingModel:
         return data.oMf[self.ee_frame_id].copy()
 
 
-def _base_jacobian(mass: np.ndarray) -> np.ndarray:
-    """J_bm = -H_b^{-1} H_bm from the floating-base mass matrix (eq. 3), by Cholesky (H_b is SPD)."""
-    # crba fills the whole matrix in Pinocchio >= 4; the base block rows are what we read and
-    # dposv reads only H_b's upper triangle, so either storage convention is fine here.
-    _, sol, info = lapack.dposv(mass[:6, :6], mass[:6, 6:])
+_crba = pin.crba
+_frame_jacobian = pin.computeFrameJacobian
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_dposv = lapack.dposv
+_dgemm = blas.dgemm
+
+
+def _solve_base_inertia(mass: np.ndarray) -> np.ndarray:
+    """X = H_b^{-1} H_bm (6, n) from the floating-base mass matrix (eq. 3), by Cholesky (H_b is SPD).
+
+    J_bm = -X. crba fills the whole symmetric matrix in Pinocchio >= 3 (checked in the tests);
+    dposv reads only H_b's upper triangle.
+    """
+    _, solution, info = _dposv(mass[:6, :6], mass[:6, 6:])
     if info != 0:
         raise np.linalg.LinAlgError("base inertia H_b is not positive definite")
-    return -sol
+    return solution

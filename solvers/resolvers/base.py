@@ -12,14 +12,16 @@ a NaN/inf guard and an honest status.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.linalg import blas
 
-from ..linalg import Pseudoinverse, pseudoinverse
+from ..linalg import Pseudoinverse, pseudoinverse, vector_norm
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
 #: it, and rounding must not count them as crawling.
@@ -42,17 +44,28 @@ class VelocityTask:
         stribeck_velocity: v_s > 0, rad/s.
         pinv: SVD (damped near singularities) pseudo-inverse of J.
         particular: the minimum-norm particular solution J^+ x_dot (eq. 8, first term).
+
+    Raises ``ValueError`` naming the argument when shapes disagree or v_s is not positive.
     """
 
     __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular")
 
     def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float, pinv: Pseudoinverse | None = None):
-        self.jacobian = np.asarray(jacobian, dtype=float)
-        self.twist = np.asarray(twist, dtype=float)
-        self.dq_now = np.asarray(dq_now, dtype=float)
-        self.stribeck_velocity = float(stribeck_velocity)
-        self.pinv = pinv if pinv is not None else pseudoinverse(self.jacobian)
-        self.particular = self.pinv.matrix @ self.twist
+        self.jacobian = jacobian = np.asarray(jacobian, dtype=float)
+        self.twist = twist = np.asarray(twist, dtype=float)
+        self.dq_now = dq_now = np.asarray(dq_now, dtype=float)
+        self.stribeck_velocity = stribeck_velocity = float(stribeck_velocity)
+        if jacobian.ndim != 2:
+            raise ValueError(f"jacobian must be a 2-D (m, n) matrix, got shape {jacobian.shape}")
+        rows, cols = jacobian.shape
+        if twist.shape != (rows,):
+            raise ValueError(f"twist must have {rows} entries (one per Jacobian row), got shape {twist.shape}")
+        if dq_now.shape != (cols,):
+            raise ValueError(f"dq_now must have {cols} entries (one per joint), got shape {dq_now.shape}")
+        if not (stribeck_velocity > 0.0 and stribeck_velocity < math.inf):
+            raise ValueError(f"stribeck_velocity must be positive and finite, got {stribeck_velocity}")
+        self.pinv = pinv if pinv is not None else pseudoinverse(jacobian)
+        self.particular = self.pinv.apply(twist)
 
     @property
     def dof(self) -> int:
@@ -122,42 +135,97 @@ def resolve(
 
     ``optimise=False`` is the paper's behaviour outside the window [t1, t2]. The pseudo-inverse
     (SVD) is built and timed here because every resolver needs it. Whatever happens inside, the
-    answer is finite: a failure is ``Status.FAILED`` with all-zero joint velocities.
-    """
-    from .pinv import PINV  # local import: pinv imports this module
+    answer is finite: a failure (including malformed input) is ``Status.FAILED`` with all-zero
+    joint velocities and a note saying why. A damped pseudo-inverse (near-singular J) turns an
+    ``ok`` into ``degraded``.
 
-    active = resolver if optimise else PINV
-    start = time.perf_counter_ns()
+    This is the hot path of the service and of every simulation step: the diagnostics of a
+    7-vector are computed with Python floats and direct BLAS calls rather than numpy reductions,
+    whose per-call overhead dominates at this size.
+    """
+    active = resolver if optimise else _pinv_resolver()
+    start = _perf_counter_ns()
     task = None
     try:
         task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity)
         resolution = active.resolve(task)
-    except (np.linalg.LinAlgError, ValueError, FloatingPointError, ArithmeticError) as exc:
+    except _NUMERIC_ERRORS as exc:
         resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])
-    elapsed_us = (time.perf_counter_ns() - start) * 1e-3
+    elapsed_us = (_perf_counter_ns() - start) * 1e-3
 
-    status, notes = resolution.status, list(resolution.notes)
-    dq = resolution.dq
-    if dq is None or not np.all(np.isfinite(dq)):
-        if status is not Status.FAILED:
-            notes.append("resolver produced non-finite joint velocities")
-        status, dq = Status.FAILED, None
-    n = np.shape(dq_now)[0]
-    if dq is None:
-        dq = np.zeros(n)
-    if task is not None and task.pinv.damped and status is Status.OK:
-        status = Status.DEGRADED
-        notes.append(f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse")
-    abs_dq = np.abs(dq)
-    floor = float(stribeck_velocity) * (1.0 - FLOOR_TOLERANCE)
-    residual = float(np.linalg.norm(np.asarray(jacobian) @ dq - np.asarray(twist)))
-    diagnostics = Diagnostics(
-        task_residual=residual if np.isfinite(residual) else float(np.finfo(float).max),
-        sigma_min=task.pinv.sigma_min if task is not None else 0.0,
-        damping=task.pinv.damping if task is not None else 0.0,
-        min_abs_dq=float(abs_dq.min()) if n else 0.0,
-        joints_below_stribeck=tuple(int(i) for i in np.flatnonzero(abs_dq < floor)),
-        solve_time_us=elapsed_us,
-        notes=tuple(notes),
-    )
-    return ResolveResult(active.name, dq, status, diagnostics, resolution.details)
+    status, notes, dq = resolution.status, resolution.notes, resolution.dq
+    joints = task.dof if task is not None else _joint_count(dq_now)
+    problem = None
+    if dq is not None:
+        dq = np.asarray(dq, dtype=float)
+        if dq.shape != (joints,):
+            problem = f"resolver returned {dq.shape} joint velocities for {joints} joints"
+        else:
+            values = dq.tolist()
+            # A finite sum proves every entry finite (inf and NaN propagate through a sum); only
+            # a sum that overflowed from finite entries needs the elementwise check.
+            if not (_isfinite(sum(values)) or np.isfinite(dq).all()):
+                problem = "resolver produced non-finite joint velocities"
+    if dq is None or problem is not None:
+        if status is not Status.FAILED and problem is not None:
+            notes = [*notes, problem]
+        status = Status.FAILED
+        dq = np.zeros(joints)
+        values = dq.tolist()
+    if task is not None:
+        if status is Status.OK and task.pinv.damping > 0.0:
+            status = Status.DEGRADED
+            notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
+        residual = vector_norm(_dgemv(1.0, task.jacobian, dq, -1.0, task.twist))
+        if not residual <= _LARGEST:  # overflow or NaN (a non-finite Jacobian or twist)
+            residual = _LARGEST
+        sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
+        floor = task.stribeck_velocity * _FLOOR
+    else:  # the task could not even be formed: nothing about it is trustworthy
+        residual, sigma_min, damping = _LARGEST, 0.0, 0.0
+        floor = math.inf  # v_s unknown; the zero command is below any positive v_s
+    abs_dq = [abs(v) for v in values]
+    diagnostics = _frozen(Diagnostics, {
+        "task_residual": residual,
+        "sigma_min": sigma_min,
+        "damping": damping,
+        "min_abs_dq": min(abs_dq) if abs_dq else 0.0,
+        "joints_below_stribeck": tuple([i for i, v in enumerate(abs_dq) if v < floor]),
+        "solve_time_us": elapsed_us,
+        "notes": tuple(notes),
+    })
+    return _frozen(ResolveResult, {
+        "resolver": active.name, "dq": dq, "status": status, "diagnostics": diagnostics,
+        "details": resolution.details,
+    })
+
+
+def _frozen(cls, values: dict):
+    """An instance of the frozen dataclass ``cls`` with these field values (all of them).
+
+    Equal to ``cls(**values)``, without the generated ``__init__``, which assigns each field
+    through ``object.__setattr__``: about 1 us for the two result objects, 5 % of a resolve step.
+    """
+    instance = _object_new(cls)
+    instance.__dict__.update(values)
+    return instance
+
+
+def _joint_count(dq_now) -> int:
+    shape = np.shape(dq_now)
+    return shape[0] if len(shape) == 1 else 0
+
+
+def _pinv_resolver() -> Resolver:
+    from .pinv import PINV  # local import: pinv imports this module
+
+    return PINV
+
+
+_perf_counter_ns = time.perf_counter_ns
+_object_new = object.__new__
+_isfinite = math.isfinite
+_dgemv = blas.dgemv
+_LARGEST = float(np.finfo(float).max)
+_FLOOR = 1.0 - FLOOR_TOLERANCE
+_NUMERIC_ERRORS = (np.linalg.LinAlgError, ValueError, TypeError, FloatingPointError, ArithmeticError)

@@ -26,14 +26,17 @@ null-space term, so this GPM tends to chatter; the simulator's metrics show it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
+from ..linalg import vector_norm
 from .base import Resolution, VelocityTask
 
 Factor = Literal["balanced", "sun", "constant"]
+FACTORS: tuple[str, ...] = get_args(Factor)
 
 
 @dataclass(frozen=True)
@@ -42,10 +45,14 @@ class GpmParameters:
 
     Attributes:
         lambda_: amplification factor lambda (signed; negative descends H), dimensionless for
-            ``balanced`` and ``sun``; for ``constant`` it is k itself, in (rad/s) per unit of grad H.
-        rho: the constant rational factor of eq. 11 (paper: 1e-4), rad/s.
+            ``balanced`` and ``sun``; for ``constant`` it is k itself, in (rad/s) per unit of
+            grad H ((rad/s)^-5), so it must be tiny (grad H is ~1e11 near 2 v_s for v_s = 0.2 deg/s).
+        rho: the constant rational factor of eq. 11 (paper: 1e-4), rad/s; keeps k_m finite.
         factor: ``balanced`` (eq. 11), ``sun`` (eq. 1) or ``constant``.
-        pole_guard: relative guard on |theta_dot_i^2 - v_s^2| near the pole of eq. 9.
+        pole_guard: relative guard on |theta_dot_i^2 - v_s^2| near the pole of eq. 9: the gap is
+            held at least ``pole_guard * v_s^2`` in magnitude, 0 < pole_guard < 1.
+
+    Raises ``ValueError`` naming the field when a value is out of range.
     """
 
     lambda_: float = -1.0
@@ -53,48 +60,123 @@ class GpmParameters:
     factor: Factor = "balanced"
     pole_guard: float = 1e-6
 
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.lambda_):
+            raise ValueError(f"lambda_ must be finite, got {self.lambda_}")
+        if not (math.isfinite(self.rho) and self.rho >= 0.0):
+            raise ValueError(f"rho must be finite and >= 0, got {self.rho}")
+        if self.factor not in FACTORS:
+            raise ValueError(f"factor must be one of {', '.join(FACTORS)}, got {self.factor!r}")
+        if not 0.0 < self.pole_guard < 1.0:
+            raise ValueError(f"pole_guard must be in (0, 1), got {self.pole_guard}")
+
 
 def performance_index(dq: np.ndarray, stribeck_velocity: float, pole_guard: float = 1e-6):
-    """H (eq. 9) and dH/dtheta_dot at ``dq``, with the pole at |dq_i| = v_s guarded."""
+    """H (eq. 9) and dH/dtheta_dot (n,) at ``dq``, with the pole at |dq_i| = v_s guarded.
+
+        H = sum_i 1 / g_i^2,   dH/dtheta_dot_i = -4 theta_dot_i / g_i^3,   g_i = theta_dot_i^2 - v_s^2,
+
+    where |g_i| is held at least ``pole_guard * v_s^2`` (sign kept; g_i = 0 counts as positive).
+    """
     vs2 = stribeck_velocity * stribeck_velocity
-    gap = dq * dq - vs2
-    floor = pole_guard * vs2
-    gap = np.where(np.abs(gap) < floor, np.copysign(floor, gap), gap)
-    inv = 1.0 / gap
-    inv2 = inv * inv
-    return float(inv2.sum()), -4.0 * dq * inv2 * inv
+    guard = pole_guard * vs2
+    h_value = 0.0
+    gradient = []
+    for rate in dq.tolist():
+        inverse = 1.0 / _guarded_gap(rate * rate - vs2, guard)
+        inverse_sq = inverse * inverse
+        h_value += inverse_sq
+        gradient.append(-4.0 * rate * inverse_sq * inverse)
+    return h_value, np.array(gradient)
+
+
+def _guarded_gap(gap: float, guard: float) -> float:
+    if -guard < gap < guard:
+        return guard if gap >= 0.0 else -guard
+    return gap
+
+
+def _projected_terms(dq_now, particular, null_vector, stribeck_velocity, pole_guard):
+    """H, (grad H . n), grad H . (J^+ x_dot - theta_dot_now) in one pass, for a 1-D kernel n.
+
+    With a unit null vector n, P grad H = (n . grad H) n and |P grad H| = |n . grad H|, so the
+    gradient itself never needs to exist as an array: for the paper's 6-D task on 7 joints this
+    loop over Python floats replaces eight numpy calls whose overhead dominates at n = 7.
+    """
+    vs2 = stribeck_velocity * stribeck_velocity
+    guard = pole_guard * vs2
+    h_value = along_null = along_step = 0.0
+    for rate, target, null in zip(dq_now.tolist(), particular.tolist(), null_vector.tolist()):
+        gap = rate * rate - vs2
+        if -guard < gap < guard:
+            gap = guard if gap >= 0.0 else -guard
+        inverse = 1.0 / gap
+        inverse_sq = inverse * inverse
+        h_value += inverse_sq
+        derivative = -4.0 * rate * inverse_sq * inverse
+        along_null += derivative * null
+        along_step += derivative * (target - rate)
+    return h_value, along_null, along_step
 
 
 class GpmResolver:
-    """Gradient projection with the k_m of eq. 11 (or Sun's / a constant factor), gated on gamma."""
+    """Gradient projection with the k_m of eq. 11 (or Sun's / a constant factor), gated on gamma.
+
+    Two exact identities keep the step cheap: J^+ x_dot lies in the row space of J (also when
+    damped: it is a combination of the leading right singular vectors) and P grad H in its
+    kernel, so
+
+        |J^+ x_dot + P grad H|^2 = |J^+ x_dot|^2 + |P grad H|^2,
+        gamma = grad H^T (J^+ x_dot - theta_dot_now) + k |P grad H|^2     (P symmetric, P^2 = P).
+    """
 
     name = "gpm"
 
     def __init__(self, parameters: GpmParameters | None = None):
         self.parameters = parameters or GpmParameters()
 
-    def _factor(self, particular: np.ndarray, projected: np.ndarray, lam: float) -> float:
+    def scale_factor(self, particular_norm: float, projected_norm: float) -> float:
+        """k of eq. 8 for the configured factor, before the gamma gate.
+
+        balanced (eq. 11): lambda |J^+ x_dot| / (|J^+ x_dot + P grad H| + rho);
+        sun (eq. 1): lambda |J^+ x_dot| / (|J^+ x_dot| + |P grad H|); constant: lambda.
+        A zero denominator (only possible with rho = 0 or a zero task) gives k = 0.
+        """
         p = self.parameters
         if p.factor == "constant":
-            return lam
-        norm_particular = float(np.linalg.norm(particular))
+            return p.lambda_
         if p.factor == "sun":
-            denom = norm_particular + float(np.linalg.norm(projected))
-            return lam * norm_particular / denom if denom > 0.0 else 0.0
-        return lam * norm_particular / (float(np.linalg.norm(particular + projected)) + p.rho)
+            denominator = particular_norm + projected_norm
+        else:
+            denominator = math.hypot(particular_norm, projected_norm) + p.rho
+        return p.lambda_ * particular_norm / denominator if denominator > 0.0 else 0.0
 
     def resolve(self, task: VelocityTask) -> Resolution:
         p = self.parameters
-        h_value, gradient = performance_index(task.dq_now, task.stribeck_velocity, p.pole_guard)
-        projected = task.pinv.null_projection(gradient)
         particular = task.particular
-        k_m = self._factor(particular, projected, p.lambda_)
-        candidate = particular + k_m * projected
-        gamma = float(gradient @ (candidate - task.dq_now))
-        if not np.isfinite(gamma) or gamma >= 0.0:
-            lam_used, k_used, dq = 0.0, 0.0, particular.copy()
+        null_vector = task.pinv.null_vector
+        if null_vector is not None:
+            h_value, along_null, along_step = _projected_terms(
+                task.dq_now, particular, null_vector, task.stribeck_velocity, p.pole_guard
+            )
+            projected_norm = abs(along_null)
+        else:  # kernel of another dimension (a 3-D task, or a square/tall J)
+            h_value, gradient = performance_index(task.dq_now, task.stribeck_velocity, p.pole_guard)
+            projected = task.pinv.null_projection(gradient)
+            projected_norm = vector_norm(projected)
+            along_step = float(gradient @ (particular - task.dq_now))
+        k_m = self.scale_factor(vector_norm(particular), projected_norm)
+        # gamma = dH/dt to first order along the step (section 3): only gamma < 0 can lower H.
+        # A NaN (overflowing gradient) compares false and closes the gate as well.
+        gamma = along_step + k_m * projected_norm * projected_norm
+        if gamma < 0.0:
+            lam_used, k_used = p.lambda_, k_m
+            if null_vector is not None:
+                dq = particular + (k_m * along_null) * null_vector
+            else:
+                dq = particular + k_m * projected
         else:
-            lam_used, k_used, dq = p.lambda_, k_m, candidate
+            lam_used, k_used, dq = 0.0, 0.0, particular.copy()
         return Resolution(
             dq=dq,
             details={
@@ -102,7 +184,7 @@ class GpmResolver:
                 "lambda": lam_used,
                 "gamma": gamma,
                 "H": h_value,
-                "null_space_gradient_norm": float(np.linalg.norm(projected)),
+                "null_space_gradient_norm": projected_norm,
                 "factor": p.factor,
             },
         )
