@@ -1,0 +1,120 @@
+"""Building blocks shared by the request and response models: bounded finite numbers, vectors, poses.
+
+Every number on the wire is finite: JSON has no NaN or infinity, and bounds keep products such as
+``J^+ x_dot`` far from overflow. The bounds are generous physical limits, not tuning values.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+from . import catalog
+
+#: |q_i| bound, rad (about 160 turns: any wrapped or unwrapped joint angle fits).
+JOINT_ANGLE_LIMIT = 1e3
+#: |theta_dot_i| bound, rad/s.
+JOINT_RATE_LIMIT = 1e3
+#: |twist_i| bound, m/s or rad/s.
+TWIST_LIMIT = 1e3
+#: |position_i| bound, m.
+POSITION_LIMIT = 1e6
+#: How far from 1 the norm of a quaternion may be; accepted quaternions are normalised.
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+
+def bounded(limit: float, description: str = "") -> type:
+    """A finite float in [-limit, limit]."""
+    return Annotated[float, Field(ge=-limit, le=limit, allow_inf_nan=False, description=description)]
+
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+JointAngle = bounded(JOINT_ANGLE_LIMIT)
+JointRate = bounded(JOINT_RATE_LIMIT)
+
+JointAngles = Annotated[list[JointAngle], Field(min_length=1, max_length=catalog.MAX_DOF)]
+JointRates = Annotated[list[JointRate], Field(min_length=1, max_length=catalog.MAX_DOF)]
+Twist = Annotated[
+    list[bounded(TWIST_LIMIT)],
+    Field(
+        min_length=6,
+        max_length=6,
+        description="End-effector twist [v_x, v_y, v_z, w_x, w_y, w_z]: linear velocity of the "
+        "end-effector origin (m/s) and angular velocity (rad/s), both in the inertial frame.",
+    ),
+]
+Position = Annotated[list[bounded(POSITION_LIMIT)], Field(min_length=3, max_length=3)]
+QuaternionXyzw = Annotated[
+    list[bounded(1.0 + QUATERNION_NORM_TOLERANCE)], Field(min_length=4, max_length=4)
+]
+StribeckVelocity = Annotated[
+    float,
+    Field(
+        gt=0.0,
+        le=10.0,
+        allow_inf_nan=False,
+        description="Stribeck velocity v_s (> 0), rad/s: joints slower than this crawl. "
+        "Default: the robot's own value (paper arm: 0.2 deg/s = 3.4907e-3 rad/s).",
+    ),
+]
+
+
+class WireModel(BaseModel):
+    """Strict wire model: unknown fields are errors (a typo must not silently fall back to a default)."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+def check_unit_quaternion(value: list[float] | None) -> list[float] | None:
+    if value is None:
+        return value
+    norm = math.sqrt(sum(v * v for v in value))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise ValueError(
+            f"must be a unit quaternion [x, y, z, w] (norm {norm:.6g}, allowed 1 +/- {QUATERNION_NORM_TOLERANCE:g})"
+        )
+    return [v / norm for v in value]
+
+
+def check_robot(value: str) -> str:
+    if catalog.robot_dof(value) is None:
+        raise ValueError(f"unknown robot {value!r}; available: {', '.join(catalog.robot_names())}")
+    return value
+
+
+def check_joint_vector(value: list[float] | None, info: ValidationInfo) -> list[float] | None:
+    """One entry per joint of the request's ``robot`` (skipped when ``robot`` itself is invalid)."""
+    if value is None:
+        return value
+    robot = info.data.get("robot", catalog.DEFAULT_ROBOT)
+    dof = catalog.robot_dof(robot) if isinstance(robot, str) else None
+    if dof is not None and len(value) != dof:
+        raise ValueError(f"must have {dof} entries (one per joint of robot {robot!r}), got {len(value)}")
+    return value
+
+
+class BasePose(WireModel):
+    """Pose of the free-floating base in the inertial frame."""
+
+    position: Position = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="Base origin in the inertial frame, m.",
+    )
+    orientation: QuaternionXyzw = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0, 1.0],
+        description="Base attitude as a unit quaternion [x, y, z, w] (scalar last), inertial <- base.",
+    )
+
+    _unit_orientation = field_validator("orientation")(check_unit_quaternion)
+
+
+RobotName = Annotated[
+    str,
+    Field(
+        min_length=1,
+        max_length=64,
+        description="Robot model name (see GET /v1/robots).",
+    ),
+]

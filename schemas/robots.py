@@ -1,0 +1,35 @@
+"""GET /v1/robots and /v1/robots/{name}: the robot models the service has loaded."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from .common import WireModel
+
+
+class DHRowOut(WireModel):
+    """Modified-DH row (Craig): alpha_{i-1} rad, a_{i-1} m, theta offset rad, d_i m."""
+
+    alpha: float
+    a: float
+    theta_offset: float
+    d: float
+
+
+class RobotInfo(WireModel):
+    name: str
+    description: str
+    dof: int = Field(description="Number of arm joints n (length of q and dq).")
+    source: Literal["dh", "urdf"] = Field(description="How the model is described.")
+    joint_names: list[str]
+    stribeck_velocity: float = Field(description="Default Stribeck velocity v_s, rad/s.")
+    end_effector: str = Field(description="Frame whose twist is the task.")
+    dh: list[DHRowOut] | None = Field(None, description="DH table (modified convention) when source is 'dh'.")
+    urdf: str | None = Field(None, description="URDF file name when source is 'urdf'.")
+
+
+class RobotList(WireModel):
+    default: str = Field(description="Robot used when a request names none.")
+    robots: list[RobotInfo]

@@ -1,0 +1,140 @@
+"""POST /v1/simulate and /v1/compare: the embedded simulator (paper section 4) over HTTP.
+
+Every scenario field is optional and defaults to the paper's manoeuvre (section 4.2); defaults
+shown here are read from :class:`solvers.simulation.Scenario`. Cross-field rules (control period
+dividing the duration, window inside it, CLIK stability, run size) are checked by the simulator's
+scenario and reported as 422 naming the field.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import ConfigDict, Field, field_validator
+
+from solvers.friction import FRICTION_MODES
+from solvers.simulation.scenario import Scenario
+
+from .catalog import DEFAULT_ROBOT
+from .common import (
+    BasePose,
+    JointAngles,
+    RobotName,
+    StribeckVelocity,
+    WireModel,
+    bounded,
+    check_joint_vector,
+    check_robot,
+)
+from .resolvers import GpmParams, QpParams, ResolverChoice
+
+_PAPER = Scenario()
+#: Most resolvers one compare request may run.
+MAX_COMPARE = 8
+
+Seconds = Annotated[float, Field(ge=0.0, le=86_400.0, allow_inf_nan=False)]
+
+
+class FrictionOverrides(WireModel):
+    """LuGre parameters of eq. 6 (SI rotational units); omitted fields keep the paper defaults."""
+
+    mode: Literal[FRICTION_MODES] | None = Field(
+        None, description=f"'lugre' (the ODE), 'paper' (random bristle state below v_s) or 'none'. Default {_PAPER.friction.mode!r}."
+    )
+    sigma0: float | None = Field(None, gt=0.0, le=1e12, allow_inf_nan=False, description="Bristle stiffness, N m/rad.")
+    sigma1: float | None = Field(None, ge=0.0, le=1e12, allow_inf_nan=False, description="Bristle damping, N m s/rad.")
+    sigma2: float | None = Field(None, ge=0.0, le=1e12, allow_inf_nan=False, description="Viscous coefficient, N m s/rad.")
+    coulomb: float | None = Field(None, gt=0.0, le=1e6, allow_inf_nan=False, description="Coulomb torque T_c, N m.")
+    stiction: float | None = Field(None, gt=0.0, le=1e6, allow_inf_nan=False, description="Stiction torque T_s >= T_c, N m.")
+    stribeck_velocity: float | None = Field(
+        None, gt=0.0, le=10.0, allow_inf_nan=False, description="Friction's theta_dot_e, rad/s; default the scenario's v_s."
+    )
+    bristle_range: float | None = Field(None, ge=0.0, le=1.0, allow_inf_nan=False, description="'paper' mode: z in [-r g, r g].")
+
+
+class ScenarioOverrides(WireModel):
+    """Scenario fields (paper section 4.2 when omitted)."""
+
+    robot: RobotName = DEFAULT_ROBOT
+    duration: float | None = Field(None, gt=0.0, le=86_400.0, allow_inf_nan=False,
+                                   description=f"t_final, s. Default {_PAPER.duration:g}.")
+    control_period: float | None = Field(
+        None, ge=1e-4, le=10.0, allow_inf_nan=False,
+        description=f"Resolver period h, s; must divide duration. Default {_PAPER.control_period:g} (paper's t_0).",
+    )
+    window: list[Seconds] | None = Field(
+        None, min_length=2, max_length=2,
+        description=f"[t1, t2], s: where the resolver optimises (plain pinv elsewhere). Default {list(_PAPER.window)}.",
+    )
+    q0: JointAngles | None = Field(None, description="Initial joint angles, rad. Default: the paper's theta_ini.")
+    base: BasePose | None = Field(None, description="Initial base pose; default origin, identity attitude.")
+    target_pose: list[bounded(1e6)] | None = Field(
+        None, min_length=6, max_length=6,
+        description=f"Goal [x, y, z, o1, o2, o3]: position m (inertial), orientation rad per orientation_convention. "
+        f"Default {list(_PAPER.target_pose)}.",
+    )
+    orientation_convention: Literal["rpy", "rotvec"] | None = Field(
+        None, description="'rpy' (R = Rz(o3) Ry(o2) Rx(o1)) or 'rotvec'. Default 'rpy'."
+    )
+    task: Literal["pose", "position"] | None = Field(None, description="6-D pose task or 3-D position task. Default 'pose'.")
+    clik_gain: float | None = Field(None, ge=0.0, le=1e4, allow_inf_nan=False,
+                                    description="CLIK gain K, 1/s; K h < 2. Default 1.")
+    stribeck_velocity: StribeckVelocity | None = None
+    friction: FrictionOverrides | None = None
+    seed: int | None = Field(None, ge=0, le=2**32 - 1, description="Seed of the 'paper' friction mode. Default 0.")
+
+    _known_robot = field_validator("robot")(check_robot)
+    _joint_lengths = field_validator("q0")(check_joint_vector)
+
+
+class SimulateRequest(ScenarioOverrides, ResolverChoice):
+    """One run: a resolver (with its parameter block) and scenario overrides."""
+
+
+class CompareEntry(ResolverChoice):
+    label: str | None = Field(None, max_length=64, description="Name of this variant in the output; default the resolver.")
+
+
+class CompareRequest(ScenarioOverrides):
+    resolvers: list[CompareEntry] = Field(
+        min_length=1, max_length=MAX_COMPARE,
+        description=f"Resolvers to run on the same scenario, in order (at most {MAX_COMPARE}); "
+        "the same resolver may appear twice with different blocks.",
+    )
+
+
+class SimulationSeries(WireModel):
+    """Sampled series, one row per kept sample (decimated to about max_points)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    t: list[float] = Field(description="Time, s.")
+    q: list[list[float]] = Field(description="Joint angles, rad.")
+    dq: list[list[float]] = Field(description="Joint velocities, rad/s.")
+    tau: list[list[float]] = Field(description="Joint torques (eq. 7), N m.")
+    friction: list[list[float]] = Field(description="LuGre friction torques (eq. 6), N m.")
+    ee_position: list[list[float]] = Field(description="End-effector position, inertial frame, m.")
+    base_orientation: list[list[float]] = Field(description="Base attitude, quaternion [x, y, z, w].")
+    status: list[str] = Field(description="Resolver status per sample: ok | degraded | failed.")
+
+
+class SimulateResponse(WireModel):
+    resolver: str
+    scenario: dict[str, Any] = Field(description="The full scenario that ran (all fields, SI).")
+    joint_names: list[str]
+    summary: dict[str, Any] = Field(description="The simulator's metrics over [t1, t2] (see docs/api.md).")
+    series: SimulationSeries
+
+
+class CompareResult(WireModel):
+    label: str
+    resolver: str
+    summary: dict[str, Any]
+
+
+class CompareResponse(WireModel):
+    scenario: dict[str, Any]
+    results: list[CompareResult] = Field(description="One summary per requested resolver, in order.")
+
+
+__all__ = ["CompareRequest", "CompareResponse", "GpmParams", "QpParams", "SimulateRequest", "SimulateResponse"]

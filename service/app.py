@@ -1,0 +1,139 @@
+"""The ASGI application: ``service.app:app``, built by :func:`create_app`.
+
+Start-up builds every robot model once (Pinocchio), the metrics registry and the job pool; routes
+only read them from ``app.state``. Cross-cutting concerns live here, once: API key (a dependency
+on every /v1 router), body size limit (413), CORS (off unless configured), metrics middleware and
+RFC 9457 error handlers.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import asynccontextmanager
+
+from fastapi import Depends, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+
+from schemas.problems import Problem
+
+from . import problems
+from .jobs import JobPool
+from .limits import BodyLimitMiddleware
+from .metrics import MetricsMiddleware, ServiceMetrics
+from .robots import RobotRegistry
+from .routers import health, kinematics, resolve, robots
+from .security import require_api_key
+from .settings import Settings
+
+API_DESCRIPTION = """\
+Velocity-level redundancy resolution for a free-floating space manipulator that keeps joints out
+of the Stribeck (stick-slip) band (Peng et al., *Low Speed Motion Optimization of Space Manipulator
+Based on Gradient Projection Method*).
+
+Units are SI (rad, rad/s, m, N m). The end-effector twist is [v; omega] in the inertial frame;
+quaternions are [x, y, z, w]. Errors are RFC 9457 problem details naming the offending field.
+When the server has an API key, every /v1 route needs `Authorization: Bearer <key>` or
+`X-API-Key: <key>`.
+"""
+
+
+def _cancel_jobs_on_sigterm(jobs: JobPool):
+    """Chain a SIGTERM handler that stops running jobs, in front of uvicorn's graceful shutdown.
+
+    uvicorn installs its handler before the lifespan starts; ours marks the pool as shutting down
+    (running simulations stop at their next step and answer 503, new jobs are refused) and then
+    calls uvicorn's, which drains connections. Returns a function restoring the previous handler.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def handler(signum, frame):
+        jobs.shutting_down.set()
+        if callable(previous):
+            previous(signum, frame)
+
+    signal.signal(signal.SIGTERM, handler)
+
+    def restore():
+        if signal.getsignal(signal.SIGTERM) is handler:
+            signal.signal(signal.SIGTERM, previous)
+
+    return restore
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI):
+    restore = _cancel_jobs_on_sigterm(app.state.jobs)
+    try:
+        yield
+    finally:
+        app.state.jobs.shutting_down.set()
+        restore()
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    app = FastAPI(
+        title="stribeck",
+        version="0.1.0",
+        description=API_DESCRIPTION,
+        lifespan=_lifespan,
+    )
+    metrics = ServiceMetrics()
+    app.state.settings = settings
+    app.state.metrics = metrics
+    app.state.robots = RobotRegistry("paper_arm", settings.robot_files)
+    app.state.jobs = JobPool(settings.max_jobs, settings.retry_after_seconds, settings.job_timeout_seconds, metrics)
+    key = settings.api_key_value()
+    app.state.api_key = key.encode("utf-8", "surrogateescape") if key else None
+
+    problems.install(app)
+    app.include_router(health.router)
+    v1 = [Depends(require_api_key)]
+    app.include_router(robots.router, dependencies=v1)
+    app.include_router(resolve.router, dependencies=v1)
+    app.include_router(kinematics.router, dependencies=v1)
+    _include_simulation(app, v1)
+
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "X-API-Key", "Content-Type", "Accept"],
+        )
+    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(MetricsMiddleware, metrics=metrics)
+    _register_problem_schema(app)
+    return app
+
+
+def _include_simulation(app: FastAPI, dependencies) -> None:
+    try:
+        from .routers import simulation
+    except ImportError:  # the simulator is not part of this install yet
+        return
+    app.include_router(simulation.router, dependencies=dependencies)
+
+
+def _register_problem_schema(app: FastAPI) -> None:
+    """Make sure ``#/components/schemas/Problem`` exists (referenced by problem+json responses)."""
+    original = app.openapi
+
+    def openapi():
+        if app.openapi_schema is None:
+            schema = original()
+            components = schema.setdefault("components", {}).setdefault("schemas", {})
+            if "Problem" not in components:
+                components["Problem"] = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
+                for name, sub in components["Problem"].pop("$defs", {}).items():
+                    components.setdefault(name, sub)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi
+
+
+app = create_app()

@@ -1,0 +1,90 @@
+"""The ``stribeck`` console script: ``serve`` (this package) plus ``simulate`` / ``compare``
+(registered by :mod:`solvers.simulation.cli`).
+
+``serve`` flags are written into the ``STRIBECK_*`` environment variables read by
+:class:`service.settings.Settings`, so the app (and every worker process) sees one configuration.
+The API key is deliberately not a flag: command lines are visible to every local user (``ps``);
+set ``STRIBECK_API_KEY`` instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from pydantic import ValidationError
+
+from .settings import Settings
+
+
+def _serve(args: argparse.Namespace) -> int:
+    overrides = {
+        "STRIBECK_HOST": args.host,
+        "STRIBECK_PORT": args.port,
+        "STRIBECK_WORKERS": args.workers,
+        "STRIBECK_LOG_LEVEL": args.log_level,
+    }
+    for name, value in overrides.items():
+        if value is not None:
+            os.environ[name] = str(value)
+    if args.access_log:
+        os.environ["STRIBECK_ACCESS_LOG"] = "true"
+    try:
+        settings = Settings()
+    except ValidationError as exc:
+        for error in exc.errors():
+            field = ".".join(str(part) for part in error["loc"])
+            print(f"stribeck serve: STRIBECK_{field.upper()}: {error['msg']}", file=sys.stderr)
+        return 2
+
+    import uvicorn
+
+    uvicorn.run(
+        "service.app:app",
+        host=settings.host,
+        port=settings.port,
+        workers=settings.workers,
+        log_level=settings.log_level,
+        access_log=settings.access_log,
+        timeout_graceful_shutdown=settings.shutdown_grace_seconds,
+        server_header=False,
+    )
+    return 0
+
+
+def _simulation_unavailable(args: argparse.Namespace) -> int:
+    print(f"stribeck {args.command}: the simulator (solvers.simulation.cli) is not installed in this build",
+          file=sys.stderr)
+    return 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="stribeck", description=__doc__.split("\n\n")[0])
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    serve = subparsers.add_parser("serve", help="run the HTTP service (uvicorn)")
+    serve.add_argument("--host", help="bind address (default 127.0.0.1; env STRIBECK_HOST)")
+    serve.add_argument("--port", type=int, help="TCP port (default 8000; env STRIBECK_PORT)")
+    serve.add_argument("--workers", type=int, help="worker processes (default 1; env STRIBECK_WORKERS)")
+    serve.add_argument("--log-level", choices=("critical", "error", "warning", "info", "debug", "trace"),
+                       help="uvicorn log level (default warning; env STRIBECK_LOG_LEVEL)")
+    serve.add_argument("--access-log", action="store_true", help="log every request (off by default)")
+    serve.set_defaults(func=_serve)
+    try:
+        from solvers.simulation.cli import register
+    except ImportError:
+        for name in ("simulate", "compare"):
+            subparsers.add_parser(name, help="(simulator not installed)").set_defaults(func=_simulation_unavailable)
+    else:
+        register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""A bounded pool for CPU-heavy work (batch, simulate, compare), off the event loop.
+
+At most ``max_jobs`` run at once, each in a worker thread (NumPy, LAPACK and Pinocchio release the
+GIL for much of their work). A job arriving when all slots are busy is refused at once with 429 and
+``Retry-After`` instead of queueing, so load never piles up. Long jobs get a ``should_stop`` callable
+that turns true on their deadline, when the client disconnects, or when the server is shutting down
+(SIGTERM), so they stop cleanly between steps.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import anyio
+from starlette.requests import Request
+
+from .metrics import ServiceMetrics
+from .problems import ServiceError
+
+
+class StopReason:
+    def __init__(self) -> None:
+        self.reason: str | None = None
+
+
+class JobPool:
+    def __init__(self, max_jobs: int, retry_after_seconds: int, timeout_seconds: float, metrics: ServiceMetrics):
+        self.max_jobs = max_jobs
+        self.retry_after = str(retry_after_seconds)
+        self.timeout_seconds = timeout_seconds
+        self.metrics = metrics
+        self.shutting_down = threading.Event()
+        self._running = 0  # touched only on the event loop thread
+        self._threads = anyio.CapacityLimiter(max_jobs)
+
+    @property
+    def running(self) -> int:
+        return self._running
+
+    def _admit(self, kind: str) -> None:
+        if self.shutting_down.is_set():
+            self.metrics.jobs_rejected.labels(kind).inc()
+            raise ServiceError(503, "server is shutting down", code="shutting_down", headers={"Retry-After": self.retry_after})
+        if self._running >= self.max_jobs:
+            self.metrics.jobs_rejected.labels(kind).inc()
+            raise ServiceError(
+                429,
+                f"all {self.max_jobs} job slots are busy; retry later",
+                code="too_many_jobs",
+                headers={"Retry-After": self.retry_after},
+            )
+
+    async def run(
+        self, kind: str, job: Callable[[Callable[[], bool]], Any], request: Request | None = None
+    ) -> Any:
+        """Run ``job(should_stop)`` in a thread and return its result.
+
+        Raises 429/503 when the job cannot be admitted, and 503 (timeout or shutdown) when the job
+        raised after ``should_stop`` turned true: whatever it raised then (the simulator's
+        ``SimulationCancelled``) is the consequence of being stopped.
+        """
+        self._admit(kind)
+        self._running += 1
+        self.metrics.jobs_running.inc()
+        deadline = time.monotonic() + self.timeout_seconds
+        stop = StopReason()
+        disconnected = threading.Event()
+
+        def should_stop() -> bool:
+            if self.shutting_down.is_set():
+                stop.reason = "shutdown"
+            elif disconnected.is_set():
+                stop.reason = "disconnected"
+            elif time.monotonic() > deadline:
+                stop.reason = "timeout"
+            return stop.reason is not None
+
+        try:
+            async with anyio.create_task_group() as tasks:
+                if request is not None:
+                    tasks.start_soon(_watch_disconnect, request, disconnected)
+                try:
+                    result = await anyio.to_thread.run_sync(job, should_stop, limiter=self._threads)
+                except Exception:
+                    if stop.reason is not None:
+                        raise self.stopped_error(stop.reason) from None
+                    raise
+                finally:
+                    tasks.cancel_scope.cancel()
+        finally:
+            self._running -= 1
+            self.metrics.jobs_running.dec()
+        return result
+
+    def stopped_error(self, reason: str | None) -> ServiceError:
+        """The error for a job that stopped early for ``reason``."""
+        if reason == "timeout":
+            return ServiceError(
+                503,
+                f"the run exceeded the {self.timeout_seconds:g} s job time limit; shorten duration or "
+                "raise control_period",
+                code="job_timeout",
+                headers={"Retry-After": self.retry_after},
+            )
+        if reason == "disconnected":  # nobody reads this answer, but the metrics record it
+            return ServiceError(503, "client disconnected; the run was cancelled", code="client_disconnected")
+        return ServiceError(503, "server is shutting down; the run was cancelled", code="shutting_down",
+                            headers={"Retry-After": self.retry_after})
+
+
+async def _watch_disconnect(request: Request, flag: threading.Event) -> None:
+    while not flag.is_set():
+        if await request.is_disconnected():
+            flag.set()
+            return
+        await anyio.sleep(0.25)

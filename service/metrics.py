@@ -1,0 +1,84 @@
+"""Prometheus metrics: requests by endpoint and status, latency, resolver solve time and fallbacks.
+
+Each app has its own registry (several apps can live in one process, as in the tests). With
+``--workers N`` every worker keeps its own counters; scrape each worker or run one worker per
+container.
+"""
+
+from __future__ import annotations
+
+import time
+
+from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+# Request latencies from ~50 us (a resolve) to a minute (a long simulation).
+_LATENCY_BUCKETS = (5e-5, 1e-4, 2e-4, 4e-4, 8e-4, 1.6e-3, 5e-3, 2e-2, 0.1, 0.5, 2.0, 10.0, 60.0)
+_SOLVE_BUCKETS = (1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3, 5e-3, 2e-2, 0.1)
+
+
+class ServiceMetrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry(auto_describe=True)
+        self.requests = Counter(
+            "stribeck_http_requests", "HTTP requests by route template, method and status.",
+            ("endpoint", "method", "status"), registry=self.registry,
+        )
+        self.latency = Histogram(
+            "stribeck_http_request_duration_seconds", "HTTP request latency by route template.",
+            ("endpoint",), buckets=_LATENCY_BUCKETS, registry=self.registry,
+        )
+        self.solve_time = Histogram(
+            "stribeck_resolver_solve_seconds", "Resolver wall time per resolve (J* excluded).",
+            ("resolver",), buckets=_SOLVE_BUCKETS, registry=self.registry,
+        )
+        self.resolutions = Counter(
+            "stribeck_resolutions", "Resolutions by resolver and status.", ("resolver", "status"),
+            registry=self.registry,
+        )
+        self.fallbacks = Counter(
+            "stribeck_resolver_fallbacks", "QP backend fallbacks taken.", ("resolver",), registry=self.registry,
+        )
+        self.jobs_running = Gauge("stribeck_jobs_running", "CPU-heavy jobs running.", registry=self.registry)
+        self.jobs_rejected = Counter(
+            "stribeck_jobs_rejected", "CPU-heavy jobs refused (429/503).", ("kind",), registry=self.registry,
+        )
+
+    def record_resolution(self, resolver: str, status: str, solve_time_us: float, fallbacks: int) -> None:
+        self.solve_time.labels(resolver).observe(solve_time_us * 1e-6)
+        self.resolutions.labels(resolver, status).inc()
+        if fallbacks:
+            self.fallbacks.labels(resolver).inc(fallbacks)
+
+    def exposition(self) -> tuple[bytes, str]:
+        return generate_latest(self.registry), CONTENT_TYPE_LATEST
+
+
+class MetricsMiddleware:
+    """Pure ASGI middleware (no per-request task or body buffering) timing every HTTP request."""
+
+    def __init__(self, app: ASGIApp, metrics: ServiceMetrics) -> None:
+        self.app = app
+        self.metrics = metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start = time.perf_counter()
+        status = 500
+
+        async def send_wrapper(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = message["status"]
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_wrapper)
+        finally:
+            route = scope.get("route")
+            # Route templates, never raw paths: bounded label cardinality.
+            endpoint = getattr(route, "path", None) or "unmatched"
+            self.metrics.requests.labels(endpoint, scope["method"], str(status)).inc()
+            self.metrics.latency.labels(endpoint).observe(time.perf_counter() - start)

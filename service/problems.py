@@ -1,0 +1,129 @@
+"""Every error as an RFC 9457 problem-details body naming the field and the problem.
+
+Validation errors are 422 (400 for malformed JSON, 415 for a non-JSON body); service limits raise
+:class:`ServiceError` with their own status (401, 404, 413, 429, 503). Unexpected exceptions become
+a bare 500 with no stack trace or internal path in the body.
+"""
+
+from __future__ import annotations
+
+import logging
+from http import HTTPStatus
+from typing import Any
+
+import orjson
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.responses import Response
+
+from schemas.problems import PROBLEM_MEDIA_TYPE, Problem
+
+log = logging.getLogger("stribeck.service")
+
+
+class ServiceError(Exception):
+    """A client-visible error with its HTTP status, the field at fault and extra headers."""
+
+    def __init__(self, status: int, detail: str, field: str = "", code: str = "", headers: dict | None = None):
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+        self.field = field
+        self.code = code or HTTPStatus(status).phrase.lower().replace(" ", "_")
+        self.headers = headers or {}
+
+
+def field_name(loc: tuple | list) -> str:
+    """('body', 'requests', 2, 'q', 3) -> 'requests[2].q[3]'."""
+    parts = list(loc)
+    if parts and parts[0] in ("body", "query", "path", "header"):
+        parts = parts[1:]
+    name = ""
+    for part in parts:
+        if isinstance(part, int):
+            name += f"[{part}]"
+        else:
+            name += f".{part}" if name else str(part)
+    return name
+
+
+def _message(error: dict) -> str:
+    msg = str(error.get("msg", "invalid"))
+    return msg.removeprefix("Value error, ")
+
+
+def problem_response(
+    status: int, detail: str, instance: str | None, errors: list[dict] | None = None, headers: dict | None = None
+) -> Response:
+    body = {
+        "type": "about:blank",
+        "title": HTTPStatus(status).phrase,
+        "status": status,
+        "detail": detail,
+        "instance": instance,
+        "errors": errors or [],
+    }
+    return Response(orjson.dumps(body), status_code=status, media_type=PROBLEM_MEDIA_TYPE, headers=headers)
+
+
+def _is_json(request: Request) -> bool:
+    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    return content_type == "application/json" or content_type.endswith("+json") or not content_type
+
+
+async def _validation_handler(request: Request, exc: RequestValidationError) -> Response:
+    raw = exc.errors()
+    if any(e.get("type") == "json_invalid" for e in raw):
+        reason = next((e.get("ctx", {}).get("error", "") for e in raw if e.get("type") == "json_invalid"), "")
+        detail = f"body: malformed JSON ({reason})" if reason else "body: malformed JSON"
+        return problem_response(400, detail, request.url.path, [{"field": "body", "message": detail, "type": "json_invalid"}])
+    if not _is_json(request) and all(tuple(e.get("loc", ())) == ("body",) for e in raw):
+        detail = "body: content type must be application/json"
+        return problem_response(415, detail, request.url.path, [{"field": "body", "message": detail, "type": "content_type"}])
+    errors = [{"field": field_name(e.get("loc", ())), "message": _message(e), "type": str(e.get("type", ""))} for e in raw]
+    detail = "; ".join(f"{e['field'] or 'body'}: {e['message']}" for e in errors[:10])
+    if len(errors) > 10:
+        detail += f"; ... ({len(errors)} errors)"
+    return problem_response(422, detail, request.url.path, errors)
+
+
+_FASTAPI_PARSE_ERROR = "There was an error parsing the body"
+
+
+async def _http_handler(request: Request, exc: StarletteHTTPException) -> Response:
+    detail = exc.detail if isinstance(exc.detail, str) else HTTPStatus(exc.status_code).phrase
+    field = ""
+    if exc.status_code == 413 or detail == _FASTAPI_PARSE_ERROR:
+        field = "body"
+        if detail == _FASTAPI_PARSE_ERROR:  # e.g. JSON nested deeper than the parser's recursion limit
+            detail = "could not be parsed as JSON (malformed, or nested too deeply)"
+    kind = HTTPStatus(exc.status_code).phrase.lower().replace(" ", "_")
+    errors = [{"field": field, "message": detail, "type": kind}]
+    detail = f"{field}: {detail}" if field else detail
+    return problem_response(exc.status_code, detail, request.url.path, errors, getattr(exc, "headers", None))
+
+
+async def _service_handler(request: Request, exc: ServiceError) -> Response:
+    detail = f"{exc.field}: {exc.detail}" if exc.field else exc.detail
+    errors = [{"field": exc.field, "message": exc.detail, "type": exc.code}]
+    return problem_response(exc.status, detail, request.url.path, errors, exc.headers)
+
+
+async def _unexpected_handler(request: Request, exc: Exception) -> Response:
+    # The traceback goes to the server log only; the body names nothing internal.
+    log.error("unhandled error on %s %s: %s", request.method, request.url.path, type(exc).__name__, exc_info=exc)
+    return problem_response(500, "internal error; the request was not completed", request.url.path)
+
+
+def install(app: FastAPI) -> None:
+    app.add_exception_handler(RequestValidationError, _validation_handler)
+    app.add_exception_handler(StarletteHTTPException, _http_handler)
+    app.add_exception_handler(ServiceError, _service_handler)
+    app.add_exception_handler(Exception, _unexpected_handler)
+
+
+def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` entries: these statuses answer with a problem-details body."""
+    content = {PROBLEM_MEDIA_TYPE: {"schema": {"$ref": "#/components/schemas/Problem"}}}
+    return {status: {"model": Problem, "description": HTTPStatus(status).phrase, "content": content} for status in statuses}

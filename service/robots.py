@@ -1,0 +1,41 @@
+"""The robot models the service serves, each built into Pinocchio once at start-up and reused.
+
+:class:`FreeFloatingModel` keeps one Pinocchio ``Data`` per thread, so the models are shared by the
+event loop and the job threads without rebuilding anything per request.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from schemas import catalog
+from solvers.model import FreeFloatingModel
+from solvers.robot import RobotDescription, builtin_robots, load_robot
+
+from .problems import ServiceError
+
+
+class RobotRegistry:
+    def __init__(self, default: str, extra_files: list[str] | tuple[str, ...] = ()):
+        descriptions: dict[str, RobotDescription] = dict(builtin_robots())
+        for path in extra_files:
+            robot = load_robot(Path(path))
+            descriptions[robot.name] = robot
+        if default not in descriptions:
+            raise ValueError(f"default robot {default!r} is not among {sorted(descriptions)}")
+        self.default = default
+        self.models: dict[str, FreeFloatingModel] = {
+            name: FreeFloatingModel(description) for name, description in descriptions.items()
+        }
+        for name, model in self.models.items():
+            catalog.register_robot(name, model.dof)
+
+    def get(self, name: str) -> FreeFloatingModel:
+        try:
+            return self.models[name]
+        except KeyError:
+            raise ServiceError(404, f"unknown robot {name!r}; available: {', '.join(sorted(self.models))}",
+                               field="robot", code="unknown_robot") from None
+
+    def names(self) -> list[str]:
+        return sorted(self.models)

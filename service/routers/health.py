@@ -1,0 +1,68 @@
+"""Liveness, readiness and metrics: open even when an API key is configured."""
+
+from __future__ import annotations
+
+import importlib
+from importlib import metadata
+
+import numpy as np
+from fastapi import APIRouter, Request
+from starlette.responses import Response
+
+from schemas.health import Health, Readiness
+from solvers.resolvers import RESOLVER_NAMES, Status, make_resolver, resolve
+
+from ..responses import json_response
+
+router = APIRouter(tags=["health"])
+
+#: Compiled extension modules the service depends on; importing them proves the install works.
+COMPILED_MODULES = ("pinocchio", "proxsuite", "osqp", "daqp")
+
+
+@router.get("/healthz", response_model=Health, summary="Liveness: the compiled modules import")
+async def healthz() -> Response:
+    modules = {}
+    for name in COMPILED_MODULES:
+        module = importlib.import_module(name)
+        modules[name] = str(getattr(module, "__version__", None) or _distribution_version(name))
+    return json_response({"status": "ok", "modules": modules})
+
+
+def _distribution_version(module_name: str) -> str:
+    try:
+        return metadata.version({"pinocchio": "pin"}.get(module_name, module_name))
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _tiny_problem_status(model, name: str) -> str:
+    """Resolve one well-conditioned state with resolver ``name``: 'ok' or what went wrong."""
+    try:
+        q = np.full(model.dof, 0.3)
+        jacobian = model.generalized_jacobian(model.configuration(q))
+        twist = np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
+        result = resolve(make_resolver(name), jacobian, twist, np.full(model.dof, 0.01), model.robot.stribeck_velocity)
+    except Exception as exc:  # readiness reports any failure, it never raises
+        return f"error: {type(exc).__name__}"
+    return "ok" if result.status is not Status.FAILED else "failed: " + "; ".join(result.diagnostics.notes)
+
+
+@router.get(
+    "/readyz", response_model=Readiness, summary="Readiness: models loaded, every resolver answers a tiny problem",
+    responses={503: {"model": Readiness, "description": "Not ready"}},
+)
+async def readyz(request: Request) -> Response:
+    registry = request.app.state.robots
+    model = registry.get(registry.default)
+    resolvers = {name: _tiny_problem_status(model, name) for name in RESOLVER_NAMES}
+    ready = all(v == "ok" for v in resolvers.values())
+    body = {"status": "ready" if ready else "not ready", "robots": registry.names(), "resolvers": resolvers}
+    return json_response(body, status_code=200 if ready else 503)
+
+
+@router.get("/metrics", summary="Prometheus metrics", response_class=Response,
+            responses={200: {"content": {"text/plain": {}}, "description": "Prometheus text format"}})
+async def metrics(request: Request) -> Response:
+    body, content_type = request.app.state.metrics.exposition()
+    return Response(body, media_type=content_type)

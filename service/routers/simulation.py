@@ -1,0 +1,136 @@
+"""POST /v1/simulate and /v1/compare: scenario runs as bounded jobs, answered as JSON, CSV or PNG."""
+
+from __future__ import annotations
+
+import io
+from typing import Literal
+
+from fastapi import APIRouter, Query, Request
+from starlette.responses import Response
+
+from schemas.simulation import CompareRequest, CompareResponse, SimulateRequest, SimulateResponse
+from solvers.simulation import ScenarioError, compare, simulate
+from solvers.simulation.plots import plot_compare, plot_run
+
+from ..problems import ServiceError, problem_responses
+from ..responses import json_response
+from ..translate import resolver_for, scenario_for
+
+router = APIRouter(prefix="/v1", tags=["simulation"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
+
+Format = Literal["json", "csv", "png"]
+_MEDIA = {"json": "application/json", "csv": "text/csv", "png": "image/png"}
+
+
+def _negotiate(request: Request, requested: str | None, allowed: tuple[str, ...]) -> str:
+    """?format= wins; otherwise the first allowed media type named in Accept; otherwise JSON."""
+    if requested is not None:
+        return requested
+    accept = request.headers.get("accept", "")
+    for kind in allowed:
+        if _MEDIA[kind] in accept:
+            return kind
+    return "json"
+
+
+def _check_size(request: Request, scenario) -> None:
+    limit = request.app.state.settings.max_simulation_steps
+    if scenario.steps > limit:
+        raise ServiceError(
+            422, f"duration / control_period = {scenario.steps} steps exceeds this server's limit of {limit}",
+            field="control_period", code="run_too_large",
+        )
+
+
+@router.post(
+    "/simulate",
+    response_model=SimulateResponse,
+    summary="Simulate a scenario with one resolver (paper section 4 by default)",
+    responses={200: {"content": {"text/csv": {}, "image/png": {}},
+                     "description": "JSON summary and series, or the series as CSV, or a PNG figure"}},
+)
+async def simulate_run(
+    body: SimulateRequest,
+    request: Request,
+    format: Format | None = Query(None, description="json | csv | png; default from Accept, else json."),
+    max_points: int = Query(2000, ge=2, le=200_001, description="Series decimated to about this many samples (JSON, CSV)."),
+) -> Response:
+    kind = _negotiate(request, format, ("json", "csv", "png"))
+    model = request.app.state.robots.get(body.robot)
+    scenario = scenario_for(model, body)
+    _check_size(request, scenario)
+    resolver = resolver_for(body)
+
+    def job(should_stop):
+        try:
+            result = simulate(model, scenario, resolver, should_stop=should_stop)
+        except ScenarioError as exc:
+            raise ServiceError(422, str(exc).split(": ", 1)[-1], field=exc.field, code="invalid_scenario") from None
+        if kind == "png":
+            out = io.BytesIO()
+            plot_run(result, out)
+            return out.getvalue()
+        if kind == "csv":
+            out = io.StringIO()
+            result.decimate(max_points).to_csv(out)
+            return out.getvalue().encode()
+        return result.to_json_dict(max_points)
+
+    payload = await _job(request, "simulate", job)
+    if kind == "json":
+        return json_response(payload)
+    headers = {"Content-Disposition": f'attachment; filename="simulation-{body.resolver}.{kind}"'}
+    return Response(payload, media_type=_MEDIA[kind], headers=headers)
+
+
+@router.post(
+    "/compare",
+    response_model=CompareResponse,
+    summary="Run one scenario with several resolvers; summaries in order, or a side-by-side PNG",
+    responses={200: {"content": {"image/png": {}}, "description": "Summaries (JSON) or a compare figure (PNG)"}},
+)
+async def compare_runs(
+    body: CompareRequest,
+    request: Request,
+    format: Literal["json", "png"] | None = Query(None, description="json | png; default from Accept, else json."),
+) -> Response:
+    kind = _negotiate(request, format, ("json", "png"))
+    if len(body.resolvers) > request.app.state.settings.max_compare_resolvers:
+        limit = request.app.state.settings.max_compare_resolvers
+        raise ServiceError(422, f"at most {limit} resolvers per compare on this server", field="resolvers",
+                           code="too_many_resolvers")
+    model = request.app.state.robots.get(body.robot)
+    scenario = scenario_for(model, body)
+    _check_size(request, scenario)
+    resolvers = [resolver_for(entry, f"resolvers[{i}].") for i, entry in enumerate(body.resolvers)]
+    labels = _labels(body)
+
+    def job(should_stop):
+        results = compare(model, scenario, resolvers, should_stop=should_stop)
+        if kind == "png":
+            out = io.BytesIO()
+            plot_compare(results, out, labels=labels)
+            return out.getvalue()
+        return {
+            "scenario": scenario.to_dict(),
+            "results": [{"label": label, "resolver": r.resolver, "summary": r.summary} for label, r in zip(labels, results)],
+        }
+
+    payload = await _job(request, "compare", job)
+    if kind == "png":
+        return Response(payload, media_type="image/png", headers={"Content-Disposition": 'attachment; filename="compare.png"'})
+    return json_response(payload)
+
+
+def _labels(body: CompareRequest) -> list[str]:
+    labels, seen = [], {}
+    for entry in body.resolvers:
+        base = entry.label or entry.resolver
+        seen[base] = seen.get(base, 0) + 1
+        labels.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
+    return labels
+
+
+async def _job(request: Request, kind: str, job):
+    """Run a simulation job in the bounded pool (429 when full, 503 when stopped early)."""
+    return await request.app.state.jobs.run(kind, job, request)

@@ -1,0 +1,54 @@
+"""Service configuration from ``STRIBECK_*`` environment variables (pydantic-settings).
+
+Every setting has a default that serves the paper's robot on 127.0.0.1:8000 with no configuration.
+``stribeck serve`` flags are written into the same variables before uvicorn starts, so worker
+processes read one configuration.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="STRIBECK_", extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    workers: int = Field(1, ge=1, le=64)
+    log_level: str = Field("warning", description="uvicorn log level; info would log every request.")
+    access_log: bool = False
+
+    api_key: SecretStr | None = Field(
+        None, description="When set, every /v1 route needs it (Authorization: Bearer or X-API-Key)."
+    )
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Comma-separated allowed origins; empty: CORS off."
+    )
+
+    robot_files: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Extra robot TOML files (comma-separated) loaded at start-up."
+    )
+
+    max_body_bytes: int = Field(1 << 20, ge=1024, description="Request body limit; larger bodies get 413.")
+    max_jobs: int = Field(2, ge=1, le=256, description="CPU-heavy jobs (batch, simulate, compare) at once.")
+    retry_after_seconds: int = Field(1, ge=1, description="Retry-After sent with 429/503.")
+    job_timeout_seconds: float = Field(120.0, gt=0, description="Wall-time limit of one simulate/compare.")
+    max_simulation_steps: int = Field(200_000, ge=1, description="Largest duration / control_period.")
+    max_compare_resolvers: int = Field(8, ge=1)
+    shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
+
+    @field_validator("cors_origins", "robot_files", mode="before")
+    @classmethod
+    def _comma_separated(cls, value):
+        if isinstance(value, str):
+            return [item.strip() for item in value.split(",") if item.strip()]
+        return value
+
+    def api_key_value(self) -> str | None:
+        if self.api_key is None or not self.api_key.get_secret_value():
+            return None
+        return self.api_key.get_secret_value()
