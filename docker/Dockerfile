@@ -1,0 +1,108 @@
+# Container image of the stribeck redundancy-resolution service.
+#
+# Build from the repository root:
+#   docker build -f docker/Dockerfile -t stribeck .                      (Docker, anywhere)
+#   docker/test-deploy.sh                                                 (podman, here)
+# The default base is the public slim Python 3.11 image. Where no registry is reachable, pass a
+# locally made Debian bookworm base (docker/base-image.sh) with --build-arg BASE_IMAGE=...;
+# the stages below install Debian's python3 when the base has none.
+#
+# Runtime contract: `stribeck serve --host 0.0.0.0 --port 8000` as uid 10001, configured only
+# through STRIBECK_* environment variables, no writes outside /tmp (read-only root works),
+# SIGTERM -> uvicorn graceful shutdown, exit status 0.
+
+ARG BASE_IMAGE=python:3.11-slim-bookworm
+
+# ---------------------------------------------------------------- runtime-base
+# What both stages share: a Python 3.11 interpreter and the two shared libraries the
+# Pinocchio and ProxSuite wheels load but slim Debian lacks (libgomp1, libquadmath0).
+FROM ${BASE_IMAGE} AS runtime-base
+# Debian package versions are not pinned: bookworm's point releases replace them, and an
+# exact pin would break the build on the next security update. Python packages are pinned.
+# hadolint ignore=DL3008
+RUN set -eux; \
+    packages="libgomp1 libquadmath0"; \
+    command -v python3 >/dev/null || packages="$packages python3"; \
+    apt-get update; \
+    apt-get install -y --no-install-recommends $packages; \
+    rm -rf /var/lib/apt/lists/*; \
+    python3 -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version'
+
+# ---------------------------------------------------------------- builder
+# Builds a self-contained venv in /opt/venv; only that directory reaches the final image.
+FROM runtime-base AS builder
+# Debian's python3 needs python3-venv (ensurepip) to make a venv; the python image has it.
+# hadolint ignore=DL3008
+RUN set -eux; \
+    if ! python3 -c 'import ensurepip' 2>/dev/null; then \
+        apt-get update; \
+        apt-get install -y --no-install-recommends python3-venv; \
+        rm -rf /var/lib/apt/lists/*; \
+    fi; \
+    python3 -m venv /opt/venv
+
+# Package-index settings are build arguments (never literals, never in the final stage).
+# PIP_FIND_LINKS must name something that exists inside the build (a URL, or a directory
+# mounted into it); docker/test-deploy.sh drops a host-only path.
+ARG PIP_INDEX_URL
+ARG PIP_EXTRA_INDEX_URL
+ARG PIP_TRUSTED_HOST
+ARG PIP_FIND_LINKS
+ENV PATH=/opt/venv/bin:$PATH \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PIP_DEFAULT_TIMEOUT=180
+
+WORKDIR /src
+COPY docker/constraints.txt docker/constraints.txt
+COPY pyproject.toml ./
+
+# Dependencies first (pinned), in their own layer: source edits do not reinstall them.
+# The CA bundle arrives as a build secret when the host needs its own (it is never stored in a
+# layer); without the secret pip uses the base image's certificates.
+RUN --mount=type=secret,id=hostca \
+    set -eu; \
+    if [ -s /run/secrets/hostca ]; then export PIP_CERT=/run/secrets/hostca; fi; \
+    pip install -c docker/constraints.txt pip setuptools wheel; \
+    python -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]))' \
+        > /tmp/runtime-requirements.txt; \
+    pip install -c docker/constraints.txt -r /tmp/runtime-requirements.txt
+
+# The project itself, as a regular (non-editable) install; no network needed here.
+COPY README.md ./
+COPY solvers solvers
+COPY schemas schemas
+COPY service service
+COPY docker/trim_venv.py /tmp/trim_venv.py
+RUN pip install --no-deps --no-build-isolation . \
+    && pip check \
+    && python /tmp/trim_venv.py /opt/venv \
+    && python -m compileall -q /opt/venv
+
+COPY docker/healthcheck.py /opt/venv/share/stribeck/healthcheck.py
+
+# ---------------------------------------------------------------- runtime
+FROM runtime-base AS runtime
+RUN useradd --uid 10001 --user-group --no-create-home \
+        --home-dir /tmp --shell /usr/sbin/nologin stribeck
+COPY --from=builder /opt/venv /opt/venv
+
+# HOME and MPLCONFIGDIR point into /tmp, the one writable place with a read-only root.
+# Bytecode was compiled at build time; do not try to write it at run time.
+ENV PATH=/opt/venv/bin:$PATH \
+    PYTHONUNBUFFERED=1 \
+    PYTHONDONTWRITEBYTECODE=1 \
+    HOME=/tmp \
+    MPLCONFIGDIR=/tmp/matplotlib
+
+USER 10001:10001
+WORKDIR /tmp
+EXPOSE 8000
+
+HEALTHCHECK --interval=30s --timeout=10s --start-period=20s --retries=3 \
+    CMD ["python", "/opt/venv/share/stribeck/healthcheck.py"]
+
+# Exec form: stribeck (uvicorn) is PID 1 and receives SIGTERM itself.
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["stribeck"]
+CMD ["serve", "--host", "0.0.0.0", "--port", "8000"]

@@ -1,0 +1,176 @@
+#!/usr/bin/env bash
+# Containerized deployment test of the stribeck service (issue 5), with rootful podman.
+#
+# On a fresh Debian machine this installs podman/runc/debootstrap/curl, makes a local bookworm
+# base image (no registry is reachable here; docker/base-image.sh), builds docker/Dockerfile,
+# runs the image with its port on 127.0.0.1 only, a read-only root filesystem, no capabilities
+# and an API key from the environment, then checks for real:
+#   /healthz within the start-up limit, /readyz, /v1/resolve for pinv/gpm/qp against maths
+#   computed on the host (docker/check_deployment.py), a short /v1/simulate, 401 without the key
+#   and 200 with it, PID 1 runs as a non-root uid, writes outside /tmp fail, the image's
+#   HEALTHCHECK passes, and `podman stop` ends the service with exit code 0 within 10 s.
+# Everything it starts is removed on exit (trap); on any failure it prints the container's logs
+# and exits non-zero. Images are kept on purpose: the cached base and build layers make a rerun
+# take seconds.
+#
+# Usage (as root):  docker/test-deploy.sh
+# Environment:      STRIBECK_IMAGE (default localhost/stribeck:test),
+#                   STRIBECK_BASE_IMAGE (default localhost/debian-base:bookworm),
+#                   STRIBECK_PYTHON (host Python with numpy + the project; default .venv/bin/python),
+#                   PIP_INDEX_URL / PIP_EXTRA_INDEX_URL / PIP_TRUSTED_HOST / PIP_FIND_LINKS and
+#                   http(s)_proxy / no_proxy are passed to the build when set.
+set -euo pipefail
+
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+image="${STRIBECK_IMAGE:-localhost/stribeck:test}"
+base_image="${STRIBECK_BASE_IMAGE:-localhost/debian-base:bookworm}"
+python="${STRIBECK_PYTHON:-$repo/.venv/bin/python}"
+healthy_limit_s=30     # give up waiting for /healthz after this (the target is <= 2 s)
+stop_limit_s=10        # `podman stop` must end the service within this, with exit code 0
+
+log() { printf '[test-deploy] %s\n' "$*" >&2; }
+fail() { log "FAIL: $*"; exit 1; }
+now_ns() { date +%s%N; }
+seconds_since() { awk -v a="$1" -v b="$(now_ns)" 'BEGIN { printf "%.2f", (b - a) / 1e9 }'; }
+
+[ "$(id -u)" -eq 0 ] || fail "run as root: the recipe that works here is rootful podman"
+
+# ------------------------------------------------------------------ clean-up on every exit
+work="$(mktemp -d /tmp/stribeck-deploy.XXXXXX)"
+container=""
+cleanup() {
+    local rc=$?
+    trap - EXIT
+    if [ -n "$container" ]; then
+        if [ "$rc" -ne 0 ]; then
+            log "container logs ($container):"
+            podman logs "$container" >&2 2>&1 || true
+        fi
+        podman rm --force --time 0 "$container" >/dev/null 2>&1 || true
+    fi
+    rm -rf "$work"
+    [ "$rc" -eq 0 ] && log "PASSED" || log "FAILED (exit $rc)"
+    exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+# ------------------------------------------------------------------ tools (idempotent)
+missing=()
+for tool in podman runc debootstrap curl; do
+    command -v "$tool" >/dev/null || missing+=("$tool")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+    log "installing ${missing[*]} with apt-get"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq podman runc debootstrap curl >/dev/null
+fi
+
+# podman settings for this run only (runc, cgroupfs, host-bounded ulimits); see the template.
+sed "s/@NOFILE@/$(ulimit -Hn)/g" "$repo/docker/containers.conf.in" > "$work/containers.conf"
+export CONTAINERS_CONF="$work/containers.conf"
+
+if [ ! -x "$python" ]; then
+    log "no host Python at $python: creating the project venv (make venv)"
+    make -C "$repo" venv >/dev/null
+fi
+
+# ------------------------------------------------------------------ build
+started="$(now_ns)"
+"$repo/docker/base-image.sh" "$base_image"
+
+build_args=(--build-arg "BASE_IMAGE=$base_image")
+for var in PIP_INDEX_URL PIP_EXTRA_INDEX_URL PIP_TRUSTED_HOST \
+           http_proxy https_proxy no_proxy HTTP_PROXY HTTPS_PROXY NO_PROXY; do
+    if [ -n "${!var:-}" ]; then build_args+=(--build-arg "$var=${!var}"); fi
+done
+# PIP_FIND_LINKS: URLs pass through; a host directory is mounted read-only at the same path
+# when it holds files; anything else (e.g. an empty /opt/wheels) only exists on the host: dropped.
+find_links=()
+for link in ${PIP_FIND_LINKS:-}; do
+    case "$link" in
+        *://*) find_links+=("$link") ;;
+        *) if [ -d "$link" ] && [ -n "$(ls -A "$link")" ]; then
+               find_links+=("$link"); build_args+=(--volume "$link:$link:ro")
+           else
+               log "PIP_FIND_LINKS entry $link does not exist in the build (empty or missing): not passed"
+           fi ;;
+    esac
+done
+if [ "${#find_links[@]}" -gt 0 ]; then build_args+=(--build-arg "PIP_FIND_LINKS=${find_links[*]}"); fi
+# The host's CA bundle as a build secret: pip inside the build trusts what the host trusts,
+# and the bundle is never stored in a layer.
+ca_bundle="${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}"
+if [ -f "$ca_bundle" ]; then build_args+=(--secret "id=hostca,src=$ca_bundle"); fi
+
+log "building $image"
+if ! podman build --format docker --network host "${build_args[@]}" \
+        --tag "$image" --file "$repo/docker/Dockerfile" "$repo" > "$work/build.log" 2>&1; then
+    tail -n 60 "$work/build.log" >&2
+    fail "podman build failed (last 60 lines above)"
+fi
+build_s="$(seconds_since "$started")"
+image_bytes="$(podman image inspect --format '{{.Size}}' "$image")"
+log "built in ${build_s} s (base image included); image size $((image_bytes / 1000000)) MB"
+
+# ------------------------------------------------------------------ run
+api_key="$(head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n')"
+started="$(now_ns)"
+container="$(podman run --detach --read-only --cap-drop ALL --security-opt no-new-privileges \
+    --publish 127.0.0.1::8000 --env STRIBECK_API_KEY="$api_key" "$image" 2>"$work/run.err")" \
+    || { cat "$work/run.err" >&2; fail "podman run failed"; }
+published="$(podman port "$container" 8000/tcp)"
+case "$published" in
+    127.0.0.1:*) port="${published#127.0.0.1:}" ;;
+    *) fail "port 8000 published on '$published', expected 127.0.0.1 only" ;;
+esac
+base_url="http://127.0.0.1:$port"
+
+until curl --silent --fail --output /dev/null --max-time 1 "$base_url/healthz"; do
+    [ "$(podman inspect --format '{{.State.Running}}' "$container")" = "true" ] \
+        || fail "container exited before /healthz answered"
+    awk -v s="$(seconds_since "$started")" -v l="$healthy_limit_s" 'BEGIN { exit !(s > l) }' \
+        && fail "/healthz did not answer within $healthy_limit_s s"
+    sleep 0.05
+done
+healthy_s="$(seconds_since "$started")"
+log "cold start to healthy: ${healthy_s} s (podman run -> first 200 from /healthz)"
+
+# ------------------------------------------------------------------ checks from outside
+failures=0
+check() {  # check NAME COMMAND...: runs COMMAND, counts a failure instead of exiting
+    local name="$1"; shift
+    if "$@"; then log "  PASS  $name"; else log "  FAIL  $name"; failures=$((failures + 1)); fi
+}
+
+log "HTTP checks against $base_url"
+(cd "$repo" && "$python" docker/check_deployment.py "$base_url" "$api_key") >&2 \
+    || failures=$((failures + 1))
+
+log "container checks"
+pid1_uids="$(podman exec "$container" awk '/^Uid:/ { print $2, $3, $4, $5 }' /proc/1/status)"
+check "PID 1 runs as non-root (real/effective/saved/fs uid: $pid1_uids)" \
+    awk -v u="$pid1_uids" 'BEGIN { n = split(u, a, " "); for (i = 1; i <= n; i++) if (a[i] == 0) exit 1; exit n != 4 }'
+pid1_cmd="$(podman exec "$container" sh -c "tr '\\0' ' ' < /proc/1/cmdline")"
+check "PID 1 is the service (${pid1_cmd% })" grep -q 'stribeck serve' <<<"$pid1_cmd"
+check "root filesystem is mounted read-only" \
+    test "$(podman inspect --format '{{.HostConfig.ReadonlyRootfs}}' "$container")" = "true"
+check "writing into the image fails (read-only root)" \
+    bash -c "! podman exec '$container' sh -c 'echo x > /opt/venv/probe' 2>/dev/null"
+check "writing into /tmp works (tmpfs)" podman exec "$container" sh -c 'echo x > /tmp/probe'
+check "the image's HEALTHCHECK passes (imports compiled modules, GET /healthz)" \
+    podman healthcheck run "$container"
+
+# ------------------------------------------------------------------ graceful stop
+started="$(now_ns)"
+# (podman 4.3 without systemd logs an error about healthcheck timers here: kept in stop.err.)
+podman stop --time "$stop_limit_s" "$container" >/dev/null 2>"$work/stop.err" \
+    || { cat "$work/stop.err" >&2; fail "podman stop failed"; }
+stop_s="$(seconds_since "$started")"
+exit_code="$(podman inspect --format '{{.State.ExitCode}}' "$container")"
+check "podman stop: exit code 0 (got $exit_code)" test "$exit_code" = "0"
+check "podman stop: stopped in ${stop_s} s < ${stop_limit_s} s" \
+    awk -v s="$stop_s" -v l="$stop_limit_s" 'BEGIN { exit !(s < l) }'
+
+log "summary: build ${build_s} s, image $((image_bytes / 1000000)) MB, healthy after ${healthy_s} s, stop ${stop_s} s"
+[ "$failures" -eq 0 ] || fail "$failures check group(s) failed"
