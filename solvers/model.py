@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import blas, lapack
 
 from .linalg import vector_norm
-from .robot import RobotDescription, RobotDescriptionError, paper_arm
+from .robot import RobotDescription, RobotDescriptionError, dh_placement, paper_arm, rpy_matrix
 
 IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -57,36 +58,52 @@ class Kinematics:
     mass_matrix: np.ndarray
 
 
-def _placement(position, rpy) -> pin.SE3:
-    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.asarray(position, dtype=float))
-
-
-def _dh_placement(alpha: float, a: float, theta_offset: float, d: float) -> pin.SE3:
-    """Rx(alpha) Tx(a) Rz(theta_offset) Tz(d) (modified DH, without the joint's own rotation)."""
-    rot_x = pin.SE3(pin.rpy.rpyToMatrix(alpha, 0.0, 0.0), np.zeros(3))
-    trans_x = pin.SE3(np.eye(3), np.array([a, 0.0, 0.0]))
-    rot_z = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, theta_offset), np.zeros(3))
-    trans_z = pin.SE3(np.eye(3), np.array([0.0, 0.0, d]))
-    return rot_x * trans_x * rot_z * trans_z
-
-
 def _inertia(body) -> pin.Inertia:
     return pin.Inertia(body.mass, np.asarray(body.com, dtype=float), np.asarray(body.inertia, dtype=float))
 
 
-def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
-    """Pinocchio model with a free-flyer root and the end-effector frame id."""
-    if robot.urdf_path:
-        try:
-            model = pin.buildModelFromUrdf(robot.urdf_path, pin.JointModelFreeFlyer())
-        except (RuntimeError, ValueError, OSError) as exc:
-            raise RobotDescriptionError(f"cannot load URDF {robot.name!r}: {exc}") from None
-        if model.nv != model.nq - 1 or model.njoints - 2 != model.nv - 6:
-            raise RobotDescriptionError("URDF arm joints must all be 1-DOF (revolute or prismatic)")
-        if not model.existFrame(robot.end_effector):
-            raise RobotDescriptionError(f"URDF has no frame named {robot.end_effector!r}")
-        return model, model.getFrameId(robot.end_effector)
+def _build_from_urdf(robot: RobotDescription) -> tuple[pin.Model, int]:
+    """The URDF's root link becomes the free-flyer base; every other joint must be 1-DOF."""
+    if not Path(robot.urdf_path).is_file():
+        raise RobotDescriptionError(f"URDF file of {robot.name!r} not found: {robot.urdf_path}")
+    try:
+        model = pin.buildModelFromUrdf(robot.urdf_path, pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise RobotDescriptionError(f"cannot load URDF {robot.name!r} ({robot.urdf_path}): {exc}") from None
+    multi = [
+        f"{model.names[j]} ({model.joints[j].shortname()})"
+        for j in range(2, model.njoints)
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1
+    ]
+    if multi:
+        raise RobotDescriptionError(
+            f"URDF {robot.name!r}: arm joints must be 1-DOF revolute or prismatic with limits; "
+            f"not supported: {', '.join(multi)} (a 'continuous' joint has 2 coordinates: declare it "
+            "'revolute' with wide limits)"
+        )
+    if model.nv <= 6:
+        raise RobotDescriptionError(f"URDF {robot.name!r} has no movable joint")
+    if not model.inertias[1].mass > 0.0:
+        raise RobotDescriptionError(
+            f"URDF {robot.name!r}: the root link (the free-floating base) needs a positive mass"
+        )
+    if not model.existFrame(robot.end_effector):
+        frames = sorted({f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)})
+        raise RobotDescriptionError(
+            f"URDF {robot.name!r} has no frame named {robot.end_effector!r}; links: {', '.join(frames)}"
+        )
+    return model, model.getFrameId(robot.end_effector)
 
+
+def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
+    """Pinocchio model with a free-flyer root and the end-effector frame id.
+
+    DH robots: joint i is placed at ``Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_offset_i) Tz(d_i)`` in
+    joint i-1's frame (:func:`solvers.robot.dh_placement`), the mount pose pre-multiplying joint 1's;
+    the end-effector frame is DH frame n with no tool offset.
+    """
+    if robot.urdf_path:
+        return _build_from_urdf(robot)
     if robot.base is None or not robot.links:
         raise RobotDescriptionError("a DH robot needs a base body and at least one link")
     model = pin.Model()
@@ -94,16 +111,14 @@ def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
     base = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
     model.appendBodyToJoint(base, _inertia(robot.base), pin.SE3.Identity())
     parent = base
-    mount = _placement(robot.mount_position, robot.mount_rpy)
+    mount = pin.SE3(rpy_matrix(*robot.mount_rpy), np.asarray(robot.mount_position, dtype=float))
     for i, link in enumerate(robot.links):
-        placement = _dh_placement(link.dh.alpha, link.dh.a, link.dh.theta_offset, link.dh.d)
+        placement = pin.SE3(dh_placement(link.dh))
         if i == 0:
             placement = mount * placement
         parent = model.addJoint(parent, pin.JointModelRZ(), placement, link.name)
         model.appendBodyToJoint(parent, _inertia(link.body), pin.SE3.Identity())
-    ee = model.addFrame(
-        pin.Frame(robot.end_effector, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
-    )
+    ee = model.addFrame(pin.Frame(robot.end_effector, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     return model, ee
 
 

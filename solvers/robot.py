@@ -91,6 +91,19 @@ class RobotDescription:
     def source(self) -> str:
         return "urdf" if self.urdf_path else "dh"
 
+    @property
+    def dof(self) -> int:
+        """Number of arm joints: DH rows, or the URDF's revolute and prismatic joints."""
+        if not self.urdf_path:
+            return len(self.links)
+        import xml.etree.ElementTree as ElementTree  # only URDF descriptions need it
+
+        try:
+            root = ElementTree.parse(self.urdf_path).getroot()
+        except (OSError, ElementTree.ParseError) as exc:
+            raise RobotDescriptionError(f"cannot read URDF {self.urdf_path!r}: {exc}") from None
+        return sum(1 for joint in root.iter("joint") if joint.get("type") in ("revolute", "prismatic"))
+
 
 def _vec3(value, what: str) -> tuple[float, float, float]:
     arr = np.asarray(value, dtype=float)
@@ -99,62 +112,125 @@ def _vec3(value, what: str) -> tuple[float, float, float]:
     return tuple(float(v) for v in arr)
 
 
-def _body(table: dict, what: str) -> RigidBody:
+def _body(table, what: str) -> RigidBody:
+    if not isinstance(table, dict):
+        raise RobotDescriptionError(f"{what} must be a table with mass, com and inertia")
     try:
+        inertia = np.asarray(table["inertia"], dtype=float)
         return RigidBody(
             mass=float(table["mass"]),
             com=_vec3(table.get("com", [0.0, 0.0, 0.0]), f"{what}.com"),
-            inertia=tuple(tuple(float(v) for v in row) for row in table["inertia"]),
+            inertia=tuple(tuple(float(v) for v in row) for row in np.atleast_2d(inertia)),
         )
     except KeyError as exc:
         raise RobotDescriptionError(f"{what}: missing key {exc}") from None
+    except RobotDescriptionError as exc:
+        raise RobotDescriptionError(f"{what}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise RobotDescriptionError(f"{what}: {exc}") from None
+
+
+def _dh_row(table, what: str) -> DHRow:
+    if not isinstance(table, dict):
+        raise RobotDescriptionError(f"{what} must be a table with alpha, a, theta_offset, d")
+    try:
+        values = {key: float(table[key]) for key in ("alpha", "a", "theta_offset", "d")}
+    except KeyError as exc:
+        raise RobotDescriptionError(f"{what}: missing key {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise RobotDescriptionError(f"{what}: {exc}") from None
+    if not all(np.isfinite(list(values.values()))):
+        raise RobotDescriptionError(f"{what}: values must be finite")
+    return DHRow(**values)
+
+
+def _stribeck_velocity(data: dict) -> float:
+    try:
+        value = float(data.get("stribeck_velocity", PAPER_STRIBECK_VELOCITY))
+    except (TypeError, ValueError):
+        raise RobotDescriptionError("stribeck_velocity must be a number (rad/s)") from None
+    if not (value > 0.0 and np.isfinite(value)):
+        raise RobotDescriptionError(f"stribeck_velocity must be positive and finite (rad/s), got {value}")
+    return value
 
 
 def robot_from_dict(data: dict) -> RobotDescription:
-    """Build a description from the TOML/JSON layout of ``robots/paper_arm.toml``."""
-    try:
-        if "urdf" in data:
-            return RobotDescription(
-                name=str(data["name"]),
-                description=str(data.get("description", "")),
-                stribeck_velocity=float(data.get("stribeck_velocity", PAPER_STRIBECK_VELOCITY)),
-                urdf_path=str(data["urdf"]),
-                end_effector=str(data.get("end_effector", "end_effector")),
-            )
-        links = tuple(
+    """Build a description from the TOML/JSON layout of ``robots/paper_arm.toml``.
+
+    A URDF robot is ``{name, urdf = "path", end_effector = "frame", stribeck_velocity?}``.
+    Raises :class:`RobotDescriptionError` naming the offending key.
+    """
+    if not isinstance(data, dict):
+        raise RobotDescriptionError("a robot description must be a table")
+    if "name" not in data:
+        raise RobotDescriptionError("missing key 'name'")
+    name = str(data["name"])
+    description = str(data.get("description", ""))
+    if "urdf" in data:
+        return RobotDescription(
+            name=name,
+            description=description,
+            stribeck_velocity=_stribeck_velocity(data),
+            urdf_path=str(data["urdf"]),
+            end_effector=str(data.get("end_effector", "end_effector")),
+        )
+    links = data.get("links")
+    if not isinstance(links, list) or not links:
+        raise RobotDescriptionError("a DH robot needs 'links': a non-empty list of DH rows with inertial data")
+    parsed = []
+    for i, link in enumerate(links):
+        what = f"links[{i}]"
+        if not isinstance(link, dict):
+            raise RobotDescriptionError(f"{what} must be a table")
+        if "dh" not in link:
+            raise RobotDescriptionError(f"{what}: missing key 'dh'")
+        parsed.append(
             DHLink(
                 name=str(link.get("name", f"joint{i + 1}")),
-                dh=DHRow(**{k: float(link["dh"][k]) for k in ("alpha", "a", "theta_offset", "d")}),
-                body=_body(link, f"links[{i}]"),
+                dh=_dh_row(link["dh"], f"{what}.dh"),
+                body=_body(link, what),
             )
-            for i, link in enumerate(data["links"])
         )
-        mount = data.get("mount", {})
-        return RobotDescription(
-            name=str(data["name"]),
-            description=str(data.get("description", "")),
-            stribeck_velocity=float(data.get("stribeck_velocity", PAPER_STRIBECK_VELOCITY)),
-            base=_body(data["base"], "base"),
-            mount_position=_vec3(mount.get("position", [0.0, 0.0, 0.0]), "mount.position"),
-            mount_rpy=_vec3(mount.get("rpy", [0.0, 0.0, 0.0]), "mount.rpy"),
-            links=links,
-        )
-    except KeyError as exc:
-        raise RobotDescriptionError(f"missing key {exc}") from None
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, RobotDescriptionError):
-            raise
-        raise RobotDescriptionError(str(exc)) from None
+    names = [link.name for link in parsed]
+    if len(set(names)) != len(names):
+        raise RobotDescriptionError(f"link names must be unique, got {names}")
+    if "base" not in data:
+        raise RobotDescriptionError("missing key 'base' (the free-floating base body)")
+    mount = data.get("mount", {})
+    if not isinstance(mount, dict):
+        raise RobotDescriptionError("mount must be a table with position and rpy")
+    return RobotDescription(
+        name=name,
+        description=description,
+        stribeck_velocity=_stribeck_velocity(data),
+        base=_body(data["base"], "base"),
+        mount_position=_vec3(mount.get("position", [0.0, 0.0, 0.0]), "mount.position"),
+        mount_rpy=_vec3(mount.get("rpy", [0.0, 0.0, 0.0]), "mount.rpy"),
+        links=tuple(parsed),
+        end_effector=str(data.get("end_effector", "end_effector")),
+    )
 
 
 def load_robot(path: str | Path) -> RobotDescription:
-    """Load a description from a TOML file (DH table, or a pointer to a URDF)."""
+    """Load a description from a TOML file (DH table, or a pointer to a URDF).
+
+    A relative ``urdf`` path is taken relative to the TOML file. Raises
+    :class:`RobotDescriptionError` naming the file when it cannot be read or parsed.
+    """
     path = Path(path)
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
-    if "urdf" in data and not Path(data["urdf"]).is_absolute():
-        data["urdf"] = str((path.parent / data["urdf"]).resolve())
-    return robot_from_dict(data)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise RobotDescriptionError(f"cannot read robot file {str(path)!r}: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotDescriptionError(f"{path.name}: invalid TOML: {exc}") from None
+    if "urdf" in data and not Path(str(data["urdf"])).is_absolute():
+        data["urdf"] = str((path.parent / str(data["urdf"])).resolve())
+    try:
+        return robot_from_dict(data)
+    except RobotDescriptionError as exc:
+        raise RobotDescriptionError(f"{path.name}: {exc}") from None
 
 
 def builtin_robots() -> dict[str, RobotDescription]:
@@ -166,6 +242,116 @@ def builtin_robots() -> dict[str, RobotDescription]:
     return robots
 
 
+def builtin_robot(name: str) -> RobotDescription:
+    """One shipped description by name; the error lists the available names."""
+    robots = builtin_robots()
+    try:
+        return robots[name]
+    except KeyError:
+        raise RobotDescriptionError(f"unknown robot {name!r}; built-in robots: {', '.join(sorted(robots))}") from None
+
+
 def paper_arm() -> RobotDescription:
     """The paper's 7-DOF arm (section 4.1, Tables 1 and 2)."""
     return load_robot(ROBOTS_DIR / "paper_arm.toml")
+
+
+def dh_placement(row: DHRow) -> np.ndarray:
+    """4x4 homogeneous ``Rx(alpha) Tx(a) Rz(theta_offset) Tz(d)`` of one modified-DH row."""
+    ca, sa = np.cos(row.alpha), np.sin(row.alpha)
+    ct, st = np.cos(row.theta_offset), np.sin(row.theta_offset)
+    rot_x = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    rot_z = np.array([[ct, -st, 0.0], [st, ct, 0.0], [0.0, 0.0, 1.0]])
+    transform = np.eye(4)
+    transform[:3, :3] = rot_x @ rot_z
+    # Rx(alpha) Tx(a) Rz Tz(d): Tx commutes with Rx, and Tz(d) is applied in the rotated frame.
+    transform[:3, 3] = np.array([row.a, 0.0, 0.0]) + transform[:3, :3] @ np.array([0.0, 0.0, row.d])
+    return transform
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rz(yaw) Ry(pitch) Rx(roll), the URDF / Pinocchio rpy convention."""
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def matrix_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of :func:`rpy_matrix` (pitch in [-pi/2, pi/2]).
+
+    At pitch = +-pi/2 (gimbal lock, e.g. the paper's Rx(pi/2) Rz(pi/2) rows) roll and yaw are not
+    separable; yaw is set to 0 and roll read from R = Ry(pitch) Rx(roll).
+    """
+    cos_pitch = float(np.hypot(rotation[0, 0], rotation[1, 0]))
+    pitch = float(np.arctan2(-rotation[2, 0], cos_pitch))
+    if cos_pitch < 1e-9:
+        return float(np.arctan2(-rotation[1, 2], rotation[1, 1])), pitch, 0.0
+    roll = float(np.arctan2(rotation[2, 1], rotation[2, 2]))
+    yaw = float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+    return roll, pitch, yaw
+
+
+def dh_to_urdf(robot: RobotDescription, joint_limit: float = 2.0 * np.pi) -> str:
+    """The DH robot as URDF text whose root link is the free-floating base.
+
+    Joint ``i``'s origin is its DH placement (the mount pre-multiplies joint 1's), axis z; link
+    ``i``'s inertial block is its CoM and inertia about the CoM in the joint frame; the end
+    effector is a massless link on a fixed joint at DH frame n. Revolute joints get limits of
+    +-``joint_limit`` (URDF requires limits; Pinocchio reads ``continuous`` joints as 2-coordinate
+    joints, which the free-floating model does not take).
+    """
+    if robot.source != "dh" or robot.base is None:
+        raise RobotDescriptionError(f"{robot.name!r} is not a DH robot")
+
+    def fmt(values) -> str:
+        return " ".join(repr(float(v)) for v in values)
+
+    def inertial(body: RigidBody) -> str:
+        inertia = np.asarray(body.inertia)
+        return (
+            f'    <inertial>\n      <origin xyz="{fmt(body.com)}" rpy="0 0 0"/>\n'
+            f'      <mass value="{body.mass!r}"/>\n'
+            f'      <inertia ixx="{float(inertia[0, 0])!r}" ixy="{float(inertia[0, 1])!r}" '
+            f'ixz="{float(inertia[0, 2])!r}" iyy="{float(inertia[1, 1])!r}" iyz="{float(inertia[1, 2])!r}" '
+            f'izz="{float(inertia[2, 2])!r}"/>\n'
+            "    </inertial>\n"
+        )
+
+    mount = np.eye(4)
+    mount[:3, :3] = rpy_matrix(*robot.mount_rpy)
+    mount[:3, 3] = robot.mount_position
+    lines = [
+        '<?xml version="1.0"?>',
+        f"<!-- {robot.name}: generated by solvers.robot.dh_to_urdf from the modified-DH description. -->",
+        f'<robot name="{robot.name}">',
+        f'  <link name="base">\n{inertial(robot.base)}  </link>',
+    ]
+    parent = "base"
+    for i, link in enumerate(robot.links):
+        placement = dh_placement(link.dh)
+        if i == 0:
+            placement = mount @ placement
+        child = f"link{i + 1}"
+        lines += [
+            f'  <joint name="{link.name}" type="revolute">',
+            f'    <parent link="{parent}"/>\n    <child link="{child}"/>',
+            f'    <origin xyz="{fmt(placement[:3, 3])}" rpy="{fmt(matrix_rpy(placement[:3, :3]))}"/>',
+            '    <axis xyz="0 0 1"/>',
+            f'    <limit lower="{-joint_limit!r}" upper="{joint_limit!r}" effort="1000.0" velocity="10.0"/>',
+            "  </joint>",
+            f'  <link name="{child}">\n{inertial(link.body)}  </link>',
+        ]
+        parent = child
+    lines += [
+        f'  <joint name="{robot.end_effector}_joint" type="fixed">',
+        f'    <parent link="{parent}"/>\n    <child link="{robot.end_effector}"/>',
+        '    <origin xyz="0 0 0" rpy="0 0 0"/>',
+        "  </joint>",
+        f'  <link name="{robot.end_effector}"/>',
+        "</robot>",
+        "",
+    ]
+    return "\n".join(lines)
