@@ -33,7 +33,7 @@ from ..resolvers.base import resolve
 from .dynamics import orbital_dynamics
 from .metrics import summarize, window_mask
 from .scenario import Scenario, ScenarioError
-from .trajectory import StraightLinePath, goal_rotation, pose_error
+from .trajectory import StraightLinePath, goal_rotation
 
 #: progress callbacks per run, at most (about every 1 %).
 PROGRESS_UPDATES = 100
@@ -148,26 +148,31 @@ def simulate(
     goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)
     path = StraightLinePath(start.ee_position, start.ee_rotation, goal_position, goal_rot, scenario.duration)
 
+    # The path does not depend on the motion: sample it once for the whole grid.
+    desired_position, desired_rotation, path_twist = path.sample(t)
     q_series = np.empty((samples, model.model.nq))
     v_series = np.empty((samples, model.model.nv))
     ee_position = np.empty((samples, 3))
     ee_rotation = np.empty((samples, 3, 3))
+    error = np.empty((samples, 6))
     residual = np.empty(samples)
-    tracking = np.empty((samples, 2))
     solve_us = np.empty(samples)
     status = np.empty(samples, dtype=object)
     dq = np.zeros(n)
     report_every = max(1, samples // PROGRESS_UPDATES)
-    pin_model = model.model
+    pin_model, integrate, log3 = model.model, pin.integrate, pin.log3
+    twist = np.empty(6)
 
     for k in range(samples):
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
         kin = start if k == 0 else model.kinematics(q_full)
-        desired_position, desired_rotation, path_twist = path.at(t[k])
-        error = pose_error(desired_position, desired_rotation, kin.ee_position, kin.ee_rotation)
-        twist = path_twist[rows] + gain * error[rows]
-        result = resolve(resolver, kin.generalized_jacobian[rows], twist, dq, v_s, optimise=bool(optimised[k]))
+        # CLIK (trajectory.pose_error, inlined in the hot loop): x_dot_cmd = x_dot + K e
+        error[k, :3] = desired_position[k] - kin.ee_position
+        error[k, 3:] = log3(desired_rotation[k] @ kin.ee_rotation.T)
+        np.multiply(error[k], gain, out=twist)
+        twist += path_twist[k]
+        result = resolve(resolver, kin.generalized_jacobian[rows], twist[rows], dq, v_s, optimise=bool(optimised[k]))
         dq = result.dq
         v_series[k, :6] = kin.base_jacobian @ dq
         v_series[k, 6:] = dq
@@ -175,11 +180,10 @@ def simulate(
         ee_position[k] = kin.ee_position
         ee_rotation[k] = kin.ee_rotation
         residual[k] = result.diagnostics.task_residual
-        tracking[k] = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
         solve_us[k] = result.diagnostics.solve_time_us
         status[k] = result.status.value
         if k < steps:
-            q_full = pin.integrate(pin_model, q_full, v_series[k] * h)
+            q_full = integrate(pin_model, q_full, v_series[k] * h)
         if progress is not None and (k % report_every == 0 or k == steps):
             progress(0.9 * (k + 1) / samples)  # the last 10 % is friction and torques
 
@@ -210,8 +214,8 @@ def simulate(
         "status": status.astype(str),
         "optimised": optimised,
         "task_residual": residual,
-        "tracking_error_position": tracking[:, 0].copy(),
-        "tracking_error_orientation": tracking[:, 1].copy(),
+        "tracking_error_position": np.linalg.norm(error[:, :3], axis=1),
+        "tracking_error_orientation": np.linalg.norm(error[:, 3:], axis=1),
         "solve_time_us": solve_us,
     }
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)

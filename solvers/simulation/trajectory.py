@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 ORIENTATION_CONVENTIONS = ("rpy", "rotvec")
 
@@ -64,6 +65,17 @@ class StraightLinePath:
         rotation = self.start_rotation @ pin.exp3(s * self.rotation_vector)
         twist = np.concatenate([s_dot * self.displacement, s_dot * self._angular_direction])
         return position, rotation, twist
+
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`at` for a whole time grid at once: positions (N, 3), rotations (N, 3, 3), twists (N, 6)."""
+        tau = np.clip(np.asarray(t, dtype=float) / self.duration, 0.0, 1.0)
+        s = tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+        s_dot = 30.0 * tau**2 * (1.0 - tau) ** 2 / self.duration
+        positions = self.start_position + s[:, None] * self.displacement
+        rotations = self.start_rotation @ Rotation.from_rotvec(s[:, None] * self.rotation_vector).as_matrix()
+        twists = np.hstack([s_dot[:, None] * self.displacement, s_dot[:, None] * self._angular_direction])
+        return positions, rotations, twists
 
 
 def pose_error(desired_position, desired_rotation, position, rotation) -> np.ndarray:

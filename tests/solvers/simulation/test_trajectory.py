@@ -75,3 +75,13 @@ def test_pose_error_closes_the_gap(rng):
     assert np.allclose(p + e[:3], pd)
     assert np.allclose(pin.exp3(e[3:]) @ r, rd)
     assert np.allclose(pose_error(p, r, p, r), 0.0, atol=1e-12)
+
+
+def test_sampling_a_grid_equals_pointwise_evaluation(rng):
+    path, _, _ = make_path(rng)
+    t = np.linspace(-1.0, 11.0, 37)  # includes clamped times outside [0, T]
+    positions, rotations, twists = path.sample(t)
+    for k, tk in enumerate(t):
+        p, r, w = path.at(tk)
+        assert np.allclose(positions[k], p, atol=1e-12) and np.allclose(rotations[k], r, atol=1e-12)
+        assert np.allclose(twists[k], w, atol=1e-12)

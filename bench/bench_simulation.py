@@ -1,0 +1,119 @@
+"""Benchmark: wall time of the paper's 40 s scenario at 1 kHz, friction and torques on.
+
+    .venv/bin/python bench/bench_simulation.py                 # qp against the pinv baseline
+    .venv/bin/python bench/bench_simulation.py --resolvers pinv gpm qp --repeats 5 --json out.json
+
+Target (issue 3): <= 2.0 s with the QP resolver on the project's 2-core machine. Every resolver is
+run ``--repeats`` times after a warm-up; the report gives the median, min and max wall time, the
+ratio to the first resolver (the baseline) measured in the same process, and where one run's time
+goes: resolve() calls (the per-step solve time percentiles come from the run's own series),
+kinematics (model.kinematics at every sample, re-timed), the rest of the control loop (path, CLIK,
+integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
+The machine's load average is printed too: the numbers are only comparable at the same load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from solvers.friction import friction_series  # noqa: E402
+from solvers.model import FreeFloatingModel  # noqa: E402
+from solvers.resolvers import make_resolver  # noqa: E402
+from solvers.simulation import FrictionParameters, Scenario, simulate  # noqa: E402
+from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
+
+TARGET_S = 2.0
+
+
+def full_states(series):
+    q = np.column_stack([series["base_position"], series["base_orientation"], series["q"]])
+    v = np.column_stack([series["base_velocity"], series["dq"]])
+    return q, v
+
+
+def breakdown(model, scenario, result) -> dict[str, float]:
+    """Seconds per phase of one run (resolve from its own timings, the others re-timed)."""
+    series = result.series
+    q, v = full_states(series)
+    start = time.perf_counter()
+    for k in range(len(q)):
+        model.kinematics(q[k])
+    kinematics = time.perf_counter() - start
+    start = time.perf_counter()
+    friction, _ = friction_series(series["dq"], scenario.control_period, scenario.friction,
+                                  scenario.stribeck_velocity, substeps=scenario.friction_substeps, seed=scenario.seed)
+    friction_s = time.perf_counter() - start
+    start = time.perf_counter()
+    orbital_dynamics(model).joint_torques(q, v, series["ddq"], friction)
+    torques = time.perf_counter() - start
+    resolve_s = float(series["solve_time_us"].sum()) * 1e-6
+    wall = result.summary["wall_time_s"]
+    return {
+        "resolve": resolve_s,
+        "kinematics": kinematics,
+        "friction": friction_s,
+        "torques": torques,
+        "loop_rest": max(0.0, wall - resolve_s - kinematics - friction_s - torques),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--resolvers", nargs="+", default=["pinv", "qp"], help="first one is the baseline")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--control-period", type=float, default=1e-3)
+    parser.add_argument("--friction", default="lugre", choices=("lugre", "paper"))
+    parser.add_argument("--json", type=Path, help="also write the figures as JSON")
+    args = parser.parse_args(argv)
+
+    model = FreeFloatingModel()
+    scenario = Scenario(control_period=args.control_period, friction=FrictionParameters(mode=args.friction))
+    warm_up = scenario.with_changes(duration=1.0, window=(0.1, 0.9))
+    print(f"40 s scenario, {scenario.steps} steps at {1 / scenario.control_period:g} Hz, {args.friction} friction, "
+          f"torques on; {args.repeats} repeats; load average {os.getloadavg()[0]:.2f} (2 cores)")
+    report = {"scenario": scenario.to_dict(), "load_average_start": os.getloadavg(), "resolvers": {}}
+    baseline = None
+    for name in args.resolvers:
+        resolver = make_resolver(name)
+        simulate(model, warm_up, resolver)
+        walls, last = [], None
+        for _ in range(args.repeats):
+            last = simulate(model, scenario, resolver)
+            walls.append(last.summary["wall_time_s"])
+        median = statistics.median(walls)
+        baseline = baseline or median
+        solve = last.series["solve_time_us"]
+        phases = breakdown(model, scenario, last)
+        entry = {
+            "wall_s": {"median": median, "min": min(walls), "max": max(walls), "runs": walls},
+            "ratio_to_baseline": median / baseline,
+            "per_step_us": {"median": median / (scenario.steps + 1) * 1e6},
+            "solve_time_us": {p: float(np.percentile(solve, q)) for p, q in (("p50", 50), ("p95", 95), ("p99", 99))},
+            "phases_s": phases,
+            "statuses": last.summary["statuses"],
+        }
+        report["resolvers"][name] = entry
+        verdict = "" if name != "qp" else (" (target <= 2.0 s: met)" if median <= TARGET_S else " (target <= 2.0 s: NOT met)")
+        print(f"{name:>5}: wall median {median:.2f} s [min {min(walls):.2f}, max {max(walls):.2f}], "
+              f"x{median / baseline:.2f} vs {args.resolvers[0]}, {entry['per_step_us']['median']:.1f} us/step{verdict}")
+        print(f"       resolve() p50/p95/p99 {entry['solve_time_us']['p50']:.1f}/{entry['solve_time_us']['p95']:.1f}/"
+              f"{entry['solve_time_us']['p99']:.1f} us; statuses {last.summary['statuses']}")
+        print("       phases (s): " + ", ".join(f"{k} {v:.2f}" for k, v in phases.items()))
+    report["load_average_end"] = os.getloadavg()
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
