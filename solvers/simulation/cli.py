@@ -98,9 +98,12 @@ SCENARIO_OPTIONS = (
 )
 
 
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario the options describe (file, then options, over the paper defaults)."""
+def scenario_from_args(args: argparse.Namespace, robot_stribeck_velocity: float | None = None) -> Scenario:
+    """The scenario the options describe: file, then options, over the paper defaults with the
+    robot's own v_s (``robot_stribeck_velocity``) when given."""
     scenario = Scenario()
+    if robot_stribeck_velocity is not None:
+        scenario = scenario.with_changes(stribeck_velocity=float(robot_stribeck_velocity))
     if args.scenario is not None:
         try:
             data = json.loads(args.scenario.read_text())
@@ -108,7 +111,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             raise ScenarioError("scenario", f"cannot read {args.scenario}: {exc}") from None
         if not isinstance(data, dict):
             raise ScenarioError("scenario", "the file must hold a JSON object")
-        scenario = Scenario.from_dict(data)
+        scenario = Scenario.from_dict(data, base=scenario)
     changes = {name: getattr(args, name) for name in SCENARIO_OPTIONS if getattr(args, name) is not None}
     friction = _pairs(args.friction_param, "friction")
     if args.friction is not None:
@@ -179,8 +182,8 @@ def _scenario_title(scenario: Scenario) -> str:
 
 
 def _run(args: argparse.Namespace, resolvers: list, console: Console) -> list[SimulationResult]:
-    scenario = scenario_from_args(args)
     model = model_from_args(args)
+    scenario = scenario_from_args(args, model.robot.stribeck_velocity)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeElapsedColumn(), console=console, disable=args.quiet, transient=True) as bar:
         task = bar.add_task(", ".join(r.name for r in resolvers), total=1.0)

@@ -1,7 +1,7 @@
 """Figures like the paper's Fig. 3/4: joint velocities with the +-v_s band, and joint torques.
 
 Headless (matplotlib's Agg backend, no display needed). ``out`` is a path or a binary file object;
-the format is PNG.
+the format is PNG. Both functions also return the matplotlib ``Figure``.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def _save(figure: Figure, out) -> None:
     figure.savefig(out, format="png", dpi=DPI)
 
 
-def plot_run(result: SimulationResult, out) -> None:
+def plot_run(result: SimulationResult, out) -> Figure:
     """One run: joint velocities (with the +-v_s band and [t1, t2]) above the joint torques."""
     figure = Figure(figsize=(8, 6.5), layout="constrained")
     velocity_axis, torque_axis = figure.subplots(2, 1, sharex=True)
@@ -65,9 +65,10 @@ def plot_run(result: SimulationResult, out) -> None:
     _symlog(velocity_axis, torque_axis, np.rad2deg(result.scenario.stribeck_velocity))
     velocity_axis.legend(fontsize=7, ncol=4, loc="upper right")
     _save(figure, out)
+    return figure
 
 
-def plot_compare(results: Sequence[SimulationResult], out, labels: Sequence[str] | None = None) -> None:
+def plot_compare(results: Sequence[SimulationResult], out, labels: Sequence[str] | None = None) -> Figure:
     """Several runs side by side (one column each), sharing the velocity and torque axes."""
     if not results:
         raise ValueError("results: need at least one run to plot")
@@ -84,3 +85,4 @@ def plot_compare(results: Sequence[SimulationResult], out, labels: Sequence[str]
             axes[1, column].set_ylabel("")
     axes[0, 0].legend(fontsize=7, ncol=2, loc="upper right")
     _save(figure, out)
+    return figure

@@ -152,13 +152,16 @@ class Scenario:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Scenario":
-        """Inverse of :meth:`to_dict`; unknown keys are an error naming the key."""
+    def from_dict(cls, data: dict[str, Any], base: "Scenario | None" = None) -> "Scenario":
+        """Inverse of :meth:`to_dict`: ``data``'s fields over ``base`` (default: the paper's).
+
+        Unknown keys are an error naming the key.
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         for key in data:
             if key not in names:
                 raise ScenarioError(key, "unknown scenario field")
-        return cls().with_changes(**dict(data))
+        return (base if base is not None else cls()).with_changes(**dict(data))
 
 
 def _vector(name: str, value, length: int | None) -> tuple[float, ...]:
