@@ -12,7 +12,7 @@ import signal
 import threading
 from contextlib import asynccontextmanager
 
-from fastapi import Depends, FastAPI
+from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from schemas.problems import Problem
@@ -23,7 +23,8 @@ from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
-from .security import require_api_key
+from .body import BODY_MODELS
+from .security import ApiKeyMiddleware, add_security_to_openapi
 from .settings import Settings
 
 API_DESCRIPTION = """\
@@ -90,12 +91,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.api_key = key.encode("utf-8", "surrogateescape") if key else None
 
     problems.install(app)
+    # Resolve first: routes are matched in order and it is the hot path.
+    app.include_router(resolve.router)
+    app.include_router(kinematics.router)
     app.include_router(health.router)
-    v1 = [Depends(require_api_key)]
-    app.include_router(robots.router, dependencies=v1)
-    app.include_router(resolve.router, dependencies=v1)
-    app.include_router(kinematics.router, dependencies=v1)
-    _include_simulation(app, v1)
+    app.include_router(robots.router)
+    _include_simulation(app)
 
     if settings.cors_origins:
         app.add_middleware(
@@ -104,32 +105,38 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "X-API-Key", "Content-Type", "Accept"],
         )
+    if app.state.api_key is not None:
+        app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
-    _register_problem_schema(app)
+    _customise_openapi(app)
     return app
 
 
-def _include_simulation(app: FastAPI, dependencies) -> None:
+def _include_simulation(app: FastAPI) -> None:
     try:
         from .routers import simulation
-    except ImportError:  # the simulator is not part of this install yet
+    except ImportError:  # the simulator is not part of this install
         return
-    app.include_router(simulation.router, dependencies=dependencies)
+    app.include_router(simulation.router)
 
 
-def _register_problem_schema(app: FastAPI) -> None:
-    """Make sure ``#/components/schemas/Problem`` exists (referenced by problem+json responses)."""
+def _customise_openapi(app: FastAPI) -> None:
+    """Add what FastAPI cannot see: request-body schemas parsed by :mod:`service.body`, the Problem
+    schema of problem+json responses, and the API key (required on /v1 when configured)."""
     original = app.openapi
 
     def openapi():
         if app.openapi_schema is None:
             schema = original()
             components = schema.setdefault("components", {}).setdefault("schemas", {})
-            if "Problem" not in components:
-                components["Problem"] = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
-                for name, sub in components["Problem"].pop("$defs", {}).items():
+            for model in (Problem, *BODY_MODELS.values()):
+                model_schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+                for name, sub in model_schema.pop("$defs", {}).items():
                     components.setdefault(name, sub)
+                components.setdefault(model.__name__, model_schema)
+            if app.state.api_key is not None:
+                add_security_to_openapi(schema)
             app.openapi_schema = schema
         return app.openapi_schema
 

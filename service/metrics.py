@@ -44,11 +44,22 @@ class ServiceMetrics:
             "stribeck_jobs_rejected", "CPU-heavy jobs refused (429/503).", ("kind",), registry=self.registry,
         )
 
+        # labels() takes a lock and builds a key each call; the label sets are few and fixed, so
+        # the children are looked up once and kept (this is on every request's path).
+        self._children: dict[tuple, object] = {}
+
+    def child(self, metric, *labels: str):
+        key = (id(metric), *labels)
+        found = self._children.get(key)
+        if found is None:
+            found = self._children[key] = metric.labels(*labels)
+        return found
+
     def record_resolution(self, resolver: str, status: str, solve_time_us: float, fallbacks: int) -> None:
-        self.solve_time.labels(resolver).observe(solve_time_us * 1e-6)
-        self.resolutions.labels(resolver, status).inc()
+        self.child(self.solve_time, resolver).observe(solve_time_us * 1e-6)
+        self.child(self.resolutions, resolver, status).inc()
         if fallbacks:
-            self.fallbacks.labels(resolver).inc(fallbacks)
+            self.child(self.fallbacks, resolver).inc(fallbacks)
 
     def exposition(self) -> tuple[bytes, str]:
         return generate_latest(self.registry), CONTENT_TYPE_LATEST
@@ -80,5 +91,6 @@ class MetricsMiddleware:
             route = scope.get("route")
             # Route templates, never raw paths: bounded label cardinality.
             endpoint = getattr(route, "path", None) or "unmatched"
-            self.metrics.requests.labels(endpoint, scope["method"], str(status)).inc()
-            self.metrics.latency.labels(endpoint).observe(time.perf_counter() - start)
+            metrics = self.metrics
+            metrics.child(metrics.requests, endpoint, scope["method"], str(status)).inc()
+            metrics.child(metrics.latency, endpoint).observe(time.perf_counter() - start)

@@ -1,6 +1,7 @@
 """Every error as an RFC 9457 problem-details body naming the field and the problem.
 
-Validation errors are 422 (400 for malformed JSON, 415 for a non-JSON body); service limits raise
+Validation errors are 422 (400 for malformed JSON; 415 for a non-JSON body comes from
+:mod:`service.body`); service limits raise
 :class:`ServiceError` with their own status (401, 404, 413, 429, 503). Unexpected exceptions become
 a bare 500 with no stack trace or internal path in the body.
 """
@@ -67,20 +68,12 @@ def problem_response(
     return Response(orjson.dumps(body), status_code=status, media_type=PROBLEM_MEDIA_TYPE, headers=headers)
 
 
-def _is_json(request: Request) -> bool:
-    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    return content_type == "application/json" or content_type.endswith("+json") or not content_type
-
-
 async def _validation_handler(request: Request, exc: RequestValidationError) -> Response:
     raw = exc.errors()
     if any(e.get("type") == "json_invalid" for e in raw):
         reason = next((e.get("ctx", {}).get("error", "") for e in raw if e.get("type") == "json_invalid"), "")
         detail = f"body: malformed JSON ({reason})" if reason else "body: malformed JSON"
         return problem_response(400, detail, request.url.path, [{"field": "body", "message": detail, "type": "json_invalid"}])
-    if not _is_json(request) and all(tuple(e.get("loc", ())) == ("body",) for e in raw):
-        detail = "body: content type must be application/json"
-        return problem_response(415, detail, request.url.path, [{"field": "body", "message": detail, "type": "content_type"}])
     errors = [{"field": field_name(e.get("loc", ())), "message": _message(e), "type": str(e.get("type", ""))} for e in raw]
     detail = "; ".join(f"{e['field'] or 'body'}: {e['message']}" for e in errors[:10])
     if len(errors) > 10:
@@ -88,16 +81,9 @@ async def _validation_handler(request: Request, exc: RequestValidationError) -> 
     return problem_response(422, detail, request.url.path, errors)
 
 
-_FASTAPI_PARSE_ERROR = "There was an error parsing the body"
-
-
 async def _http_handler(request: Request, exc: StarletteHTTPException) -> Response:
     detail = exc.detail if isinstance(exc.detail, str) else HTTPStatus(exc.status_code).phrase
-    field = ""
-    if exc.status_code == 413 or detail == _FASTAPI_PARSE_ERROR:
-        field = "body"
-        if detail == _FASTAPI_PARSE_ERROR:  # e.g. JSON nested deeper than the parser's recursion limit
-            detail = "could not be parsed as JSON (malformed, or nested too deeply)"
+    field = "body" if exc.status_code == 413 else ""
     kind = HTTPStatus(exc.status_code).phrase.lower().replace(" ", "_")
     errors = [{"field": field, "message": detail, "type": kind}]
     detail = f"{field}: {detail}" if field else detail

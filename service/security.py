@@ -1,44 +1,64 @@
 """Optional API key on every /v1 route (``STRIBECK_API_KEY``); health endpoints stay open.
 
-The key may come as ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``. It is compared in
-constant time (``hmac.compare_digest``) and never logged or echoed.
+A pure ASGI middleware, so the check costs one header scan and no per-route dependency. The key
+may come as ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``; it is compared in constant
+time (``hmac.compare_digest``) and never logged or echoed.
 """
 
 from __future__ import annotations
 
 import hmac
 
-from fastapi import Depends, Request
-from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
+from starlette.types import ASGIApp, Receive, Scope, Send
 
-from .problems import ServiceError
+from .problems import problem_response
 
-_bearer = HTTPBearer(auto_error=False, description="API key as a bearer token (when the server has one).")
-_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="API key (when the server has one).")
-
-
-def _matches(candidate: str | None, expected: bytes) -> bool:
-    if not candidate:
-        return False
-    return hmac.compare_digest(candidate.encode("utf-8", "surrogateescape"), expected)
+PROTECTED_PREFIX = "/v1"
+SECURITY_SCHEMES = {
+    "bearerAuth": {"type": "http", "scheme": "bearer", "description": "The API key as a bearer token."},
+    "apiKeyHeader": {"type": "apiKey", "in": "header", "name": "X-API-Key", "description": "The API key."},
+}
 
 
-async def require_api_key(
-    request: Request,
-    bearer: HTTPAuthorizationCredentials | None = Depends(_bearer),
-    header_key: str | None = Depends(_header),
-) -> None:
-    expected: bytes | None = request.app.state.api_key
-    if expected is None:
-        return
-    # Check both so the time taken does not reveal which header carried a near-miss.
-    ok_bearer = _matches(bearer.credentials if bearer else None, expected)
-    ok_header = _matches(header_key, expected)
-    if not (ok_bearer or ok_header):
-        raise ServiceError(
-            401,
-            "missing or wrong API key; send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'",
-            field="Authorization",
-            code="unauthorized",
+def _matches(candidate: bytes | None, expected: bytes) -> bool:
+    # compare_digest on equal-length inputs is constant time; a None still costs one comparison.
+    return hmac.compare_digest(candidate if candidate is not None else b"", expected) and candidate is not None
+
+
+class ApiKeyMiddleware:
+    def __init__(self, app: ASGIApp, api_key: bytes) -> None:
+        self.app = app
+        self.expected = api_key
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or not scope["path"].startswith(PROTECTED_PREFIX):
+            await self.app(scope, receive, send)
+            return
+        bearer = header_key = None
+        for name, value in scope["headers"]:
+            if name == b"authorization" and value[:7].lower() == b"bearer ":
+                bearer = value[7:].strip()
+            elif name == b"x-api-key":
+                header_key = value.strip()
+        # Both compared, so timing does not tell which header carried a near-miss.
+        ok_bearer = _matches(bearer, self.expected)
+        ok_header = _matches(header_key, self.expected)
+        if ok_bearer or ok_header:
+            await self.app(scope, receive, send)
+            return
+        message = "missing or wrong API key; send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'"
+        response = problem_response(
+            401, f"Authorization: {message}", scope["path"],
+            [{"field": "Authorization", "message": message, "type": "unauthorized"}],
             headers={"WWW-Authenticate": "Bearer"},
         )
+        await response(scope, receive, send)
+
+
+def add_security_to_openapi(schema: dict) -> None:
+    """Declare the key (required on /v1 operations) in an OpenAPI document."""
+    schema.setdefault("components", {})["securitySchemes"] = SECURITY_SCHEMES
+    for path, operations in schema.get("paths", {}).items():
+        if path.startswith(PROTECTED_PREFIX):
+            for operation in operations.values():
+                operation["security"] = [{"bearerAuth": []}, {"apiKeyHeader": []}]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 from importlib import metadata
 
@@ -22,11 +23,17 @@ COMPILED_MODULES = ("pinocchio", "proxsuite", "osqp", "daqp")
 
 @router.get("/healthz", response_model=Health, summary="Liveness: the compiled modules import")
 async def healthz() -> Response:
+    return json_response({"status": "ok", "modules": _compiled_module_versions()})
+
+
+@functools.cache
+def _compiled_module_versions() -> dict[str, str]:
+    """Import each compiled module (an ImportError fails the probe); cached once they all import."""
     modules = {}
     for name in COMPILED_MODULES:
         module = importlib.import_module(name)
         modules[name] = str(getattr(module, "__version__", None) or _distribution_version(name))
-    return json_response({"status": "ok", "modules": modules})
+    return modules
 
 
 def _distribution_version(module_name: str) -> str:

@@ -7,6 +7,7 @@ from starlette.responses import Response
 
 from schemas.kinematics import KinematicsRequest, KinematicsResponse
 
+from ..body import json_body, parse_body
 from ..problems import problem_responses
 from ..responses import json_response
 from ..translate import kinematics_to_wire
@@ -15,7 +16,8 @@ router = APIRouter(prefix="/v1", tags=["kinematics"], responses=problem_response
 
 
 @router.post("/kinematics", response_model=KinematicsResponse,
-             summary="End-effector pose, J*, J_m and J_bm at one state")
-async def kinematics(body: KinematicsRequest, request: Request) -> Response:
+             summary="End-effector pose, J*, J_m and J_bm at one state", openapi_extra=json_body(KinematicsRequest))
+async def kinematics(request: Request) -> Response:
+    body = await parse_body(request, KinematicsRequest)
     model = request.app.state.robots.get(body.robot)
     return json_response(kinematics_to_wire(model, body))

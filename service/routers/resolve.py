@@ -7,6 +7,7 @@ from starlette.responses import Response
 
 from schemas.resolve import BatchRequest, BatchResponse, ResolveRequest, ResolveResponse
 
+from ..body import json_body, parse_body
 from ..problems import problem_responses
 from ..responses import json_response
 from ..translate import fallback_count, result_to_wire, run_resolve, stribeck_velocity_of
@@ -28,8 +29,10 @@ def _resolve_one(app_state, body: ResolveRequest, field_prefix: str = "") -> dic
     summary="Resolve joint velocities for one state and end-effector twist",
     description="Solves J* theta_dot = x_dot (paper eq. 4) with the chosen resolver. A solver failure "
     "is status 'failed' with all-zero dq (HTTP 200), never an HTTP error.",
+    openapi_extra=json_body(ResolveRequest),
 )
-async def resolve_one(body: ResolveRequest, request: Request) -> Response:
+async def resolve_one(request: Request) -> Response:
+    body = await parse_body(request, ResolveRequest)
     # Short and bounded (one 6 x n SVD, or a small QP): running it inline is cheaper than a thread hop.
     return json_response(_resolve_one(request.app.state, body))
 
@@ -39,8 +42,10 @@ async def resolve_one(body: ResolveRequest, request: Request) -> Response:
     response_model=BatchResponse,
     summary="Resolve many states in one round trip, answered in order",
     responses=problem_responses(429, 503),
+    openapi_extra=json_body(BatchRequest),
 )
-async def resolve_batch(body: BatchRequest, request: Request) -> Response:
+async def resolve_batch(request: Request) -> Response:
+    body = await parse_body(request, BatchRequest)
     state = request.app.state
 
     def job(should_stop) -> list[dict]:

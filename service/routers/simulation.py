@@ -12,6 +12,7 @@ from schemas.simulation import CompareRequest, CompareResponse, SimulateRequest,
 from solvers.simulation import ScenarioError, compare, simulate
 from solvers.simulation.plots import plot_compare, plot_run
 
+from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
 from ..translate import resolver_for, scenario_for
@@ -48,13 +49,14 @@ def _check_size(request: Request, scenario) -> None:
     summary="Simulate a scenario with one resolver (paper section 4 by default)",
     responses={200: {"content": {"text/csv": {}, "image/png": {}},
                      "description": "JSON summary and series, or the series as CSV, or a PNG figure"}},
+    openapi_extra=json_body(SimulateRequest),
 )
 async def simulate_run(
-    body: SimulateRequest,
     request: Request,
     format: Format | None = Query(None, description="json | csv | png; default from Accept, else json."),
     max_points: int = Query(2000, ge=2, le=200_001, description="Series decimated to about this many samples (JSON, CSV)."),
 ) -> Response:
+    body = await parse_body(request, SimulateRequest)
     kind = _negotiate(request, format, ("json", "csv", "png"))
     model = request.app.state.robots.get(body.robot)
     scenario = scenario_for(model, body)
@@ -88,12 +90,13 @@ async def simulate_run(
     response_model=CompareResponse,
     summary="Run one scenario with several resolvers; summaries in order, or a side-by-side PNG",
     responses={200: {"content": {"image/png": {}}, "description": "Summaries (JSON) or a compare figure (PNG)"}},
+    openapi_extra=json_body(CompareRequest),
 )
 async def compare_runs(
-    body: CompareRequest,
     request: Request,
     format: Literal["json", "png"] | None = Query(None, description="json | png; default from Accept, else json."),
 ) -> Response:
+    body = await parse_body(request, CompareRequest)
     kind = _negotiate(request, format, ("json", "png"))
     if len(body.resolvers) > request.app.state.settings.max_compare_resolvers:
         limit = request.app.state.settings.max_compare_resolvers

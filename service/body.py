@@ -1,0 +1,54 @@
+"""JSON request bodies parsed and validated in one pass by pydantic-core, straight from bytes.
+
+FastAPI's own body handling decodes JSON with the stdlib and validates the resulting dict: about
+half the cost of a resolve. Routes here take the raw request, call :func:`parse_body`, and declare
+the schema for OpenAPI with :func:`json_body`, so the document is unchanged. Errors keep FastAPI's
+locations (``("body", "q", 3)``) and go through the same problem-details handler.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+from fastapi import Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, ValidationError
+
+from .problems import ServiceError
+
+Model = TypeVar("Model", bound=BaseModel)
+
+#: Models referenced by ``json_body``; :func:`service.app.create_app` puts their schemas in
+#: ``components.schemas`` of the OpenAPI document.
+BODY_MODELS: dict[str, type[BaseModel]] = {}
+
+
+def json_body(model: type[BaseModel], description: str | None = None) -> dict[str, Any]:
+    """``openapi_extra`` declaring a required JSON body of ``model``."""
+    BODY_MODELS[model.__name__] = model
+    body: dict[str, Any] = {
+        "required": True,
+        "content": {"application/json": {"schema": {"$ref": f"#/components/schemas/{model.__name__}"}}},
+    }
+    if description:
+        body["description"] = description
+    return {"requestBody": body}
+
+
+def _is_json(content_type: str) -> bool:
+    media = content_type.split(";", 1)[0].strip().lower()
+    return media == "application/json" or (media.startswith("application/") and media.endswith("+json"))
+
+
+async def parse_body(request: Request, model: type[Model]) -> Model:
+    content_type = request.headers.get("content-type")
+    if content_type is not None and not _is_json(content_type):
+        raise ServiceError(415, "content type must be application/json", field="body", code="content_type")
+    raw = await request.body()
+    try:
+        return model.model_validate_json(raw)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False, include_input=False)
+        for error in errors:
+            error["loc"] = ("body", *error["loc"])
+        raise RequestValidationError(errors) from None

@@ -1,0 +1,49 @@
+from schemas.health import Health, Readiness
+from tests.service.conftest import resolve_body
+
+
+def test_healthz_imports_the_compiled_modules(client):
+    response = client.get("/healthz")
+    assert response.status_code == 200
+    health = Health.model_validate(response.json())
+    assert set(health.modules) == {"pinocchio", "proxsuite", "osqp", "daqp"}
+    assert all(version != "unknown" for version in health.modules.values())
+
+
+def test_readyz_solves_a_tiny_problem_with_every_resolver(client):
+    response = client.get("/readyz")
+    assert response.status_code == 200, response.text
+    ready = Readiness.model_validate(response.json())
+    assert ready.status == "ready" and "paper_arm" in ready.robots
+    assert ready.resolvers == {"pinv": "ok", "gpm": "ok", "qp": "ok"}
+
+
+def _sample(text: str, name: str, **labels) -> float:
+    for line in text.splitlines():
+        if line.startswith(name + "{") and all(f'{k}="{v}"' in line for k, v in labels.items()):
+            return float(line.rsplit(" ", 1)[1])
+    return 0.0
+
+
+def test_metrics_count_requests_by_endpoint_status_and_resolver(client):
+    before = client.get("/metrics").text
+    client.post("/v1/resolve", json=resolve_body("gpm"))
+    client.post("/v1/resolve", json=resolve_body("gpm", q=[0.0]))  # 422
+    response = client.get("/metrics")
+    assert response.status_code == 200 and response.headers["content-type"].startswith("text/plain")
+    after = response.text
+    for status in ("200", "422"):
+        labels = {"endpoint": "/v1/resolve", "method": "POST", "status": status}
+        assert _sample(after, "stribeck_http_requests_total", **labels) == _sample(before, "stribeck_http_requests_total", **labels) + 1
+    assert _sample(after, "stribeck_resolver_solve_seconds_count", resolver="gpm") == _sample(
+        before, "stribeck_resolver_solve_seconds_count", resolver="gpm") + 1
+    assert "stribeck_http_request_duration_seconds_bucket" in after
+    assert "stribeck_resolver_fallbacks_total" in after or "stribeck_resolver_fallbacks" in after
+
+
+def test_unknown_paths_share_one_metrics_label(client):
+    client.get("/no/such/path/123")
+    client.get("/no/such/path/456")
+    text = client.get("/metrics").text
+    assert "/no/such/path" not in text
+    assert _sample(text, "stribeck_http_requests_total", endpoint="unmatched", status="404") >= 2
