@@ -6,7 +6,8 @@
 Target (issue 3): <= 2.0 s with the QP resolver on the project's 2-core machine. Every resolver is
 run ``--repeats`` times after a warm-up; the report gives the median, min and max wall time, the
 ratio to the first resolver (the baseline) measured in the same process, and where one run's time
-goes: resolve() calls (the per-step solve time percentiles come from the run's own series),
+goes: resolve() calls (timed around each call in one extra run; the per-step solve time percentiles,
+resolve's own timer, come from the run's series),
 kinematics (model.kinematics at every sample, re-timed), the rest of the control loop (path, CLIK,
 integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
 The machine's load average is printed too: the numbers are only comparable at the same load.
@@ -29,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from solvers.friction import friction_series  # noqa: E402
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
-from solvers.simulation import FrictionParameters, Scenario, simulate  # noqa: E402
+from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
 
 TARGET_S = 2.0
@@ -41,8 +42,33 @@ def full_states(series):
     return q, v
 
 
-def breakdown(model, scenario, result) -> dict[str, float]:
-    """Seconds per phase of one run (resolve from its own timings, the others re-timed)."""
+class TimedResolve:
+    """Wraps the runner's resolve() to time whole calls as the control loop sees them."""
+
+    def __init__(self):
+        self.inner = runner.resolve
+        self.seconds = 0.0
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.inner(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+
+
+def timed_run(model, scenario, resolver):
+    """One simulate() with resolve() calls timed from outside; returns (result, resolve seconds)."""
+    timer = TimedResolve()
+    runner.resolve = timer
+    try:
+        return simulate(model, scenario, resolver), timer.seconds
+    finally:
+        runner.resolve = timer.inner
+
+
+def breakdown(model, scenario, result, resolve_s: float) -> dict[str, float]:
+    """Seconds per phase of one run: resolve() as timed in the run, the other phases re-timed."""
     series = result.series
     q, v = full_states(series)
     start = time.perf_counter()
@@ -56,7 +82,6 @@ def breakdown(model, scenario, result) -> dict[str, float]:
     start = time.perf_counter()
     orbital_dynamics(model).joint_torques(q, v, series["ddq"], friction)
     torques = time.perf_counter() - start
-    resolve_s = float(series["solve_time_us"].sum()) * 1e-6
     wall = result.summary["wall_time_s"]
     return {
         "resolve": resolve_s,
@@ -90,10 +115,11 @@ def main(argv=None) -> int:
         for _ in range(args.repeats):
             last = simulate(model, scenario, resolver)
             walls.append(last.summary["wall_time_s"])
+        profiled, resolve_s = timed_run(model, scenario, resolver)  # a separate run: the timer costs ~0.3 us/call
         median = statistics.median(walls)
         baseline = baseline or median
         solve = last.series["solve_time_us"]
-        phases = breakdown(model, scenario, last)
+        phases = breakdown(model, scenario, profiled, resolve_s)
         entry = {
             "wall_s": {"median": median, "min": min(walls), "max": max(walls), "runs": walls},
             "ratio_to_baseline": median / baseline,

@@ -169,8 +169,12 @@ def summary_table(results: Sequence[SimulationResult], title: str) -> Table:
 
 
 def markdown_table(table: Table) -> str:
-    headers = [str(c.header) for c in table.columns]
-    rows = [[str(cell) for cell in column._cells] for column in table.columns]
+    """The rich table as GitHub Markdown (rich markup escapes undone, pipes escaped)."""
+    def cell(text) -> str:
+        return str(text).replace("\\[", "[").replace("|", "\\|")
+
+    headers = [cell(c.header) for c in table.columns]
+    rows = [[cell(value) for value in column._cells] for column in table.columns]
     lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" if i == 0 else "---:" for i in range(len(headers))) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in zip(*rows)]
     return "\n".join(lines)
