@@ -2,15 +2,46 @@ import numpy as np
 import pytest
 
 from solvers.model import FreeFloatingModel
+from solvers.robot import PAPER_STRIBECK_VELOCITY
 
 PAPER_Q0 = np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0])
+#: A configuration where J* of the paper arm is singular (sigma_min ~ 3e-9 at these rounded values),
+#: found by minimising sigma_min with Nelder-Mead.
+SINGULAR_Q = np.array([1.15175725, 1.03470624, 1.09064226, -0.67936037, -1.26853332, 1.5708113, 0.16581208])
+VS = PAPER_STRIBECK_VELOCITY
+
+_SHARED_MODEL = None
+
+
+def shared_paper_model() -> FreeFloatingModel:
+    """One paper-arm model per test process (for hypothesis tests, which cannot take fixtures
+    that pytest resets per example)."""
+    global _SHARED_MODEL
+    if _SHARED_MODEL is None:
+        _SHARED_MODEL = FreeFloatingModel()
+    return _SHARED_MODEL
 
 
 @pytest.fixture(scope="session")
 def paper_model() -> FreeFloatingModel:
-    return FreeFloatingModel()
+    return shared_paper_model()
 
 
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+def random_arm_state(rng: np.random.Generator, speed: float = 10.0):
+    """(J*, twist, dq_now) at a random configuration and base attitude of the paper arm.
+
+    ``speed`` scales the twist and the current joint rates in units of v_s, so both sides of the
+    Stribeck band occur.
+    """
+    model = shared_paper_model()
+    quat = rng.normal(size=4)
+    q_full = model.configuration(rng.uniform(-np.pi, np.pi, 7), rng.normal(size=3), quat)
+    jac = model.generalized_jacobian(q_full)
+    twist = rng.normal(size=6) * speed * VS
+    dq_now = rng.normal(size=7) * speed * VS
+    return jac, twist, dq_now

@@ -179,6 +179,11 @@ def resolve(
         residual = vector_norm(_dgemv(1.0, task.jacobian, dq, -1.0, task.twist))
         if not residual <= _LARGEST:  # overflow or NaN (a non-finite Jacobian or twist)
             residual = _LARGEST
+            if status is not Status.FAILED:  # the answer cannot be checked: do not send it
+                status = Status.FAILED
+                notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
+                dq = np.zeros(joints)
+                values = dq.tolist()
         sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
         floor = task.stribeck_velocity * _FLOOR
     else:  # the task could not even be formed: nothing about it is trustworthy

@@ -102,3 +102,89 @@ def test_other_dh_robot_is_accepted():
     model = FreeFloatingModel(robot_from_dict(data))
     assert model.dof == 3
     assert model.generalized_jacobian(model.configuration(np.array([0.1, 0.2, 0.3]))).shape == (6, 3)
+
+
+def test_crba_fills_the_whole_symmetric_mass_matrix(paper_model, rng):
+    """_solve_base_inertia reads the base rows of M: they must not be left as an empty triangle."""
+    q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+    mass = pin.crba(paper_model.model, paper_model.model.createData(), q_full)
+    assert np.abs(mass[6:, :6]).max() > 1.0
+    assert np.allclose(mass, mass.T, atol=1e-9 * np.abs(mass).max())
+
+
+def test_generalized_jacobian_in_inertial_axes_rotates_with_the_base(paper_model, rng):
+    """J*(q, base attitude R) = diag(R, R) J*(q, identity); the base position changes nothing."""
+    q = rng.uniform(-np.pi, np.pi, 7)
+    reference = paper_model.generalized_jacobian(paper_model.configuration(q))
+    for _ in range(5):
+        position, quat = random_base(rng)
+        rotation = pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix()  # (w, x, y, z)
+        jac = paper_model.generalized_jacobian(paper_model.configuration(q, position * 100, quat))
+        assert np.allclose(jac[:3], rotation @ reference[:3], atol=1e-10)
+        assert np.allclose(jac[3:], rotation @ reference[3:], atol=1e-10)
+        assert np.linalg.norm(jac - reference) > 1e-3, "J* must depend on the base attitude"
+
+
+def test_base_jacobian_conserves_linear_and_angular_momentum(paper_model, rng):
+    """Each column of J_bm, with its unit joint rate, gives a motion of zero total momentum,
+    computed body by body in the inertial frame (not from the mass-matrix rows used to build it)."""
+    model = paper_model.model
+    data = model.createData()
+    q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+    base_jac = paper_model.kinematics(q_full).base_jacobian
+    for j in range(7):
+        dq = np.zeros(7)
+        dq[j] = 1.0
+        v = np.concatenate([base_jac @ dq, dq])
+        pin.forwardKinematics(model, data, q_full, v)
+        linear, angular = np.zeros(3), np.zeros(3)
+        for joint in range(1, model.njoints):
+            placement, inertia = data.oMi[joint], model.inertias[joint]
+            # body twist -> inertial frame; momentum of the body about the inertial origin
+            momentum = placement.act(inertia * data.v[joint])
+            linear += momentum.linear
+            angular += momentum.angular
+        scale = np.abs(base_jac[:, j]).max() * 1e5 + 1.0
+        assert np.linalg.norm(linear) < 1e-9 * scale and np.linalg.norm(angular) < 1e-9 * scale * 10
+
+
+def test_hot_path_matches_kinematics_and_is_c_contiguous(paper_model, rng):
+    q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+    kin = paper_model.kinematics(q_full)
+    jac = paper_model.generalized_jacobian(q_full)
+    assert jac.flags["C_CONTIGUOUS"] and jac.shape == (6, 7)
+    assert np.allclose(jac, kin.generalized_jacobian, atol=1e-13)
+    assert np.allclose(kin.generalized_jacobian, kin.fixed_base_jacobian + _frame_jac(paper_model, q_full)[:, :6] @ kin.base_jacobian)
+    assert np.allclose(paper_model.base_jacobian(q_full), kin.base_jacobian)
+    assert np.allclose(paper_model.end_effector_pose(q_full).translation, kin.ee_position)
+
+
+def _frame_jac(model, q_full):
+    return pin.computeFrameJacobian(
+        model.model, model.model.createData(), q_full, model.ee_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    )
+
+
+def test_configuration_normalises_and_names_bad_arguments(paper_model):
+    q_full = paper_model.configuration(np.zeros(7), [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 2.0])
+    assert np.allclose(q_full[:7], [1, 2, 3, 0, 0, 0, 1])
+    alias = paper_model.configuration(np.zeros(7), base_orientation_xyzw=[0.0, 0.0, 2.0, 0.0])
+    assert np.allclose(alias[3:7], [0, 0, 1, 0])
+    with pytest.raises(ValueError, match="q must have 7"):
+        paper_model.configuration(np.zeros(6))
+    with pytest.raises(ValueError, match="base_position"):
+        paper_model.configuration(np.zeros(7), [1.0, 2.0])
+    for bad in ([0.0, 0.0, 0.0, 0.0], [np.nan, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0]):
+        with pytest.raises(ValueError, match="base_orientation"):
+            paper_model.configuration(np.zeros(7), None, bad)
+
+
+def test_each_thread_gets_its_own_workspace(paper_model):
+    import threading
+
+    seen = []
+    thread = threading.Thread(target=lambda: seen.append(paper_model.data))
+    thread.start()
+    thread.join()
+    assert seen[0] is not paper_model.data
+    assert paper_model.data is paper_model.data
