@@ -19,7 +19,8 @@ ARG BASE_IMAGE=python:3.11-slim-bookworm
 FROM ${BASE_IMAGE} AS runtime-base
 # Debian package versions are not pinned: bookworm's point releases replace them, and an
 # exact pin would break the build on the next security update. Python packages are pinned.
-# hadolint ignore=DL3008
+# $packages is split into words on purpose (SC2086).
+# hadolint ignore=DL3008,SC2086
 RUN set -eux; \
     packages="libgomp1 libquadmath0"; \
     command -v python3 >/dev/null || packages="$packages python3"; \
@@ -28,9 +29,10 @@ RUN set -eux; \
     rm -rf /var/lib/apt/lists/*; \
     python3 -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version'
 
-# ---------------------------------------------------------------- builder
-# Builds a self-contained venv in /opt/venv; only that directory reaches the final image.
-FROM runtime-base AS builder
+# ---------------------------------------------------------------- dependencies
+# A self-contained venv in /opt/venv with the pinned dependencies only. It changes only when
+# pyproject.toml or docker/constraints.txt do, so source edits rebuild in seconds.
+FROM runtime-base AS dependencies
 # Debian's python3 needs python3-venv (ensurepip) to make a venv; the python image has it.
 # hadolint ignore=DL3008
 RUN set -eux; \
@@ -54,38 +56,42 @@ ENV PATH=/opt/venv/bin:$PATH \
     PIP_DEFAULT_TIMEOUT=180
 
 WORKDIR /src
-COPY docker/constraints.txt docker/constraints.txt
+COPY docker/constraints.txt docker/trim_venv.py docker/
 COPY pyproject.toml ./
 
-# Dependencies first (pinned), in their own layer: source edits do not reinstall them.
 # The CA bundle arrives as a build secret when the host needs its own (it is never stored in a
-# layer); without the secret pip uses the base image's certificates.
+# layer); without the secret pip uses the base image's certificates. setuptools and wheel stay
+# in the venv: the project's own wheel is built with them, offline, below.
 RUN --mount=type=secret,id=hostca \
     set -eu; \
     if [ -s /run/secrets/hostca ]; then export PIP_CERT=/run/secrets/hostca; fi; \
     pip install -c docker/constraints.txt pip setuptools wheel; \
     python -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]))' \
         > /tmp/runtime-requirements.txt; \
-    pip install -c docker/constraints.txt -r /tmp/runtime-requirements.txt
+    pip install -c docker/constraints.txt -r /tmp/runtime-requirements.txt; \
+    python docker/trim_venv.py /opt/venv; \
+    python -m compileall -q /opt/venv
 
-# The project itself, as a regular (non-editable) install; no network needed here.
+# ---------------------------------------------------------------- project wheel
+# The project itself as a wheel (pure Python, ~100 kB), built offline with the pinned setuptools.
+FROM dependencies AS project-wheel
 COPY README.md ./
 COPY solvers solvers
 COPY schemas schemas
 COPY service service
-COPY docker/trim_venv.py /tmp/trim_venv.py
-RUN pip install --no-deps --no-build-isolation . \
-    && pip check \
-    && python /tmp/trim_venv.py /opt/venv \
-    && python -m compileall -q /opt/venv
-
-COPY docker/healthcheck.py /opt/venv/share/stribeck/healthcheck.py
+RUN pip wheel --no-deps --no-build-isolation --wheel-dir /wheels .
 
 # ---------------------------------------------------------------- runtime
 FROM runtime-base AS runtime
 RUN useradd --uid 10001 --user-group --no-create-home \
         --home-dir /tmp --shell /usr/sbin/nologin stribeck
-COPY --from=builder /opt/venv /opt/venv
+COPY --from=dependencies /opt/venv /opt/venv
+COPY --from=project-wheel /wheels /tmp/wheels
+# Regular (non-editable) install, byte-compiled by pip; pip check proves the pins are consistent.
+RUN /opt/venv/bin/pip install --no-deps --no-index --no-cache-dir /tmp/wheels/*.whl \
+    && /opt/venv/bin/pip check \
+    && rm -rf /tmp/wheels
+COPY docker/healthcheck.py /opt/venv/share/stribeck/healthcheck.py
 
 # HOME and MPLCONFIGDIR point into /tmp, the one writable place with a read-only root.
 # Bytecode was compiled at build time; do not try to write it at run time.

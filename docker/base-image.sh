@@ -21,6 +21,7 @@ fi
 
 host_debian_mirror() {
     # The archive (not -security/-updates) that serves "$suite" to the host's apt.
+    # shellcheck disable=SC2016  # $(SITE) is apt's format field, not a shell expansion
     apt-get indextargets --format '$(SITE) $(CODENAME)' 'Identifier: Packages' 2>/dev/null \
         | awk -v s="$suite" '$2 == s { print $1; exit }'
 }

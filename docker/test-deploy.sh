@@ -49,7 +49,7 @@ cleanup() {
         podman rm --force --time 0 "$container" >/dev/null 2>&1 || true
     fi
     rm -rf "$work"
-    [ "$rc" -eq 0 ] && log "PASSED" || log "FAILED (exit $rc)"
+    if [ "$rc" -eq 0 ]; then log "PASSED"; else log "FAILED (exit $rc)"; fi
     exit "$rc"
 }
 trap cleanup EXIT
