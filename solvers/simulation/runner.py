@@ -139,7 +139,6 @@ def simulate(
     t = np.arange(samples) * h
     optimised = window_mask(t, scenario.window, h)
     position_only = scenario.task == "position"
-    rows = slice(0, 3) if position_only else slice(0, 6)
     gain, v_s = scenario.clik_gain, scenario.stribeck_velocity
 
     q_full = model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation)
@@ -154,39 +153,48 @@ def simulate(
     v_series = np.empty((samples, model.model.nv))
     ee_position = np.empty((samples, 3))
     ee_rotation = np.empty((samples, 3, 3))
-    error = np.empty((samples, 6))
-    residual = np.empty(samples)
-    solve_us = np.empty(samples)
-    status = np.empty(samples, dtype=object)
+    results = [None] * samples
+    # Python lists of row views index faster than 2-D arrays in the hot loop (~1 us/step saved).
+    desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
+    q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
+    flags = optimised.tolist()
     dq = np.zeros(n)
     report_every = max(1, samples // PROGRESS_UPDATES)
     pin_model, integrate, log3 = model.model, pin.integrate, pin.log3
-    twist = np.empty(6)
 
     for k in range(samples):
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
         kin = start if k == 0 else model.kinematics(q_full)
-        # CLIK (trajectory.pose_error, inlined in the hot loop): x_dot_cmd = x_dot + K e
-        error[k, :3] = desired_position[k] - kin.ee_position
-        error[k, 3:] = log3(desired_rotation[k] @ kin.ee_rotation.T)
-        np.multiply(error[k], gain, out=twist)
-        twist += path_twist[k]
-        result = resolve(resolver, kin.generalized_jacobian[rows], twist[rows], dq, v_s, optimise=bool(optimised[k]))
+        position, rotation = kin.ee_position, kin.ee_rotation
+        # CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (trajectory.pose_error, inlined)
+        twist = np.empty(6)  # fresh each step: a resolver may keep a reference to its task
+        twist[:3] = desired_p[k] - position
+        twist[3:] = log3(desired_r[k] @ rotation.T)
+        twist *= gain
+        twist += feed_forward[k]
+        jacobian = kin.generalized_jacobian
+        if position_only:
+            jacobian, twist = jacobian[:3], twist[:3]
+        result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
+        results[k] = result
         dq = result.dq
-        v_series[k, :6] = kin.base_jacobian @ dq
-        v_series[k, 6:] = dq
-        q_series[k] = q_full
-        ee_position[k] = kin.ee_position
-        ee_rotation[k] = kin.ee_rotation
-        residual[k] = result.diagnostics.task_residual
-        solve_us[k] = result.diagnostics.solve_time_us
-        status[k] = result.status.value
+        v = v_rows[k]
+        v[:6] = kin.base_jacobian @ dq
+        v[6:] = dq
+        q_rows[k][:] = q_full
+        p_rows[k][:] = position
+        r_rows[k][:] = rotation
         if k < steps:
-            q_full = integrate(pin_model, q_full, v_series[k] * h)
+            q_full = integrate(pin_model, q_full, v * h)
         if progress is not None and (k % report_every == 0 or k == steps):
             progress(0.9 * (k + 1) / samples)  # the last 10 % is friction and torques
 
+    residual = np.array([r.diagnostics.task_residual for r in results])
+    solve_us = np.array([r.diagnostics.solve_time_us for r in results])
+    status = np.array([r.status.value for r in results], dtype=str)
+    tracking_position = np.linalg.norm(desired_position - ee_position, axis=1)
+    tracking_orientation = Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude()
     joint_dq = v_series[:, 6:]
     ddq = np.zeros_like(joint_dq)
     ddq[1:] = np.diff(joint_dq, axis=0) / h
@@ -211,11 +219,11 @@ def simulate(
         "base_orientation": q_series[:, 3:7].copy(),
         "base_velocity": v_series[:, :6].copy(),
         "base_acceleration": base_acceleration,
-        "status": status.astype(str),
+        "status": status,
         "optimised": optimised,
         "task_residual": residual,
-        "tracking_error_position": np.linalg.norm(error[:, :3], axis=1),
-        "tracking_error_orientation": np.linalg.norm(error[:, 3:], axis=1),
+        "tracking_error_position": tracking_position,
+        "tracking_error_orientation": tracking_orientation,
         "solve_time_us": solve_us,
     }
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
