@@ -63,3 +63,17 @@ def test_reaction_accelerates_the_base_against_the_arm(paper_model):
     tau, base_acc = dynamics.joint_torques(q_full[None], np.zeros((1, 13)), ddq, np.zeros((1, 7)))
     assert tau[0, 0] > 0 and base_acc[0, 5] < 0  # joint 1 axis is the base z axis at the mount
     assert base_acc[0, 5] == pytest.approx(-tau[0, 0] / 1e5, rel=0.05)  # ~ -tau / I_base,zz
+
+
+def test_base_rows_vanish_along_a_simulated_run(paper_model, default_runs):
+    """The same check on the series a run returns (its q, v, theta_ddot, a_b, tau and T_f)."""
+    dynamics = orbital_dynamics(paper_model)
+    s = default_runs["gpm"].series
+    q = np.column_stack([s["base_position"], s["base_orientation"], s["q"]])
+    v = np.column_stack([s["base_velocity"], s["dq"]])
+    for k in range(1, len(q), 13):
+        forces = dynamics.generalized_forces(q[k], v[k], np.concatenate([s["base_acceleration"][k], s["ddq"][k]]))
+        scale = np.abs(forces[6:]).max() + 1.0
+        assert np.abs(forces[:6]).max() < 1e-10 * scale
+        assert np.allclose(forces[6:], s["tau"][k] - s["friction"][k], atol=1e-9 * scale)
+    assert np.allclose(s["ddq"][1:], np.diff(s["dq"], axis=0) / 0.1)
