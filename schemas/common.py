@@ -62,9 +62,11 @@ StribeckVelocity = Annotated[
 
 
 class WireModel(BaseModel):
-    """Strict wire model: unknown fields are errors (a typo must not silently fall back to a default)."""
+    """Strict wire model: unknown fields are errors (a typo must not silently fall back to a default)
+    and values are not coerced (``"0.1"`` or ``true`` is not a number, ``"yes"`` is not a boolean;
+    JSON integers still count as numbers)."""
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, strict=True)
 
 
 def check_unit_quaternion(value: list[float] | None) -> list[float] | None:

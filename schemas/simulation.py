@@ -64,7 +64,8 @@ class ScenarioOverrides(WireModel):
     )
     window: list[Seconds] | None = Field(
         None, min_length=2, max_length=2,
-        description=f"[t1, t2], s: where the resolver optimises (plain pinv elsewhere). Default {list(_PAPER.window)}.",
+        description=f"[t1, t2], s: where the resolver optimises (plain pinv elsewhere). Default {list(_PAPER.window)} "
+        f"of {_PAPER.duration:g} s, scaled in proportion when only duration is given.",
     )
     q0: JointAngles | None = Field(None, description="Initial joint angles, rad. Default: the paper's theta_ini.")
     base: BasePose | None = Field(None, description="Initial base pose; default origin, identity attitude.")

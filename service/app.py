@@ -81,6 +81,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version="0.1.0",
         description=API_DESCRIPTION,
         lifespan=_lifespan,
+        # operationId = the route function's name: generated clients get resolve_one(), simulate_run(), ...
+        generate_unique_id_function=lambda route: route.name,
     )
     metrics = ServiceMetrics()
     app.state.settings = settings
@@ -98,6 +100,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(robots.router)
     _include_simulation(app)
 
+    # add_middleware wraps what is there: the last added runs first. Order on the way in:
+    # metrics -> body limit -> CORS (answers preflights) -> API key -> routes.
+    if app.state.api_key is not None:
+        app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -105,8 +111,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "X-API-Key", "Content-Type", "Accept"],
         )
-    if app.state.api_key is not None:
-        app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     _customise_openapi(app)

@@ -78,22 +78,27 @@ class JobPool:
                 stop.reason = "timeout"
             return stop.reason is not None
 
+        outcome: dict[str, Any] = {}
         try:
+            # The disconnect watcher runs beside the thread; errors are kept out of the task group
+            # (which would wrap them in an ExceptionGroup) and re-raised after it.
             async with anyio.create_task_group() as tasks:
                 if request is not None:
                     tasks.start_soon(_watch_disconnect, request, disconnected)
                 try:
-                    result = await anyio.to_thread.run_sync(job, should_stop, limiter=self._threads)
-                except Exception:
-                    if stop.reason is not None:
-                        raise self.stopped_error(stop.reason) from None
-                    raise
+                    outcome["result"] = await anyio.to_thread.run_sync(job, should_stop, limiter=self._threads)
+                except Exception as exc:
+                    outcome["error"] = exc
                 finally:
                     tasks.cancel_scope.cancel()
         finally:
             self._running -= 1
             self.metrics.jobs_running.dec()
-        return result
+        if "error" in outcome:
+            if stop.reason is not None:
+                raise self.stopped_error(stop.reason) from None
+            raise outcome["error"]
+        return outcome["result"]
 
     def stopped_error(self, reason: str | None) -> ServiceError:
         """The error for a job that stopped early for ``reason``."""

@@ -167,6 +167,10 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
     from solvers.simulation import Scenario, ScenarioError
 
     changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
+    if overrides.duration is not None and overrides.window is None:
+        # The paper's window [3, 37] s of 40 s, kept in proportion for another duration.
+        paper = Scenario()
+        changes["window"] = tuple(t * overrides.duration / paper.duration for t in paper.window)
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
                  "task", "clik_gain", "stribeck_velocity", "seed"):
         value = getattr(overrides, name)

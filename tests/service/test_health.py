@@ -19,10 +19,12 @@ def test_readyz_solves_a_tiny_problem_with_every_resolver(client):
 
 
 def _sample(text: str, name: str, **labels) -> float:
-    for line in text.splitlines():
-        if line.startswith(name + "{") and all(f'{k}="{v}"' in line for k, v in labels.items()):
-            return float(line.rsplit(" ", 1)[1])
-    return 0.0
+    """Sum of the samples of ``name`` whose labels include ``labels``."""
+    return sum(
+        float(line.rsplit(" ", 1)[1])
+        for line in text.splitlines()
+        if line.startswith(name + "{") and all(f'{k}="{v}"' in line for k, v in labels.items())
+    )
 
 
 def test_metrics_count_requests_by_endpoint_status_and_resolver(client):

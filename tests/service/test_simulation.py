@@ -1,0 +1,76 @@
+"""POST /v1/simulate and /v1/compare: JSON, CSV and PNG outputs, checked against the kinematics
+(the series integrate, the manoeuvre reaches the paper's goal)."""
+
+import csv
+import io
+
+import numpy as np
+
+from schemas.simulation import CompareResponse, SimulateResponse
+from tests.service.conftest import finite_everywhere
+
+PAPER_GOAL = np.array([9.5, 0.0, 3.0])
+
+
+def test_simulate_json_reaches_the_goal_and_integrates(client):
+    response = client.post("/v1/simulate?max_points=401", json={"resolver": "gpm"})
+    assert response.status_code == 200, response.text
+    data = response.json()
+    SimulateResponse.model_validate(data)
+    assert finite_everywhere(data)
+    series = data["series"]
+    t, q, dq = np.asarray(series["t"]), np.asarray(series["q"]), np.asarray(series["dq"])
+    assert t[0] == 0.0 and t[-1] == 40.0 and len(t) == 401
+    # Explicit Euler on the joints: q_{k+1} = q_k + h dq_k (paper's t_0 = 0.1 s step).
+    np.testing.assert_allclose(np.diff(q, axis=0), 0.1 * dq[:-1], atol=1e-12)
+    np.testing.assert_allclose(series["ee_position"][-1], PAPER_GOAL, atol=5e-3)
+    assert data["summary"]["final_position_error"] < 5e-3
+    assert set(series["status"]) <= {"ok", "degraded", "failed"}
+    assert data["scenario"]["stribeck_velocity"] == np.deg2rad(0.2)
+
+
+def test_decimation_keeps_the_last_sample(client):
+    data = client.post("/v1/simulate?max_points=10", json={"resolver": "pinv"}).json()
+    t = data["series"]["t"]
+    assert len(t) <= 11 and t[-1] == 40.0
+
+
+def test_overrides_reach_the_simulator(client):
+    body = {"resolver": "pinv", "duration": 4.0, "control_period": 0.05, "stribeck_velocity": 0.01,
+            "friction": {"mode": "none"}, "task": "position"}
+    data = client.post("/v1/simulate?max_points=1000", json=body).json()
+    scenario = data["scenario"]
+    assert scenario["duration"] == 4.0 and scenario["control_period"] == 0.05
+    assert scenario["window"] == [0.3, 3.7]  # paper's [3, 37] of 40 s, in proportion
+    assert scenario["friction"]["mode"] == "none" and scenario["task"] == "position"
+    assert np.allclose(data["series"]["friction"], 0.0)
+    assert len(data["series"]["t"]) == 81
+
+
+def test_csv_by_query_and_png_by_accept(client):
+    response = client.post("/v1/simulate?format=csv&max_points=5", json={"resolver": "pinv"})
+    assert response.status_code == 200 and response.headers["content-type"].startswith("text/csv")
+    rows = list(csv.reader(io.StringIO(response.text)))
+    assert rows[0][0] == "t" and "tau_0" in rows[0] and len(rows) - 1 <= 6
+    assert float(rows[-1][0]) == 40.0
+    png = client.post("/v1/simulate", json={"resolver": "pinv"}, headers={"Accept": "image/png"})
+    assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+    assert png.content[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_compare_keeps_order_and_variants(client):
+    body = {"resolvers": [{"resolver": "pinv"}, {"resolver": "gpm"}, {"resolver": "gpm", "gpm": {"lambda": -5.0}},
+                          {"resolver": "qp", "label": "slack-qp"}]}
+    response = client.post("/v1/compare", json=body)
+    assert response.status_code == 200, response.text
+    data = CompareResponse.model_validate(response.json())
+    assert [r.label for r in data.results] == ["pinv", "gpm", "gpm#2", "slack-qp"]
+    assert [r.resolver for r in data.results] == ["pinv", "gpm", "gpm", "qp"]
+    assert data.results[1].summary != data.results[2].summary  # lambda reached the resolver
+    single = client.post("/v1/simulate?max_points=2", json={"resolver": "gpm"}).json()["summary"]
+    assert data.results[1].summary["low_speed_fraction"] == single["low_speed_fraction"]
+
+
+def test_compare_png(client):
+    response = client.post("/v1/compare?format=png", json={"resolvers": [{"resolver": "pinv"}, {"resolver": "gpm"}]})
+    assert response.status_code == 200 and response.content[:4] == b"\x89PNG"
