@@ -41,6 +41,8 @@ import numpy as np
 
 FrictionMode = Literal["lugre", "paper", "none"]
 FRICTION_MODES = ("lugre", "paper", "none")
+#: sub-steps whose coefficients :func:`friction_series` computes at once (bounds its scratch memory).
+SUBSTEP_BLOCK = 32_768
 
 
 class FieldValueError(ValueError):
@@ -177,21 +179,35 @@ def friction_series(
         redrawn = parameters.bristle_range * lugre.bristle_limit(dq) * draws
     z = np.zeros((samples, joints))
     state = np.zeros(joints)
-    if samples > 1:
-        # midpoint rates of every sub-step of every period, (N-1, S, n)
-        fractions = (np.arange(substeps) + 0.5) / substeps
-        midpoints = dq[:-1, None, :] + fractions[None, :, None] * np.diff(dq, axis=0)[:, None, :]
-        decay, offset = lugre.step_coefficients(midpoints, period / substeps)
-        decay, offset = decay.reshape(-1, joints), offset.reshape(-1, joints)
-    row = 0
-    # The recurrence is sequential in time but only n wide: a plain loop of 7-element
-    # multiply-adds per sub-step is fast enough (~1 us each) and stays exact.
-    for k in range(samples):
-        if k > 0:
-            for _ in range(substeps):
-                state = decay[row] * state + offset[row]
-                row += 1
-        if crawling is not None:
-            state = np.where(crawling[k], redrawn[k], state)
-        z[k] = state
+    if crawling is not None:
+        state = np.where(crawling[0], redrawn[0], state)
+    z[0] = state
+    fractions = (np.arange(substeps) + 0.5) / substeps
+    # Periods are processed in blocks so the (periods x sub-steps x joints) coefficient arrays stay
+    # a few MB whatever the run length.
+    block = max(1, SUBSTEP_BLOCK // substeps)
+    for begin in range(1, samples, block):
+        end = min(begin + block, samples)
+        # midpoint rates of every sub-step of periods (k-1, k], k in [begin, end): (periods, S, n)
+        start, change = dq[begin - 1:end - 1, None, :], (dq[begin:end] - dq[begin - 1:end - 1])[:, None, :]
+        decay, offset = lugre.step_coefficients(start + fractions[None, :, None] * change, period / substeps)
+        gain, bias = _compose(decay, offset)
+        # The recurrence across periods is sequential but only n wide: a plain loop.
+        for i, k in enumerate(range(begin, end)):
+            state = gain[i] * state + bias[i]
+            if crawling is not None:
+                state = np.where(crawling[k], redrawn[k], state)
+            z[k] = state
     return lugre.torque(z, dq), z
+
+
+def _compose(decay: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fold S affine sub-steps z <- a_j z + b_j (axis 1) into one, z <- A z + B, per period.
+
+    A = prod_j a_j and B = sum_j b_j prod_{i>j} a_i, with the products as a reversed cumulative
+    product (no division, so a fully relaxed sub-step, a_j -> 0, is exact too).
+    """
+    tail = np.cumprod(decay[:, ::-1, :], axis=1)[:, ::-1, :]  # prod_{i>=j} a_i
+    after = np.ones_like(decay)
+    after[:, :-1, :] = tail[:, 1:, :]  # prod_{i>j} a_i
+    return tail[:, 0, :], np.einsum("psn,psn->pn", offset, after)

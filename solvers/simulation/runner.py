@@ -153,8 +153,10 @@ def simulate(
     v_series = np.empty((samples, model.model.nv))
     ee_position = np.empty((samples, 3))
     ee_rotation = np.empty((samples, 3, 3))
-    results = [None] * samples
-    # Python lists of row views index faster than 2-D arrays in the hot loop (~1 us/step saved).
+    residual = np.empty(samples)
+    solve_us = np.empty(samples)
+    status = [""] * samples
+    # Lists of row views: indexing them in the hot loop creates no new view object per access.
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
     flags = optimised.tolist()
@@ -177,8 +179,9 @@ def simulate(
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
         result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
-        results[k] = result
         dq = result.dq
+        diagnostics = result.diagnostics
+        residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
         v = v_rows[k]
         v[:6] = kin.base_jacobian @ dq
         v[6:] = dq
@@ -190,9 +193,6 @@ def simulate(
         if progress is not None and (k % report_every == 0 or k == steps):
             progress(0.9 * (k + 1) / samples)  # the last 10 % is friction and torques
 
-    residual = np.array([r.diagnostics.task_residual for r in results])
-    solve_us = np.array([r.diagnostics.solve_time_us for r in results])
-    status = np.array([r.status.value for r in results], dtype=str)
     tracking_position = np.linalg.norm(desired_position - ee_position, axis=1)
     tracking_orientation = Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude()
     joint_dq = v_series[:, 6:]
@@ -219,7 +219,7 @@ def simulate(
         "base_orientation": q_series[:, 3:7].copy(),
         "base_velocity": v_series[:, :6].copy(),
         "base_acceleration": base_acceleration,
-        "status": status,
+        "status": np.array(status, dtype=str),
         "optimised": optimised,
         "task_residual": residual,
         "tracking_error_position": tracking_position,

@@ -117,3 +117,17 @@ def test_bad_parameters_are_named(field, value):
     with pytest.raises(FrictionParameterError) as info:
         LuGre(FrictionParameters(**{field: value}), V_S)
     assert info.value.field == field and str(info.value).startswith(field)
+
+
+def test_blocked_evaluation_equals_one_block(rng, monkeypatch):
+    """Splitting the run into coefficient blocks (to bound memory) changes nothing, bit for bit."""
+    import solvers.friction as friction
+
+    dq = 3 * V_S * rng.normal(size=(120, 7))
+    for mode in ("lugre", "paper"):
+        params = FrictionParameters(mode=mode)
+        whole = friction_series(dq, 0.1, params, V_S, substeps=7, seed=2)
+        monkeypatch.setattr(friction, "SUBSTEP_BLOCK", 20)  # 2 periods per block, 60 blocks
+        blocked = friction_series(dq, 0.1, params, V_S, substeps=7, seed=2)
+        monkeypatch.undo()
+        assert whole[0].tobytes() == blocked[0].tobytes() and whole[1].tobytes() == blocked[1].tobytes()
