@@ -1,0 +1,72 @@
+"""ProxQP (ProxSuite's dense solver) through its own API, persistent per thread and shape.
+
+Issue 2 measured that ProxQP through qpsolvers falsely reported "primal infeasible" on 18 % of
+this arm's steps of a (feasible) slack QP; used directly it needs ``eps_primal_inf = 1e-12`` and
+``check_duality_gap = True``: set here for the slack and relaxed stages. The hard stage is often
+*genuinely* infeasible, and with 1e-12 ProxQP then runs to its iteration limit (measured: 10 000
+outer iterations, 47 ms; with the default inner limit one call took 28 s), so the hard stage uses
+``eps_primal_inf = 1e-6`` (no false certificate in 200 random states, docs/qp.md) and every stage
+caps the iterations (200 outer, 50 inner): an inconclusive run is a failure and the resolver falls
+back to the next backend. Infinite bounds are passed as +-1e20 (ProxQP's "no bound").
+
+ProxQP form: minimise 1/2 x^T H x + g^T x s.t. A x = b, l <= C x <= u, l_box <= x <= u_box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from proxsuite import proxqp
+
+from ..problem import SlackQp, Stage
+from . import PerThreadSolvers, QpSolution, SolverSettings, trivially_infeasible
+
+_SOLVERS = PerThreadSolvers()
+_INFINITY = 1e20
+_Output = proxqp.QPSolverOutput
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    return np.clip(values, -_INFINITY, _INFINITY)
+
+
+def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) -> QpSolution:
+    qp = problem.standard_form(stage)
+    if trivially_infeasible(qp):
+        return QpSolution(found=False, x=None, status="infeasible bounds", infeasible=True)
+    n, n_eq, n_in = qp.layout.size, qp.A.shape[0], qp.G.shape[0]
+    key = (stage, n, n_eq, n_in, settings)
+    data = (qp.P, qp.q, qp.A, qp.b, qp.G, _finite(qp.g_lo), _finite(qp.g_hi), _finite(qp.lb), _finite(qp.ub))
+    solver = _SOLVERS.get(key)
+    if solver is None:
+        solver = proxqp.dense.QP(n, n_eq, n_in, True)
+        s = solver.settings
+        s.eps_abs = settings.tolerance
+        s.eps_rel = 0.0
+        s.eps_primal_inf = 1e-6 if stage is Stage.HARD else 1e-12
+        s.eps_dual_inf = 1e-12
+        s.check_duality_gap = True
+        s.eps_duality_gap_abs = settings.tolerance
+        s.eps_duality_gap_rel = 0.0
+        s.max_iter = 200
+        s.max_iter_in = 50
+        s.verbose = False
+        s.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+        solver.init(*data)
+        _SOLVERS.put(key, solver)
+    else:
+        solver.update(*data)
+    solver.solve()
+    results = solver.results
+    status = results.info.status
+    found = status == _Output.PROXQP_SOLVED and np.all(np.isfinite(results.x))
+    return QpSolution(
+        found=bool(found),
+        x=np.array(results.x) if found else None,
+        status=status.name,
+        iterations=int(results.info.iter),
+        infeasible=status == _Output.PROXQP_PRIMAL_INFEASIBLE,
+        # ProxQP: H x + g + A^T y + C^T z + z_box = 0.
+        y=np.array(results.y) if found else None,
+        z=np.array(results.z[:n_in]) if found else None,
+        z_box=np.array(results.z[n_in:]) if found else None,
+    )

@@ -1,0 +1,102 @@
+"""Parameters of the slack QP resolver, validated at construction.
+
+Weights are dimensionless because the QP is solved in *scaled* variables (see
+:mod:`.problem`): joint velocities and slacks in units of the Stribeck velocity v_s, so the floor
+reads ``sigma_i u_i + s_i >= 1 + margin`` and solver tolerances of 1e-9 mean 1e-9 v_s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .signs import SIGN_POLICIES
+
+#: Every backend, in the default fallback order (fastest reliable first; docs/qp.md has the numbers).
+BACKEND_NAMES = ("nullspace", "daqp", "proxsuite", "osqp")
+
+
+class UnknownBackendError(ValueError):
+    """``QpParameters.backend`` (or a fallback) names no registered backend."""
+
+
+def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"QpParameters.{name} must be a finite number {bound}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class QpParameters:
+    """Slack QP (issue 2): minimise
+
+        1/2 |u - u_ref|^2 + 1/2 w_c |u - u_now|^2 + w_1 sum(s) + 1/2 w_2 |s|^2
+        s.t.  J u = x_dot / v_s,   sigma_i u_i + s_i >= 1 + margin,   s >= 0,   |u_i| <= dq_max / v_s
+
+    with u = theta_dot / v_s (and s likewise in units of v_s).
+
+    Attributes:
+        backend: solver that answers first: ``nullspace`` (closed form / tiny QP after eliminating
+            the equality through ker J), ``daqp``, ``proxsuite`` or ``osqp``.
+        continuity_weight: w_c >= 0, weight of |theta_dot - theta_dot_now|^2 relative to the
+            tracking term |theta_dot - J^+ x_dot|^2 (dimensionless).
+        slack_linear_weight: w_1 > 0, per unit of slack (in v_s). Exactness does not depend on it:
+            floors are hard in a first stage, slack only enters when that stage is infeasible.
+        slack_quadratic_weight: w_2 > 0 (keeps the Hessian positive definite for every backend).
+        margin: floors sit at v_s (1 + margin), margin >= 0 (default 1 %).
+        sign_policy: which side of the non-convex floor each joint takes (:mod:`.signs`).
+        dq_max: joint speed limit |theta_dot_i| <= dq_max, rad/s, or None.
+        task_slack_weight: w_t > 0, weight of |J u - x_dot / v_s|^2 when the equality is relaxed
+            (singular J*, or the speed limit makes it infeasible). Equivalent damping
+            sqrt((1 + w_c) / w_t).
+        fallbacks: backends tried, in order, after ``backend`` fails; None means every other
+            backend in the default order. The chain always ends at pinv.
+        tolerance: solver accuracy in scaled units (1e-9 v_s by default).
+        time_limit_s: an answer that took longer than this is rejected (and the next backend is
+            tried); None for no limit. OSQP also gets it as its own time limit.
+    """
+
+    backend: str = "nullspace"
+    continuity_weight: float = 1.0
+    slack_linear_weight: float = 1e3
+    slack_quadratic_weight: float = 1.0
+    margin: float = 0.01
+    sign_policy: str = "keep"
+    dq_max: float | None = None
+    task_slack_weight: float = 1e4
+    fallbacks: tuple[str, ...] | None = None
+    tolerance: float = 1e-9
+    time_limit_s: float | None = None
+
+    def __post_init__(self):
+        if self.backend not in BACKEND_NAMES:
+            raise UnknownBackendError(
+                f"QpParameters.backend: unknown backend {self.backend!r}; choose one of {', '.join(BACKEND_NAMES)}"
+            )
+        if self.fallbacks is not None:
+            object.__setattr__(self, "fallbacks", tuple(self.fallbacks))
+            for name in self.fallbacks:
+                if name not in BACKEND_NAMES:
+                    raise UnknownBackendError(
+                        f"QpParameters.fallbacks: unknown backend {name!r}; choose from {', '.join(BACKEND_NAMES)}"
+                    )
+        if self.sign_policy not in SIGN_POLICIES:
+            raise ValueError(
+                f"QpParameters.sign_policy: unknown policy {self.sign_policy!r}; choose one of {', '.join(SIGN_POLICIES)}"
+            )
+        _check_positive("continuity_weight", self.continuity_weight, allow_zero=True)
+        _check_positive("slack_linear_weight", self.slack_linear_weight)
+        _check_positive("slack_quadratic_weight", self.slack_quadratic_weight)
+        _check_positive("margin", self.margin, allow_zero=True)
+        _check_positive("task_slack_weight", self.task_slack_weight)
+        _check_positive("tolerance", self.tolerance)
+        if self.dq_max is not None:
+            _check_positive("dq_max", self.dq_max)
+        if self.time_limit_s is not None:
+            _check_positive("time_limit_s", self.time_limit_s)
+
+    @property
+    def chain(self) -> tuple[str, ...]:
+        """Backends in the order they are tried."""
+        rest = self.fallbacks if self.fallbacks is not None else BACKEND_NAMES
+        return (self.backend,) + tuple(name for name in rest if name != self.backend)

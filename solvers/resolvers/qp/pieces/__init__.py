@@ -1,0 +1,38 @@
+"""The pieces of the slack QP, one concept per module, each contributing its blocks.
+
+Like Pink's tasks and limits: a piece is a small object whose ``contribute(qp)`` adds its cost
+terms, rows or bounds to a :class:`~..problem.StandardQp`. Adding a constraint means adding a
+module here and listing it in :func:`pieces_for`.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from ..problem import SlackQp, StandardQp, Stage
+from .continuity import ContinuityTerm
+from .floor import StribeckFloor
+from .task import TaskEquality
+from .tracking import ReferenceTracking
+from .velocity_limit import VelocityLimit
+
+
+class Piece(Protocol):
+    def contribute(self, qp: StandardQp) -> None: ...
+
+
+def pieces_for(problem: SlackQp, stage: Stage) -> list[Piece]:
+    """Every piece of ``problem`` (the stage is read from the StandardQp's layout)."""
+    p = problem.parameters
+    pieces: list[Piece] = [
+        ReferenceTracking(problem.reference),
+        ContinuityTerm(problem.current, p.continuity_weight),
+        TaskEquality(problem.jacobian, problem.target, p.task_slack_weight),
+        StribeckFloor(problem.signs, problem.floor, p.slack_linear_weight, p.slack_quadratic_weight),
+    ]
+    if problem.bound is not None:
+        pieces.append(VelocityLimit(problem.bound))
+    return pieces
+
+
+__all__ = ["ContinuityTerm", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "VelocityLimit", "pieces_for"]

@@ -1,0 +1,213 @@
+"""The slack QP of one velocity task, in scaled variables, assembled from its pieces.
+
+Scaling: every velocity is divided by the Stribeck velocity v_s, so the unknowns are
+u = theta_dot / v_s and the floor slack s (also in v_s). The floor then reads
+``sigma_i u_i + s_i >= 1 + margin`` whatever v_s is, and a solver tolerance of 1e-9 is 1e-9 v_s
+(v_s = 3.5e-3 rad/s is the order of OSQP's and ProxQP's default 1e-3 tolerances, so solving in
+rad/s with default settings would be meaningless).
+
+Three stages, tried in order until one is feasible (the two-stage exact penalty of issue 2):
+
+* ``hard``: floors are hard constraints (they become bounds on u); no slack variables. If this
+  is feasible its solution *is* the answer, so the slack is exactly zero whenever a zero-slack
+  solution exists for the chosen signs, at any speed (a fixed w_1 cannot promise that: the floor
+  multipliers grow with the joint speeds).
+* ``slack``: floors with slack s >= 0, penalised by w_1 sum(s) + 1/2 w_2 |s|^2.
+* ``relaxed``: the task equality J u = x_dot / v_s also gets a slack t, J u - t = x_dot / v_s,
+  penalised by 1/2 w_t |t|^2 (singular J*, or a speed limit that the task cannot respect).
+
+Standard form handed to the generic backends (x = [u; s; t], blocks present per stage):
+
+    minimise 1/2 x^T P x + q^T x   s.t.   A x = b,   g_lo <= G x <= g_hi,   lb <= x <= ub.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from ..base import VelocityTask
+from .parameters import QpParameters
+from .signs import choose_signs
+
+
+class Stage(StrEnum):
+    HARD = "hard"
+    SLACK = "slack"
+    RELAXED = "relaxed"
+
+    @property
+    def next(self) -> "Stage | None":
+        order = list(Stage)
+        index = order.index(self)
+        return order[index + 1] if index + 1 < len(order) else None
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each block of unknowns sits in x: u (n), then s (n) and t (m) when present."""
+
+    n: int
+    m: int
+    stage: Stage
+
+    @property
+    def u(self) -> slice:
+        return slice(0, self.n)
+
+    @property
+    def s(self) -> slice | None:
+        return slice(self.n, 2 * self.n) if self.stage is not Stage.HARD else None
+
+    @property
+    def t(self) -> slice | None:
+        return slice(2 * self.n, 2 * self.n + self.m) if self.stage is Stage.RELAXED else None
+
+    @property
+    def size(self) -> int:
+        return self.n + (self.n if self.stage is not Stage.HARD else 0) + (self.m if self.stage is Stage.RELAXED else 0)
+
+
+@dataclass
+class StandardQp:
+    """Dense standard form (see module docstring); infinite bounds are +-inf."""
+
+    layout: Layout
+    P: np.ndarray
+    q: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    G: np.ndarray
+    g_lo: np.ndarray
+    g_hi: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+
+    @classmethod
+    def empty(cls, layout: Layout) -> "StandardQp":
+        size = layout.size
+        return cls(
+            layout=layout,
+            P=np.zeros((size, size)),
+            q=np.zeros(size),
+            A=np.zeros((0, size)),
+            b=np.zeros(0),
+            G=np.zeros((0, size)),
+            g_lo=np.zeros(0),
+            g_hi=np.zeros(0),
+            lb=np.full(size, -np.inf),
+            ub=np.full(size, np.inf),
+        )
+
+    # -- what pieces call ------------------------------------------------------------------------
+    def add_diagonal_cost(self, block: slice, weight: float, target: np.ndarray | float = 0.0) -> None:
+        """Add 1/2 weight |x[block] - target|^2 (constants dropped)."""
+        idx = np.arange(block.start, block.stop)
+        self.P[idx, idx] += weight
+        self.q[block] -= weight * np.asarray(target, dtype=float)
+
+    def add_linear_cost(self, block: slice, weight: float) -> None:
+        """Add weight * sum(x[block])."""
+        self.q[block] += weight
+
+    def add_equality(self, rows: np.ndarray, rhs: np.ndarray) -> None:
+        self.A = np.vstack([self.A, rows])
+        self.b = np.concatenate([self.b, rhs])
+
+    def add_inequality(self, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.G = np.vstack([self.G, rows])
+        self.g_lo = np.concatenate([self.g_lo, lower])
+        self.g_hi = np.concatenate([self.g_hi, upper])
+
+    def tighten_bounds(self, block: slice, lower: np.ndarray | float, upper: np.ndarray | float) -> None:
+        self.lb[block] = np.maximum(self.lb[block], lower)
+        self.ub[block] = np.minimum(self.ub[block], upper)
+
+    # -- what tests and diagnostics read ----------------------------------------------------------
+    def objective(self, x: np.ndarray) -> float:
+        return float(0.5 * x @ self.P @ x + self.q @ x)
+
+
+@dataclass
+class SlackQp:
+    """One velocity task as a slack QP, in scaled units (velocities / v_s).
+
+    Attributes:
+        task: the task (J, x_dot, theta_dot_now, v_s, J^+ and ker J).
+        parameters: the resolver's parameters.
+        signs: sigma (n,) of +-1.
+        scale: v_s, rad/s; physical = scale * scaled.
+        jacobian: J (m, n).
+        target: x_dot / v_s (m,).
+        reference: u_ref = J^+ x_dot / v_s (n,).
+        current: u_now = theta_dot_now / v_s (n,).
+        floor: 1 + margin.
+        bound: dq_max / v_s, or None.
+    """
+
+    task: VelocityTask
+    parameters: QpParameters
+    signs: np.ndarray
+    scale: float
+    jacobian: np.ndarray
+    target: np.ndarray
+    reference: np.ndarray
+    current: np.ndarray
+    floor: float
+    bound: float | None
+    _standard: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_task(cls, task: VelocityTask, parameters: QpParameters) -> "SlackQp":
+        scale = task.stribeck_velocity
+        if not scale > 0.0:
+            raise ValueError(f"stribeck_velocity must be > 0, got {scale!r}")
+        signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, scale)
+        return cls(
+            task=task,
+            parameters=parameters,
+            signs=signs,
+            scale=scale,
+            jacobian=task.jacobian,
+            target=task.twist / scale,
+            reference=task.particular / scale,
+            current=task.dq_now / scale,
+            floor=1.0 + parameters.margin,
+            bound=None if parameters.dq_max is None else parameters.dq_max / scale,
+        )
+
+    @property
+    def n(self) -> int:
+        return self.jacobian.shape[1]
+
+    @property
+    def m(self) -> int:
+        return self.jacobian.shape[0]
+
+    def layout(self, stage: Stage) -> Layout:
+        return Layout(self.n, self.m, stage)
+
+    def standard_form(self, stage: Stage) -> StandardQp:
+        """The stage's standard form, assembled once from the pieces and cached."""
+        cached = self._standard.get(stage)
+        if cached is None:
+            from .pieces import pieces_for  # the pieces import this module's types
+
+            cached = StandardQp.empty(self.layout(stage))
+            for piece in pieces_for(self, stage):
+                piece.contribute(cached)
+            self._standard[stage] = cached
+        return cached
+
+    def objective(self, u: np.ndarray, s: np.ndarray | None = None, t: np.ndarray | None = None) -> float:
+        """The issue's objective at scaled (u, s, t), constants included (so stages compare)."""
+        p = self.parameters
+        value = 0.5 * float(np.sum((u - self.reference) ** 2))
+        value += 0.5 * p.continuity_weight * float(np.sum((u - self.current) ** 2))
+        if s is not None:
+            value += p.slack_linear_weight * float(np.sum(s)) + 0.5 * p.slack_quadratic_weight * float(s @ s)
+        if t is not None:
+            value += 0.5 * p.task_slack_weight * float(t @ t)
+        return value

@@ -1,0 +1,145 @@
+"""The slack QP resolver: signs, staged solve, fallback chain, verification, diagnostics.
+
+For one task: choose the floor sides sigma (:mod:`.signs`), build the scaled :class:`SlackQp`, and
+try each backend of ``parameters.chain`` in turn. A backend runs the stages hard -> slack ->
+relaxed, moving on only when a stage is *certified* infeasible (J* near-singular starts at
+relaxed). Its answer is verified (:mod:`.verify`); an exception, a non-solved status, an
+unverified answer or an over-time answer rejects the backend and the next one is tried. The chain
+ends at pinv (J^+ x_dot, floors not enforced), ``degraded``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..base import Resolution, Status, VelocityTask
+from . import backends
+from .backends import QpSolution, SolverSettings
+from .parameters import QpParameters
+from .problem import SlackQp, Stage
+from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
+
+
+@dataclass
+class _Accepted:
+    backend: str
+    stage: Stage
+    solution: QpSolution
+    iterations: int
+    dq: np.ndarray
+    slack: np.ndarray
+    task_slack: np.ndarray | None
+
+
+class QpResolver:
+    """theta_dot from the slack QP of issue 2 (see :mod:`.problem` for the maths)."""
+
+    name = "qp"
+
+    def __init__(self, parameters: QpParameters | None = None):
+        if parameters is not None and not isinstance(parameters, QpParameters):
+            raise TypeError(f"QpResolver expects QpParameters, got {type(parameters).__name__}")
+        self.parameters = parameters or QpParameters()
+        self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s)
+
+    def resolve(self, task: VelocityTask) -> Resolution:
+        problem = SlackQp.from_task(task, self.parameters)
+        first = Stage.RELAXED if task.pinv.damped else Stage.HARD
+        fallbacks: list[dict[str, str]] = []
+        for name in self.parameters.chain:
+            outcome = self._attempt(name, problem, first)
+            if isinstance(outcome, _Accepted):
+                return self._answer(problem, outcome, fallbacks)
+            fallbacks.append({"backend": name, "reason": outcome})
+        return self._pinv_answer(problem, fallbacks)
+
+    # -- one backend, all its stages ------------------------------------------------------------
+    def _attempt(self, name: str, problem: SlackQp, stage: Stage) -> _Accepted | str:
+        """The verified answer of backend ``name``, or why it was rejected."""
+        backend = backends.BACKENDS.get(name)
+        if backend is None:
+            return "not registered"
+        start = time.perf_counter()
+        iterations = 0
+        while True:
+            try:
+                solution = backend(problem, stage, self.settings)
+            except Exception as exc:  # an injected or real solver fault must not escape
+                return f"{stage} stage raised {type(exc).__name__}: {exc}"
+            if not isinstance(solution, QpSolution):
+                return f"{stage} stage returned {type(solution).__name__}, not a QpSolution"
+            iterations += int(solution.iterations)
+            if solution.found:
+                break
+            if solution.infeasible and stage.next is not None:
+                stage = stage.next
+                continue
+            return f"{stage} stage: {solution.status}"
+        limit = self.settings.time_limit_s
+        elapsed = time.perf_counter() - start
+        if limit is not None and elapsed > limit:
+            return f"took {elapsed * 1e3:.3g} ms > time limit {limit * 1e3:.3g} ms"
+        layout = problem.layout(stage)
+        x = np.asarray(solution.x, dtype=float)
+        if x.shape != (layout.size,):
+            return f"{stage} stage: solution has shape {x.shape}, expected ({layout.size},)"
+        dq = x[layout.u] * problem.scale
+        slack = np.zeros(problem.n) if layout.s is None else x[layout.s] * problem.scale
+        reasons = violations(problem, stage, dq, slack)
+        if reasons:
+            return f"{stage} stage answer failed verification: {'; '.join(reasons)}"
+        # slack below the floor tolerance is rounding, not an active slack
+        slack = np.where(slack > FLOOR_TOLERANCE * problem.scale, slack, 0.0)
+        task_slack = None if layout.t is None else x[layout.t] * problem.scale
+        return _Accepted(name, stage, solution, iterations, dq, slack, task_slack)
+
+    # -- answers ------------------------------------------------------------------------------
+    def _details(self, problem: SlackQp, backend: str, status: str, iterations: int, dq, slack, task_slack,
+                 stage: str, fallbacks, verified: bool) -> dict:
+        scale = problem.scale
+        return {
+            "backend": backend,
+            "solver_status": status,
+            "iterations": iterations,
+            "stage": stage,
+            "slack": slack.tolist(),
+            "signs": [int(v) for v in problem.signs],
+            "objective": problem.objective(dq / scale, slack / scale, None if task_slack is None else task_slack / scale),
+            "fallbacks": fallbacks,
+            "verified": verified,
+            "floor": problem.floor * scale,
+            "task_slack_norm": 0.0 if task_slack is None else float(np.linalg.norm(task_slack)),
+        }
+
+    def _answer(self, problem: SlackQp, accepted: _Accepted, fallbacks) -> Resolution:
+        notes = []
+        if fallbacks:
+            notes.append("fallback: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks))
+        if accepted.stage is not Stage.HARD and np.any(accepted.slack > 0.0):
+            notes.append(f"floor slack active at joints {np.flatnonzero(accepted.slack > 0.0).tolist()}")
+        if accepted.stage is Stage.RELAXED:
+            notes.append("task equality relaxed (near-singular J* or infeasible with dq_max)")
+        details = self._details(
+            problem, accepted.backend, accepted.solution.status, accepted.iterations, accepted.dq, accepted.slack,
+            accepted.task_slack, str(accepted.stage), fallbacks, True,
+        )
+        return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes)
+
+    def _pinv_answer(self, problem: SlackQp, fallbacks) -> Resolution:
+        """Last resort: J^+ x_dot; floors are not enforced, their shortfall is reported as slack."""
+        task = problem.task
+        dq = task.particular.copy()
+        finite = bool(np.all(np.isfinite(dq)))
+        residual = float(np.linalg.norm(task.jacobian @ dq - task.twist)) if finite else float("inf")
+        slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
+        notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks)]
+        details = self._details(
+            problem, "pinv", "pinv", 0, dq if finite else np.zeros(problem.n), slack, None, "pinv", fallbacks,
+            finite and (residual <= RESIDUAL_TOLERANCE or task.pinv.damped),
+        )
+        if not finite:
+            return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)
+        return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)

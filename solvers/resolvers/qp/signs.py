@@ -1,0 +1,38 @@
+"""Sign policies: which side sigma_i in {-1, +1} of the non-convex floor |theta_dot_i| >= v_s.
+
+The floor is the union of two half-lines; fixing sigma_i turns it into the convex constraint
+sigma_i theta_dot_i >= v_s (1 + margin). Policies:
+
+* ``keep`` (default): the sign of theta_dot_now,i when |theta_dot_now,i| >= v_s (a joint that is
+  already clear of the band stays on its side: no reversal through zero), otherwise the sign of
+  the particular solution (J^+ x_dot)_i, and +1 when that is ~0.
+* ``reference``: always the sign of (J^+ x_dot)_i (+1 when ~0): follow the minimum-norm motion,
+  accepting reversals.
+* ``current``: always the sign of theta_dot_now,i (then of (J^+ x_dot)_i, then +1, when ~0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SIGN_POLICIES = ("keep", "reference", "current")
+
+#: |x| below this fraction of v_s counts as "~0" when reading a sign.
+ZERO_FRACTION = 1e-6
+
+
+def _sign_or(values: np.ndarray, fallback: np.ndarray, zero: float) -> np.ndarray:
+    return np.where(np.abs(values) > zero, np.sign(values), fallback)
+
+
+def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
+    """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
+    zero = ZERO_FRACTION * stribeck_velocity
+    reference = _sign_or(particular, 1.0, zero)
+    if policy == "keep":
+        return np.where(np.abs(dq_now) >= stribeck_velocity, np.sign(dq_now), reference)
+    if policy == "reference":
+        return reference
+    if policy == "current":
+        return _sign_or(dq_now, reference, zero)
+    raise ValueError(f"sign_policy: unknown policy {policy!r}; choose one of {', '.join(SIGN_POLICIES)}")

@@ -1,0 +1,43 @@
+"""Independent check of a candidate answer against the constraints, before it is returned.
+
+A backend's "solved" is not trusted: the joint velocities are checked in physical units against
+the task equality (unless relaxed), the floors (with the reported slack) and the speed limit. A
+failed check rejects the answer and the resolver falls back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .problem import SlackQp, Stage
+
+#: ||J theta_dot - x_dot|| allowed for an exact-task answer (mixed m/s, rad/s, as the twist).
+RESIDUAL_TOLERANCE = 1e-8
+#: floor and limit violations allowed, as a fraction of v_s (base.FLOOR_TOLERANCE's order).
+FLOOR_TOLERANCE = 1e-6
+
+
+def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray) -> list[str]:
+    """Why (dq, slack) is not an acceptable answer of ``stage``; empty when it is.
+
+    ``dq`` and ``slack`` are in rad/s; ``slack`` is all zero for the hard stage.
+    """
+    task = problem.task
+    if not (np.all(np.isfinite(dq)) and np.all(np.isfinite(slack))):
+        return ["non-finite joint velocities or slack"]
+    if dq.shape != (problem.n,) or slack.shape != (problem.n,):
+        return [f"wrong shape: dq {dq.shape}, slack {slack.shape}, expected ({problem.n},)"]
+    reasons = []
+    v_s = problem.scale
+    tolerance = FLOOR_TOLERANCE * v_s
+    if stage is not Stage.RELAXED:
+        residual = float(np.linalg.norm(task.jacobian @ dq - task.twist))
+        if not residual <= RESIDUAL_TOLERANCE:
+            reasons.append(f"task residual {residual:.3g} > {RESIDUAL_TOLERANCE:g}")
+    shortfall = problem.floor * v_s - (problem.signs * dq + slack)
+    if np.any(shortfall > tolerance) or np.any(slack < -tolerance):
+        joints = np.flatnonzero((shortfall > tolerance) | (slack < -tolerance)).tolist()
+        reasons.append(f"floor violated beyond the reported slack at joints {joints}")
+    if problem.bound is not None and np.any(np.abs(dq) > problem.parameters.dq_max + tolerance):
+        reasons.append(f"|dq| exceeds dq_max at joints {np.flatnonzero(np.abs(dq) > problem.parameters.dq_max + tolerance).tolist()}")
+    return reasons
