@@ -63,6 +63,11 @@ class GpmDetails(WireModel):
     factor: str = Field(description="Proportional factor kind: balanced | sun | constant.")
 
 
+class QpFallback(WireModel):
+    backend: str = Field(description="Backend whose answer was rejected.")
+    reason: str = Field(description="Why (solver status, failed verification, time limit, ...).")
+
+
 class QpDetails(WireModel):
     """What the slack QP did."""
 
@@ -72,7 +77,10 @@ class QpDetails(WireModel):
     slack: list[float | None] = Field(description="Floor slack per joint, rad/s (0: floor met).")
     signs: list[int] = Field(description="Direction chosen per joint for the floor: -1, 0 or +1.")
     objective: float | None = Field(None, description="Objective value at the solution.")
-    fallbacks: list[str] = Field(default_factory=list, description="Backends or relaxations tried before the answer.")
+    stage: str = Field("", description="Which problem answered: hard floors, floors with slack, or task relaxed.")
+    floor: float | None = Field(None, description="Floor |theta_dot_i| >= v_s (1 + margin) in force, rad/s.")
+    task_slack_norm: float | None = Field(None, description="||J* theta_dot - x_dot|| allowed by a relaxed task (0: exact).")
+    fallbacks: list[QpFallback] = Field(default_factory=list, description="Backends tried and rejected before the answer, in order.")
     verified: bool | None = Field(None, description="The returned theta_dot was checked against the constraints.")
 
 

@@ -41,7 +41,8 @@ def _is_json(content_type: str) -> bool:
 
 
 async def parse_body(request: Request, model: type[Model]) -> Model:
-    content_type = request.headers.get("content-type")
+    # A scan of the raw header list: cheaper than building request.headers on this hot path.
+    content_type = next((v.decode("latin-1") for k, v in request.scope["headers"] if k == b"content-type"), None)
     if content_type is not None and not _is_json(content_type):
         raise ServiceError(415, "content type must be application/json", field="body", code="content_type")
     raw = await request.body()

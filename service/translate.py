@@ -91,7 +91,14 @@ def _qp_block(details: dict) -> dict:
         "slack": [_finite(v) for v in np.ravel(details.get("slack", []))],
         "signs": [int(v) for v in np.ravel(details.get("signs", []))],
         "objective": _finite(details.get("objective")),
-        "fallbacks": [str(v) for v in details.get("fallbacks", []) or []],
+        "stage": str(details.get("stage", "")),
+        "floor": _finite(details.get("floor")),
+        "task_slack_norm": _finite(details.get("task_slack_norm")),
+        "fallbacks": [
+            {"backend": str(f.get("backend", "")), "reason": str(f.get("reason", ""))} if isinstance(f, dict)
+            else {"backend": str(f), "reason": ""}
+            for f in details.get("fallbacks", []) or []
+        ],
         "verified": bool(verified) if verified is not None else None,
     }
 

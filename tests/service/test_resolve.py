@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from schemas.resolve import BatchResponse, ResolveResponse
+from solvers.resolvers.qp.parameters import BACKEND_NAMES
 from tests.service.conftest import finite_everywhere, resolve_body
 from tests.service.physics import (
     ee_twist_by_finite_difference,
@@ -132,3 +133,18 @@ def test_batch_length_is_bounded(client):
     assert response.status_code == 422
     assert response.json()["errors"][0]["field"] == "requests"
     assert "256" in response.json()["detail"]
+
+
+def test_qp_fallbacks_are_reported_and_counted(client):
+    def fallbacks_total(text):
+        return sum(float(l.rsplit(" ", 1)[1]) for l in text.splitlines() if l.startswith("stribeck_resolver_fallbacks_total{"))
+
+    before = fallbacks_total(client.get("/metrics").text)
+    # A time limit no backend can meet: every answer is rejected and the chain ends at pinv.
+    data = client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 1e-9})).json()
+    ResolveResponse.model_validate(data)
+    details = data["diagnostics"]["qp"]
+    assert data["status"] == "degraded" and data["diagnostics"]["notes"]
+    assert [f["backend"] for f in details["fallbacks"]] == list(BACKEND_NAMES)  # the default chain, in order
+    assert all(f["reason"] for f in details["fallbacks"])
+    assert fallbacks_total(client.get("/metrics").text) == before + 4

@@ -1,0 +1,154 @@
+"""HTTP benchmark of the service: req/s and latency percentiles of /v1/resolve (pinv, gpm, qp)
+against a trivial endpoint (GET /healthz) on the same server, in the same run.
+
+Bounded and local only: one ``stribeck serve`` worker on 127.0.0.1 (pinned to CPU 0 when
+``taskset`` exists), driven by ``wrk`` (Debian package ``wrk``; pinned to CPU 1), each case for
+``--duration`` seconds per round, cases interleaved over ``--rounds`` rounds, medians reported.
+Targets (issue 4): resolve throughput >= 0.75x the trivial endpoint's; p50 <= 400 us at one
+connection.
+
+    .venv/bin/python bench/bench_http.py --duration 5 --rounds 3 [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+
+REPO = Path(__file__).resolve().parents[1]
+STRIBECK = Path(sys.executable).with_name("stribeck")
+PAPER_Q0 = [-0.8726646259971648, -2.9670597283903604, 2.6179938779914944, -1.0471975511965976,
+            2.2689280275926285, 2.9670597283903604, 0.0]
+# Joints slow (below or near v_s = 3.49e-3 rad/s), as where the resolvers have work to do.
+DQ_NOW = [0.002, -0.001, 0.0015, 0.0005, -0.002, 0.001, 0.0]
+TWIST = [0.01, -0.005, 0.002, 0.001, 0.0, -0.002]
+UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
+
+
+def resolve_body(resolver: str) -> str:
+    return json.dumps({"resolver": resolver, "q": PAPER_Q0, "dq": DQ_NOW, "twist": TWIST})
+
+
+CASES = {
+    "GET /healthz (trivial)": ("GET", "/healthz", None),
+    "POST /v1/resolve pinv": ("POST", "/v1/resolve", resolve_body("pinv")),
+    "POST /v1/resolve gpm": ("POST", "/v1/resolve", resolve_body("gpm")),
+    "POST /v1/resolve qp": ("POST", "/v1/resolve", resolve_body("qp")),
+}
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _pinned(cpu: int, command: list[str]) -> list[str]:
+    return ["taskset", "-c", str(cpu), *command] if shutil.which("taskset") and os.cpu_count() >= 2 else command
+
+
+def _script(method: str, body: str | None, directory: Path, name: str) -> Path:
+    path = directory / f"{name}.lua"
+    lines = [f'wrk.method = "{method}"']
+    if body is not None:
+        lines += ['wrk.headers["Content-Type"] = "application/json"', f"wrk.body = [[{body}]]"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _seconds(text: str) -> float:
+    match = re.fullmatch(r"([\d.]+)(us|ms|s)", text)
+    return float(match.group(1)) * UNITS[match.group(2)]
+
+
+def run_wrk(url: str, script: Path, connections: int, duration: float) -> dict:
+    command = _pinned(1, ["wrk", "-t1", f"-c{connections}", f"-d{int(duration)}s", "--latency", "-s", str(script), url])
+    out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 30, check=True).stdout
+    percentiles = dict(re.findall(r"^\s+(50|99)%\s+(\S+)$", out, re.M))
+    errors = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    socket_errors = re.search(r"Socket errors: (.*)$", out, re.M)
+    return {
+        "rps": float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1)),
+        "p50": _seconds(percentiles["50"]),
+        "p99": _seconds(percentiles["99"]),
+        "errors": int(errors.group(1)) if errors else 0,
+        "socket_errors": socket_errors.group(1) if socket_errors else "",
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=int, default=5, help="whole seconds per case per round (<= 30)")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (<= 5)")
+    parser.add_argument("--connections", type=int, nargs="+", default=[1, 8])
+    parser.add_argument("--json", type=Path, help="also write the raw results here")
+    args = parser.parse_args(argv)
+    if not shutil.which("wrk"):
+        print("wrk not found: apt-get install -y wrk", file=sys.stderr)
+        return 2
+    duration, rounds = max(1, min(args.duration, 30)), min(args.rounds, 5)
+
+    port = _free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = {**os.environ, "STRIBECK_LOG_LEVEL": "warning"}
+    server = subprocess.Popen(_pinned(0, [str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(port),
+                                          "--workers", "1"]), cwd=REPO, env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(url + "/readyz", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline or server.poll() is not None:
+                raise RuntimeError("server did not become ready")
+            time.sleep(0.2)
+        with tempfile.TemporaryDirectory() as tmp:
+            scripts = {name: (_script(m, b, Path(tmp), f"case{i}"), path) for i, (name, (m, path, b)) in enumerate(CASES.items())}
+            for name, (script, path) in scripts.items():  # warm-up: caches, first-call imports
+                run_wrk(url + path, script, 1, 1)
+            raw: dict = {name: {c: [] for c in args.connections} for name in CASES}
+            load = os.getloadavg()
+            for _ in range(rounds):
+                for connections in args.connections:
+                    for name, (script, path) in scripts.items():
+                        raw[name][connections].append(run_wrk(url + path, script, connections, duration))
+    finally:
+        server.terminate()
+        server.wait(30)
+
+    trivial = {c: statistics.median(r["rps"] for r in raw[next(iter(CASES))][c]) for c in args.connections}
+    print(f"# {rounds} rounds x {duration:g} s per case, 1 worker; load average at start {load[0]:.2f}")
+    print("| endpoint | connections | req/s | x trivial | p50 (us) | p99 (us) | non-2xx |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    summary = []
+    for name in CASES:
+        for connections in args.connections:
+            runs = raw[name][connections]
+            rps = statistics.median(r["rps"] for r in runs)
+            p50 = statistics.median(r["p50"] for r in runs) * 1e6
+            p99 = statistics.median(r["p99"] for r in runs) * 1e6
+            errors = sum(r["errors"] for r in runs)
+            summary.append({"case": name, "connections": connections, "rps": rps, "ratio": rps / trivial[connections],
+                            "p50_us": p50, "p99_us": p99, "errors": errors})
+            print(f"| {name} | {connections} | {rps:.0f} | {rps / trivial[connections]:.2f} | {p50:.0f} | {p99:.0f} | {errors} |")
+    if args.json:
+        args.json.write_text(json.dumps({"summary": summary, "raw": raw, "load_average": load}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
