@@ -144,8 +144,10 @@ check() {  # check NAME COMMAND...: runs COMMAND, counts a failure instead of ex
 }
 
 log "HTTP checks against $base_url"
-(cd "$repo" && "$python" docker/check_deployment.py "$base_url" "$api_key") >&2 \
-    || failures=$((failures + 1))
+if ! (cd "$repo" && "$python" docker/check_deployment.py "$base_url" "$api_key") >&2; then
+    log "  FAIL  HTTP checks (docker/check_deployment.py, lines above)"
+    failures=$((failures + 1))
+fi
 
 log "container checks"
 pid1_uids="$(podman exec "$container" awk '/^Uid:/ { print $2, $3, $4, $5 }' /proc/1/status)"
