@@ -21,6 +21,7 @@ from . import problems
 from .jobs import JobPool
 from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
+from .readiness import check_resolvers
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
 from .body import BODY_MODELS
@@ -66,6 +67,8 @@ def _cancel_jobs_on_sigterm(jobs: JobPool):
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI):
+    registry = app.state.robots
+    check_resolvers(registry.get(registry.default))  # warm-up: backend set-up costs land here, not on a client
     restore = _cancel_jobs_on_sigterm(app.state.jobs)
     try:
         yield

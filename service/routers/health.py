@@ -6,13 +6,12 @@ import functools
 import importlib
 from importlib import metadata
 
-import numpy as np
 from fastapi import APIRouter, Request
 from starlette.responses import Response
 
 from schemas.health import Health, Readiness
-from solvers.resolvers import RESOLVER_NAMES, Status, make_resolver, resolve
 
+from ..readiness import check_resolvers
 from ..responses import json_response
 
 router = APIRouter(tags=["health"])
@@ -43,26 +42,14 @@ def _distribution_version(module_name: str) -> str:
         return "unknown"
 
 
-def _tiny_problem_status(model, name: str) -> str:
-    """Resolve one well-conditioned state with resolver ``name``: 'ok' or what went wrong."""
-    try:
-        q = np.full(model.dof, 0.3)
-        jacobian = model.generalized_jacobian(model.configuration(q))
-        twist = np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
-        result = resolve(make_resolver(name), jacobian, twist, np.full(model.dof, 0.01), model.robot.stribeck_velocity)
-    except Exception as exc:  # readiness reports any failure, it never raises
-        return f"error: {type(exc).__name__}"
-    return "ok" if result.status is not Status.FAILED else "failed: " + "; ".join(result.diagnostics.notes)
-
-
 @router.get(
-    "/readyz", response_model=Readiness, summary="Readiness: models loaded, every resolver answers a tiny problem",
+    "/readyz", response_model=Readiness, summary="Readiness: models loaded, every resolver and QP backend answers a tiny problem",
     responses={503: {"model": Readiness, "description": "Not ready"}},
 )
 async def readyz(request: Request) -> Response:
     registry = request.app.state.robots
     model = registry.get(registry.default)
-    resolvers = {name: _tiny_problem_status(model, name) for name in RESOLVER_NAMES}
+    resolvers = check_resolvers(model)
     ready = all(v == "ok" for v in resolvers.values())
     body = {"status": "ready" if ready else "not ready", "robots": registry.names(), "resolvers": resolvers}
     return json_response(body, status_code=200 if ready else 503)

@@ -15,7 +15,25 @@ def test_readyz_solves_a_tiny_problem_with_every_resolver(client):
     assert response.status_code == 200, response.text
     ready = Readiness.model_validate(response.json())
     assert ready.status == "ready" and "paper_arm" in ready.robots
-    assert ready.resolvers == {"pinv": "ok", "gpm": "ok", "qp": "ok"}
+    from solvers.resolvers.qp.parameters import BACKEND_NAMES
+
+    assert ready.resolvers == {"pinv": "ok", "gpm": "ok", **{f"qp/{b}": "ok" for b in BACKEND_NAMES}}
+
+
+def test_readyz_is_503_when_a_backend_cannot_answer(client, monkeypatch):
+    from service import readiness
+
+    class Broken:
+        name = "qp"
+
+        def resolve(self, task):
+            raise ValueError("backend crashed")
+
+    monkeypatch.setitem(readiness._RESOLVERS, "qp/osqp", Broken())
+    response = client.get("/readyz")
+    assert response.status_code == 503
+    assert response.json()["status"] == "not ready"
+    assert response.json()["resolvers"]["qp/osqp"].startswith("failed")
 
 
 def _sample(text: str, name: str, **labels) -> float:
