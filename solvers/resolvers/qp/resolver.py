@@ -2,8 +2,16 @@
 
 For one task: choose the floor sides sigma (:mod:`.signs`), build the scaled :class:`SlackQp`, and
 try each backend of ``parameters.chain`` in turn. A backend runs the stages hard -> slack ->
-relaxed, moving on only when a stage is *certified* infeasible (J* near-singular starts at
-relaxed). Its answer is verified (:mod:`.verify`); an exception, a non-solved status, an
+relaxed, moving on only when a stage is infeasible (J* near-singular starts at relaxed).
+
+Which stage is the first feasible one is decided exactly, once, in the reduced coordinates of
+the null space (interval intersections for the paper's 1-D null space, see
+:func:`.backends.nullspace.first_feasible_stage`), not by each generic solver's infeasibility
+detection: ProxQP's certificate is unreliable on thin feasible sets (measured: "primal
+infeasible" on 3 of 32 tasks with a known zero-slack solution, even at eps_primal_inf = 1e-12)
+and slow on infeasible ones, and a false certificate would silently break the exact-penalty
+property. A backend that claims that stage infeasible is rejected; if the decision cannot be made
+(an error) the backends' own detection is used. Each answer is verified (:mod:`.verify`); an exception, a non-solved status, an
 unverified answer or an over-time answer rejects the backend and the next one is tried. The chain
 ends at pinv (J^+ x_dot, floors not enforced), ``degraded``.
 """
@@ -18,6 +26,7 @@ import numpy as np
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
+from .backends.nullspace import first_feasible_stage
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
@@ -47,21 +56,37 @@ class QpResolver:
 
     def resolve(self, task: VelocityTask) -> Resolution:
         problem = SlackQp.from_task(task, self.parameters)
-        first = Stage.RELAXED if task.pinv.damped else Stage.HARD
         fallbacks: list[dict[str, str]] = []
+        feasibility: list[bool | None] = []  # computed on first need, shared by the backends
         for name in self.parameters.chain:
-            outcome = self._attempt(name, problem, first)
+            outcome = self._attempt(name, problem, feasibility)
             if isinstance(outcome, _Accepted):
                 return self._answer(problem, outcome, fallbacks)
             fallbacks.append({"backend": name, "reason": outcome})
         return self._pinv_answer(problem, fallbacks)
 
     # -- one backend, all its stages ------------------------------------------------------------
-    def _attempt(self, name: str, problem: SlackQp, stage: Stage) -> _Accepted | str:
+    @staticmethod
+    def _first_stage(name: str, problem: SlackQp, feasibility: list) -> tuple[Stage, Stage | None]:
+        """Where backend ``name`` starts, and the first feasible stage when it is known."""
+        if problem.task.pinv.damped:
+            return Stage.RELAXED, Stage.RELAXED
+        if name == "nullspace":  # its own stages are the exact feasibility test
+            return Stage.HARD, None
+        if not feasibility:
+            try:
+                feasibility.append(first_feasible_stage(problem))
+            except Exception:  # undecided: the backend's own detection decides
+                feasibility.append(None)
+        known = feasibility[0]
+        return (Stage.HARD if known is None else known), known
+
+    def _attempt(self, name: str, problem: SlackQp, feasibility: list) -> _Accepted | str:
         """The verified answer of backend ``name``, or why it was rejected."""
         backend = backends.BACKENDS.get(name)
         if backend is None:
             return "not registered"
+        stage, known = self._first_stage(name, problem, feasibility)
         start = time.perf_counter()
         iterations = 0
         while True:
@@ -74,6 +99,8 @@ class QpResolver:
             iterations += int(solution.iterations)
             if solution.found:
                 break
+            if solution.infeasible and stage is known:
+                return f"{stage} stage falsely reported infeasible ({solution.status}): it has a solution"
             if solution.infeasible and stage.next is not None:
                 stage = stage.next
                 continue

@@ -156,3 +156,20 @@ def solve_nullspace(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
     if k == 0:  # square J: u_ref is the only solution
         return _solve_line(problem, stage, np.zeros(problem.n), a, 0.0)
     return _solve_small_qp(problem, stage, basis, a, c, settings)
+
+
+def first_feasible_stage(problem: SlackQp) -> Stage | None:
+    """Exactly the first stage (hard, slack, relaxed) that has a solution; None if undecided.
+
+    The resolver's stage decision for the generic backends (their own infeasibility detection is
+    not trusted with it). Relaxed when J is damped (near-singular): the equality is not enforced.
+    """
+    if problem.task.pinv.damped:
+        return Stage.RELAXED
+    for stage in (Stage.HARD, Stage.SLACK):
+        solution = solve_nullspace(problem, stage, SolverSettings())
+        if solution.found:
+            return stage
+        if not solution.infeasible:
+            return None
+    return Stage.RELAXED

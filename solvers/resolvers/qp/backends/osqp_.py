@@ -5,7 +5,10 @@ qpsolvers' OSQP wrapper sets the solver up on every call (measured in issue 2: 8
 calls only ``update`` the vectors and matrix values. Matrices are given a *dense* sparsity
 pattern (explicit zeros included) so that a zero entry of J* in one state and not in the next
 never changes the pattern. Polishing is on: OSQP's ADMM alone would need many iterations to
-reach 1e-9; the polish step solves the KKT system of the detected active set exactly.
+reach 1e-9; the polish step solves the KKT system of the detected active set exactly. A fixed
+rho-adaptation interval (25) avoided the iteration-limit runs seen with the default on thin
+feasible sets; OSQP still reports "primal infeasible inaccurate" on a few of those (2 of 50 tasks
+with a known zero-slack solution, docs/qp.md), which the resolver rejects and falls back from.
 
 OSQP form: minimise 1/2 x^T P x + q^T x subject to l <= [A; G; I] x <= u.
 """
@@ -42,7 +45,7 @@ class _Persistent:
             p_pattern, qp.q, a_pattern, lower, upper,
             verbose=False, eps_abs=settings.tolerance, eps_rel=settings.tolerance,
             eps_prim_inf=1e-10, eps_dual_inf=1e-10, polishing=True, polish_refine_iter=5,
-            max_iter=20000, warm_starting=True,
+            max_iter=20000, warm_starting=True, adaptive_rho_interval=25,
             **({"time_limit": settings.time_limit_s} if settings.time_limit_s else {}),
         )
         self.settings = settings

@@ -2,12 +2,14 @@
 
 Issue 2 measured that ProxQP through qpsolvers falsely reported "primal infeasible" on 18 % of
 this arm's steps of a (feasible) slack QP; used directly it needs ``eps_primal_inf = 1e-12`` and
-``check_duality_gap = True``: set here for the slack and relaxed stages. The hard stage is often
-*genuinely* infeasible, and with 1e-12 ProxQP then runs to its iteration limit (measured: 10 000
-outer iterations, 47 ms; with the default inner limit one call took 28 s), so the hard stage uses
-``eps_primal_inf = 1e-6`` (no false certificate in 200 random states, docs/qp.md) and every stage
-caps the iterations (200 outer, 50 inner): an inconclusive run is a failure and the resolver falls
-back to the next backend. Infinite bounds are passed as +-1e20 (ProxQP's "no bound").
+``check_duality_gap = True``: set here. On a *genuinely* infeasible hard stage ProxQP with 1e-12
+then runs to its iteration limit (measured: 10 000 outer iterations, 47 ms; with the default inner
+limit one call took 28 s), and it certified 3 of 32 feasible but thin hard stages infeasible; so
+the resolver decides stage feasibility exactly itself and hands ProxQP feasible stages only, with
+``primal_infeasibility_solving`` on (those 3 then came back "solved closest primal feasible",
+within 4e-7 v_s of DAQP; the answer is verified like any other), and the iterations are capped
+(200 outer, 50 inner): an inconclusive run is a failure and the resolver falls back. Infinite
+bounds are passed as +-1e20 (ProxQP's "no bound").
 
 ProxQP form: minimise 1/2 x^T H x + g^T x s.t. A x = b, l <= C x <= u, l_box <= x <= u_box.
 """
@@ -42,13 +44,14 @@ def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
         s = solver.settings
         s.eps_abs = settings.tolerance
         s.eps_rel = 0.0
-        s.eps_primal_inf = 1e-6 if stage is Stage.HARD else 1e-12
+        s.eps_primal_inf = 1e-12
         s.eps_dual_inf = 1e-12
         s.check_duality_gap = True
         s.eps_duality_gap_abs = settings.tolerance
         s.eps_duality_gap_rel = 0.0
         s.max_iter = 200
         s.max_iter_in = 50
+        s.primal_infeasibility_solving = True
         s.verbose = False
         s.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
         solver.init(*data)
@@ -58,7 +61,8 @@ def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
     solver.solve()
     results = solver.results
     status = results.info.status
-    found = status == _Output.PROXQP_SOLVED and np.all(np.isfinite(results.x))
+    solved = status in (_Output.PROXQP_SOLVED, _Output.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
+    found = solved and np.all(np.isfinite(results.x))
     return QpSolution(
         found=bool(found),
         x=np.array(results.x) if found else None,

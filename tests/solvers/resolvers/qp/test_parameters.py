@@ -1,0 +1,45 @@
+import pytest
+
+from solvers.resolvers import make_resolver
+from solvers.resolvers.qp import BACKEND_NAMES, QpParameters, QpResolver, UnknownBackendError
+
+
+def test_defaults_are_valid_and_name_the_chain():
+    p = QpParameters()
+    assert p.backend == "nullspace" and p.sign_policy == "keep" and p.margin == 0.01 and p.dq_max is None
+    assert p.continuity_weight > 0
+    assert p.chain == BACKEND_NAMES
+    assert QpParameters(backend="osqp").chain[0] == "osqp"
+    assert set(QpParameters(backend="osqp").chain) == set(BACKEND_NAMES)
+    assert QpParameters(backend="osqp", fallbacks=("daqp",)).chain == ("osqp", "daqp")
+
+
+def test_unknown_backend_names_the_field_and_the_choices():
+    with pytest.raises(UnknownBackendError, match=r"QpParameters\.backend.*'gurobi'.*nullspace, daqp, proxsuite, osqp"):
+        QpParameters(backend="gurobi")
+    with pytest.raises(UnknownBackendError, match=r"QpParameters\.fallbacks"):
+        QpParameters(fallbacks=("osqp", "cplex"))
+    assert issubclass(UnknownBackendError, ValueError)
+
+
+def test_unknown_sign_policy_names_the_field_and_the_choices():
+    with pytest.raises(ValueError, match=r"QpParameters\.sign_policy.*'random'.*keep, reference, current"):
+        QpParameters(sign_policy="random")
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("continuity_weight", -1.0), ("slack_linear_weight", 0.0), ("slack_quadratic_weight", float("nan")),
+     ("margin", -0.1), ("dq_max", 0.0), ("task_slack_weight", float("inf")), ("tolerance", 0.0), ("time_limit_s", -1.0)],
+)
+def test_bad_numbers_name_the_field(field, value):
+    with pytest.raises(ValueError, match=rf"QpParameters\.{field}"):
+        QpParameters(**{field: value})
+
+
+def test_make_resolver_builds_the_qp_resolver():
+    resolver = make_resolver("qp", QpParameters(backend="daqp"))
+    assert isinstance(resolver, QpResolver) and resolver.name == "qp" and resolver.parameters.backend == "daqp"
+    assert make_resolver("qp").parameters == QpParameters()
+    with pytest.raises(TypeError):
+        QpResolver({"backend": "osqp"})

@@ -1,0 +1,216 @@
+"""Properties of the slack-QP resolver on random states of the paper arm, for every backend.
+
+Checked against the maths (task equation, floors, KKT), not against the code: see cases.py.
+"""
+
+import threading
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from solvers.resolvers import Status, VelocityTask, make_resolver, resolve
+from solvers.resolvers.qp import BACKENDS as REGISTRY
+from solvers.resolvers.qp import QpParameters, SlackQp, SolverSettings, Stage
+
+from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task
+
+SPEEDS = [1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
+DETAIL_KEYS = {"backend", "solver_status", "iterations", "slack", "signs", "objective", "fallbacks", "verified"}
+seeds = st.integers(0, 2**32 - 1)
+
+
+def _run(task: VelocityTask, **parameters):
+    resolver = make_resolver("qp", QpParameters(**parameters))
+    return resolve(resolver, task.jacobian, task.twist, task.dq_now, task.stribeck_velocity)
+
+
+def _assert_floors_where_slack_is_zero(result):
+    slack = np.array(result.details["slack"])
+    signs = np.array(result.details["signs"])
+    zero = slack == 0.0
+    assert np.all(signs[zero] * result.dq[zero] >= V_S), (result.dq / V_S, slack)
+    assert np.all(np.abs(result.dq[zero]) >= V_S)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@settings(max_examples=25, deadline=None)
+@given(seed=seeds, log_speed=st.floats(0.0, 3.0))
+def test_random_states_track_the_task_and_hold_floors_where_slack_is_zero(paper_model, backend, seed, log_speed):
+    task = random_task(paper_model, np.random.default_rng(seed), speed=10**log_speed)
+    result = _run(task, backend=backend)
+    assert DETAIL_KEYS <= set(result.details)
+    assert np.all(np.isfinite(result.dq))
+    assert result.status is not Status.FAILED
+    assert result.details["verified"] is True
+    assert result.diagnostics.task_residual <= 1e-8
+    _assert_floors_where_slack_is_zero(result)
+    assert set(result.details["signs"]) <= {-1, 1}
+    slack_active = any(v > 0 for v in result.details["slack"])
+    assert (result.status is Status.DEGRADED) == (slack_active or bool(result.details["fallbacks"]))
+
+
+#: tasks per (backend, speed) in the exact-penalty test, and how many the first backend must answer
+#: itself (the others go down the fallback chain; the final answer is checked in every case).
+#: OSQP and ProxQP, first-order/proximal methods, miss some thin feasible sets (docs/qp.md).
+EXACT_CASES = 8
+MIN_OWN_ANSWERS = {"nullspace": 8, "daqp": 8, "proxsuite": 7, "osqp": 6}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_exact_penalty_zero_slack_whenever_a_zero_slack_solution_exists(paper_model, backend, speed):
+    """dq* with |dq*_i| >= v_s (1 + margin) solves the task; the answer must then have no slack."""
+    rng = np.random.default_rng(int(speed * 7) + 11)
+    own = 0
+    for _ in range(EXACT_CASES):
+        task, dq_star, sigma = feasible_task(paper_model, rng, speed)
+        result = _run(task, backend=backend)
+        assert result.details["signs"] == sigma.astype(int).tolist()
+        assert result.details["stage"] == "hard", result.details
+        assert result.details["slack"] == [0.0] * 7
+        assert np.all(np.abs(result.dq) >= V_S)
+        assert np.all(sigma * result.dq >= V_S * 1.01 * (1 - 1e-6))
+        assert result.diagnostics.task_residual <= 1e-8
+        assert result.details["verified"]
+        if result.details["backend"] == backend:
+            own += 1
+            assert result.status is Status.OK
+        else:
+            assert result.status is Status.DEGRADED and result.details["fallbacks"][0]["backend"] == backend
+        # optimality: no worse than the known feasible point
+        problem = SlackQp.from_task(task, QpParameters())
+        assert result.details["objective"] <= problem.objective(dq_star / V_S) + 1e-9
+    assert own >= MIN_OWN_ANSWERS[backend]
+
+
+def test_a_fixed_linear_weight_alone_is_not_exact_at_high_speed(paper_model):
+    """Why the hard stage exists: the single-stage slack QP with a fixed w_1 leaves slack at 1000x v_s."""
+    rng = np.random.default_rng(5)
+    leaked = 0
+    for _ in range(20):
+        task, _, _ = feasible_task(paper_model, rng, 1000.0)
+        problem = SlackQp.from_task(task, QpParameters(slack_linear_weight=1.0))
+        solution = REGISTRY["daqp"](problem, Stage.SLACK, SolverSettings())
+        assert solution.found
+        leaked += bool(np.any(solution.x[7:] > 1e-6))
+    assert leaked > 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("speed", [1.0, 30.0, 1000.0])
+def test_kkt_conditions_hold_independently(paper_model, backend, speed):
+    rng = np.random.default_rng(int(speed) + 101)
+    stages = set()
+    parameters = QpParameters(backend=backend)
+    for i in range(12):
+        task = feasible_task(paper_model, rng, speed)[0] if i % 2 else random_task(paper_model, rng, speed)
+        result = _run(task, backend=backend)
+        stage = result.details["stage"]
+        stages.add(stage)
+        slack = np.array(result.details["slack"])
+        problems = kkt_violations(task, parameters, np.array(result.details["signs"]), result.dq, slack, hard=stage == "hard")
+        assert not problems, (stage, problems)
+    assert stages == {"hard", "slack"}
+
+
+def test_kkt_check_rejects_a_non_optimal_point(paper_model, rng):
+    """The independent KKT check can fail: the known feasible dq* is (almost surely) not optimal."""
+    task, dq_star, sigma = feasible_task(paper_model, rng, 10.0)
+    assert kkt_violations(task, QpParameters(), sigma, dq_star, np.zeros(7), hard=True)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_speed_limit_is_respected(paper_model, rng, backend):
+    for _ in range(10):
+        task = random_task(paper_model, rng, speed=20.0)
+        dq_max = 1.2 * float(np.abs(task.particular).max())
+        result = _run(task, backend=backend, dq_max=dq_max)
+        assert np.all(np.abs(result.dq) <= dq_max * (1 + 1e-9))
+        assert result.details["verified"]
+        if result.details["stage"] != "relaxed":
+            assert result.diagnostics.task_residual <= 1e-8
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_speed_limit_the_task_cannot_meet_relaxes_the_equality(paper_model, rng, backend):
+    task = random_task(paper_model, rng, speed=50.0)
+    dq_max = 0.1 * float(np.abs(task.particular).max())
+    result = _run(task, backend=backend, dq_max=dq_max)
+    assert result.status is Status.DEGRADED
+    assert result.details["stage"] == "relaxed"
+    assert np.all(np.abs(result.dq) <= dq_max * (1 + 1e-9))
+    assert result.diagnostics.task_residual > 1e-6  # honestly not met
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_speed_limit_below_the_floor_uses_slack(paper_model, rng, backend):
+    task = random_task(paper_model, rng, speed=0.3)
+    result = _run(task, backend=backend, dq_max=0.5 * V_S)
+    assert result.status is Status.DEGRADED
+    assert result.details["stage"] in ("slack", "relaxed")
+    assert any(s > 0 for s in result.details["slack"])
+    assert np.all(np.abs(result.dq) <= 0.5 * V_S * (1 + 1e-9))
+
+
+def _singular_task(paper_model, rng):
+    """Two identical joint columns and a twist outside the range of J: rank 5, J u = x_dot infeasible."""
+    jacobian = paper_model.generalized_jacobian(paper_model.configuration(np.zeros(7)))
+    jacobian = jacobian.copy()
+    u, sigma, vt = np.linalg.svd(jacobian)
+    sigma[-1] = 0.0
+    singular = (u[:, :6] * sigma) @ vt[:6]
+    twist = singular @ rng.normal(size=7) * 0.01 + u[:, 5] * 0.01
+    return VelocityTask(singular, twist, rng.normal(size=7) * 0.01, V_S)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_singular_jacobian_relaxes_the_equality_and_reports_degraded(paper_model, rng, backend):
+    task = _singular_task(paper_model, rng)
+    result = _run(task, backend=backend)
+    assert result.status is Status.DEGRADED
+    assert result.details["stage"] == "relaxed"
+    assert np.all(np.isfinite(result.dq)) and result.details["verified"]
+    assert result.details["task_slack_norm"] > 0.0
+    assert np.linalg.norm(result.dq) < 10.0  # bounded by the task-slack weight, not blown up
+    if backend == "nullspace":
+        assert result.details["fallbacks"][0]["backend"] == "nullspace"
+        assert result.details["backend"] != "nullspace"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@settings(max_examples=30, deadline=None)
+@given(seed=seeds, scale=st.sampled_from([0.0, 1e-12, 1e-6, 1.0, 1e3]), now=st.sampled_from([0.0, 1e-9, 1.0, 1e3]))
+def test_never_nan_or_inf(paper_model, backend, seed, scale, now):
+    rng = np.random.default_rng(seed)
+    jacobian = paper_model.generalized_jacobian(paper_model.configuration(rng.uniform(-np.pi, np.pi, 7)))
+    twist = rng.normal(size=6) * scale
+    result = resolve(make_resolver("qp", QpParameters(backend=backend)), jacobian, twist, rng.normal(size=7) * now, V_S)
+    assert np.all(np.isfinite(result.dq))
+    assert result.status is not Status.FAILED
+    assert np.isfinite(result.details["objective"])
+
+
+@pytest.mark.parametrize("backend", ["osqp", "proxsuite"])
+def test_persistent_solvers_are_per_thread(paper_model, backend):
+    """Two threads resolving different tasks at once get the same answers as one thread alone."""
+    rng = np.random.default_rng(77)
+    tasks = [random_task(paper_model, rng, speed=10.0) for _ in range(40)]
+    resolver = make_resolver("qp", QpParameters(backend=backend))
+    serial = [resolver.resolve(t).dq for t in tasks]
+    outputs: dict[int, list] = {0: [], 1: []}
+
+    def work(k):
+        for i, t in enumerate(tasks):
+            if i % 2 == k:
+                outputs[k].append((i, resolver.resolve(t).dq))
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in (0, 1)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for k in (0, 1):
+        for i, dq in outputs[k]:
+            np.testing.assert_allclose(dq, serial[i], atol=1e-9)
