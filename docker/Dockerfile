@@ -56,7 +56,7 @@ ENV PATH=/opt/venv/bin:$PATH \
     PIP_DEFAULT_TIMEOUT=180
 
 WORKDIR /src
-COPY docker/constraints.txt docker/trim_venv.py docker/
+COPY docker/constraints.txt docker/check_pins.py docker/trim_venv.py docker/
 COPY pyproject.toml ./
 
 # The CA bundle arrives as a build secret when the host needs its own (it is never stored in a
@@ -69,6 +69,7 @@ RUN --mount=type=secret,id=hostca \
     python -c 'import tomllib; print("\n".join(tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"]))' \
         > /tmp/runtime-requirements.txt; \
     pip install -c docker/constraints.txt -r /tmp/runtime-requirements.txt; \
+    python docker/check_pins.py docker/constraints.txt; \
     python docker/trim_venv.py /opt/venv; \
     python -m compileall -q /opt/venv
 
@@ -95,11 +96,14 @@ COPY docker/healthcheck.py /opt/venv/share/stribeck/healthcheck.py
 
 # HOME and MPLCONFIGDIR point into /tmp, the one writable place with a read-only root.
 # Bytecode was compiled at build time; do not try to write it at run time.
+# The graceful-shutdown limit (service default 30 s) sits below `docker stop`'s / `podman stop`'s
+# default 10 s, so uvicorn finishes its own shutdown and exits 0 before the runtime's SIGKILL.
 ENV PATH=/opt/venv/bin:$PATH \
     PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1 \
     HOME=/tmp \
-    MPLCONFIGDIR=/tmp/matplotlib
+    MPLCONFIGDIR=/tmp/matplotlib \
+    STRIBECK_SHUTDOWN_GRACE_SECONDS=8
 
 USER 10001:10001
 WORKDIR /tmp

@@ -41,6 +41,7 @@ container=""
 cleanup() {
     local rc=$?
     trap - EXIT
+    if [ -n "${in_flight:-}" ]; then kill "$in_flight" 2>/dev/null || true; fi
     if [ -n "$container" ]; then
         if [ "$rc" -ne 0 ]; then
             log "container logs ($container):"
@@ -164,15 +165,28 @@ check "the image's HEALTHCHECK passes (imports compiled modules, GET /healthz)" 
     podman healthcheck run "$container"
 
 # ------------------------------------------------------------------ graceful stop
+# Stopped while a long simulation is running (200 000 steps, over a minute of work), so the
+# SIGTERM path that matters is exercised: the job is cancelled and answered, uvicorn drains and
+# exits 0 well before podman's SIGKILL deadline.
+long_simulation='{"resolver": "qp", "duration": 2000.0, "control_period": 0.01}'
+curl --silent --output /dev/null --write-out '%{http_code}' --max-time 60 \
+    -H "Authorization: Bearer $api_key" -H 'Content-Type: application/json' \
+    --data "$long_simulation" "$base_url/v1/simulate" > "$work/in-flight.code" 2>/dev/null &
+in_flight=$!
+sleep 1
 started="$(now_ns)"
 # (podman 4.3 without systemd logs an error about healthcheck timers here: kept in stop.err.)
 podman stop --time "$stop_limit_s" "$container" >/dev/null 2>"$work/stop.err" \
     || { cat "$work/stop.err" >&2; fail "podman stop failed"; }
 stop_s="$(seconds_since "$started")"
+wait "$in_flight" || true
+in_flight_code="$(cat "$work/in-flight.code")"
 exit_code="$(podman inspect --format '{{.State.ExitCode}}' "$container")"
 check "podman stop: exit code 0 (got $exit_code)" test "$exit_code" = "0"
-check "podman stop: stopped in ${stop_s} s < ${stop_limit_s} s" \
+check "podman stop: stopped in ${stop_s} s < ${stop_limit_s} s, with a simulation running" \
     awk -v s="$stop_s" -v l="$stop_limit_s" 'BEGIN { exit !(s < l) }'
+check "podman stop: the running simulation was answered 503 (got ${in_flight_code:-none})" \
+    test "$in_flight_code" = "503"
 
 log "summary: build ${build_s} s, image $((image_bytes / 1000000)) MB, healthy after ${healthy_s} s, stop ${stop_s} s"
 [ "$failures" -eq 0 ] || fail "$failures check group(s) failed"
