@@ -151,3 +151,24 @@ def test_no_friction_torques_are_pure_dynamics(paper_model):
     without = simulate(paper_model, SHORT.with_changes(friction=FrictionParameters(mode="none")), make_resolver("pinv"))
     assert not without.series["friction"].any()
     assert np.allclose(with_friction.series["tau"] - with_friction.series["friction"], without.series["tau"], atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def qp_run(paper_model):
+    return simulate(paper_model, Scenario(), make_resolver("qp"))
+
+
+def test_every_resolver_plugs_in_and_tracks_the_task(default_runs, qp_run):
+    for result in (default_runs["pinv"], default_runs["gpm"], qp_run):
+        s = result.summary
+        assert s["final_position_error"] <= 1e-3 and s["final_orientation_error"] <= 1e-3, result.resolver
+        assert s["max_task_residual"] < 1e-6 and s["statuses"]["failed"] == 0, result.resolver
+        json.dumps(s, allow_nan=False)
+
+
+def test_optimising_resolvers_lower_the_time_below_stribeck(default_runs, qp_run):
+    """The issue's claim on the default scenario (a property of the resolvers, measured here)."""
+    baseline = default_runs["pinv"].summary["low_speed_fraction"]
+    assert baseline > 0.1  # pinv really crawls: ~19 % of (joint, sample) pairs
+    assert default_runs["gpm"].summary["low_speed_fraction"] < baseline
+    assert qp_run.summary["low_speed_fraction"] < baseline
