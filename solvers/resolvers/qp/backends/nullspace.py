@@ -72,8 +72,9 @@ def _slack_line(v, sigma, r, a, c, w1, w2, lo, hi) -> float:
     points = np.unique(np.concatenate([[lo], breaks, [hi]]))
     left, right = points[:-1], points[1:]
     # a point inside each piece, to read which slacks are active there
-    inside = np.where(np.isfinite(left) & np.isfinite(right), 0.5 * (left + right),
-                      np.where(np.isfinite(left), left + 1.0, np.where(np.isfinite(right), right - 1.0, 0.0)))
+    with np.errstate(invalid="ignore"):  # inf - inf in the unselected branch
+        inside = np.where(np.isfinite(left) & np.isfinite(right), 0.5 * (left + right),
+                          np.where(np.isfinite(left), left + 1.0, np.where(np.isfinite(right), right - 1.0, 0.0)))
     active = (r[None, :] - alpha[None, :] * inside[:, None]) > 0.0  # (pieces, n)
     numerator = c + active @ (alpha * (w1 + w2 * r))
     denominator = a + w2 * (active @ (alpha * alpha))
