@@ -40,35 +40,47 @@ vector_norm = blas.dnrm2
 class Pseudoinverse:
     """J^+ (n, m), an orthonormal null-space basis (n, n - r), and how they were obtained.
 
-    Stored as its SVD factors, ``J^+ = right diag(inverse_sigma) left_t``; :attr:`matrix` is formed
-    on first use only, because the resolvers need ``J^+ x_dot`` (:meth:`apply`, three small
-    products) rather than the matrix.
+    Stored as its SVD factors, ``J^+ = right diag(inverse_sigma) left_t``; :attr:`matrix` and
+    :attr:`null_basis` are formed on first use only, because the resolvers need ``J^+ x_dot``
+    (:meth:`apply`, three small products) and the projection (:meth:`null_projection`) rather than
+    the matrices, and at this size every avoided numpy call is a measurable share of a step.
 
     Attributes:
         matrix: the (damped when ``damping > 0``) pseudo-inverse J^+, (n, m).
         null_basis: orthonormal basis of ker J, (n, n - r); undamped, ``I - J^+ J`` equals
             ``null_basis @ null_basis.T``.
+        null_vector: the unit vector spanning ker J when it is one-dimensional, else None.
         sigma_min: smallest of the r = min(m, n) singular values of J.
         damping: mu used (0 when ``sigma_min >= singular_threshold``).
         singular_values: all r singular values, descending.
-        null_vector: the unit vector spanning ker J when it is one-dimensional, else None.
     """
 
-    __slots__ = ("right", "inverse_sigma", "left_t", "null_basis", "sigma_min", "damping",
+    __slots__ = ("right_vectors", "rank", "inverse_sigma", "left_t", "sigma_min", "damping",
                  "singular_values", "null_vector", "_matrix")
 
-    def __init__(self, right, inverse_sigma, left_t, null_basis, sigma_min: float, damping: float,
+    def __init__(self, right_vectors, rank: int, inverse_sigma, left_t, sigma_min: float, damping: float,
                  singular_values=None):
-        self.right = right
+        #: all n right singular vectors of J as columns (n, n): the first r span the row space.
+        self.right_vectors = right_vectors
+        self.rank = rank
         self.inverse_sigma = inverse_sigma
         self.left_t = left_t
-        self.null_basis = null_basis
         self.sigma_min = sigma_min
         self.damping = damping
         self.singular_values = singular_values
         self._matrix = None
         # A one-dimensional kernel (the paper's 6-D task on 7 joints) projects with one dot product.
-        self.null_vector = null_basis[:, 0] if null_basis.shape[1] == 1 else None
+        self.null_vector = right_vectors[:, rank] if right_vectors.shape[1] == rank + 1 else None
+
+    @property
+    def right(self) -> np.ndarray:
+        """The r leading right singular vectors (n, r)."""
+        vectors = self.right_vectors
+        return vectors if vectors.shape[1] == self.rank else vectors[:, : self.rank]
+
+    @property
+    def null_basis(self) -> np.ndarray:
+        return self.right_vectors[:, self.rank :]
 
     @property
     def matrix(self) -> np.ndarray:
@@ -94,7 +106,7 @@ class Pseudoinverse:
 
     def __repr__(self) -> str:
         return (
-            f"Pseudoinverse(shape={self.right.shape[0]}x{self.left_t.shape[1]}, "
+            f"Pseudoinverse(shape={self.right_vectors.shape[0]}x{self.left_t.shape[1]}, "
             f"sigma_min={self.sigma_min:.3g}, damping={self.damping:.3g})"
         )
 
@@ -120,7 +132,7 @@ def pseudoinverse(
     rank = rows if rows <= cols else cols
     # J^T = W diag(sigma) Z^T  <=>  J = Z diag(sigma) W^T: W's columns are J's right singular
     # vectors (n x n, the last n - r span ker J) and Z's columns J's left ones (m x m).
-    w, sigma, zt, info = _dgesvd(jacobian.T, compute_uv=1, full_matrices=1)
+    w, sigma, zt, info = _dgesvd(jacobian.T)  # defaults: full U and V^T (keywords cost 0.3 us)
     if info != 0:
         raise np.linalg.LinAlgError("SVD of the Jacobian did not converge")
     if rank == 0:
@@ -136,10 +148,10 @@ def pseudoinverse(
     else:  # exactly rank-deficient with damping disabled: truncate, never divide by zero
         inverse_sigma = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0.0)
     return Pseudoinverse(
-        right=w[:, :rank] if rank < cols else w,
+        right_vectors=w,
+        rank=rank,
         inverse_sigma=inverse_sigma,
         left_t=zt if rank == rows else zt[:rank],
-        null_basis=w[:, rank:],
         sigma_min=sigma_min,
         damping=damping_sq**0.5,
         singular_values=sigma,

@@ -189,13 +189,12 @@ def resolve(
     else:  # the task could not even be formed: nothing about it is trustworthy
         residual, sigma_min, damping = _LARGEST, 0.0, 0.0
         floor = math.inf  # v_s unknown; the zero command is below any positive v_s
-    abs_dq = [abs(v) for v in values]
     diagnostics = _frozen(Diagnostics, {
         "task_residual": residual,
         "sigma_min": sigma_min,
         "damping": damping,
-        "min_abs_dq": min(abs_dq) if abs_dq else 0.0,
-        "joints_below_stribeck": tuple([i for i, v in enumerate(abs_dq) if v < floor]),
+        "min_abs_dq": min(map(abs, values)) if values else 0.0,
+        "joints_below_stribeck": tuple([i for i, v in enumerate(values) if -floor < v < floor]),
         "solve_time_us": elapsed_us,
         "notes": tuple(notes),
     })

@@ -1,0 +1,254 @@
+"""Benchmark: time per resolver step on the paper's arm, against pink's ``solve_ik`` in the same run.
+
+    .venv/bin/python bench/bench_resolvers.py                       # everything, ~1 min
+    .venv/bin/python bench/bench_resolvers.py --calls 2000 --rounds 5 --json out.json
+
+A *step* is what the service and the simulator do per request / per tick: the generalized Jacobian
+J* at a state (``model.generalized_jacobian``) and then ``resolve()`` with one resolver. Rows:
+
+* ``J*``: the generalized Jacobian alone (crba + frame Jacobian + base solve, eq. 4);
+* ``J* + pinv``, ``J* + gpm`` (eq. 11; ``gpm-sun`` / ``gpm-constant`` for the A/B factors);
+* ``J* + qp[<backend>]`` for every backend of :mod:`solvers.resolvers.qp` (when that package is
+  importable), each with its fallbacks disabled so that the row times that backend alone;
+* ``pink+<solver>``: the peer baseline, one differential-IK step of pink on the same 7 joints
+  (fixed base at the paper's mount, pink cannot express the free-floating momentum constraint):
+  ``Configuration.update(q)`` (forward kinematics and Jacobians) then ``solve_ik`` with one
+  ``FrameTask`` on the end effector whose target is the pose one twist-step ahead, with pink's
+  default configuration and velocity limits (joint limits +-2 pi, 1 rad/s), for daqp, osqp and
+  proxqp through qpsolvers.
+
+Method: the same ``--calls`` random states (joint angles, base attitude, twist and current joint
+rates at ~10 v_s) for every row; every call is timed alone with ``perf_counter_ns``; rows are
+interleaved in ``--rounds`` rounds (shuffled order) so that background load hits all rows alike;
+the garbage collector is off while timing. Reported: median, p95, p99 (us) and the median ratio to
+``pink+daqp`` measured in the same run, plus each row's share of non-``ok`` statuses (a fast row that
+fails is not fast). The machine's load average is printed: compare numbers at the same load only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import random
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from solvers.model import FreeFloatingModel  # noqa: E402
+from solvers.resolvers import GpmParameters, Status, make_resolver, resolve  # noqa: E402
+from solvers.robot import PAPER_STRIBECK_VELOCITY, dh_placement, paper_arm, rpy_matrix  # noqa: E402
+
+BASELINE = "pink+daqp"
+
+
+def random_states(model: FreeFloatingModel, count: int, seed: int):
+    """``count`` (q_full, q, twist, dq_now) tuples at ~10 v_s, any base attitude."""
+    rng = np.random.default_rng(seed)
+    vs = PAPER_STRIBECK_VELOCITY
+    states = []
+    for _ in range(count):
+        q = rng.uniform(-np.pi, np.pi, model.dof)
+        quat = rng.normal(size=4)
+        q_full = model.configuration(q, rng.normal(size=3), quat / np.linalg.norm(quat))
+        states.append((q_full, q, rng.normal(size=6) * 10 * vs, rng.normal(size=model.dof) * 10 * vs))
+    return states
+
+
+def resolvers() -> dict[str, object]:
+    """Row name -> resolver (None: J* alone)."""
+    rows: dict[str, object] = {
+        "J*": None,
+        "J* + pinv": make_resolver("pinv"),
+        "J* + gpm": make_resolver("gpm"),
+        "J* + gpm-sun": make_resolver("gpm", GpmParameters(factor="sun")),
+    }
+    try:
+        from solvers.resolvers.qp import BACKEND_NAMES, QpParameters
+    except ImportError as exc:
+        print(f"[qp resolver not importable: {exc}; its rows are skipped]", file=sys.stderr)
+        return rows
+    for backend in BACKEND_NAMES:
+        rows[f"J* + qp[{backend}]"] = make_resolver("qp", QpParameters(backend=backend, fallbacks=()))
+    return rows
+
+
+def step_function(model: FreeFloatingModel, resolver):
+    vs = PAPER_STRIBECK_VELOCITY
+    jacobian = model.generalized_jacobian
+    if resolver is None:
+
+        def jacobian_only(state):
+            jacobian(state[0])
+
+        return jacobian_only
+
+    def step(state):
+        return resolve(resolver, jacobian(state[0]), state[2], state[3], vs).status
+
+    return step
+
+
+def fixed_base_arm():
+    """The paper's 7 joints as a fixed-base Pinocchio model (mount pose at the root), for pink."""
+    import pinocchio as pin
+
+    robot = paper_arm()
+    model = pin.Model()
+    parent = 0
+    mount = pin.SE3(rpy_matrix(*robot.mount_rpy), np.asarray(robot.mount_position, dtype=float))
+    for i, link in enumerate(robot.links):
+        placement = pin.SE3(dh_placement(link.dh))
+        if i == 0:
+            placement = mount * placement
+        joint = pin.JointModelRZ()
+        parent = model.addJoint(parent, joint, placement, link.name)
+        body = link.body
+        model.appendBodyToJoint(parent, pin.Inertia(body.mass, np.array(body.com), np.array(body.inertia)), pin.SE3.Identity())
+    model.lowerPositionLimit[:] = -2 * np.pi
+    model.upperPositionLimit[:] = 2 * np.pi
+    model.velocityLimit[:] = 1.0
+    model.addFrame(pin.Frame("end_effector", parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    return model
+
+
+def pink_steps(solvers=("daqp", "osqp", "proxqp")) -> dict[str, object]:
+    try:
+        import pink
+        import pinocchio as pin
+        import qpsolvers
+        from pink.tasks import FrameTask
+    except ImportError as exc:
+        print(f"[pink not importable: {exc}; no peer baseline]", file=sys.stderr)
+        return {}
+    model = fixed_base_arm()
+    data = model.createData()
+    dt = 1e-3
+    configuration = pink.Configuration(model, data, np.zeros(model.nq))
+    task = FrameTask("end_effector", position_cost=1.0, orientation_cost=1.0)
+    rows = {}
+    for solver in solvers:
+        if solver not in qpsolvers.available_solvers:
+            continue
+
+        def step(state, solver=solver):
+            configuration.update(state[1])
+            pose = configuration.get_transform_frame_to_world("end_effector")
+            # Target one twist-step ahead ([v; omega] in the world frame), as the resolvers track.
+            target = pin.SE3(pin.exp3(state[2][3:] * dt) @ pose.rotation, pose.translation + state[2][:3] * dt)
+            task.set_target(target)
+            return pink.solve_ik(configuration, [task], dt, solver=solver)
+
+        rows[f"pink+{solver}"] = step
+    return rows
+
+
+def time_rows(rows: dict, states, rounds: int, warmup: int) -> tuple[dict, dict]:
+    samples = {name: [] for name in rows}
+    statuses = {name: {} for name in rows}
+    for name, fn in rows.items():
+        for state in states[:warmup]:
+            fn(state)
+    print(f"[warm-up done: {len(rows)} rows x {warmup} calls]", file=sys.stderr, flush=True)
+    clock = time.perf_counter_ns
+    order = list(rows)
+    per_round = max(1, len(states) // rounds)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(rounds):
+            random.shuffle(order)
+            chunk = states[r * per_round:(r + 1) * per_round]
+            for name in order:
+                fn, out, counts = rows[name], samples[name], statuses[name]
+                for state in chunk:
+                    start = clock()
+                    result = fn(state)
+                    out.append(clock() - start)
+                    if isinstance(result, Status):
+                        counts[str(result)] = counts.get(str(result), 0) + 1
+            print(f"[round {r + 1}/{rounds} done]", file=sys.stderr, flush=True)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return samples, statuses
+
+
+def summarise(samples: dict, statuses: dict) -> list[dict]:
+    baseline = np.median(samples[BASELINE]) if BASELINE in samples else None
+    table = []
+    for name, values in samples.items():
+        us = np.asarray(values) * 1e-3
+        counts = statuses[name]
+        total = sum(counts.values())
+        row = {
+            "row": name,
+            "median_us": float(np.median(us)),
+            "p95_us": float(np.percentile(us, 95)),
+            "p99_us": float(np.percentile(us, 99)),
+            "calls": int(us.size),
+            "ratio_to_pink_daqp": float(np.median(us) * 1e3 / baseline) if baseline else None,
+            "not_ok": (1.0 - counts.get("ok", 0) / total) if total else None,
+        }
+        table.append(row)
+    return table
+
+
+def markdown(table: list[dict]) -> str:
+    lines = [
+        f"| step | median us | p95 us | p99 us | x {BASELINE} (median) | not ok |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in table:
+        ratio = f"{row['ratio_to_pink_daqp']:.2f}" if row["ratio_to_pink_daqp"] is not None else "-"
+        not_ok = f"{100 * row['not_ok']:.1f} %" if row["not_ok"] is not None else "-"
+        lines.append(
+            f"| {row['row']} | {row['median_us']:.1f} | {row['p95_us']:.1f} | {row['p99_us']:.1f} | {ratio} | {not_ok} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=3000, help="timed calls per row (default 3000)")
+    parser.add_argument("--rounds", type=int, default=6, help="interleaved rounds (default 6)")
+    parser.add_argument("--warmup", type=int, default=300, help="untimed calls per row first")
+    parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--json", type=Path, help="also write the table as JSON here")
+    parser.add_argument("--no-pink", action="store_true", help="skip the pink baseline rows")
+    args = parser.parse_args(argv)
+    if args.calls < args.rounds or args.calls <= 0:
+        parser.error("--calls must be >= --rounds > 0")
+
+    model = FreeFloatingModel()
+    states = random_states(model, args.calls, args.seed)
+    rows = {name: step_function(model, resolver) for name, resolver in resolvers().items()}
+    if not args.no_pink:
+        rows.update(pink_steps())
+    random.seed(args.seed)
+    load_before = os.getloadavg()
+    samples, statuses = time_rows(rows, states, args.rounds, min(args.warmup, len(states)))
+    load_after = os.getloadavg()
+    table = summarise(samples, statuses)
+    print(f"paper arm, {len(states)} random states x {len(rows)} rows, {args.rounds} interleaved rounds; "
+          f"load average {load_before[0]:.2f} -> {load_after[0]:.2f} on {os.cpu_count()} cores")
+    print(markdown(table))
+    by_name = {row["row"]: row for row in table}
+    gpm = by_name.get("J* + gpm")
+    if gpm:
+        print(f"target J* + gpm <= 20 us median: {gpm['median_us']:.1f} us")
+    qp_rows = [row for row in table if row["row"].startswith("J* + qp[") and row["ratio_to_pink_daqp"]]
+    for row in qp_rows:
+        print(f"target {row['row']} <= 0.35 x {BASELINE}: {row['ratio_to_pink_daqp']:.2f} x")
+    if args.json:
+        args.json.write_text(json.dumps({"load_average": [load_before, load_after], "rows": table}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
