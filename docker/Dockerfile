@@ -14,7 +14,7 @@
 ARG BASE_IMAGE=python:3.11-slim-bookworm
 
 # ---------------------------------------------------------------- runtime-base
-# What both stages share: a Python 3.11 interpreter and the two shared libraries the
+# What every stage starts from: a Python 3.11 interpreter and the two shared libraries the
 # Pinocchio and ProxSuite wheels load but slim Debian lacks (libgomp1, libquadmath0).
 FROM ${BASE_IMAGE} AS runtime-base
 # Debian package versions are not pinned: bookworm's point releases replace them, and an
