@@ -182,6 +182,11 @@ class SlackQp:
     def n(self) -> int:
         return self.jacobian.shape[1]
 
+    def finite(self) -> bool:
+        """All data finite (a sum is non-finite iff some term is, or it overflows: both reject)."""
+        total = self.jacobian.sum() + self.target.sum() + self.reference.sum() + self.current.sum()
+        return bool(np.isfinite(total))
+
     @property
     def m(self) -> int:
         return self.jacobian.shape[0]

@@ -57,6 +57,9 @@ class QpResolver:
     def resolve(self, task: VelocityTask) -> Resolution:
         problem = SlackQp.from_task(task, self.parameters)
         fallbacks: list[dict[str, str]] = []
+        if not problem.finite():  # no solver gets NaN/inf data (it could poison a persistent one)
+            fallbacks.append({"backend": "all", "reason": "non-finite problem data (J, x_dot, dq_now or J^+ x_dot)"})
+            return self._pinv_answer(problem, fallbacks)
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
         for name in self.parameters.chain:
             outcome = self._attempt(name, problem, feasibility)

@@ -93,6 +93,11 @@ class PerThreadSolvers:
             self._local.solvers = {}
         self._local.solvers[key] = solver
 
+    def drop(self, key) -> None:
+        """Forget a solver after a failed solve: its warm start (and, after bad data, its
+        internal state) must not poison the next call."""
+        getattr(self._local, "solvers", {}).pop(key, None)
+
 
 def _load() -> dict[str, Backend]:
     from .daqp_ import solve_daqp

@@ -26,6 +26,8 @@ Tested against the generic QP (tests/solvers/resolvers/qp/test_nullspace.py).
 
 from __future__ import annotations
 
+import math
+
 import daqp
 import numpy as np
 
@@ -49,55 +51,103 @@ def _joint_bounds(problem: SlackQp, stage: Stage) -> tuple[np.ndarray, np.ndarra
     return lower, upper
 
 
-def _interval(v: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[float, float]:
-    """{z : lower_i <= v_i z <= upper_i for all i}, as (lo, hi); lo > hi when empty."""
-    moving = np.abs(v) > STILL_JOINT
-    if np.any(~moving & ((lower > 0.0) | (upper < 0.0))):
-        return np.inf, -np.inf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a, b = lower / v, upper / v
-    ends_lo = np.where(v > 0, a, b)[moving]
-    ends_hi = np.where(v > 0, b, a)[moving]
-    lo = float(ends_lo.max()) if ends_lo.size else -np.inf
-    hi = float(ends_hi.min()) if ends_hi.size else np.inf
-    return lo, hi
+def _line_hard(v, u_ref, sigma, floor: float, bound: float, a: float, c: float) -> float | None:
+    """Hard stage, k = 1: z minimising 1/2 a z^2 - c z over the intersection of the joint
+    intervals lower_i <= u_ref,i + v_i z <= upper_i; None when the intersection is empty.
+
+    Plain Python floats: for seven joints this is several times faster than numpy calls.
+    """
+    lo, hi = -math.inf, math.inf
+    for vi, ui, si in zip(v, u_ref, sigma):
+        lower, upper = (max(floor, -bound), bound) if si > 0 else (-bound, min(-floor, bound))
+        if lower > upper:
+            return None
+        lower -= ui
+        upper -= ui
+        if abs(vi) <= STILL_JOINT:
+            if lower > 0.0 or upper < 0.0:
+                return None
+            continue
+        z_lo, z_hi = (lower / vi, upper / vi) if vi > 0 else (upper / vi, lower / vi)
+        if z_lo > lo:
+            lo = z_lo
+        if z_hi < hi:
+            hi = z_hi
+    if not lo <= hi:
+        return None
+    return min(max(c / a, lo), hi)
 
 
-def _slack_line(v, sigma, r, a, c, w1, w2, lo, hi) -> float:
-    """argmin over [lo, hi] of 1/2 a z^2 - c z + sum_i phi(r_i - alpha_i z), phi(e) = w1 e+ + w2/2 e+^2."""
-    alpha = sigma * v
-    moving = np.abs(alpha) > STILL_JOINT
-    breaks = r[moving] / alpha[moving]
-    breaks = breaks[(breaks > lo) & (breaks < hi)]
-    points = np.unique(np.concatenate([[lo], breaks, [hi]]))
-    left, right = points[:-1], points[1:]
-    # a point inside each piece, to read which slacks are active there
-    with np.errstate(invalid="ignore"):  # inf - inf in the unselected branch
-        inside = np.where(np.isfinite(left) & np.isfinite(right), 0.5 * (left + right),
-                          np.where(np.isfinite(left), left + 1.0, np.where(np.isfinite(right), right - 1.0, 0.0)))
-    active = (r[None, :] - alpha[None, :] * inside[:, None]) > 0.0  # (pieces, n)
-    numerator = c + active @ (alpha * (w1 + w2 * r))
-    denominator = a + w2 * (active @ (alpha * alpha))
-    candidates = np.clip(numerator / denominator, left, right)
-    excess = np.maximum(r[None, :] - alpha[None, :] * candidates[:, None], 0.0)
-    values = 0.5 * a * candidates**2 - c * candidates + excess @ np.full(r.size, w1) + 0.5 * w2 * np.sum(excess**2, axis=1)
-    return float(candidates[np.argmin(values)])
+def _line_box(v, u_ref, bound: float) -> tuple[float, float] | None:
+    """The z interval allowed by the speed limit alone (None when empty)."""
+    lo, hi = -math.inf, math.inf
+    if bound == math.inf:
+        return lo, hi
+    for vi, ui in zip(v, u_ref):
+        lower, upper = -bound - ui, bound - ui
+        if abs(vi) <= STILL_JOINT:
+            if lower > 0.0 or upper < 0.0:
+                return None
+            continue
+        z_lo, z_hi = (lower / vi, upper / vi) if vi > 0 else (upper / vi, lower / vi)
+        lo, hi = max(lo, z_lo), min(hi, z_hi)
+    return (lo, hi) if lo <= hi else None
+
+
+def _line_slack(v, u_ref, sigma, floor, a, c, w1, w2, lo, hi) -> float:
+    """Slack stage, k = 1: argmin over [lo, hi] of
+
+        f(z) = 1/2 a z^2 - c z + sum_i w1 e_i+ + 1/2 w2 e_i+^2,   e_i = r_i - alpha_i z,
+
+    alpha_i = sigma_i v_i, r_i = floor - sigma_i u_ref,i. f is convex and piecewise quadratic;
+    slack i is active for z < r_i / alpha_i when alpha_i > 0 and for z > r_i / alpha_i when
+    alpha_i < 0. Sweep the breakpoints from the left: on each piece with active set S,
+    f'(z) = (a + w2 sum_S alpha^2) z - (c + sum_S alpha (w1 + w2 r)); the first piece whose
+    stationary point is not right of it holds the minimum (at that point, or at its left end, a
+    kink). Clip to [lo, hi] (convex in one variable).
+    """
+    curvature, offset = 0.0, 0.0
+    events = []
+    for vi, ui, si in zip(v, u_ref, sigma):
+        alpha = si * vi
+        if abs(alpha) <= STILL_JOINT:  # constant slack max(0, r_i): no effect on z
+            continue
+        r = floor - si * ui
+        square, linear = alpha * alpha, alpha * (w1 + w2 * r)
+        if alpha > 0.0:  # active from -inf, leaves at r / alpha
+            curvature += square
+            offset += linear
+            events.append((r / alpha, -square, -linear))
+        else:  # enters at r / alpha
+            events.append((r / alpha, square, linear))
+    events.sort()
+    left = -math.inf
+    for breakpoint, d_square, d_linear in events:
+        z = (c + offset) / (a + w2 * curvature)
+        if z <= breakpoint:
+            break
+        curvature += d_square
+        offset += d_linear
+        left = breakpoint
+    else:
+        z = (c + offset) / (a + w2 * curvature)
+    return min(max(z, left, lo), hi)
 
 
 def _solve_line(problem, stage, v, a, c) -> QpSolution:
     u_ref = problem.reference
-    lower, upper = _joint_bounds(problem, stage)
-    lo, hi = _interval(v, lower - u_ref, upper - u_ref)
+    bound = math.inf if problem.bound is None else problem.bound
+    v_list, u_list, s_list = v.tolist(), u_ref.tolist(), problem.signs.tolist()
     if stage is Stage.HARD:
-        if not lo <= hi:
+        z = _line_hard(v_list, u_list, s_list, problem.floor, bound, a, c)
+        if z is None:
             return QpSolution(found=False, x=None, status="infeasible", infeasible=True)
-        z = min(max(c / a, lo), hi)
         return QpSolution(found=True, x=u_ref + v * z, status="closed_form")
-    if not lo <= hi:  # the speed limit alone is infeasible with the task
+    box = _line_box(v_list, u_list, bound)
+    if box is None:  # the speed limit alone is infeasible with the task
         return QpSolution(found=False, x=None, status="infeasible", infeasible=True)
     p = problem.parameters
-    r = problem.floor - problem.signs * u_ref
-    z = _slack_line(v, problem.signs, r, a, c, p.slack_linear_weight, p.slack_quadratic_weight, lo, hi)
+    z = _line_slack(v_list, u_list, s_list, problem.floor, a, c, p.slack_linear_weight, p.slack_quadratic_weight, *box)
     u = u_ref + v * z
     s = np.maximum(problem.floor - problem.signs * u, 0.0)
     return QpSolution(found=True, x=np.concatenate([u, s]), status="closed_form")
@@ -147,15 +197,16 @@ def solve_nullspace(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
         return QpSolution(found=False, x=None, status="unsupported: the relaxed equality is not reducible")
     if task.pinv.damped:
         return QpSolution(found=False, x=None, status="unsupported: J is near-singular (damped pseudo-inverse)")
-    basis = task.pinv.null_basis
     weight = problem.parameters.continuity_weight
     a = 1.0 + weight
-    c = weight * (basis.T @ (problem.current - problem.reference))
-    k = basis.shape[1]
-    if k == 1:
-        return _solve_line(problem, stage, basis[:, 0], a, float(c[0]))
-    if k == 0:  # square J: u_ref is the only solution
+    vector = task.pinv.null_vector
+    if vector is not None:  # k = 1, the paper's 6-D task
+        c = weight * float(vector @ (problem.current - problem.reference))
+        return _solve_line(problem, stage, vector, a, c)
+    basis = task.pinv.null_basis
+    if basis.shape[1] == 0:  # square J: u_ref is the only solution
         return _solve_line(problem, stage, np.zeros(problem.n), a, 0.0)
+    c = weight * (basis.T @ (problem.current - problem.reference))
     return _solve_small_qp(problem, stage, basis, a, c, settings)
 
 

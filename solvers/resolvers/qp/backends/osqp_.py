@@ -77,6 +77,8 @@ def solve_osqp(problem: SlackQp, stage: Stage, settings: SolverSettings) -> QpSo
     result = persistent.solve(qp)
     info = result.info
     found = info.status_val == _SOLVED and result.x is not None and np.all(np.isfinite(result.x))
+    if not found:
+        _SOLVERS.drop(key)
     n_eq, n_in = qp.A.shape[0], qp.G.shape[0]
     y = result.y if found else None
     return QpSolution(

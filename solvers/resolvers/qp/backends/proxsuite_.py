@@ -63,6 +63,8 @@ def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
     status = results.info.status
     solved = status in (_Output.PROXQP_SOLVED, _Output.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
     found = solved and np.all(np.isfinite(results.x))
+    if not found:
+        _SOLVERS.drop(key)
     return QpSolution(
         found=bool(found),
         x=np.array(results.x) if found else None,

@@ -63,7 +63,7 @@ MIN_OWN_ANSWERS = {"nullspace": 8, "daqp": 8, "proxsuite": 7, "osqp": 6}
 def test_exact_penalty_zero_slack_whenever_a_zero_slack_solution_exists(paper_model, backend, speed):
     """dq* with |dq*_i| >= v_s (1 + margin) solves the task; the answer must then have no slack."""
     rng = np.random.default_rng(int(speed * 7) + 11)
-    own = 0
+    own, reasons = 0, []
     for _ in range(EXACT_CASES):
         task, dq_star, sigma = feasible_task(paper_model, rng, speed)
         result = _run(task, backend=backend)
@@ -79,10 +79,11 @@ def test_exact_penalty_zero_slack_whenever_a_zero_slack_solution_exists(paper_mo
             assert result.status is Status.OK
         else:
             assert result.status is Status.DEGRADED and result.details["fallbacks"][0]["backend"] == backend
+            reasons.append(result.details["fallbacks"][0]["reason"])
         # optimality: no worse than the known feasible point
         problem = SlackQp.from_task(task, QpParameters())
         assert result.details["objective"] <= problem.objective(dq_star / V_S) + 1e-9
-    assert own >= MIN_OWN_ANSWERS[backend]
+    assert own >= MIN_OWN_ANSWERS[backend], reasons
 
 
 def test_a_fixed_linear_weight_alone_is_not_exact_at_high_speed(paper_model):

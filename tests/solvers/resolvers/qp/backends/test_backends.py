@@ -36,7 +36,23 @@ def test_backends_agree_on_the_first_feasible_stage(paper_model, seed, log_speed
     problem = SlackQp.from_task(task, QpParameters())
     stage = first_feasible_stage(problem)
     found = _assert_agree(_solve_all(problem, stage), problem, problem.layout(stage))
-    assert len(found) >= 3
+    assert {"nullspace", "daqp"} <= set(found)
+
+
+def test_first_order_backends_answer_most_stages(paper_model):
+    """OSQP (ADMM) and ProxQP (proximal ALM) are allowed to miss, not to be wrong; count the misses."""
+    rng = np.random.default_rng(2026)
+    answered = {"proxsuite": 0, "osqp": 0}
+    total = 60
+    for i in range(total):
+        speed = 10 ** rng.uniform(0.0, 3.0)
+        task = feasible_task(paper_model, rng, speed)[0] if i % 2 else random_task(paper_model, rng, speed)
+        problem = SlackQp.from_task(task, QpParameters())
+        stage = first_feasible_stage(problem)
+        found = _assert_agree(_solve_all(problem, stage), problem, problem.layout(stage))
+        for name in answered:
+            answered[name] += name in found
+    assert answered["proxsuite"] >= 0.9 * total and answered["osqp"] >= 0.9 * total, answered
 
 
 @pytest.mark.parametrize("stage", [Stage.SLACK, Stage.RELAXED])
