@@ -37,7 +37,8 @@ rootfs="$(mktemp -d /tmp/stribeck-rootfs.XXXXXX)"
 trap 'rm -rf "$rootfs"' EXIT
 
 echo "base image $image: debootstrap $suite (minbase) from the host's mirror" >&2
-debootstrap --variant=minbase "$suite" "$rootfs" "$mirror" >/dev/null
+# Bounded: it takes ~30 s here; a stalled mirror must not hang CI.
+timeout 900 debootstrap --variant=minbase "$suite" "$rootfs" "$mirror" >/dev/null
 # Keep the image small: apt lists and caches are refetched by the Dockerfile's apt-get update.
 rm -rf "$rootfs"/var/cache/apt/archives/*.deb "$rootfs"/var/lib/apt/lists/*
 tar -C "$rootfs" -c . | podman import --quiet - "$image" >/dev/null

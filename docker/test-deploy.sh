@@ -25,7 +25,9 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 image="${STRIBECK_IMAGE:-localhost/stribeck:test}"
 base_image="${STRIBECK_BASE_IMAGE:-localhost/debian-base:bookworm}"
 python="${STRIBECK_PYTHON:-$repo/.venv/bin/python}"
+build_limit_s=1800     # a cold build takes 1.5-5 min here; anything near this is a hang
 healthy_limit_s=30     # give up waiting for /healthz after this (the target is <= 2 s)
+checks_limit_s=300     # the HTTP checks take a few seconds
 stop_limit_s=10        # `podman stop` must end the service within this, with exit code 0
 
 log() { printf '[test-deploy] %s\n' "$*" >&2; }
@@ -105,10 +107,10 @@ ca_bundle="${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}"
 if [ -f "$ca_bundle" ]; then build_args+=(--secret "id=hostca,src=$ca_bundle"); fi
 
 log "building $image"
-if ! podman build --format docker --network host "${build_args[@]}" \
+if ! timeout "$build_limit_s" podman build --format docker --network host "${build_args[@]}" \
         --tag "$image" --file "$repo/docker/Dockerfile" "$repo" > "$work/build.log" 2>&1; then
     tail -n 60 "$work/build.log" >&2
-    fail "podman build failed (last 60 lines above)"
+    fail "podman build failed or took over $build_limit_s s (last 60 lines above)"
 fi
 build_s="$(seconds_since "$started")"
 image_bytes="$(podman image inspect --format '{{.Size}}' "$image")"
@@ -145,7 +147,7 @@ check() {  # check NAME COMMAND...: runs COMMAND, counts a failure instead of ex
 }
 
 log "HTTP checks against $base_url"
-if ! (cd "$repo" && "$python" docker/check_deployment.py "$base_url" "$api_key") >&2; then
+if ! (cd "$repo" && timeout "$checks_limit_s" "$python" docker/check_deployment.py "$base_url" "$api_key") >&2; then
     log "  FAIL  HTTP checks (docker/check_deployment.py, lines above)"
     failures=$((failures + 1))
 fi
