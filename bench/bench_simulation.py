@@ -10,7 +10,8 @@ goes: resolve() calls (timed around each call in one extra run; the per-step sol
 resolve's own timer, come from the run's series),
 kinematics (model.kinematics at every sample, re-timed), the rest of the control loop (path, CLIK,
 integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
-The machine's load average is printed too: the numbers are only comparable at the same load.
+The machine's load average is printed too: the numbers are only comparable at the same load; the
+process CPU time is reported beside the wall time because it is less sensitive to that load.
 """
 
 from __future__ import annotations
@@ -42,53 +43,56 @@ def full_states(series):
     return q, v
 
 
+clock = time.process_time  # CPU time: phases stay comparable when other work loads the machine
+
+
 class TimedResolve:
-    """Wraps the runner's resolve() to time whole calls as the control loop sees them."""
+    """Wraps the runner's resolve() to time whole calls as the control loop sees them (CPU s)."""
 
     def __init__(self):
         self.inner = runner.resolve
         self.seconds = 0.0
 
     def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
+        start = clock()
         try:
             return self.inner(*args, **kwargs)
         finally:
-            self.seconds += time.perf_counter() - start
+            self.seconds += clock() - start
 
 
 def timed_run(model, scenario, resolver):
-    """One simulate() with resolve() calls timed from outside; returns (result, resolve seconds)."""
+    """One simulate() with resolve() calls timed from outside: (result, resolve CPU s, total CPU s)."""
     timer = TimedResolve()
     runner.resolve = timer
+    start = clock()
     try:
-        return simulate(model, scenario, resolver), timer.seconds
+        return simulate(model, scenario, resolver), timer.seconds, clock() - start
     finally:
         runner.resolve = timer.inner
 
 
-def breakdown(model, scenario, result, resolve_s: float) -> dict[str, float]:
-    """Seconds per phase of one run: resolve() as timed in the run, the other phases re-timed."""
+def breakdown(model, scenario, result, resolve_s: float, total_s: float) -> dict[str, float]:
+    """CPU seconds per phase of one run: resolve() as timed in the run, the other phases re-timed."""
     series = result.series
     q, v = full_states(series)
-    start = time.perf_counter()
+    start = clock()
     for k in range(len(q)):
         model.kinematics(q[k])
-    kinematics = time.perf_counter() - start
-    start = time.perf_counter()
+    kinematics = clock() - start
+    start = clock()
     friction, _ = friction_series(series["dq"], scenario.control_period, scenario.friction,
                                   scenario.stribeck_velocity, substeps=scenario.friction_substeps, seed=scenario.seed)
-    friction_s = time.perf_counter() - start
-    start = time.perf_counter()
+    friction_s = clock() - start
+    start = clock()
     orbital_dynamics(model).joint_torques(q, v, series["ddq"], friction)
-    torques = time.perf_counter() - start
-    wall = result.summary["wall_time_s"]
+    torques = clock() - start
     return {
         "resolve": resolve_s,
         "kinematics": kinematics,
         "friction": friction_s,
         "torques": torques,
-        "loop_rest": max(0.0, wall - resolve_s - kinematics - friction_s - torques),
+        "loop_rest": max(0.0, total_s - resolve_s - kinematics - friction_s - torques),
     }
 
 
@@ -111,17 +115,20 @@ def main(argv=None) -> int:
     for name in args.resolvers:
         resolver = make_resolver(name)
         simulate(model, warm_up, resolver)
-        walls, last = [], None
+        walls, cpus, last = [], [], None
         for _ in range(args.repeats):
+            cpu_start = time.process_time()
             last = simulate(model, scenario, resolver)
+            cpus.append(time.process_time() - cpu_start)
             walls.append(last.summary["wall_time_s"])
-        profiled, resolve_s = timed_run(model, scenario, resolver)  # a separate run: the timer costs ~0.3 us/call
+        profiled, resolve_s, total_s = timed_run(model, scenario, resolver)  # a separate run: the timer costs ~0.3 us/call
         median = statistics.median(walls)
         baseline = baseline or median
         solve = last.series["solve_time_us"]
-        phases = breakdown(model, scenario, profiled, resolve_s)
+        phases = breakdown(model, scenario, profiled, resolve_s, total_s)
         entry = {
             "wall_s": {"median": median, "min": min(walls), "max": max(walls), "runs": walls},
+            "cpu_s": {"median": statistics.median(cpus), "min": min(cpus), "runs": cpus},
             "ratio_to_baseline": median / baseline,
             "per_step_us": {"median": median / (scenario.steps + 1) * 1e6},
             "solve_time_us": {p: float(np.percentile(solve, q)) for p, q in (("p50", 50), ("p95", 95), ("p99", 99))},
@@ -132,9 +139,11 @@ def main(argv=None) -> int:
         verdict = "" if name != "qp" else (" (target <= 2.0 s: met)" if median <= TARGET_S else " (target <= 2.0 s: NOT met)")
         print(f"{name:>5}: wall median {median:.2f} s [min {min(walls):.2f}, max {max(walls):.2f}], "
               f"x{median / baseline:.2f} vs {args.resolvers[0]}, {entry['per_step_us']['median']:.1f} us/step{verdict}")
+        print(f"       process CPU time median {entry['cpu_s']['median']:.2f} s [min {entry['cpu_s']['min']:.2f}] "
+              "(less sensitive than wall time to other load on the machine)")
         print(f"       resolve() p50/p95/p99 {entry['solve_time_us']['p50']:.1f}/{entry['solve_time_us']['p95']:.1f}/"
               f"{entry['solve_time_us']['p99']:.1f} us; statuses {last.summary['statuses']}")
-        print("       phases (s): " + ", ".join(f"{k} {v:.2f}" for k, v in phases.items()))
+        print("       phases (CPU s, one extra run): " + ", ".join(f"{k} {v:.2f}" for k, v in phases.items()))
     report["load_average_end"] = os.getloadavg()
     if args.json:
         args.json.write_text(json.dumps(report, indent=2))
