@@ -93,8 +93,12 @@ def check_resolvers(checks: Checks, base_url: str, auth: dict[str, str]) -> None
     jacobian, twist, dq_now = probe_state(model, stribeck_velocity)
     pinv_dq = np.linalg.pinv(jacobian) @ twist
     null_direction = np.linalg.svd(jacobian)[2][-1]
-    assert np.abs(dq_now).min() >= 2 * stribeck_velocity * (1 - 1e-12)
-    assert np.abs(pinv_dq).min() < stribeck_velocity, "probe must put pinv inside the band"
+    # Preconditions of the probe itself (host maths only): without them the floor check proves nothing.
+    checks.check("probe: a task-exact point with every |dq_i| >= 2 v_s exists",
+                 bool(np.abs(dq_now).min() >= 2 * stribeck_velocity * (1 - 1e-12))
+                 and float(np.linalg.norm(jacobian @ dq_now - twist)) <= TASK_RESIDUAL_TOL)
+    checks.check("probe: the minimum-norm answer leaves a joint inside the band",
+                 bool(np.abs(pinv_dq).min() < stribeck_velocity))
 
     for resolver in ("pinv", "gpm", "qp"):
         body = {"resolver": resolver, "q": PAPER_Q0.tolist(), "dq": dq_now.tolist(),
