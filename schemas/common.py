@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from . import catalog
 
@@ -49,15 +49,29 @@ Position = Annotated[list[bounded(POSITION_LIMIT)], Field(min_length=3, max_leng
 QuaternionXyzw = Annotated[
     list[bounded(1.0 + QUATERNION_NORM_TOLERANCE)], Field(min_length=4, max_length=4)
 ]
+#: Smallest accepted v_s, rad/s (far below any real joint's). The slack QP works in units of v_s;
+#: below ~1e-12 rad/s its scaled data reach 1e12 and more, where every backend fails, slowly
+#: (found by the fuzzer: 0.1-0.8 s per resolve on the event loop, then the pinv fallback).
+STRIBECK_VELOCITY_MIN = 1e-6
+
+
+def check_stribeck_velocity(value: float) -> float:
+    if value < STRIBECK_VELOCITY_MIN:
+        raise ValueError(f"must be >= {STRIBECK_VELOCITY_MIN:g} rad/s (got {value:g}): smaller is not physical")
+    return value
+
+
 StribeckVelocity = Annotated[
     float,
     Field(
         gt=0.0,
         le=10.0,
         allow_inf_nan=False,
-        description="Stribeck velocity v_s (> 0), rad/s: joints slower than this crawl. "
+        json_schema_extra={"minimum": STRIBECK_VELOCITY_MIN},
+        description=f"Stribeck velocity v_s (>= {STRIBECK_VELOCITY_MIN:g}), rad/s: joints slower than this crawl. "
         "Default: the robot's own value (paper arm: 0.2 deg/s = 3.4907e-3 rad/s).",
     ),
+    AfterValidator(check_stribeck_velocity),
 ]
 
 

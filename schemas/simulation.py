@@ -41,11 +41,13 @@ class FrictionOverrides(WireModel):
     mode: Literal[FRICTION_MODES] | None = Field(
         None, description=f"'lugre' (the ODE), 'paper' (random bristle state below v_s) or 'none'. Default {_PAPER.friction.mode!r}."
     )
-    sigma0: float | None = Field(None, gt=0.0, le=1e12, allow_inf_nan=False, description="Bristle stiffness, N m/rad.")
+    sigma0: float | None = Field(None, ge=1e-6, le=1e12, allow_inf_nan=False,
+                                  description="Bristle stiffness, N m/rad (>= 1e-6 keeps g = T_c / sigma0 finite).")
     sigma1: float | None = Field(None, ge=0.0, le=1e12, allow_inf_nan=False, description="Bristle damping, N m s/rad.")
     sigma2: float | None = Field(None, ge=0.0, le=1e12, allow_inf_nan=False, description="Viscous coefficient, N m s/rad.")
-    coulomb: float | None = Field(None, gt=0.0, le=1e6, allow_inf_nan=False, description="Coulomb torque T_c, N m.")
-    stiction: float | None = Field(None, gt=0.0, le=1e6, allow_inf_nan=False, description="Stiction torque T_s >= T_c, N m.")
+    coulomb: float | None = Field(None, ge=1e-9, le=1e6, allow_inf_nan=False,
+                                   description="Coulomb torque T_c, N m (>= 1e-9: smaller g = T_c / sigma0 underflows).")
+    stiction: float | None = Field(None, ge=1e-9, le=1e6, allow_inf_nan=False, description="Stiction torque T_s >= T_c, N m.")
     stribeck_velocity: float | None = Field(
         None, gt=0.0, le=10.0, allow_inf_nan=False, description="Friction's theta_dot_e, rad/s; default the scenario's v_s."
     )

@@ -1,0 +1,17 @@
+"""Fixtures of the reliability suite: real servers on 127.0.0.1, started and stopped by the tests."""
+
+import pytest
+
+from tests.reliability.server import LocalServer
+
+#: Settings of the shared server: small simulation limits so a fuzzed or hostile run stays short.
+BOUNDED = {
+    "STRIBECK_MAX_SIMULATION_STEPS": "2000",
+    "STRIBECK_JOB_TIMEOUT_SECONDS": "30",
+}
+
+
+@pytest.fixture(scope="session")
+def bounded_server():
+    with LocalServer(BOUNDED) as server:
+        yield server
