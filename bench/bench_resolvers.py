@@ -20,7 +20,8 @@ J* at a state (``model.generalized_jacobian``) and then ``resolve()`` with one r
 Method: the same ``--calls`` random states (joint angles, base attitude, twist and current joint
 rates at ~10 v_s) for every row; every call is timed alone with ``perf_counter_ns``; rows are
 interleaved in ``--rounds`` rounds (shuffled order) so that background load hits all rows alike;
-the garbage collector is off while timing. Reported: median, p95, p99 (us) and the median ratio to
+the garbage collector is off while timing; ``--clock cpu`` times the thread's CPU time instead of
+wall time, for a machine that other work keeps busy. Reported: median, p95, p99 (us) and the median ratio to
 ``pink+daqp`` measured in the same run, plus each row's share of non-``ok`` statuses (a fast row that
 fails is not fast). The machine's load average is printed: compare numbers at the same load only.
 """
@@ -148,14 +149,23 @@ def pink_steps(solvers=("daqp", "osqp", "proxqp")) -> dict[str, object]:
     return rows
 
 
-def time_rows(rows: dict, states, rounds: int, warmup: int) -> tuple[dict, dict]:
+CLOCKS = {
+    # wall time: what a caller waits for (includes preemption by other processes)
+    "wall": time.perf_counter_ns,
+    # this thread's CPU time: robust to other load on the machine (not to cache pollution)
+    "cpu": time.thread_time_ns,
+}
+
+
+def time_rows(rows: dict, states, rounds: int, warmup: int, clock=time.perf_counter_ns) -> tuple[dict, dict]:
     samples = {name: [] for name in rows}
     statuses = {name: {} for name in rows}
     for name, fn in rows.items():
         for state in states[:warmup]:
             fn(state)
     print(f"[warm-up done: {len(rows)} rows x {warmup} calls]", file=sys.stderr, flush=True)
-    clock = time.perf_counter_ns
+    # What one timing costs by itself (thread_time_ns is a system call: ~0.7 us), subtracted below.
+    overhead = int(np.median([-(clock() - clock()) for _ in range(2000)]))
     order = list(rows)
     per_round = max(1, len(states) // rounds)
     gc_was_enabled = gc.isenabled()
@@ -169,13 +179,14 @@ def time_rows(rows: dict, states, rounds: int, warmup: int) -> tuple[dict, dict]
                 for state in chunk:
                     start = clock()
                     result = fn(state)
-                    out.append(clock() - start)
+                    out.append(clock() - start - overhead)
                     if isinstance(result, Status):
                         counts[str(result)] = counts.get(str(result), 0) + 1
             print(f"[round {r + 1}/{rounds} done]", file=sys.stderr, flush=True)
     finally:
         if gc_was_enabled:
             gc.enable()
+    print(f"[clock overhead {overhead} ns per sample, subtracted]", file=sys.stderr, flush=True)
     return samples, statuses
 
 
@@ -213,6 +224,49 @@ def markdown(table: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> list[tuple[str, float]]:
+    """Where a J* + gpm step goes, at the paper's initial pose: each piece timed alone, interleaved,
+    min over rounds of the per-round median (us). Not additive to the microsecond (timer and call
+    overheads), but it shows which piece to attack."""
+    from solvers.linalg import pseudoinverse
+    from solvers.resolvers import VelocityTask
+
+    vs = PAPER_STRIBECK_VELOCITY
+    q_full = model.configuration(np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0]))
+    jac = model.generalized_jacobian(q_full)
+    twist, dq_now = np.array([0.01, 0.0, 0.01, 0.0, 0.001, 0.002]), np.full(model.dof, 3 * vs)
+    gpm = make_resolver("gpm")
+    task = VelocityTask(jac, twist, dq_now, vs)
+    pieces = {
+        "J* (generalized_jacobian)": lambda: model.generalized_jacobian(q_full),
+        "pseudoinverse (SVD, dgesvd)": lambda: pseudoinverse(jac),
+        "VelocityTask (SVD + J^+ x_dot + checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
+        "GpmResolver.resolve(task)": lambda: gpm.resolve(task),
+        "resolve(gpm) (task + gpm + diagnostics)": lambda: resolve(gpm, jac, twist, dq_now, vs),
+        "J* + resolve(gpm)": lambda: resolve(gpm, model.generalized_jacobian(q_full), twist, dq_now, vs),
+    }
+    best = {name: float("inf") for name in pieces}
+    clock = time.perf_counter_ns
+    for fn in pieces.values():
+        for _ in range(200):
+            fn()
+    gc.disable()
+    try:
+        for _ in range(rounds):
+            names = list(pieces)
+            random.shuffle(names)
+            for name in names:
+                fn, samples = pieces[name], []
+                for _ in range(calls):
+                    start = clock()
+                    fn()
+                    samples.append(clock() - start)
+                best[name] = min(best[name], float(np.median(samples)) * 1e-3)
+    finally:
+        gc.enable()
+    return list(best.items())
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=3000, help="timed calls per row (default 3000)")
@@ -221,21 +275,33 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--json", type=Path, help="also write the table as JSON here")
     parser.add_argument("--no-pink", action="store_true", help="skip the pink baseline rows")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="only time the pieces of one J* + gpm step (min of per-round medians)")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                        help="wall: perf_counter (default); cpu: thread CPU time, robust to a loaded machine")
     args = parser.parse_args(argv)
     if args.calls < args.rounds or args.calls <= 0:
         parser.error("--calls must be >= --rounds > 0")
 
     model = FreeFloatingModel()
+    if args.breakdown:
+        load = os.getloadavg()[0]
+        print(f"J* + gpm step at the paper's initial pose, load average {load:.2f} on {os.cpu_count()} cores")
+        print("| piece | us (min of round medians) |\n| --- | ---: |")
+        for name, us in breakdown(model):
+            print(f"| {name} | {us:.2f} |")
+        return 0
     states = random_states(model, args.calls, args.seed)
     rows = {name: step_function(model, resolver) for name, resolver in resolvers().items()}
     if not args.no_pink:
         rows.update(pink_steps())
     random.seed(args.seed)
     load_before = os.getloadavg()
-    samples, statuses = time_rows(rows, states, args.rounds, min(args.warmup, len(states)))
+    samples, statuses = time_rows(rows, states, args.rounds, min(args.warmup, len(states)), CLOCKS[args.clock])
     load_after = os.getloadavg()
     table = summarise(samples, statuses)
-    print(f"paper arm, {len(states)} random states x {len(rows)} rows, {args.rounds} interleaved rounds; "
+    print(f"paper arm, {len(states)} random states x {len(rows)} rows, {args.rounds} interleaved rounds, "
+          f"{args.clock} clock; "
           f"load average {load_before[0]:.2f} -> {load_after[0]:.2f} on {os.cpu_count()} cores")
     print(markdown(table))
     by_name = {row["row"]: row for row in table}
@@ -246,7 +312,9 @@ def main(argv=None) -> int:
     for row in qp_rows:
         print(f"target {row['row']} <= 0.35 x {BASELINE}: {row['ratio_to_pink_daqp']:.2f} x")
     if args.json:
-        args.json.write_text(json.dumps({"load_average": [load_before, load_after], "rows": table}, indent=2))
+        args.json.write_text(json.dumps(
+            {"clock": args.clock, "load_average": [load_before, load_after], "rows": table}, indent=2
+        ))
     return 0
 
 

@@ -55,15 +55,16 @@ class Pseudoinverse:
         singular_values: all r singular values, descending.
     """
 
-    __slots__ = ("right_vectors", "rank", "inverse_sigma", "left_t", "sigma_min", "damping",
+    __slots__ = ("right_vectors", "rank", "_inverse_sigma", "left_t", "sigma_min", "damping",
                  "singular_values", "null_vector", "_matrix")
 
     def __init__(self, right_vectors, rank: int, inverse_sigma, left_t, sigma_min: float, damping: float,
                  singular_values=None):
+        """``inverse_sigma`` None means plain 1 / singular_values (undamped, full rank)."""
         #: all n right singular vectors of J as columns (n, n): the first r span the row space.
         self.right_vectors = right_vectors
         self.rank = rank
-        self.inverse_sigma = inverse_sigma
+        self._inverse_sigma = inverse_sigma
         self.left_t = left_t
         self.sigma_min = sigma_min
         self.damping = damping
@@ -83,6 +84,13 @@ class Pseudoinverse:
         return self.right_vectors[:, self.rank :]
 
     @property
+    def inverse_sigma(self) -> np.ndarray:
+        """The r factors sigma_i / (sigma_i^2 + mu^2) of J^+ (1 / sigma_i when undamped)."""
+        if self._inverse_sigma is None:
+            self._inverse_sigma = 1.0 / self.singular_values
+        return self._inverse_sigma
+
+    @property
     def matrix(self) -> np.ndarray:
         if self._matrix is None:
             self._matrix = (self.right * self.inverse_sigma) @ self.left_t
@@ -94,7 +102,9 @@ class Pseudoinverse:
 
     def apply(self, vector: np.ndarray) -> np.ndarray:
         """J^+ vector, without forming J^+."""
-        return self.right @ (self.inverse_sigma * (self.left_t @ vector))
+        if self._inverse_sigma is None:  # undamped: one division instead of forming 1 / sigma
+            return self.right @ ((self.left_t @ vector) / self.singular_values)
+        return self.right @ (self._inverse_sigma * (self.left_t @ vector))
 
     def null_projection(self, vector: np.ndarray) -> np.ndarray:
         """(I - J^+ J) vector, using the exact projector onto ker J."""
@@ -144,7 +154,7 @@ def pseudoinverse(
     if damping_sq > 0.0:
         inverse_sigma = sigma / (sigma * sigma + damping_sq)
     elif sigma_min > 0.0:
-        inverse_sigma = 1.0 / sigma
+        inverse_sigma = None  # 1 / sigma, formed only if asked for
     else:  # exactly rank-deficient with damping disabled: truncate, never divide by zero
         inverse_sigma = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0.0)
     return Pseudoinverse(

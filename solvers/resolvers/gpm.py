@@ -4,7 +4,7 @@
     H = sum_i 1 / (theta_dot_i^2 - v_s^2)^2                                           (eq. 9)
     k_m = lambda ||J^+ x_dot|| / (||J^+ x_dot + (I - J^+ J) grad H|| + rho)           (eq. 11)
 
-Conventions chosen where the paper is ambiguous (docs/paper-choices.md):
+Conventions chosen where the paper is ambiguous (docs/resolvers.md):
 
 * eq. 10 writes dH/dtheta but H is a function of joint *velocities*; grad H is taken as
   dH/dtheta_dot evaluated at ``theta_dot_now``: dH/dtheta_dot_i = -4 theta_dot_i / (theta_dot_i^2 - v_s^2)^3.
