@@ -40,9 +40,10 @@ class Stage(StrEnum):
 
     @property
     def next(self) -> "Stage | None":
-        order = list(Stage)
-        index = order.index(self)
-        return order[index + 1] if index + 1 < len(order) else None
+        return _NEXT_STAGE[self]
+
+
+_NEXT_STAGE = {Stage.HARD: Stage.SLACK, Stage.SLACK: Stage.RELAXED, Stage.RELAXED: None}
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,8 @@ class SlackQp:
         current: u_now = theta_dot_now / v_s (n,).
         floor: 1 + margin.
         bound: dq_max / v_s, or None.
+        cache: per-problem memo (standard forms per stage, a backend's precomputations), so that
+            the stages and the fallbacks of one resolve share the work.
     """
 
     task: VelocityTask
@@ -157,7 +160,7 @@ class SlackQp:
     current: np.ndarray
     floor: float
     bound: float | None
-    _standard: dict = field(default_factory=dict, repr=False)
+    cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_task(cls, task: VelocityTask, parameters: QpParameters) -> "SlackQp":
@@ -184,8 +187,11 @@ class SlackQp:
 
     def finite(self) -> bool:
         """All data finite (a sum is non-finite iff some term is, or it overflows: both reject)."""
-        total = self.jacobian.sum() + self.target.sum() + self.reference.sum() + self.current.sum()
-        return bool(np.isfinite(total))
+        known = self.cache.get("finite")
+        if known is None:
+            total = self.jacobian.sum() + self.target.sum() + self.reference.sum() + self.current.sum()
+            known = self.cache["finite"] = bool(np.isfinite(total))
+        return known
 
     @property
     def m(self) -> int:
@@ -194,25 +200,30 @@ class SlackQp:
     def layout(self, stage: Stage) -> Layout:
         return Layout(self.n, self.m, stage)
 
+    def layout_size(self, stage: Stage) -> int:
+        """Number of unknowns of ``stage`` (Layout(...).size without building a Layout)."""
+        n = self.jacobian.shape[1]
+        return n if stage is Stage.HARD else 2 * n if stage is Stage.SLACK else 2 * n + self.jacobian.shape[0]
+
     def standard_form(self, stage: Stage) -> StandardQp:
         """The stage's standard form, assembled once from the pieces and cached."""
-        cached = self._standard.get(stage)
+        cached = self.cache.get(stage)
         if cached is None:
             from .pieces import pieces_for  # the pieces import this module's types
 
             cached = StandardQp.empty(self.layout(stage))
             for piece in pieces_for(self, stage):
                 piece.contribute(cached)
-            self._standard[stage] = cached
+            self.cache[stage] = cached
         return cached
 
     def objective(self, u: np.ndarray, s: np.ndarray | None = None, t: np.ndarray | None = None) -> float:
         """The issue's objective at scaled (u, s, t), constants included (so stages compare)."""
         p = self.parameters
-        value = 0.5 * float(np.sum((u - self.reference) ** 2))
-        value += 0.5 * p.continuity_weight * float(np.sum((u - self.current) ** 2))
+        tracking, continuity = u - self.reference, u - self.current
+        value = 0.5 * float(tracking @ tracking) + 0.5 * p.continuity_weight * float(continuity @ continuity)
         if s is not None:
-            value += p.slack_linear_weight * float(np.sum(s)) + 0.5 * p.slack_quadratic_weight * float(s @ s)
+            value += p.slack_linear_weight * float(s.sum()) + 0.5 * p.slack_quadratic_weight * float(s @ s)
         if t is not None:
             value += 0.5 * p.task_slack_weight * float(t @ t)
         return value

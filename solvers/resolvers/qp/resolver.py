@@ -41,6 +41,7 @@ class _Accepted:
     dq: np.ndarray
     slack: np.ndarray
     task_slack: np.ndarray | None
+    objective: float  # the objective in scaled units (problem.objective)
 
 
 class QpResolver:
@@ -53,15 +54,13 @@ class QpResolver:
             raise TypeError(f"QpResolver expects QpParameters, got {type(parameters).__name__}")
         self.parameters = parameters or QpParameters()
         self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s)
+        self.chain = self.parameters.chain
 
     def resolve(self, task: VelocityTask) -> Resolution:
         problem = SlackQp.from_task(task, self.parameters)
         fallbacks: list[dict[str, str]] = []
-        if not problem.finite():  # no solver gets NaN/inf data (it could poison a persistent one)
-            fallbacks.append({"backend": "all", "reason": "non-finite problem data (J, x_dot, dq_now or J^+ x_dot)"})
-            return self._pinv_answer(problem, fallbacks)
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
-        for name in self.parameters.chain:
+        for name in self.chain:
             outcome = self._attempt(name, problem, feasibility)
             if isinstance(outcome, _Accepted):
                 return self._answer(problem, outcome, fallbacks)
@@ -89,6 +88,10 @@ class QpResolver:
         backend = backends.BACKENDS.get(name)
         if backend is None:
             return "not registered"
+        # No generic solver gets NaN/inf data: it could poison a persistent solver object. (The
+        # closed form just propagates NaN, and verification rejects it.)
+        if name != "nullspace" and not problem.finite():
+            return "non-finite problem data (J, x_dot, dq_now or J^+ x_dot)"
         stage, known = self._first_stage(name, problem, feasibility)
         start = time.perf_counter()
         iterations = 0
@@ -112,35 +115,42 @@ class QpResolver:
         elapsed = time.perf_counter() - start
         if limit is not None and elapsed > limit:
             return f"took {elapsed * 1e3:.3g} ms > time limit {limit * 1e3:.3g} ms"
-        layout = problem.layout(stage)
-        x = np.asarray(solution.x, dtype=float)
-        if x.shape != (layout.size,):
-            return f"{stage} stage: solution has shape {x.shape}, expected ({layout.size},)"
-        dq = x[layout.u] * problem.scale
-        slack = np.zeros(problem.n) if layout.s is None else x[layout.s] * problem.scale
+        n, scale = problem.n, problem.scale
+        size = problem.layout_size(stage)
+        x = solution.x if isinstance(solution.x, np.ndarray) else np.asarray(solution.x, dtype=float)
+        if x.shape != (size,):
+            return f"{stage} stage: solution has shape {x.shape}, expected ({size},)"
+        u = x[:n]
+        dq = u * scale
+        hard = stage is Stage.HARD
+        slack = np.zeros(n) if hard else x[n:2 * n] * scale
         reasons = violations(problem, stage, dq, slack)
         if reasons:
             return f"{stage} stage answer failed verification: {'; '.join(reasons)}"
-        # slack below the floor tolerance is rounding, not an active slack
-        slack = np.where(slack > FLOOR_TOLERANCE * problem.scale, slack, 0.0)
-        task_slack = None if layout.t is None else x[layout.t] * problem.scale
-        return _Accepted(name, stage, solution, iterations, dq, slack, task_slack)
+        s = None
+        if not hard:  # slack below the floor tolerance is rounding, not active slack
+            s = x[n:2 * n]
+            s = np.where(s > FLOOR_TOLERANCE, s, 0.0)
+            slack = s * scale
+        t = x[2 * n:] if stage is Stage.RELAXED else None
+        task_slack = None if t is None else t * scale
+        objective = problem.objective(u, s, t)
+        return _Accepted(name, stage, solution, iterations, dq, slack, task_slack, objective)
 
     # -- answers ------------------------------------------------------------------------------
-    def _details(self, problem: SlackQp, backend: str, status: str, iterations: int, dq, slack, task_slack,
-                 stage: str, fallbacks, verified: bool) -> dict:
-        scale = problem.scale
+    def _details(self, problem: SlackQp, backend: str, status: str, iterations: int, objective: float, slack,
+                 task_slack, stage: str, fallbacks, verified: bool) -> dict:
         return {
             "backend": backend,
             "solver_status": status,
             "iterations": iterations,
             "stage": stage,
-            "slack": slack.tolist(),
-            "signs": [int(v) for v in problem.signs],
-            "objective": problem.objective(dq / scale, slack / scale, None if task_slack is None else task_slack / scale),
+            "slack": slack if isinstance(slack, list) else slack.tolist(),
+            "signs": [1 if v > 0 else -1 for v in problem.signs.tolist()],
+            "objective": objective,
             "fallbacks": fallbacks,
             "verified": verified,
-            "floor": problem.floor * scale,
+            "floor": problem.floor * problem.scale,
             "task_slack_norm": 0.0 if task_slack is None else float(np.linalg.norm(task_slack)),
         }
 
@@ -148,12 +158,14 @@ class QpResolver:
         notes = []
         if fallbacks:
             notes.append("fallback: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks))
-        if accepted.stage is not Stage.HARD and np.any(accepted.slack > 0.0):
-            notes.append(f"floor slack active at joints {np.flatnonzero(accepted.slack > 0.0).tolist()}")
+        slack = accepted.slack.tolist()
+        active = [i for i, value in enumerate(slack) if value > 0.0]
+        if active:
+            notes.append(f"floor slack active at joints {active}")
         if accepted.stage is Stage.RELAXED:
             notes.append("task equality relaxed (near-singular J* or infeasible with dq_max)")
         details = self._details(
-            problem, accepted.backend, accepted.solution.status, accepted.iterations, accepted.dq, accepted.slack,
+            problem, accepted.backend, accepted.solution.status, accepted.iterations, accepted.objective, slack,
             accepted.task_slack, str(accepted.stage), fallbacks, True,
         )
         return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes)
@@ -166,8 +178,9 @@ class QpResolver:
         residual = float(np.linalg.norm(task.jacobian @ dq - task.twist)) if finite else float("inf")
         slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
         notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks)]
+        objective = problem.objective(dq / problem.scale, slack / problem.scale) if finite else 0.0
         details = self._details(
-            problem, "pinv", "pinv", 0, dq if finite else np.zeros(problem.n), slack, None, "pinv", fallbacks,
+            problem, "pinv", "pinv", 0, objective, slack, None, "pinv", fallbacks,
             finite and (residual <= RESIDUAL_TOLERANCE or task.pinv.damped),
         )
         if not finite:

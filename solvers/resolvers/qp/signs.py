@@ -28,9 +28,13 @@ def _sign_or(values: np.ndarray, fallback: np.ndarray, zero: float) -> np.ndarra
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
     """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
     zero = ZERO_FRACTION * stribeck_velocity
+    if policy == "keep":  # the hot path: plain floats beat seven-element numpy calls
+        return np.array([
+            (1.0 if now > 0.0 else -1.0) if abs(now) >= stribeck_velocity
+            else (1.0 if ref > 0.0 else -1.0) if abs(ref) > zero else 1.0
+            for now, ref in zip(dq_now.tolist(), particular.tolist())
+        ])
     reference = _sign_or(particular, 1.0, zero)
-    if policy == "keep":
-        return np.where(np.abs(dq_now) >= stribeck_velocity, np.sign(dq_now), reference)
     if policy == "reference":
         return reference
     if policy == "current":

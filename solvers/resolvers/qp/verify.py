@@ -7,6 +7,8 @@ failed check rejects the answer and the resolver falls back.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .problem import SlackQp, Stage
@@ -23,21 +25,25 @@ def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray
     ``dq`` and ``slack`` are in rad/s; ``slack`` is all zero for the hard stage.
     """
     task = problem.task
-    if not (np.all(np.isfinite(dq)) and np.all(np.isfinite(slack))):
-        return ["non-finite joint velocities or slack"]
     if dq.shape != (problem.n,) or slack.shape != (problem.n,):
         return [f"wrong shape: dq {dq.shape}, slack {slack.shape}, expected ({problem.n},)"]
-    reasons = []
     v_s = problem.scale
     tolerance = FLOOR_TOLERANCE * v_s
-    if stage is not Stage.RELAXED:
-        residual = float(np.linalg.norm(task.jacobian @ dq - task.twist))
-        if not residual <= RESIDUAL_TOLERANCE:
-            reasons.append(f"task residual {residual:.3g} > {RESIDUAL_TOLERANCE:g}")
+    error = task.jacobian @ dq - task.twist
+    residual = math.sqrt(float(error @ error))
     shortfall = problem.floor * v_s - (problem.signs * dq + slack)
-    if np.any(shortfall > tolerance) or np.any(slack < -tolerance):
+    worst_floor, least_slack = float(shortfall.max()), float(slack.min())
+    # NaN anywhere in dq or slack propagates into these reductions
+    if not (math.isfinite(residual) and math.isfinite(worst_floor) and math.isfinite(least_slack)):
+        return ["non-finite joint velocities or slack"]
+    reasons = []
+    if stage is not Stage.RELAXED and residual > RESIDUAL_TOLERANCE:
+        reasons.append(f"task residual {residual:.3g} > {RESIDUAL_TOLERANCE:g}")
+    if worst_floor > tolerance or least_slack < -tolerance:
         joints = np.flatnonzero((shortfall > tolerance) | (slack < -tolerance)).tolist()
         reasons.append(f"floor violated beyond the reported slack at joints {joints}")
-    if problem.bound is not None and np.any(np.abs(dq) > problem.parameters.dq_max + tolerance):
-        reasons.append(f"|dq| exceeds dq_max at joints {np.flatnonzero(np.abs(dq) > problem.parameters.dq_max + tolerance).tolist()}")
+    if problem.bound is not None:
+        limit = problem.parameters.dq_max + tolerance
+        if float(np.abs(dq).max()) > limit:
+            reasons.append(f"|dq| exceeds dq_max at joints {np.flatnonzero(np.abs(dq) > limit).tolist()}")
     return reasons

@@ -135,9 +135,12 @@ def _line_slack(v, u_ref, sigma, floor, a, c, w1, w2, lo, hi) -> float:
 
 
 def _solve_line(problem, stage, v, a, c) -> QpSolution:
+    data = problem.cache.get("nullspace-line")
+    if data is None:  # shared by the hard and slack stages of one resolve
+        data = problem.cache["nullspace-line"] = (v.tolist(), problem.reference.tolist(), problem.signs.tolist())
+    v_list, u_list, s_list = data
     u_ref = problem.reference
     bound = math.inf if problem.bound is None else problem.bound
-    v_list, u_list, s_list = v.tolist(), u_ref.tolist(), problem.signs.tolist()
     if stage is Stage.HARD:
         z = _line_hard(v_list, u_list, s_list, problem.floor, bound, a, c)
         if z is None:
