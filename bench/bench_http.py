@@ -8,6 +8,11 @@ Targets (issue 4): resolve throughput >= 0.75x the trivial endpoint's; p50 <= 40
 connection.
 
     .venv/bin/python bench/bench_http.py --duration 5 --rounds 3 [--json out.json]
+    .venv/bin/python bench/bench_http.py --asgi        # server-side CPU per request, no network
+
+``--asgi`` calls the ASGI app in-process (no sockets, no wrk) and reports the CPU time
+(``time.process_time``) each case costs the server: on a shared machine this is steadier than
+wall-clock req/s, and it shows what the resolve path adds to the trivial one.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ PAPER_Q0 = [-0.8726646259971648, -2.9670597283903604, 2.6179938779914944, -1.047
 # Joints slow (below or near v_s = 3.49e-3 rad/s), as where the resolvers have work to do.
 DQ_NOW = [0.002, -0.001, 0.0015, 0.0005, -0.002, 0.001, 0.0]
 TWIST = [0.01, -0.005, 0.002, 0.001, 0.0, -0.002]
-UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
+UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "m": 60.0}
 
 
 def resolve_body(resolver: str) -> str:
@@ -69,14 +74,16 @@ def _script(method: str, body: str | None, directory: Path, name: str) -> Path:
 
 
 def _seconds(text: str) -> float:
-    match = re.fullmatch(r"([\d.]+)(us|ms|s)", text)
+    match = re.fullmatch(r"([\d.]+)(us|ms|s|m)", text)
     return float(match.group(1)) * UNITS[match.group(2)]
 
 
 def run_wrk(url: str, script: Path, connections: int, duration: float) -> dict:
     command = _pinned(1, ["wrk", "-t1", f"-c{connections}", f"-d{int(duration)}s", "--latency", "-s", str(script), url])
     out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 30, check=True).stdout
-    percentiles = dict(re.findall(r"^\s+(50|99)%\s+(\S+)$", out, re.M))
+    percentiles = dict(re.findall(r"^\s*(50|99)(?:\.0+)?%\s+(\S+)\s*$", out, re.M))
+    if set(percentiles) != {"50", "99"}:
+        raise RuntimeError(f"cannot read wrk's latency distribution from:\n{out}")
     errors = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
     socket_errors = re.search(r"Socket errors: (.*)$", out, re.M)
     return {
@@ -88,13 +95,74 @@ def run_wrk(url: str, script: Path, connections: int, duration: float) -> dict:
     }
 
 
+def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
+    """Median over ``repeats`` of the CPU microseconds per request, per case, in-process."""
+    import asyncio
+
+    from service.app import create_app
+
+    app = create_app()
+
+    async def call(method: str, path: str, body: bytes) -> None:
+        scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method,
+                 "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
+                 "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"),
+                             (b"content-length", str(len(body)).encode())],
+                 "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 8000)}
+        delivered = False
+
+        async def receive():
+            nonlocal delivered
+            if not delivered:
+                delivered = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return {"type": "http.disconnect"}
+
+        status = []
+
+        async def send(message):
+            if message["type"] == "http.response.start":
+                status.append(message["status"])
+
+        await app(scope, receive, send)
+        if status != [200]:
+            raise RuntimeError(f"{method} {path} answered {status}")
+
+    async def measure() -> dict[str, float]:
+        costs = {}
+        for name, (method, path, body) in CASES.items():
+            raw = (body or "").encode()
+            for _ in range(200):
+                await call(method, path, raw)
+            samples = []
+            for _ in range(repeats):
+                started = time.process_time()
+                for _ in range(requests):
+                    await call(method, path, raw)
+                samples.append((time.process_time() - started) / requests * 1e6)
+            costs[name] = statistics.median(samples)
+        return costs
+
+    return asyncio.run(measure())
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=int, default=5, help="whole seconds per case per round (<= 30)")
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (<= 5)")
     parser.add_argument("--connections", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--json", type=Path, help="also write the raw results here")
+    parser.add_argument("--asgi", action="store_true", help="in-process server CPU per request instead of HTTP")
     args = parser.parse_args(argv)
+    if args.asgi:
+        costs = asgi_cpu_costs()
+        trivial = costs[next(iter(CASES))]
+        print(f"# in-process ASGI, CPU time per request (median of 5 x 2000); load average {os.getloadavg()[0]:.2f}")
+        print("| endpoint | CPU us/request | x trivial | added to trivial (us) |")
+        print("|---|---:|---:|---:|")
+        for name, cost in costs.items():
+            print(f"| {name} | {cost:.0f} | {cost / trivial:.2f} | {cost - trivial:.0f} |")
+        return 0
     if not shutil.which("wrk"):
         print("wrk not found: apt-get install -y wrk", file=sys.stderr)
         return 2

@@ -58,3 +58,17 @@ def test_sigterm_during_a_simulation_answers_it_and_exits():
     assert "shutting down" in response.json()["detail"]
     assert time.monotonic() - started < 5
     assert "Traceback" not in server.output()
+
+
+def test_environment_configures_serve_and_workers():
+    server = LiveServer(env={"STRIBECK_API_KEY": "from-env", "STRIBECK_WORKERS": "2"})
+    try:
+        body = {"q": [0.3] * 7}
+        assert httpx.post(server.url + "/v1/kinematics", json=body).status_code == 401
+        for _ in range(4):  # answered by either worker
+            ok = httpx.post(server.url + "/v1/kinematics", json=body, headers={"X-API-Key": "from-env"})
+            assert ok.status_code == 200
+        assert httpx.get(server.url + "/healthz").status_code == 200
+    finally:
+        assert server.stop() in (0, -15)
+    assert "from-env" not in server.output()
