@@ -148,3 +148,26 @@ def test_qp_fallbacks_are_reported_and_counted(client):
     assert [f["backend"] for f in details["fallbacks"]] == list(BACKEND_NAMES)  # the default chain, in order
     assert all(f["reason"] for f in details["fallbacks"])
     assert fallbacks_total(client.get("/metrics").text) == before + 4
+
+
+def test_resolve_builds_no_model_opens_no_file_and_logs_nothing(client, monkeypatch, caplog):
+    import builtins
+    import logging
+
+    import pinocchio as pin
+
+    import solvers.model
+
+    client.post("/v1/resolve", json=resolve_body("qp"))  # every resolver already built once
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("called on the resolve path")
+
+    monkeypatch.setattr(solvers.model, "build_pinocchio_model", forbidden)
+    monkeypatch.setattr(pin.Model, "createData", forbidden)
+    monkeypatch.setattr(builtins, "open", forbidden)
+    caplog.set_level(logging.INFO)
+    for resolver in ("pinv", "gpm", "qp"):
+        response = client.post("/v1/resolve", json=resolve_body(resolver))
+        assert response.status_code == 200, response.text
+    assert not [r for r in caplog.records if r.levelno >= logging.INFO and r.name != "httpx"]  # httpx: the test client
