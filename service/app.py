@@ -1,9 +1,10 @@
 """The ASGI application: ``service.app:app``, built by :func:`create_app`.
 
 Start-up builds every robot model once (Pinocchio), the metrics registry and the job pool; routes
-only read them from ``app.state``. Cross-cutting concerns live here, once: API key (a dependency
-on every /v1 router), body size limit (413), CORS (off unless configured), metrics middleware and
-RFC 9457 error handlers.
+only read them from ``app.state``; the start-up also solves one tiny problem with every resolver
+and QP backend (their first-call set-up must not land on a client). Cross-cutting concerns live
+here, once, as pure ASGI middleware: metrics, body size limit (413), CORS (off unless configured),
+API key on /v1; plus the RFC 9457 error handlers.
 """
 
 from __future__ import annotations
