@@ -32,7 +32,7 @@ from .problem import SlackQp, Stage
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
 
 
-@dataclass
+@dataclass(slots=True)
 class _Accepted:
     backend: str
     stage: Stage

@@ -37,7 +37,7 @@ class SolverSettings:
     time_limit_s: float | None = None
 
 
-@dataclass
+@dataclass(slots=True)
 class QpSolution:
     """What a backend returns.
 
