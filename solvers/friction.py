@@ -41,6 +41,17 @@ import numpy as np
 
 FrictionMode = Literal["lugre", "paper", "none"]
 FRICTION_MODES = ("lugre", "paper", "none")
+#: Accepted parameter ranges, (low, high) inclusive. They keep every intermediate finite in double
+#: precision: g = T/sigma0 stays within [1e-21, 1e12] rad, so z_ss, exp(-|v| h / g) and T_f are finite
+#: (without them, e.g. T_c = 1e-320 makes g underflow to 0 and the torques NaN).
+PARAMETER_RANGES = {
+    "sigma0": (1e-6, 1e12),
+    "sigma1": (0.0, 1e12),
+    "sigma2": (0.0, 1e12),
+    "coulomb": (1e-9, 1e6),
+    "stiction": (1e-9, 1e6),
+    "stribeck_velocity": (1e-6, 10.0),
+}
 #: sub-steps whose coefficients :func:`friction_series` computes at once (bounds its scratch memory).
 SUBSTEP_BLOCK = 32_768
 
@@ -71,6 +82,9 @@ class FrictionParameters:
         coulomb: Coulomb torque T_c, N m.
         stiction: stiction torque T_s >= T_c, N m.
         stribeck_velocity: theta_dot_e, rad/s; ``None`` means the scenario's v_s.
+
+    Ranges (:data:`PARAMETER_RANGES`) are checked by :meth:`check`, which :class:`LuGre` and the
+    scenario call.
         bristle_range: ``paper`` mode: the drawn z lies in [-r g, r g], 0 <= r <= 1.
     """
 
@@ -87,18 +101,14 @@ class FrictionParameters:
         """Raise :class:`FrictionParameterError` naming the first parameter out of range."""
         if self.mode not in FRICTION_MODES:
             raise FrictionParameterError("mode", f"must be one of {', '.join(FRICTION_MODES)}, got {self.mode!r}")
-        positive = {"sigma0": self.sigma0, "coulomb": self.coulomb}
-        non_negative = {"sigma1": self.sigma1, "sigma2": self.sigma2}
-        for name, value in positive.items():
-            if not _finite(value) or value <= 0:
-                raise FrictionParameterError(name, f"must be a finite number > 0, got {value!r}")
-        for name, value in non_negative.items():
-            if not _finite(value) or value < 0:
-                raise FrictionParameterError(name, f"must be a finite number >= 0, got {value!r}")
-        if not _finite(self.stiction) or self.stiction < self.coulomb:
-            raise FrictionParameterError("stiction", f"must be finite and >= coulomb ({self.coulomb}), got {self.stiction!r}")
-        if self.stribeck_velocity is not None and (not _finite(self.stribeck_velocity) or self.stribeck_velocity <= 0):
-            raise FrictionParameterError("stribeck_velocity", f"must be null or a finite number > 0, got {self.stribeck_velocity!r}")
+        for name, (low, high) in PARAMETER_RANGES.items():
+            value = getattr(self, name)
+            if name == "stribeck_velocity" and value is None:
+                continue
+            if not _finite(value) or not low <= value <= high:
+                raise FrictionParameterError(name, f"must be a finite number in [{low:g}, {high:g}], got {value!r}")
+        if self.stiction < self.coulomb:
+            raise FrictionParameterError("stiction", f"must be >= coulomb ({self.coulomb}), got {self.stiction!r}")
         if not _finite(self.bristle_range) or not 0.0 <= self.bristle_range <= 1.0:
             raise FrictionParameterError("bristle_range", f"must be in [0, 1], got {self.bristle_range!r}")
 

@@ -14,13 +14,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..friction import FieldValueError, FrictionParameterError, FrictionParameters
+from ..friction import PARAMETER_RANGES, FieldValueError, FrictionParameterError, FrictionParameters
 from ..robot import PAPER_STRIBECK_VELOCITY
 from .trajectory import ORIENTATION_CONVENTIONS
 
 #: Largest number of control steps one run may take (e.g. 200 s at 1 kHz): bounds memory
 #: (~1 kB per step of series) and time, so a client cannot ask for 1e9 steps.
 MAX_STEPS = 200_000
+#: Shortest control period, s (100 kHz): theta_ddot = delta theta_dot / h must stay finite.
+MIN_CONTROL_PERIOD = 1e-5
+#: Largest |coordinate| of the base and goal positions, m: keeps the path's twist and torques finite.
+MAX_POSITION = 1e4
 #: Largest number of friction sub-steps over a run (control steps x sub-steps per step).
 MAX_FRICTION_SUBSTEPS = 4_000_000
 #: Paper section 4.2: theta_ini = [-50, -170, 150, -60, 130, 170, 0] deg.
@@ -28,6 +32,8 @@ PAPER_Q0 = tuple(float(v) for v in np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.
 #: Paper section 4.2: x_e = [9.5, 0, 3.0, 0, -0.5, -2.0] (m, then orientation in rad).
 PAPER_TARGET_POSE = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
 TASKS = ("pose", "position")
+#: Accepted v_s, rad/s: below ~1e-6 the resolvers' scaled problems (and g of the friction) overflow.
+STRIBECK_VELOCITY_RANGE = PARAMETER_RANGES["stribeck_velocity"]
 
 
 class ScenarioError(FieldValueError):
@@ -85,6 +91,8 @@ class Scenario:
             raise ScenarioError(
                 "control_period", f"must be > 0 and divide duration ({self.duration} s), got {self.control_period!r}"
             )
+        if self.control_period < MIN_CONTROL_PERIOD:
+            raise ScenarioError("control_period", f"must be >= {MIN_CONTROL_PERIOD:g} s, got {self.control_period!r}")
         if round(steps) > MAX_STEPS:
             raise ScenarioError(
                 "control_period", f"duration / control_period = {round(steps)} steps exceeds the limit of {MAX_STEPS}"
@@ -92,6 +100,9 @@ class Scenario:
         t1, t2 = self.window
         if not 0.0 <= t1 <= t2 <= self.duration:
             raise ScenarioError("window", f"must satisfy 0 <= t1 <= t2 <= duration, got {self.window}")
+        for name, values in (("base_position", self.base_position), ("target_pose", self.target_pose[:3])):
+            if max(abs(v) for v in values) > MAX_POSITION:
+                raise ScenarioError(name, f"positions must be within +-{MAX_POSITION:g} m, got {values}")
         if len(self.q0) == 0:
             raise ScenarioError("q0", "must list one angle per joint")
         if np.linalg.norm(self.base_orientation) < 1e-9:
@@ -106,7 +117,10 @@ class Scenario:
             raise ScenarioError(
                 "clik_gain", f"must satisfy 0 <= clik_gain * control_period < 2 (stable loop), got {self.clik_gain!r}"
             )
-        for name in ("stribeck_velocity", "velocity_jump_threshold", "friction_substep"):
+        low, high = STRIBECK_VELOCITY_RANGE
+        if not low <= self.stribeck_velocity <= high:
+            raise ScenarioError("stribeck_velocity", f"must be in [{low:g}, {high:g}] rad/s, got {self.stribeck_velocity!r}")
+        for name in ("velocity_jump_threshold", "friction_substep"):
             if getattr(self, name) <= 0:
                 raise ScenarioError(name, f"must be > 0, got {getattr(self, name)!r}")
         if self.steps * self.friction_substeps > MAX_FRICTION_SUBSTEPS:

@@ -131,3 +131,17 @@ def test_blocked_evaluation_equals_one_block(rng, monkeypatch):
         blocked = friction_series(dq, 0.1, params, V_S, substeps=7, seed=2)
         monkeypatch.undo()
         assert whole[0].tobytes() == blocked[0].tobytes() and whole[1].tobytes() == blocked[1].tobytes()
+
+
+@pytest.mark.parametrize("changes", [
+    {"sigma0": 1e12, "coulomb": 1e-9, "stiction": 1e-9},  # smallest g = 1e-21 rad
+    {"sigma0": 1e-6, "coulomb": 1e6, "stiction": 1e6, "sigma1": 1e12, "sigma2": 1e12},  # largest g
+    {"stribeck_velocity": 1e-6},
+    {"stribeck_velocity": 10.0},
+])
+def test_extreme_accepted_parameters_give_finite_friction(changes, rng):
+    """The accepted ranges are chosen so nothing under- or overflows (fuzzing found NaN torques)."""
+    dq = np.concatenate([np.zeros((3, 7)), rng.normal(size=(50, 7)) * 10.0 ** rng.uniform(-9, 2, size=(50, 7))])
+    for mode in ("lugre", "paper"):
+        friction, z = friction_series(dq, 0.01, FrictionParameters(mode=mode, **changes), V_S, substeps=10)
+        assert np.all(np.isfinite(friction)) and np.all(np.isfinite(z))
