@@ -60,8 +60,13 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
+PIN = True
+
+
 def _pinned(cpu: int, command: list[str]) -> list[str]:
-    return ["taskset", "-c", str(cpu), *command] if shutil.which("taskset") and os.cpu_count() >= 2 else command
+    if not PIN or not shutil.which("taskset") or os.cpu_count() < 2:
+        return command
+    return ["taskset", "-c", str(cpu), *command]
 
 
 def _script(method: str, body: str | None, directory: Path, name: str) -> Path:
@@ -153,7 +158,11 @@ def main(argv=None) -> int:
     parser.add_argument("--connections", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--asgi", action="store_true", help="in-process server CPU per request instead of HTTP")
+    parser.add_argument("--no-pin", action="store_true",
+                        help="let the OS place server and wrk (better when other jobs load the CPUs)")
     args = parser.parse_args(argv)
+    global PIN
+    PIN = not args.no_pin
     if args.asgi:
         costs = asgi_cpu_costs()
         trivial = costs[next(iter(CASES))]
@@ -199,7 +208,8 @@ def main(argv=None) -> int:
         server.wait(30)
 
     trivial = {c: statistics.median(r["rps"] for r in raw[next(iter(CASES))][c]) for c in args.connections}
-    print(f"# {rounds} rounds x {duration:g} s per case, 1 worker; load average at start {load[0]:.2f}")
+    placement = "server on CPU 0, wrk on CPU 1" if PIN else "unpinned"
+    print(f"# {rounds} rounds x {duration:g} s per case, 1 worker, {placement}; load average at start {load[0]:.2f}")
     print("| endpoint | connections | req/s | x trivial | p50 (us) | p99 (us) | non-2xx |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     summary = []
