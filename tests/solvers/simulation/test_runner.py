@@ -6,9 +6,11 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from solvers.resolvers import Resolution, Status, make_resolver
-from solvers.simulation import FrictionParameters, Scenario, SimulationCancelled, compare, simulate
+from solvers.simulation import FrictionParameters, Scenario, ScenarioError, SimulationCancelled, compare, simulate
 
 SHORT = Scenario(duration=8.0, window=(1.0, 7.0))
 
@@ -172,3 +174,36 @@ def test_optimising_resolvers_lower_the_time_below_stribeck(default_runs, qp_run
     assert baseline > 0.1  # pinv really crawls: ~19 % of (joint, sample) pairs
     assert default_runs["gpm"].summary["low_speed_fraction"] < baseline
     assert qp_run.summary["low_speed_fraction"] < baseline
+
+
+RESOLVERS = {name: make_resolver(name) for name in ("pinv", "gpm", "qp")}
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    steps=st.integers(1, 25), period=st.sampled_from([1e-5, 1e-3, 0.1, 2.0]),
+    window=st.tuples(st.floats(0, 1), st.floats(0, 1)), q0=st.lists(st.floats(-1e3, 1e3), min_size=7, max_size=7),
+    target=st.lists(st.floats(-1e4, 1e4), min_size=6, max_size=6), base=st.lists(st.floats(-1e4, 1e4), min_size=3, max_size=3),
+    attitude=st.lists(st.floats(-1, 1), min_size=4, max_size=4), convention=st.sampled_from(["rpy", "rotvec"]),
+    task=st.sampled_from(["pose", "position"]), gain=st.floats(0, 1.99), v_s=st.floats(1e-6, 10),
+    mode=st.sampled_from(["lugre", "paper", "none"]), resolver=st.sampled_from(sorted(RESOLVERS)),
+    friction=st.dictionaries(st.sampled_from(["sigma0", "sigma1", "sigma2", "coulomb", "stiction"]),
+                             st.floats(1e-9, 1e12), max_size=3),
+)
+def test_any_accepted_scenario_gives_finite_results(paper_model, steps, period, window, q0, target, base, attitude,
+                                                    convention, task, gain, v_s, mode, resolver, friction):
+    """Whatever validation accepts runs to the end with finite series and a JSON-able summary."""
+    duration = steps * period
+    try:
+        scenario = Scenario(
+            duration=duration, control_period=period, window=(min(window) * duration, max(window) * duration),
+            q0=tuple(q0), target_pose=tuple(target), base_position=tuple(base), base_orientation=tuple(attitude),
+            orientation_convention=convention, task=task, clik_gain=gain / period, stribeck_velocity=v_s,
+        ).with_changes(friction=dict(friction, mode=mode))
+    except ScenarioError as exc:
+        assert exc.field and str(exc).startswith(exc.field)
+        return
+    result = simulate(paper_model, scenario, RESOLVERS[resolver])
+    json.dumps(result.summary, allow_nan=False)
+    for key, values in result.series.items():
+        assert values.dtype.kind in "fbU" and (values.dtype.kind != "f" or np.all(np.isfinite(values))), key
