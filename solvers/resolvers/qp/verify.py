@@ -31,19 +31,22 @@ def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray
     tolerance = FLOOR_TOLERANCE * v_s
     error = task.jacobian @ dq - task.twist
     residual = math.sqrt(float(error @ error))
-    shortfall = problem.floor * v_s - (problem.signs * dq + slack)
-    worst_floor, least_slack = float(shortfall.max()), float(slack.min())
-    # NaN anywhere in dq or slack propagates into these reductions
-    if not (math.isfinite(residual) and math.isfinite(worst_floor) and math.isfinite(least_slack)):
+    if not math.isfinite(residual):  # NaN or inf anywhere in dq lands here
         return ["non-finite joint velocities or slack"]
     reasons = []
     if stage is not Stage.RELAXED and residual > RESIDUAL_TOLERANCE:
         reasons.append(f"task residual {residual:.3g} > {RESIDUAL_TOLERANCE:g}")
-    if worst_floor > tolerance or least_slack < -tolerance:
-        joints = np.flatnonzero((shortfall > tolerance) | (slack < -tolerance)).tolist()
-        reasons.append(f"floor violated beyond the reported slack at joints {joints}")
-    if problem.bound is not None:
-        limit = problem.parameters.dq_max + tolerance
-        if float(np.abs(dq).max()) > limit:
-            reasons.append(f"|dq| exceeds dq_max at joints {np.flatnonzero(np.abs(dq) > limit).tolist()}")
+    # seven joints: plain floats are cheaper than numpy reductions; NaN fails every comparison
+    floor = problem.floor * v_s - tolerance
+    limit = math.inf if problem.bound is None else problem.parameters.dq_max + tolerance
+    short, fast = [], []
+    for i, (d, s, sign) in enumerate(zip(dq.tolist(), slack.tolist(), problem.signs.tolist())):
+        if not (sign * d + s >= floor and s >= -tolerance):
+            short.append(i)
+        if not abs(d) <= limit:
+            fast.append(i)
+    if short:
+        reasons.append(f"floor violated beyond the reported slack (or non-finite slack) at joints {short}")
+    if fast:
+        reasons.append(f"|dq| exceeds dq_max at joints {fast}")
     return reasons

@@ -54,10 +54,11 @@ def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
         s.primal_infeasibility_solving = True
         s.verbose = False
         s.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-        solver.init(*data)
         _SOLVERS.put(key, solver)
-    else:
-        solver.update(*data)
+    # init, not update: update keeps the previous call's preconditioner and proximal parameters,
+    # which made later solves history-dependent (misses at 1000 v_s after other tasks); init on
+    # the kept object still saves the allocation.
+    solver.init(*data)
     solver.solve()
     results = solver.results
     status = results.info.status
