@@ -107,8 +107,10 @@ ca_bundle="${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}"
 if [ -f "$ca_bundle" ]; then build_args+=(--secret "id=hostca,src=$ca_bundle"); fi
 
 log "building $image"
-if ! timeout "$build_limit_s" podman build --format docker --network host "${build_args[@]}" \
-        --tag "$image" --file "$repo/docker/Dockerfile" "$repo" > "$work/build.log" 2>&1; then
+# --pull=never: the base is local, no registry is asked; --force-rm: a failed build leaves no
+# intermediate containers behind.
+if ! timeout "$build_limit_s" podman build --format docker --network host --pull=never --force-rm \
+        "${build_args[@]}" --tag "$image" --file "$repo/docker/Dockerfile" "$repo" > "$work/build.log" 2>&1; then
     tail -n 60 "$work/build.log" >&2
     fail "podman build failed or took over $build_limit_s s (last 60 lines above)"
 fi
