@@ -20,6 +20,7 @@ no copy), about half the time of ``numpy.linalg.svd``.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from scipy.linalg import blas, lapack
@@ -31,6 +32,7 @@ SINGULAR_THRESHOLD = 1e-2
 MAX_DAMPING = 1e-2
 
 _dgesvd = lapack.dgesvd
+_dgelss = lapack.dgelss
 _isfinite = math.isfinite
 #: Euclidean norm of a vector without overflow or underflow (BLAS dnrm2 scales), and ~4x
 #: cheaper than numpy.linalg.norm on a 7-vector.
@@ -40,10 +42,11 @@ vector_norm = blas.dnrm2
 class Pseudoinverse:
     """J^+ (n, m), an orthonormal null-space basis (n, n - r), and how they were obtained.
 
-    Stored as its SVD factors, ``J^+ = right diag(inverse_sigma) left_t``; :attr:`matrix` and
-    :attr:`null_basis` are formed on first use only, because the resolvers need ``J^+ x_dot``
-    (:meth:`apply`, three small products) and the projection (:meth:`null_projection`) rather than
-    the matrices, and at this size every avoided numpy call is a measurable share of a step.
+    Stored as its SVD factors, ``J^+ = right diag(inverse_sigma) left_t``; :attr:`matrix`,
+    :attr:`null_basis` and, after :func:`minimum_norm_solution`, the left singular vectors are
+    formed on first use only: the resolvers need ``J^+ x_dot`` and the projection
+    (:meth:`null_projection`), and at this size every avoided numpy call is a measurable share of a
+    step.
 
     Attributes:
         matrix: the (damped when ``damping > 0``) pseudo-inverse J^+, (n, m).
@@ -52,23 +55,25 @@ class Pseudoinverse:
         null_vector: the unit vector spanning ker J when it is one-dimensional, else None.
         sigma_min: smallest of the r = min(m, n) singular values of J.
         damping: mu used (0 when ``sigma_min >= singular_threshold``).
-        singular_values: all r singular values, descending.
+        singular_values: the r singular values, descending.
+        right_vectors: all n right singular vectors as columns (n, n); the first r span the row space.
     """
 
-    __slots__ = ("right_vectors", "rank", "_inverse_sigma", "left_t", "sigma_min", "damping",
-                 "singular_values", "null_vector", "_matrix")
+    __slots__ = ("right_vectors", "rank", "sigma_min", "damping", "singular_values", "null_vector",
+                 "_inverse_sigma", "_left_t", "_jacobian", "_matrix")
 
-    def __init__(self, right_vectors, rank: int, inverse_sigma, left_t, sigma_min: float, damping: float,
-                 singular_values=None):
-        """``inverse_sigma`` None means plain 1 / singular_values (undamped, full rank)."""
-        #: all n right singular vectors of J as columns (n, n): the first r span the row space.
+    def __init__(self, right_vectors, rank: int, singular_values, sigma_min: float, damping: float,
+                 inverse_sigma=None, left_t=None, jacobian=None):
+        """``inverse_sigma`` None: plain 1 / sigma (undamped). ``left_t`` None: U_r^T is derived
+        from ``jacobian`` on first use, as diag(1/sigma) V_r^T J^T (undamped only)."""
         self.right_vectors = right_vectors
         self.rank = rank
-        self._inverse_sigma = inverse_sigma
-        self.left_t = left_t
+        self.singular_values = singular_values
         self.sigma_min = sigma_min
         self.damping = damping
-        self.singular_values = singular_values
+        self._inverse_sigma = inverse_sigma
+        self._left_t = left_t
+        self._jacobian = jacobian
         self._matrix = None
         # A one-dimensional kernel (the paper's 6-D task on 7 joints) projects with one dot product.
         self.null_vector = right_vectors[:, rank] if right_vectors.shape[1] == rank + 1 else None
@@ -78,6 +83,13 @@ class Pseudoinverse:
         """The r leading right singular vectors (n, r)."""
         vectors = self.right_vectors
         return vectors if vectors.shape[1] == self.rank else vectors[:, : self.rank]
+
+    @property
+    def left_t(self) -> np.ndarray:
+        """U_r^T (r, m), the transposed leading left singular vectors."""
+        if self._left_t is None:  # u_i = J v_i / sigma_i: exact, and accurate since sigma_i >= eps
+            self._left_t = (self.right.T @ self._jacobian.T) / self.singular_values[:, None]
+        return self._left_t
 
     @property
     def null_basis(self) -> np.ndarray:
@@ -116,7 +128,7 @@ class Pseudoinverse:
 
     def __repr__(self) -> str:
         return (
-            f"Pseudoinverse(shape={self.right_vectors.shape[0]}x{self.left_t.shape[1]}, "
+            f"Pseudoinverse(n={self.right_vectors.shape[0]}, rank={self.rank}, "
             f"sigma_min={self.sigma_min:.3g}, damping={self.damping:.3g})"
         )
 
@@ -160,9 +172,65 @@ def pseudoinverse(
     return Pseudoinverse(
         right_vectors=w,
         rank=rank,
-        inverse_sigma=inverse_sigma,
-        left_t=zt if rank == rows else zt[:rank],
+        singular_values=sigma,
         sigma_min=sigma_min,
         damping=damping_sq**0.5,
-        singular_values=sigma,
+        inverse_sigma=inverse_sigma,
+        left_t=zt if rank == rows else zt[:rank],
     )
+
+
+def minimum_norm_solution(
+    jacobian: np.ndarray,
+    twist: np.ndarray,
+    singular_threshold: float = SINGULAR_THRESHOLD,
+    max_damping: float = MAX_DAMPING,
+) -> tuple[Pseudoinverse, np.ndarray]:
+    """(:func:`pseudoinverse` of J, J^+ x_dot) in one LAPACK call when J is well conditioned.
+
+    LAPACK ``dgelss`` solves min |x| s.t. min |J x - x_dot| through the SVD and returns the
+    singular values and right singular vectors, without forming U. For a wide J (m < n) it is given
+    J padded with n - m zero rows, so that all n right singular vectors come back, the kernel
+    included (the padding adds zero singular values only; ``cond`` drops them from the solve).
+    Near a singularity (sigma_min < ``singular_threshold``, where the damped inverse is needed),
+    on any LAPACK trouble, or when the rank is not min(m, n), it falls back to
+    :func:`pseudoinverse` and :meth:`Pseudoinverse.apply`: same results, one SVD with U.
+    (The workspace passed, 5 n, is dgelss's minimum for an n x n matrix and one right-hand side.)
+    """
+    rows, cols = jacobian.shape
+    rank = rows if rows <= cols else cols
+    if 0 < rows < cols:
+        padded, rhs = _padding_buffers(rows, cols)
+        padded[:rows] = jacobian
+        rhs[:rows] = twist
+        # overwrite flags 0: LAPACK works on copies, the buffers' zero rows stay zero.
+        v_t, solution, sigma, solved_rank, _, info = _dgelss(padded, rhs, _DGELSS_COND, 3 * cols + 2 * cols, 0, 0)
+        sigma_min = float(sigma[rank - 1])
+        if info == 0 and solved_rank == rank and sigma_min >= singular_threshold and _isfinite(sigma[0]):
+            # Non-finite twists are not screened here: they give a non-finite step, which
+            # resolve() reports as failed.
+            return Pseudoinverse(v_t.T, rank, sigma[:rank], sigma_min, 0.0, None, None, jacobian), solution
+    pinv = pseudoinverse(jacobian, singular_threshold, max_damping)
+    return pinv, pinv.apply(twist)
+
+
+_padding = threading.local()
+
+
+def _padding_buffers(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """This thread's (cols x cols) Fortran matrix and (cols,) vector with zero padding rows."""
+    key = (rows, cols)
+    buffers = getattr(_padding, "buffers", None)
+    if buffers is None:
+        buffers = _padding.buffers = {}
+    pair = buffers.get(key)
+    if pair is None:
+        pair = buffers[key] = (np.zeros((cols, cols), order="F"), np.zeros(cols))
+    return pair
+
+
+#: dgelss rank cut-off relative to sigma_max: drops the padding's zero singular values (~1e-16
+#: sigma_max) and nothing the fast path keeps (it requires sigma_min >= 1e-2, i.e. sigma_max < 1e8).
+_DGELSS_COND = 1e-10
+
+

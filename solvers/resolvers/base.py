@@ -21,7 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.linalg import blas
 
-from ..linalg import Pseudoinverse, pseudoinverse, vector_norm
+from ..linalg import Pseudoinverse, minimum_norm_solution, vector_norm
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
 #: it, and rounding must not count them as crawling.
@@ -64,8 +64,10 @@ class VelocityTask:
             raise ValueError(f"dq_now must have {cols} entries (one per joint), got shape {dq_now.shape}")
         if not (stribeck_velocity > 0.0 and stribeck_velocity < math.inf):
             raise ValueError(f"stribeck_velocity must be positive and finite, got {stribeck_velocity}")
-        self.pinv = pinv if pinv is not None else pseudoinverse(jacobian)
-        self.particular = self.pinv.apply(twist)
+        if pinv is None:
+            self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
+        else:
+            self.pinv, self.particular = pinv, pinv.apply(twist)
 
     @property
     def dof(self) -> int:

@@ -139,3 +139,39 @@ def test_non_finite_jacobian_raises(bad):
 def test_vector_norm_does_not_overflow_or_underflow():
     assert vector_norm(np.full(7, 1e300)) == pytest.approx(np.sqrt(7) * 1e300)
     assert vector_norm(np.full(7, 1e-300)) == pytest.approx(np.sqrt(7) * 1e-300)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=SEEDS, rows=st.sampled_from([3, 6, 7]), sigma_min=st.sampled_from([0.0, 1e-8, 5e-3, 2e-2, 0.5]))
+def test_one_call_minimum_norm_solution_equals_the_svd_path(seed, rows, sigma_min):
+    """minimum_norm_solution (dgelss on the zero-padded J) gives what pseudoinverse + apply give,
+    damped or not, with the same kernel, singular values and (lazily derived) J^+."""
+    from solvers.linalg import minimum_norm_solution
+
+    rng = np.random.default_rng(seed)
+    sigma = np.append(np.sort(rng.uniform(0.1, 10.0, rows - 1))[::-1], sigma_min)
+    jac = matrix_with_singular_values(rng, rows, 7, sigma)
+    twist = rng.normal(size=rows)
+    fast, particular = minimum_norm_solution(jac, twist)
+    slow = pseudoinverse(jac)
+    assert fast.damping == slow.damping and fast.sigma_min == pytest.approx(slow.sigma_min, rel=1e-9, abs=1e-15)
+    scale = np.linalg.norm(slow.apply(twist)) + 1.0
+    assert np.allclose(particular, slow.apply(twist), atol=1e-10 * scale)
+    assert np.allclose(fast.singular_values, slow.singular_values, atol=1e-12 * sigma[0])
+    assert np.allclose(fast.matrix, slow.matrix, atol=1e-9 * np.abs(slow.matrix).max())
+    g = rng.normal(size=7)
+    assert np.allclose(fast.null_projection(g), slow.null_projection(g), atol=1e-10)
+    if slow.damping == 0.0:
+        assert np.linalg.norm(jac @ particular - twist) <= 1e-10 * np.linalg.norm(twist)
+
+
+def test_one_call_path_keeps_the_null_vector_of_the_paper_task(paper_model):
+    from solvers.linalg import minimum_norm_solution
+    from tests.conftest import PAPER_Q0
+
+    jac = paper_model.generalized_jacobian(paper_model.configuration(PAPER_Q0))
+    pinv, particular = minimum_norm_solution(jac, np.ones(6))
+    assert pinv.null_vector is not None and pinv._left_t is None, "fast path expected"
+    assert np.linalg.norm(jac @ pinv.null_vector) < 1e-13 and np.isclose(np.linalg.norm(pinv.null_vector), 1.0)
+    # U_r derived as J V_r / sigma: the SVD's left singular vectors up to sign
+    assert np.allclose(np.abs(pinv.left_t @ pseudoinverse(jac).left_t.T), np.eye(6), atol=1e-10)
