@@ -61,6 +61,36 @@ def random_states(model: FreeFloatingModel, count: int, seed: int):
     return states
 
 
+def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"):
+    """States met along the paper's manoeuvre (section 4, defaults of ``Scenario``): the
+    simulator is run once with ``resolver_name`` and every resolve() call inside the window
+    [t1, t2] is recorded as (q_full, q, twist, dq_now); cycled to ``count`` states."""
+    from solvers.simulation import Scenario, runner, simulate
+
+    recorded, configurations = [], []
+    inner_resolve, inner_kinematics = runner.resolve, model.kinematics
+
+    def kinematics(q_full):
+        configurations.append(np.array(q_full, copy=True))
+        return inner_kinematics(q_full)
+
+    def recording(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=True):
+        if optimise:
+            q_full = configurations[-1]
+            recorded.append((q_full, q_full[7:].copy(), np.array(twist, copy=True), np.array(dq_now, copy=True)))
+        return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise)
+
+    runner.resolve, model.kinematics = recording, kinematics
+    try:
+        simulate(model, Scenario(), make_resolver(resolver_name))
+    finally:
+        runner.resolve = inner_resolve
+        del model.kinematics  # back to the class attribute
+    if not recorded:
+        raise RuntimeError("the paper scenario made no optimised resolve() call")
+    return [recorded[i % len(recorded)] for i in range(count)]
+
+
 def resolvers() -> dict[str, object]:
     """Row name -> resolver (None: J* alone)."""
     rows: dict[str, object] = {
@@ -273,6 +303,9 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=6, help="interleaved rounds (default 6)")
     parser.add_argument("--warmup", type=int, default=300, help="untimed calls per row first")
     parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--states", choices=("random", "paper"), default="random",
+                        help="random: any configuration and attitude, twist and rates ~10 v_s (default); "
+                             "paper: the states of the paper's manoeuvre under the qp resolver, window only")
     parser.add_argument("--json", type=Path, help="also write the table as JSON here")
     parser.add_argument("--no-pink", action="store_true", help="skip the pink baseline rows")
     parser.add_argument("--breakdown", action="store_true",
@@ -291,7 +324,10 @@ def main(argv=None) -> int:
         for name, us in breakdown(model):
             print(f"| {name} | {us:.2f} |")
         return 0
-    states = random_states(model, args.calls, args.seed)
+    if args.states == "paper":
+        states = paper_states(model, args.calls)
+    else:
+        states = random_states(model, args.calls, args.seed)
     rows = {name: step_function(model, resolver) for name, resolver in resolvers().items()}
     if not args.no_pink:
         rows.update(pink_steps())
@@ -300,7 +336,7 @@ def main(argv=None) -> int:
     samples, statuses = time_rows(rows, states, args.rounds, min(args.warmup, len(states)), CLOCKS[args.clock])
     load_after = os.getloadavg()
     table = summarise(samples, statuses)
-    print(f"paper arm, {len(states)} random states x {len(rows)} rows, {args.rounds} interleaved rounds, "
+    print(f"paper arm, {len(states)} {args.states} states x {len(rows)} rows, {args.rounds} interleaved rounds, "
           f"{args.clock} clock; "
           f"load average {load_before[0]:.2f} -> {load_after[0]:.2f} on {os.cpu_count()} cores")
     print(markdown(table))
