@@ -97,8 +97,7 @@ def test_paper_mode_draws_bristles_within_range_below_stribeck_only(rng):
     assert np.all(np.abs(z[slow]) <= 0.5 * lugre.bristle_limit(dq[slow]) + 1e-18)
     # the draws are spread over the range, not stuck at one value
     assert np.std(z[slow] / lugre.bristle_limit(dq[slow])) > 0.2
-    # a sample above v_s right after a sample above v_s follows the same ODE as lugre mode would
-    # from the same state; with no slow sample at all the two modes coincide exactly
+    # above v_s paper mode is the LuGre ODE: with no slow sample at all the two modes coincide exactly
     fast = 2 * V_S + np.abs(dq)
     assert np.array_equal(friction_series(fast, 0.1, params, V_S, substeps=10, seed=3)[1],
                           friction_series(fast, 0.1, FrictionParameters(), V_S, substeps=10)[1])

@@ -67,3 +67,11 @@ def test_register_adds_both_subcommands_with_a_runner():
     args = parser.parse_args(["compare", "--resolvers", "pinv", "--duration", "1", "--window", "0", "1"])
     assert args.command == "compare" and callable(args.func)
     assert parser.parse_args(["simulate"]).resolver == "pinv"
+
+
+def test_robot_option_builtin_name_or_bad_path(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["simulate", "--robot", "paper_arm_urdf", *SHORT, "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["summary"]["final_position_error"] < 0.1
+    assert main(["simulate", "--robot", str(tmp_path / "missing.toml"), "--quiet"]) == EXIT_INVALID
+    assert "invalid input: robot:" in capsys.readouterr().err
