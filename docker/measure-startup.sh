@@ -18,8 +18,9 @@ cleanup() {
     rm -rf "$work"
 }
 trap cleanup EXIT
-sed "s/@NOFILE@/$(ulimit -Hn)/g" "$repo/docker/containers.conf.in" > "$work/containers.conf"
-export CONTAINERS_CONF="$work/containers.conf"
+# shellcheck source=docker/podman-conf.sh
+. "$repo/docker/podman-conf.sh"
+use_test_containers_conf "$work"
 
 times=()
 cpus=()

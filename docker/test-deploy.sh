@@ -70,8 +70,9 @@ if [ "${#missing[@]}" -gt 0 ]; then
 fi
 
 # podman settings for this run only (runc, cgroupfs, host-bounded ulimits); see the template.
-sed "s/@NOFILE@/$(ulimit -Hn)/g" "$repo/docker/containers.conf.in" > "$work/containers.conf"
-export CONTAINERS_CONF="$work/containers.conf"
+# shellcheck source=docker/podman-conf.sh
+. "$repo/docker/podman-conf.sh"
+use_test_containers_conf "$work"
 
 if [ ! -x "$python" ]; then
     log "no host Python at $python: creating the project venv (make venv)"
