@@ -68,11 +68,10 @@ class OrbitalDynamics:
                 acc[6:] = ddq[k]
                 mass[i] = pin.crba(self.model, data, q_full[k])
                 bias[i] = pin.rnea(self.model, data, q_full[k], v_full[k], acc)
-            # Read only the upper block rows (Pinocchio's crba guarantees the upper triangle).
-            m_bb = np.triu(mass[:, :6, :6])
-            m_bb = m_bb + np.swapaxes(np.triu(m_bb, 1), 1, 2)
+            # Only the base block rows are read: M_bb and M_bm (M_mb = M_bm^T). Pinocchio >= 3's crba
+            # fills the whole symmetric matrix (tests/solvers/test_model.py checks it).
             m_bm = mass[:, :6, 6:]
-            a_b = -np.linalg.solve(m_bb, bias[:, :6, None])[..., 0]
+            a_b = -np.linalg.solve(mass[:, :6, :6], bias[:, :6, None])[..., 0]
             base_acc[begin:end] = a_b
             tau[begin:end] = bias[:, 6:] + np.einsum("kbm,kb->km", m_bm, a_b) + friction[begin:end]
         return tau, base_acc
