@@ -11,9 +11,12 @@ detection: ProxQP's certificate is unreliable on thin feasible sets (measured: "
 infeasible" on 3 of 32 tasks with a known zero-slack solution, even at eps_primal_inf = 1e-12)
 and slow on infeasible ones, and a false certificate would silently break the exact-penalty
 property. A backend that claims that stage infeasible is rejected; if the decision cannot be made
-(an error) the backends' own detection is used. Each answer is verified (:mod:`.verify`); an exception, a non-solved status, an
-unverified answer or an over-time answer rejects the backend and the next one is tried. The chain
-ends at pinv (J^+ x_dot, floors not enforced), ``degraded``.
+(an error) the backends' own detection is used. The decision calls the null-space code directly,
+not through ``BACKENDS``, so a fault injected there does not change it.
+
+Each answer is verified (:mod:`.verify`); an exception, a non-solved status, an unverified
+answer or an over-time answer rejects the backend and the next one is tried. The chain ends at
+pinv (J^+ x_dot, floors not enforced), ``degraded``.
 """
 
 from __future__ import annotations

@@ -151,9 +151,10 @@ def _solve_line(problem, stage, v, a, c) -> QpSolution:
         return QpSolution(found=False, x=None, status="infeasible", infeasible=True)
     p = problem.parameters
     z = _line_slack(v_list, u_list, s_list, problem.floor, a, c, p.slack_linear_weight, p.slack_quadratic_weight, *box)
-    u = u_ref + v * z
-    s = np.maximum(problem.floor - problem.signs * u, 0.0)
-    return QpSolution(found=True, x=np.concatenate([u, s]), status="closed_form")
+    u = [ui + vi * z for vi, ui in zip(v_list, u_list)]
+    floor = problem.floor
+    s = [max(floor - si * ui, 0.0) for si, ui in zip(s_list, u)]
+    return QpSolution(found=True, x=np.array(u + s), status="closed_form")
 
 
 def _solve_small_qp(problem, stage, basis, a, c, settings) -> QpSolution:
