@@ -8,7 +8,8 @@
 #   /healthz within the start-up limit, /readyz, /v1/resolve for pinv/gpm/qp against maths
 #   computed on the host (docker/check_deployment.py), a short /v1/simulate, 401 without the key
 #   and 200 with it, PID 1 runs as a non-root uid, writes outside /tmp fail, the image's
-#   HEALTHCHECK passes, and `podman stop` ends the service with exit code 0 within 10 s.
+#   HEALTHCHECK passes (and fails without libgomp1), and `podman stop` during a long simulation
+#   ends the service with exit code 0 within 10 s.
 # Everything it starts is removed on exit (trap); on any failure it prints the container's logs
 # and exits non-zero. Images are kept on purpose: the cached base and build layers make a rerun
 # take seconds.
@@ -51,6 +52,7 @@ cleanup() {
         fi
         podman rm --force --time 0 "$container" >/dev/null 2>&1 || true
     fi
+    if [ -n "${probe:-}" ]; then podman rm --force --time 0 "$probe" >/dev/null 2>&1 || true; fi
     rm -rf "$work"
     if [ "$rc" -eq 0 ]; then log "PASSED"; else log "FAILED (exit $rc)"; fi
     exit "$rc"
@@ -168,6 +170,16 @@ check "writing into the image fails (read-only root)" \
 check "writing into /tmp works (tmpfs)" podman exec "$container" sh -c 'echo x > /tmp/probe'
 check "the image's HEALTHCHECK passes (imports compiled modules, GET /healthz)" \
     podman healthcheck run "$container"
+# ... and fails without libgomp1 (masked by an empty file in a second, short-lived container),
+# for the reason it names: the library, not the missing server.
+probe="stribeck-deploy-probe-$$"
+libgomp_masked="$(podman run --rm --name "$probe" --no-healthcheck --read-only --network none \
+    --volume "/dev/null:/usr/lib/$(uname -m)-linux-gnu/libgomp.so.1:ro" \
+    --entrypoint python "$image" /opt/venv/share/stribeck/healthcheck.py 2>&1)" && masked_rc=0 || masked_rc=$?
+masked_fails=false
+if [ "$masked_rc" = 1 ] && grep -q libgomp <<<"$libgomp_masked"; then masked_fails=true; fi
+check "the HEALTHCHECK fails when libgomp1 is missing (rc $masked_rc: ${libgomp_masked//$'\n'/ })" \
+    "$masked_fails"
 
 # ------------------------------------------------------------------ graceful stop
 # Stopped while a long simulation is running (200 000 steps, over a minute of work), so the
