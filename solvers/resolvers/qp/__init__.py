@@ -17,6 +17,16 @@ from .resolver import QpResolver
 from .signs import SIGN_POLICIES, choose_signs
 
 __all__ = [
-    "BACKENDS", "BACKEND_NAMES", "QpParameters", "QpResolver", "QpSolution", "SIGN_POLICIES", "SlackQp",
-    "SolverSettings", "Stage", "StandardQp", "UnknownBackendError", "choose_signs",
+    "BACKENDS",
+    "BACKEND_NAMES",
+    "SIGN_POLICIES",
+    "QpParameters",
+    "QpResolver",
+    "QpSolution",
+    "SlackQp",
+    "SolverSettings",
+    "Stage",
+    "StandardQp",
+    "UnknownBackendError",
+    "choose_signs",
 ]

@@ -39,7 +39,7 @@ class Stage(StrEnum):
     RELAXED = "relaxed"
 
     @property
-    def next(self) -> "Stage | None":
+    def next(self) -> Stage | None:
         return _NEXT_STAGE[self]
 
 
@@ -87,7 +87,7 @@ class StandardQp:
     ub: np.ndarray
 
     @classmethod
-    def empty(cls, layout: Layout) -> "StandardQp":
+    def empty(cls, layout: Layout) -> StandardQp:
         size = layout.size
         return cls(
             layout=layout,
@@ -163,7 +163,7 @@ class SlackQp:
     cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def from_task(cls, task: VelocityTask, parameters: QpParameters) -> "SlackQp":
+    def from_task(cls, task: VelocityTask, parameters: QpParameters) -> SlackQp:
         scale = task.stribeck_velocity
         if not scale > 0.0:
             raise ValueError(f"stribeck_velocity must be > 0, got {scale!r}")

@@ -81,7 +81,7 @@ class QpResolver:
         if not feasibility:
             try:
                 feasibility.append(first_feasible_stage(problem))
-            except Exception:  # undecided: the backend's own detection decides
+            except Exception:  # noqa: BLE001 - undecided: the backends' own detection decides
                 feasibility.append(None)
         known = feasibility[0]
         return (Stage.HARD if known is None else known), known
@@ -101,7 +101,7 @@ class QpResolver:
         while True:
             try:
                 solution = backend(problem, stage, self.settings)
-            except Exception as exc:  # an injected or real solver fault must not escape
+            except Exception as exc:  # noqa: BLE001 - an injected or real solver fault must not escape
                 return f"{stage} stage raised {type(exc).__name__}: {exc}"
             if not isinstance(solution, QpSolution):
                 return f"{stage} stage returned {type(solution).__name__}, not a QpSolution"

@@ -16,8 +16,9 @@ report a wrong status or take too long, and the resolver must fall back.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

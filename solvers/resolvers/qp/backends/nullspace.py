@@ -69,10 +69,8 @@ def _line_hard(v, u_ref, sigma, floor: float, bound: float, a: float, c: float) 
                 return None
             continue
         z_lo, z_hi = (lower / vi, upper / vi) if vi > 0 else (upper / vi, lower / vi)
-        if z_lo > lo:
-            lo = z_lo
-        if z_hi < hi:
-            hi = z_hi
+        lo = max(lo, z_lo)
+        hi = min(hi, z_hi)
     if not lo <= hi:
         return None
     return min(max(c / a, lo), hi)
@@ -164,7 +162,7 @@ def _solve_small_qp(problem, stage, basis, a, c, settings) -> QpSolution:
     lower, upper = _joint_bounds(problem, stage)
     if np.any(lower > upper):
         return QpSolution(found=False, x=None, status="infeasible", infeasible=True)
-    clip = lambda values: np.clip(values, -_INFINITY, _INFINITY)  # noqa: E731
+    clip = lambda values: np.clip(values, -_INFINITY, _INFINITY)
     if stage is Stage.HARD:
         hessian, linear = a * np.eye(k), -c
         rows, row_lo, row_hi = basis, clip(lower - u_ref), clip(upper - u_ref)

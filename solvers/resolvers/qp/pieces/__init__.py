@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from ..problem import SlackQp, StandardQp, Stage
+from ..problem import SlackQp, Stage, StandardQp
 from .continuity import ContinuityTerm
 from .floor import StribeckFloor
 from .task import TaskEquality
