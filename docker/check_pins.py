@@ -3,7 +3,7 @@
 Why: constraints only constrain what they list. A dependency added to pyproject.toml after the
 constraints were generated would install at whatever version the index serves that day, and the
 image would silently stop being reproducible. This turns that into a build error that says how
-to regenerate the pins (see the header of docker/constraints.txt).
+to regenerate the pins (docker/lock.sh).
 
 Usage: python check_pins.py docker/constraints.txt    (run inside the image's venv)
 """
@@ -42,7 +42,7 @@ def main(constraints_path: str) -> int:
         print(f"check_pins: {constraints_path} does not pin what the image installs:", file=sys.stderr)
         for problem in sorted(problems):
             print(f"  {problem}", file=sys.stderr)
-        print("regenerate the pins as described at the top of docker/constraints.txt", file=sys.stderr)
+        print("regenerate the pins: docker/lock.sh (after reinstalling the venv)", file=sys.stderr)
         return 1
     print("check_pins: every installed distribution is pinned, at its pinned version")
     return 0
