@@ -133,19 +133,31 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
         if status != [200]:
             raise RuntimeError(f"{method} {path} answered {status}")
 
-    async def measure() -> dict[str, float]:
-        costs = {}
-        for name, (method, path, body) in CASES.items():
-            raw = (body or "").encode()
-            for _ in range(200):
+    async def cost(method: str, path: str, raw: bytes) -> float:
+        for _ in range(200):
+            await call(method, path, raw)
+        samples = []
+        for _ in range(repeats):
+            started = time.process_time()
+            for _ in range(requests):
                 await call(method, path, raw)
-            samples = []
-            for _ in range(repeats):
-                started = time.process_time()
-                for _ in range(requests):
-                    await call(method, path, raw)
-                samples.append((time.process_time() - started) / requests * 1e6)
-            costs[name] = statistics.median(samples)
+            samples.append((time.process_time() - started) / requests * 1e6)
+        return statistics.median(samples)
+
+    async def measure() -> dict[str, float]:
+        costs = {name: await cost(method, path, (body or "").encode()) for name, (method, path, body) in CASES.items()}
+        # The service's own share of a resolve: the same request with the numerics (J* and the
+        # resolver) replaced by a precomputed answer; parsing, validation, metrics and JSON remain.
+        from schemas.resolve import ResolveRequest
+        from service.routers import resolve as resolve_router
+
+        raw = resolve_body("pinv").encode()
+        answer = resolve_router.run_resolve(app.state.robots.get("paper_arm"), ResolveRequest.model_validate_json(raw))
+        real, resolve_router.run_resolve = resolve_router.run_resolve, lambda *args, **kwargs: answer
+        try:
+            costs["POST /v1/resolve pinv, numerics stubbed"] = await cost("POST", "/v1/resolve", raw)
+        finally:
+            resolve_router.run_resolve = real
         return costs
 
     return asyncio.run(measure())

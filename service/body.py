@@ -40,12 +40,24 @@ def _is_json(content_type: str) -> bool:
     return media == "application/json" or (media.startswith("application/") and media.endswith("+json"))
 
 
+async def _read(request: Request) -> bytes:
+    """The whole body, straight from ``receive`` (Request.body() goes through an async generator)."""
+    chunks = []
+    while True:
+        message = await request.receive()
+        if message["type"] == "http.disconnect":
+            raise ServiceError(400, "client disconnected before the body was complete", field="body", code="disconnected")
+        chunks.append(message.get("body", b""))
+        if not message.get("more_body", False):
+            return chunks[0] if len(chunks) == 1 else b"".join(chunks)
+
+
 async def parse_body(request: Request, model: type[Model]) -> Model:
     # A scan of the raw header list: cheaper than building request.headers on this hot path.
     content_type = next((v.decode("latin-1") for k, v in request.scope["headers"] if k == b"content-type"), None)
     if content_type is not None and not _is_json(content_type):
         raise ServiceError(415, "content type must be application/json", field="body", code="content_type")
-    raw = await request.body()
+    raw = await _read(request)
     try:
         return model.model_validate_json(raw)
     except ValidationError as exc:
