@@ -35,7 +35,7 @@ def _assert_floors_where_slack_is_zero(result):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(seed=seeds, log_speed=st.floats(0.0, 3.0))
 def test_random_states_track_the_task_and_hold_floors_where_slack_is_zero(paper_model, backend, seed, log_speed):
     task = random_task(paper_model, np.random.default_rng(seed), speed=10**log_speed)
@@ -181,7 +181,7 @@ def test_singular_jacobian_relaxes_the_equality_and_reports_degraded(paper_model
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(seed=seeds, scale=st.sampled_from([0.0, 1e-12, 1e-6, 1.0, 1e3]), now=st.sampled_from([0.0, 1e-9, 1.0, 1e3]))
 def test_never_nan_or_inf(paper_model, backend, seed, scale, now):
     rng = np.random.default_rng(seed)

@@ -27,7 +27,7 @@ def _assert_agree(solutions, problem, layout):
     return found
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), log_speed=st.floats(0.0, 3.0), feasible=st.booleans())
 def test_backends_agree_on_the_first_feasible_stage(paper_model, seed, log_speed, feasible):
     rng = np.random.default_rng(seed)

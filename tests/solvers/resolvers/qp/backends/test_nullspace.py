@@ -27,7 +27,7 @@ def _compare(problem, stage, atol=1e-7):
 
 @pytest.mark.parametrize("rows", [slice(None), POSITION], ids=["twist-6d", "position-3d"])
 @pytest.mark.parametrize("stage", [Stage.HARD, Stage.SLACK])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), log_speed=st.floats(0.0, 3.0), feasible=st.booleans(),
        continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]), limit=st.sampled_from([3.0, 30.0, 300.0]))
 def test_reduced_path_matches_the_generic_qp(paper_model, rows, stage, seed, log_speed, feasible, continuity, limit):
