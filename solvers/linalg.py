@@ -57,16 +57,18 @@ class Pseudoinverse:
         damping: mu used (0 when ``sigma_min >= singular_threshold``).
         singular_values: the r singular values, descending.
         right_vectors: all n right singular vectors as columns (n, n); the first r span the row space.
+        right_t: the same as rows (V^T, n x n), as LAPACK returns them.
     """
 
-    __slots__ = ("right_vectors", "rank", "sigma_min", "damping", "singular_values", "null_vector",
+    __slots__ = ("right_t", "rank", "sigma_min", "damping", "singular_values", "null_vector",
                  "_inverse_sigma", "_left_t", "_jacobian", "_matrix")
 
-    def __init__(self, right_vectors, rank: int, singular_values, sigma_min: float, damping: float,
+    def __init__(self, right_t, rank: int, singular_values, sigma_min: float, damping: float,
                  inverse_sigma=None, left_t=None, jacobian=None):
-        """``inverse_sigma`` None: plain 1 / sigma (undamped). ``left_t`` None: U_r^T is derived
-        from ``jacobian`` on first use, as diag(1/sigma) V_r^T J^T (undamped only)."""
-        self.right_vectors = right_vectors
+        """``right_t``: V^T (n, n), rows are the right singular vectors. ``inverse_sigma`` None:
+        plain 1 / sigma (undamped). ``left_t`` None: U_r^T is derived from ``jacobian`` on first
+        use, as diag(1/sigma) V_r^T J^T (undamped only)."""
+        self.right_t = right_t
         self.rank = rank
         self.singular_values = singular_values
         self.sigma_min = sigma_min
@@ -76,13 +78,16 @@ class Pseudoinverse:
         self._jacobian = jacobian
         self._matrix = None
         # A one-dimensional kernel (the paper's 6-D task on 7 joints) projects with one dot product.
-        self.null_vector = right_vectors[:, rank] if right_vectors.shape[1] == rank + 1 else None
+        self.null_vector = right_t[rank] if right_t.shape[0] == rank + 1 else None
+
+    @property
+    def right_vectors(self) -> np.ndarray:
+        return self.right_t.T
 
     @property
     def right(self) -> np.ndarray:
         """The r leading right singular vectors (n, r)."""
-        vectors = self.right_vectors
-        return vectors if vectors.shape[1] == self.rank else vectors[:, : self.rank]
+        return self.right_t[: self.rank].T
 
     @property
     def left_t(self) -> np.ndarray:
@@ -93,7 +98,7 @@ class Pseudoinverse:
 
     @property
     def null_basis(self) -> np.ndarray:
-        return self.right_vectors[:, self.rank :]
+        return self.right_t[self.rank :].T
 
     @property
     def inverse_sigma(self) -> np.ndarray:
@@ -128,7 +133,7 @@ class Pseudoinverse:
 
     def __repr__(self) -> str:
         return (
-            f"Pseudoinverse(n={self.right_vectors.shape[0]}, rank={self.rank}, "
+            f"Pseudoinverse(n={self.right_t.shape[0]}, rank={self.rank}, "
             f"sigma_min={self.sigma_min:.3g}, damping={self.damping:.3g})"
         )
 
@@ -170,7 +175,7 @@ def pseudoinverse(
     else:  # exactly rank-deficient with damping disabled: truncate, never divide by zero
         inverse_sigma = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0.0)
     return Pseudoinverse(
-        right_vectors=w,
+        right_t=w.T,
         rank=rank,
         singular_values=sigma,
         sigma_min=sigma_min,
@@ -209,7 +214,7 @@ def minimum_norm_solution(
         if info == 0 and solved_rank == rank and sigma_min >= singular_threshold and _isfinite(sigma[0]):
             # Non-finite twists are not screened here: they give a non-finite step, which
             # resolve() reports as failed.
-            return Pseudoinverse(v_t.T, rank, sigma[:rank], sigma_min, 0.0, None, None, jacobian), solution
+            return Pseudoinverse(v_t, rank, sigma[:rank], sigma_min, 0.0, None, None, jacobian), solution
     pinv = pseudoinverse(jacobian, singular_threshold, max_damping)
     return pinv, pinv.apply(twist)
 
