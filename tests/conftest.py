@@ -1,4 +1,5 @@
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from solvers.model import FreeFloatingModel
@@ -45,3 +46,15 @@ def random_arm_state(rng: np.random.Generator, speed: float = 10.0):
     twist = rng.normal(size=6) * speed * VS
     dq_now = rng.normal(size=7) * speed * VS
     return jac, twist, dq_now
+
+
+def measured_end_effector_twist(model: FreeFloatingModel, q_full, dq, dt: float) -> np.ndarray:
+    """[v; omega] of the end effector, inertial frame, by a central difference of its pose along
+    the momentum-conserving motion (joint rates ``dq``, base from J_bm), integrated by Pinocchio."""
+    v = model.full_velocity(q_full, dq)
+    plus = model.end_effector_pose(pin.integrate(model.model, q_full, v * dt))
+    minus = model.end_effector_pose(pin.integrate(model.model, q_full, -v * dt))
+    return np.concatenate([
+        (plus.translation - minus.translation) / (2 * dt),
+        pin.log3(plus.rotation @ minus.rotation.T) / (2 * dt),
+    ])

@@ -6,7 +6,7 @@ import pytest
 
 from solvers.model import FreeFloatingModel
 from solvers.robot import paper_arm, robot_from_dict
-from tests.conftest import PAPER_Q0
+from tests.conftest import PAPER_Q0, measured_end_effector_twist
 
 
 def random_base(rng):
@@ -28,13 +28,8 @@ def test_generalized_jacobian_matches_finite_difference_of_free_floating_motion(
     for _ in range(5):
         q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
         dq = rng.normal(size=7)
-        v = paper_model.full_velocity(q_full, dq)
-        plus = paper_model.end_effector_pose(pin.integrate(paper_model.model, q_full, v * dt))
-        minus = paper_model.end_effector_pose(pin.integrate(paper_model.model, q_full, -v * dt))
-        linear = (plus.translation - minus.translation) / (2 * dt)
-        angular = pin.log3(plus.rotation @ minus.rotation.T) / (2 * dt)
         predicted = paper_model.generalized_jacobian(q_full) @ dq
-        measured = np.concatenate([linear, angular])
+        measured = measured_end_effector_twist(paper_model, q_full, dq, dt)
         assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
 
 

@@ -23,6 +23,7 @@ from solvers.robot import (
     robot_from_dict,
     rpy_matrix,
 )
+from tests.conftest import measured_end_effector_twist
 
 ANGLES = st.floats(min_value=-np.pi, max_value=np.pi, allow_nan=False)
 LENGTHS = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
@@ -152,18 +153,12 @@ def test_small_urdf_with_revolute_and_prismatic_joints_conserves_momentum(tmp_pa
     assert model.dof == 2 and model.joint_names == ("shoulder", "slide")
     q_full = model.configuration(np.array([0.3, 0.1]), [0.2, 0.0, 0.0], [0.1, 0.2, 0.3, 0.9])
     dq = np.array([0.4, -0.2])
-    v = model.full_velocity(q_full, dq)
-    dt = 1e-5
-    plus = model.end_effector_pose(pin.integrate(model.model, q_full, v * dt))
-    minus = model.end_effector_pose(pin.integrate(model.model, q_full, -v * dt))
-    measured = np.concatenate([
-        (plus.translation - minus.translation) / (2 * dt),
-        pin.log3(plus.rotation @ minus.rotation.T) / (2 * dt),
-    ])
+    measured = measured_end_effector_twist(model, q_full, dq, dt=1e-5)
     predicted = model.generalized_jacobian(q_full) @ dq
     assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
     fixed = model.kinematics(q_full).fixed_base_jacobian @ dq
     assert np.linalg.norm(fixed - predicted) > 1e-3, "a 50 kg base must move noticeably"
+    v = model.full_velocity(q_full, dq)
     hg = pin.computeCentroidalMomentum(model.model, model.model.createData(), q_full, v)
     assert np.linalg.norm(hg.vector) < 1e-12
 
@@ -233,3 +228,44 @@ def test_bad_files_are_named(tmp_path):
     incomplete.write_text('name = "x"\n')
     with pytest.raises(RobotDescriptionError, match="incomplete.toml: .*links"):
         load_robot(incomplete)
+
+
+def test_another_dh_table_loads_from_a_file_and_its_jacobian_is_physical(tmp_path):
+    path = tmp_path / "three_link.toml"
+    path.write_text(textwrap.dedent(
+        """\
+        name = "three_link"
+        stribeck_velocity = 0.01
+        end_effector = "flange"
+        [base]
+        mass = 200.0
+        inertia = [[20, 0, 0], [0, 20, 0], [0, 0, 20]]
+        [mount]
+        position = [0.0, 0.0, 0.3]
+        rpy = [0.0, 0.0, 0.5]
+        [[links]]
+        dh = { alpha = 0.0, a = 0.0, theta_offset = 0.0, d = 0.4 }
+        mass = 5.0
+        com = [0.0, 0.0, 0.2]
+        inertia = [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.02]]
+        [[links]]
+        dh = { alpha = 1.5707963267948966, a = 0.0, theta_offset = 0.0, d = 0.0 }
+        mass = 4.0
+        com = [0.5, 0.0, 0.0]
+        inertia = [[0.01, 0, 0], [0, 0.3, 0], [0, 0, 0.3]]
+        [[links]]
+        dh = { alpha = 0.0, a = 1.0, theta_offset = 0.0, d = 0.0 }
+        mass = 3.0
+        com = [0.4, 0.0, 0.0]
+        inertia = [[0.01, 0, 0], [0, 0.2, 0], [0, 0, 0.2]]
+        """
+    ))
+    robot = load_robot(path)
+    assert robot.dof == 3 and robot.stribeck_velocity == 0.01 and robot.end_effector == "flange"
+    model = FreeFloatingModel(robot)
+    assert model.joint_names == ("joint1", "joint2", "joint3")
+    q_full = model.configuration(np.array([0.2, -0.4, 0.9]), [1.0, 0.0, 0.0], [0.0, 0.1, 0.0, 1.0])
+    dq = np.array([0.3, -0.2, 0.5])
+    measured = measured_end_effector_twist(model, q_full, dq, dt=1e-5)
+    predicted = model.generalized_jacobian(q_full) @ dq
+    assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
