@@ -11,12 +11,14 @@ The probe state is feasible by construction, so a correct QP *must* meet every f
 with alpha large enough that |p_i + alpha n_i| >= 2 v_s for every joint. p alone (what pinv
 returns) leaves joints inside the Stribeck band, so the floor check can tell qp from pinv.
 
-Usage: python check_deployment.py BASE_URL API_KEY     (exit 0: all checks passed)
+Usage: STRIBECK_API_KEY=... python check_deployment.py BASE_URL     (exit 0: all checks passed)
+The key the server was started with comes from the environment, not the command line.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 import urllib.error
@@ -183,4 +185,4 @@ def main(base_url: str, api_key: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1].rstrip("/"), sys.argv[2]))
+    sys.exit(main(sys.argv[1].rstrip("/"), os.environ["STRIBECK_API_KEY"]))

@@ -124,8 +124,10 @@ log "built in ${build_s} s (base image included); image size $((image_bytes / 10
 # ------------------------------------------------------------------ run
 api_key="$(head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n')"
 started="$(now_ns)"
+# The key travels in the environment (`--env NAME` copies it from ours), never on a command line.
+export STRIBECK_API_KEY="$api_key"
 container="$(podman run --detach --read-only --cap-drop ALL --security-opt no-new-privileges \
-    --publish 127.0.0.1::8000 --env STRIBECK_API_KEY="$api_key" "$image" 2>"$work/run.err")" \
+    --publish 127.0.0.1::8000 --env STRIBECK_API_KEY "$image" 2>"$work/run.err")" \
     || { cat "$work/run.err" >&2; fail "podman run failed"; }
 published="$(podman port "$container" 8000/tcp)"
 case "$published" in
@@ -152,7 +154,7 @@ check() {  # check NAME COMMAND...: runs COMMAND, counts a failure instead of ex
 }
 
 log "HTTP checks against $base_url"
-if ! (cd "$repo" && timeout "$checks_limit_s" "$python" docker/check_deployment.py "$base_url" "$api_key") >&2; then
+if ! (cd "$repo" && timeout "$checks_limit_s" "$python" docker/check_deployment.py "$base_url") >&2; then
     log "  FAIL  HTTP checks (docker/check_deployment.py, lines above)"
     failures=$((failures + 1))
 fi
