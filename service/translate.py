@@ -17,6 +17,7 @@ import pinocchio as pin
 from schemas.kinematics import KinematicsRequest
 from schemas.resolve import ResolveRequest
 from schemas.resolvers import GpmParams, QpParams, ResolverChoice
+from solvers.linalg import pseudoinverse
 from solvers.model import FreeFloatingModel
 from solvers.resolvers.qp.parameters import QpParameters
 from solvers.resolvers import GpmParameters, ResolveResult, Resolver, make_resolver, resolve
@@ -150,8 +151,8 @@ def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> f
 def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> dict:
     kin = model.kinematics(configuration(model, request.q, request.base))
     jacobian = kin.generalized_jacobian
-    # Representation only: singular values (sigma_min, and their product = sqrt(det(J J^T))).
-    singular_values = np.linalg.svd(jacobian, compute_uv=False)
+    # The solvers' SVD (the one the resolvers use); sqrt(det(J J^T)) is the product of its values.
+    singular_values = pseudoinverse(jacobian).singular_values
     quaternion = pin.Quaternion(kin.ee_rotation).coeffs()  # [x, y, z, w]
     return {
         "robot": request.robot,
@@ -160,7 +161,7 @@ def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> 
         "fixed_base_jacobian": kin.fixed_base_jacobian.tolist(),
         "base_jacobian": kin.base_jacobian.tolist(),
         "base_jacobian_frame": "base",
-        "sigma_min": float(singular_values[-1]),
+        "sigma_min": float(singular_values.min()),
         "manipulability": float(np.prod(singular_values)),
     }
 

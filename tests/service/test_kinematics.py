@@ -2,6 +2,7 @@
 momentum conservation (paper eqs. 2-4)."""
 
 import numpy as np
+import pytest
 import pinocchio as pin
 
 from schemas.kinematics import KinematicsResponse
@@ -56,6 +57,6 @@ def test_generalized_jacobian_moves_the_base_with_zero_momentum(client, paper_mo
 def test_singular_values_summaries(client):
     data = _post(client)
     singular_values = np.linalg.svd(np.asarray(data.generalized_jacobian), compute_uv=False)
-    assert data.sigma_min == singular_values[-1]
+    assert data.sigma_min == pytest.approx(singular_values[-1], rel=1e-12)
     jacobian = np.asarray(data.generalized_jacobian)
     np.testing.assert_allclose(data.manipulability, np.sqrt(np.linalg.det(jacobian @ jacobian.T)), rtol=1e-9)
