@@ -194,4 +194,9 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
     try:
         return Scenario().with_changes(**changes)
     except ScenarioError as exc:
-        raise ServiceError(422, str(exc).split(": ", 1)[-1], field=exc.field, code="invalid_scenario") from None
+        raise scenario_problem(exc) from None
+
+
+def scenario_problem(exc) -> ServiceError:
+    """422 naming the field of a :class:`solvers.simulation.ScenarioError` ("field: message")."""
+    return ServiceError(422, str(exc).split(": ", 1)[-1], field=exc.field, code="invalid_scenario")

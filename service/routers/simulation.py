@@ -15,7 +15,7 @@ from solvers.simulation.plots import plot_compare, plot_run
 from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
-from ..translate import resolver_for, scenario_for
+from ..translate import resolver_for, scenario_for, scenario_problem
 
 router = APIRouter(prefix="/v1", tags=["simulation"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
 
@@ -67,7 +67,7 @@ async def simulate_run(
         try:
             result = simulate(model, scenario, resolver, should_stop=should_stop)
         except ScenarioError as exc:
-            raise ServiceError(422, str(exc).split(": ", 1)[-1], field=exc.field, code="invalid_scenario") from None
+            raise scenario_problem(exc) from None
         if kind == "png":
             out = io.BytesIO()
             plot_run(result, out)
