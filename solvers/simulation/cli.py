@@ -10,9 +10,13 @@ field), 1 the run failed or was interrupted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
+import os
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -206,19 +210,35 @@ def _write_outputs(args: argparse.Namespace, results: list[SimulationResult], co
 
     if args.json is not None:
         payload = [r.to_json_dict(args.max_points) for r in results]
-        args.json.write_text(json.dumps(payload[0] if len(payload) == 1 else payload, allow_nan=False))
+        with _replaced_when_written(args.json) as partial:
+            partial.write_text(json.dumps(payload[0] if len(payload) == 1 else payload, allow_nan=False))
         console.print(f"wrote {args.json}")
     if args.csv is not None:
         for result in results:
             path = args.csv if len(results) == 1 else args.csv.with_name(f"{args.csv.stem}-{result.resolver}{args.csv.suffix}")
-            (result.decimate(args.max_points) if args.max_points else result).to_csv(path)
+            with _replaced_when_written(path) as partial:
+                (result.decimate(args.max_points) if args.max_points else result).to_csv(partial)
             console.print(f"wrote {path}")
     if args.plot is not None:
-        if len(results) == 1:
-            plot_run(results[0], args.plot)
-        else:
-            plot_compare(results, args.plot)
+        with _replaced_when_written(args.plot) as partial:
+            if len(results) == 1:
+                plot_run(results[0], partial)
+            else:
+                plot_compare(results, partial)
         console.print(f"wrote {args.plot}")
+
+
+@contextlib.contextmanager
+def _replaced_when_written(path: Path):
+    """A temporary path beside ``path`` (same suffix: matplotlib reads the format from it), renamed
+    over ``path`` only once completely written, so an interrupted run (SIGTERM, Ctrl-C, a full
+    disk) never leaves a truncated output file; the temporary file is removed on failure."""
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        yield partial
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 def _simulate_command(args: argparse.Namespace, console: Console) -> None:
@@ -251,6 +271,7 @@ def run_command(args: argparse.Namespace, console: Console | None = None) -> int
     """Run a parsed ``simulate``/``compare`` command; returns the exit status."""
     console = console or Console()
     err = Console(stderr=True)
+    restore = _interrupt_on_sigterm()
     try:
         args.handler(args, console)
     except ScenarioError as exc:
@@ -262,7 +283,23 @@ def run_command(args: argparse.Namespace, console: Console | None = None) -> int
     except (OSError, ValueError) as exc:
         err.print(f"failed: {exc}", markup=False, highlight=False)
         return EXIT_FAILED
+    finally:
+        restore()
     return 0
+
+
+def _interrupt_on_sigterm():
+    """Make SIGTERM interrupt like Ctrl-C (KeyboardInterrupt), so that cleanup runs: no output is
+    left half-written. Returns a function restoring the previous handler (no-op off the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -149,12 +149,16 @@ def _cli_command(out: Path) -> list[str]:
 @pytest.mark.parametrize("fraction", [0.55, 0.7, 0.8, 0.88, 0.94, 0.98])
 def test_sigterm_during_the_cli_leaves_no_half_written_file(tmp_path, cli_run_seconds, fraction):
     # The outputs are written in the last part of the run; these fractions land before, during and
-    # between the three writes (the exact split varies with machine load).
+    # between the three writes (the exact split varies with machine load). Before the fix a
+    # SIGTERM here left a truncated PNG (matplotlib writes it progressively); now every file is
+    # written beside its name and renamed when complete, and SIGTERM interrupts like Ctrl-C.
     process = subprocess.Popen(_cli_command(tmp_path), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     time.sleep(fraction * cli_run_seconds)
     process.send_signal(signal.SIGTERM)
     code = process.wait(60)
     states = {s: _file_state(tmp_path / f"out{s}") for s in (".json", ".csv", ".png")}
     assert set(states.values()) <= {"absent", "complete"}, states
-    assert code in (0, -signal.SIGTERM), process.stderr.read()
-    assert not list(tmp_path.glob("*.tmp*")), "temporary files left behind"
+    # 0: finished first; 1: interrupted (the CLI's documented status) after cleanup; -15: the
+    # signal landed outside the command (interpreter start-up and imports, or exit)
+    assert code in (0, 1, -signal.SIGTERM), (code, process.stderr.read())
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"out{s}" for s, v in states.items() if v == "complete")
