@@ -99,12 +99,14 @@ class QpParams(WireModel):
         description="Backends tried after 'backend' fails, in order; null: all others. The chain ends at pinv.",
     )
     tolerance: float = Field(
-        _QP_DEFAULTS.tolerance, ge=1e-15, le=1e-2, allow_inf_nan=False,
-        description="Solver accuracy in units of v_s.",
+        _QP_DEFAULTS.tolerance, ge=1e-12, le=1e-2, allow_inf_nan=False,
+        description="Solver accuracy in units of v_s (>= 1e-12: tighter only makes first-order solvers iterate to their limit).",
     )
     time_limit_s: float | None = Field(
-        _QP_DEFAULTS.time_limit_s, gt=0.0, le=10.0, allow_inf_nan=False,
-        description="Answers slower than this are rejected and the next backend is tried, s; null: no limit.",
+        _QP_DEFAULTS.time_limit_s, gt=0.0, le=1.0, allow_inf_nan=False,
+        description="Answers slower than this are rejected and the next backend is tried, s. Null: on "
+        "/v1/resolve the server's limit (STRIBECK_RESOLVE_QP_TIME_LIMIT_SECONDS, default 0.02 s), "
+        "in simulate/compare none (runs stay deterministic).",
     )
 
 

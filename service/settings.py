@@ -37,6 +37,10 @@ class Settings(BaseSettings):
     max_jobs: int = Field(2, ge=1, le=256, description="CPU-heavy jobs (batch, simulate, compare) at once.")
     retry_after_seconds: int = Field(1, ge=1, description="Retry-After sent with 429/503.")
     job_timeout_seconds: float = Field(120.0, gt=0, description="Wall-time limit of one simulate/compare.")
+    resolve_qp_time_limit_seconds: float | None = Field(
+        0.02, gt=0, le=1.0,
+        description="QP time limit on /v1/resolve and batch when a request sets none (resolve runs on the event loop).",
+    )
     max_simulation_steps: int = Field(200_000, ge=1, description="Largest duration / control_period.")
     max_compare_resolvers: int = Field(8, ge=1)
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")

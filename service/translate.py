@@ -33,9 +33,15 @@ def _finite(value: Any) -> float | None:
     return number if math.isfinite(number) else None
 
 
-def solver_parameters(choice: ResolverChoice):
-    """The solver's parameter dataclass for the request's block (None: the resolver's defaults)."""
+def solver_parameters(choice: ResolverChoice, qp_time_limit: float | None = None):
+    """The solver's parameter dataclass for the request's block (None: the resolver's defaults).
+
+    ``qp_time_limit`` (s) replaces an unset QP ``time_limit_s``: the resolve routes run on the event
+    loop, where one slow solve would stall every other client.
+    """
     block = choice.parameter_block()
+    if block is None and choice.resolver == "qp" and qp_time_limit is not None:
+        block = QpParams()
     if block is None:
         return None
     if isinstance(block, GpmParams):
@@ -44,6 +50,8 @@ def solver_parameters(choice: ResolverChoice):
         values = block.model_dump()
         if values["fallbacks"] is not None:
             values["fallbacks"] = tuple(values["fallbacks"])
+        if values["time_limit_s"] is None:
+            values["time_limit_s"] = qp_time_limit
         return QpParameters(**values)
     raise TypeError(type(block).__name__)
 
@@ -53,10 +61,10 @@ def _cached_resolver(name: str, parameters) -> Resolver:
     return make_resolver(name, parameters)
 
 
-def resolver_for(choice: ResolverChoice, field_prefix: str = "") -> Resolver:
+def resolver_for(choice: ResolverChoice, field_prefix: str = "", qp_time_limit: float | None = None) -> Resolver:
     """Build (or reuse: parameter dataclasses are frozen, hence hashable) the requested resolver."""
     try:
-        return _cached_resolver(choice.resolver, solver_parameters(choice))
+        return _cached_resolver(choice.resolver, solver_parameters(choice, qp_time_limit))
     except ImportError as exc:
         raise ServiceError(503, f"resolver {choice.resolver!r} is not available on this server ({exc.name})",
                            field=f"{field_prefix}resolver", code="resolver_unavailable") from None
@@ -130,9 +138,11 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
     }
 
 
-def run_resolve(model: FreeFloatingModel, request: ResolveRequest, field_prefix: str = "") -> ResolveResult:
+def run_resolve(
+    model: FreeFloatingModel, request: ResolveRequest, field_prefix: str = "", qp_time_limit: float | None = None
+) -> ResolveResult:
     """One resolve: J* at the request's state, then the chosen resolver through ``resolve``."""
-    resolver = resolver_for(request, field_prefix)
+    resolver = resolver_for(request, field_prefix, qp_time_limit)
     jacobian = model.generalized_jacobian(configuration(model, request.q, request.base))
     return resolve(
         resolver,

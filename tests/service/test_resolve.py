@@ -171,3 +171,19 @@ def test_resolve_builds_no_model_opens_no_file_and_logs_nothing(client, monkeypa
         response = client.post("/v1/resolve", json=resolve_body(resolver))
         assert response.status_code == 200, response.text
     assert not [r for r in caplog.records if r.levelno >= logging.INFO and r.name != "httpx"]  # httpx: the test client
+
+
+def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monkeypatch):
+    from service import translate
+
+    seen = []
+    real = translate._cached_resolver.__wrapped__
+
+    def spy(name, parameters):
+        seen.append(parameters)
+        return real(name, parameters)
+
+    monkeypatch.setattr(translate, "_cached_resolver", spy)
+    client.post("/v1/resolve", json=resolve_body("qp"))
+    client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 0.5}))
+    assert [p.time_limit_s for p in seen] == [0.02, 0.5]
