@@ -254,6 +254,33 @@ def markdown(table: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def interleaved_medians(pieces: dict, rounds: int, calls: int, warmup: int = 200) -> dict[str, list[float]]:
+    """Per-round median (us) of each zero-argument callable, ``calls`` timed calls per round,
+    rounds in shuffled order, garbage collector off."""
+    medians = {name: [] for name in pieces}
+    for fn in pieces.values():
+        for _ in range(warmup):
+            fn()
+    clock = time.perf_counter_ns
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(rounds):
+            names = list(pieces)
+            random.shuffle(names)
+            for name in names:
+                fn, samples = pieces[name], []
+                for _ in range(calls):
+                    start = clock()
+                    fn()
+                    samples.append(clock() - start)
+                medians[name].append(float(np.median(samples)) * 1e-3)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return medians
+
+
 def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> list[tuple[str, float]]:
     """Where a J* + gpm step goes, at the paper's initial pose: each piece timed alone, interleaved,
     min over rounds of the per-round median (us). Not additive to the microsecond (timer and call
@@ -269,31 +296,14 @@ def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> 
     task = VelocityTask(jac, twist, dq_now, vs)
     pieces = {
         "J* (generalized_jacobian)": lambda: model.generalized_jacobian(q_full),
-        "pseudoinverse (SVD, dgesvd)": lambda: pseudoinverse(jac),
-        "VelocityTask (SVD + J^+ x_dot + checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
+        "pseudoinverse() (dgesvd path, near singularities)": lambda: pseudoinverse(jac),
+        "VelocityTask (dgelss: J^+ x_dot, sigma, kernel; checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
         "GpmResolver.resolve(task)": lambda: gpm.resolve(task),
         "resolve(gpm) (task + gpm + diagnostics)": lambda: resolve(gpm, jac, twist, dq_now, vs),
         "J* + resolve(gpm)": lambda: resolve(gpm, model.generalized_jacobian(q_full), twist, dq_now, vs),
     }
-    best = {name: float("inf") for name in pieces}
-    clock = time.perf_counter_ns
-    for fn in pieces.values():
-        for _ in range(200):
-            fn()
-    gc.disable()
-    try:
-        for _ in range(rounds):
-            names = list(pieces)
-            random.shuffle(names)
-            for name in names:
-                fn, samples = pieces[name], []
-                for _ in range(calls):
-                    start = clock()
-                    fn()
-                    samples.append(clock() - start)
-                best[name] = min(best[name], float(np.median(samples)) * 1e-3)
-    finally:
-        gc.enable()
+    medians = interleaved_medians(pieces, rounds, calls)
+    best = {name: min(values) for name, values in medians.items()}
     return list(best.items())
 
 

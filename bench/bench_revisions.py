@@ -13,21 +13,21 @@ The two versions' answers are compared first (they must agree to round-off).
 from __future__ import annotations
 
 import argparse
-import gc
 import importlib
 import os
-import random
 import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_resolvers import interleaved_medians  # noqa: E402
 
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver, resolve  # noqa: E402
@@ -45,29 +45,6 @@ def import_revision(revision: str, folder: Path):
     (folder / "solvers").rename(folder / name)
     sys.path.insert(0, str(folder))
     return importlib.import_module(f"{name}.model"), importlib.import_module(f"{name}.resolvers")
-
-
-def interleaved(pieces: dict, rounds: int = 12, calls: int = 1000) -> dict[str, list[float]]:
-    medians = {name: [] for name in pieces}
-    for fn in pieces.values():
-        for _ in range(300):
-            fn()
-    clock = time.perf_counter_ns
-    gc.disable()
-    try:
-        for _ in range(rounds):
-            names = list(pieces)
-            random.shuffle(names)
-            for name in names:
-                fn, samples = pieces[name], []
-                for _ in range(calls):
-                    start = clock()
-                    fn()
-                    samples.append(clock() - start)
-                medians[name].append(float(np.median(samples)) * 1e-3)
-    finally:
-        gc.enable()
-    return medians
 
 
 def main(argv=None) -> int:
@@ -97,7 +74,7 @@ def main(argv=None) -> int:
             ),
             "work tree: J* + resolve(gpm)": lambda: resolve(new_gpm, new_model.generalized_jacobian(q_new), twist, dq_now, vs),
         }
-        medians = interleaved(pieces)
+        medians = interleaved_medians(pieces, rounds=12, calls=1000, warmup=300)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print("| piece | min of round medians, us | median of round medians, us |\n| --- | ---: | ---: |")
     for name, values in medians.items():
