@@ -44,9 +44,12 @@ def test_random_states_track_the_task_and_hold_floors_where_slack_is_zero(paper_
     assert np.all(np.isfinite(result.dq))
     assert result.status is not Status.FAILED
     assert result.details["verified"] is True
-    assert result.diagnostics.task_residual <= 1e-8
     _assert_floors_where_slack_is_zero(result)
     assert set(result.details["signs"]) <= {-1, 1}
+    if task.pinv.damped:  # near-singular J* (random poses find some): relaxed equality, degraded
+        assert result.details["stage"] == "relaxed" and result.status is Status.DEGRADED
+        return
+    assert result.diagnostics.task_residual <= 1e-8
     slack_active = any(v > 0 for v in result.details["slack"])
     assert (result.status is Status.DEGRADED) == (slack_active or bool(result.details["fallbacks"]))
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from solvers.resolvers.qp import BACKENDS, QpParameters, QpSolution, SlackQp, SolverSettings, Stage
@@ -33,6 +33,7 @@ def test_backends_agree_on_the_first_feasible_stage(paper_model, seed, log_speed
     rng = np.random.default_rng(seed)
     speed = 10**log_speed
     task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
+    assume(not task.pinv.damped)  # near-singular: relaxed stage, not reducible (tested elsewhere)
     problem = SlackQp.from_task(task, QpParameters())
     stage = first_feasible_stage(problem)
     found = _assert_agree(_solve_all(problem, stage), problem, problem.layout(stage))

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from solvers.resolvers import VelocityTask
@@ -37,6 +37,7 @@ def test_reduced_path_matches_the_generic_qp(paper_model, rows, stage, seed, log
     speed = 10**log_speed
     task = (feasible_task(paper_model, rng, speed, rows=rows)[0] if feasible
             else random_task(paper_model, rng, speed, rows=rows))
+    assume(not task.pinv.damped)  # near-singular: the equality is relaxed, not reducible
     dq_max = limit * speed * V_S
     problem = SlackQp.from_task(task, QpParameters(continuity_weight=continuity, dq_max=dq_max))
     _compare(problem, stage)
