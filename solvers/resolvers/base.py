@@ -191,12 +191,13 @@ def resolve(
     else:  # the task could not even be formed: nothing about it is trustworthy
         residual, sigma_min, damping = _LARGEST, 0.0, 0.0
         floor = math.inf  # v_s unknown; the zero command is below any positive v_s
+    min_abs_dq, below = _speed_statistics(values, floor)
     diagnostics = _frozen(Diagnostics, {
         "task_residual": residual,
         "sigma_min": sigma_min,
         "damping": damping,
-        "min_abs_dq": min(map(abs, values)) if values else 0.0,
-        "joints_below_stribeck": tuple([i for i, v in enumerate(values) if -floor < v < floor]),
+        "min_abs_dq": min_abs_dq,
+        "joints_below_stribeck": below,
         "solve_time_us": elapsed_us,
         "notes": tuple(notes),
     })
@@ -204,6 +205,19 @@ def resolve(
         "resolver": active.name, "dq": dq, "status": status, "diagnostics": diagnostics,
         "details": resolution.details,
     })
+
+
+def _speed_statistics(values: list[float], floor: float) -> tuple[float, tuple[int, ...]]:
+    """(min_i |theta_dot_i|, indices with |theta_dot_i| < floor) in one pass over Python floats."""
+    smallest = math.inf if values else 0.0
+    below = []
+    for index, value in enumerate(values):
+        magnitude = value if value > 0.0 else -value
+        if magnitude < smallest:
+            smallest = magnitude
+        if magnitude < floor:
+            below.append(index)
+    return smallest + 0.0, tuple(below)  # + 0.0: never report -0.0
 
 
 def _frozen(cls, values: dict):

@@ -201,10 +201,10 @@ def test_optimise_false_is_the_baseline():
 
 def test_joints_at_the_floor_are_not_counted_as_crawling():
     jac, twist, dq_now = random_arm_state(np.random.default_rng(8))
-    on_floor = np.array([VS, -VS, VS * (1 - 0.5 * FLOOR_TOLERANCE), VS * (1 - 2 * FLOOR_TOLERANCE), 0.0, 1.0, -1.0])
+    on_floor = np.array([VS, -VS, VS * (1 - 0.5 * FLOOR_TOLERANCE), -VS * (1 - 2 * FLOOR_TOLERANCE), -0.0, 1.0, -1.0])
     result = resolve(Returning(on_floor), jac, twist, dq_now, VS)
     assert result.diagnostics.joints_below_stribeck == (3, 4)
-    assert result.diagnostics.min_abs_dq == 0.0
+    assert result.diagnostics.min_abs_dq == 0.0 and np.copysign(1.0, result.diagnostics.min_abs_dq) == 1.0
 
 
 def test_results_are_ordinary_frozen_dataclasses():
