@@ -220,7 +220,8 @@ class FreeFloatingModel:
         data = self.data
         mass = _crba(self.model, data, q_full)
         jac_t = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA).T
-        return _dgemm(-1.0, _solve_base_inertia(mass), jac_t[:6], 1.0, jac_t[6:], trans_a=1).T
+        # positional trans_a = 1 (keyword arguments cost ~0.3 us per f2py call)
+        return _dgemm(-1.0, _solve_base_inertia(mass), jac_t[:6], 1.0, jac_t[6:], 1).T
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
         """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
