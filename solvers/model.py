@@ -32,7 +32,13 @@ import pinocchio as pin
 from scipy.linalg import blas, lapack
 
 from .linalg import vector_norm
-from .robot import RobotDescription, RobotDescriptionError, dh_placement, paper_arm, rpy_matrix
+from .robot import (
+    RobotDescription,
+    RobotDescriptionError,
+    dh_placement,
+    paper_arm,
+    rpy_matrix,
+)
 
 IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 

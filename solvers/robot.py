@@ -96,7 +96,7 @@ class RobotDescription:
         """Number of arm joints: DH rows, or the URDF's revolute and prismatic joints."""
         if not self.urdf_path:
             return len(self.links)
-        import xml.etree.ElementTree as ElementTree  # only URDF descriptions need it
+        from xml.etree import ElementTree  # only URDF descriptions need it
 
         try:
             root = ElementTree.parse(self.urdf_path).getroot()

@@ -5,7 +5,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solvers.linalg import MAX_DAMPING, SINGULAR_THRESHOLD, damping_for, pseudoinverse, vector_norm
+from solvers.linalg import (
+    MAX_DAMPING,
+    SINGULAR_THRESHOLD,
+    damping_for,
+    pseudoinverse,
+    vector_norm,
+)
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
 
@@ -170,7 +176,7 @@ def test_one_call_path_keeps_the_null_vector_of_the_paper_task(paper_model):
     from tests.conftest import PAPER_Q0
 
     jac = paper_model.generalized_jacobian(paper_model.configuration(PAPER_Q0))
-    pinv, particular = minimum_norm_solution(jac, np.ones(6))
+    pinv, _ = minimum_norm_solution(jac, np.ones(6))
     assert pinv.null_vector is not None and pinv._left_t is None, "fast path expected"
     assert np.linalg.norm(jac @ pinv.null_vector) < 1e-13 and np.isclose(np.linalg.norm(pinv.null_vector), 1.0)
     # U_r derived as J V_r / sigma: the SVD's left singular vectors up to sign

@@ -5,9 +5,9 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.linalg.blas import dnrm2  # overflow-free norm for the 1e300 cases
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.linalg.blas import dnrm2  # overflow-free norm for the 1e300 cases
 
 from solvers.resolvers import (
     Diagnostics,

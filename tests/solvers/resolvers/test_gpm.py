@@ -53,7 +53,7 @@ def test_step_matches_equations_8_to_11_and_stays_on_the_task(seed, speed, facto
     result = resolve(GpmResolver(parameters), jac, twist, dq_now, VS)
     if result.diagnostics.damping > 0.0:
         return  # near-singular draws are covered in test_base; eq. 8 here assumes the exact inverse
-    dq, gamma, k, particular = expected_step(jac, twist, dq_now, parameters)
+    dq, gamma, _, particular = expected_step(jac, twist, dq_now, parameters)
     scale = np.linalg.norm(particular) + np.linalg.norm(dq)
     assert np.linalg.norm(result.dq - dq) <= 1e-9 * scale
     assert result.details["gamma"] == pytest.approx(gamma, rel=1e-6, abs=1e-9 * abs(gamma) + 1e-300)
