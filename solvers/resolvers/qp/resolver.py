@@ -29,7 +29,7 @@ import numpy as np
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
-from .backends.nullspace import first_feasible_stage
+from .backends.nullspace import first_feasible_stage, solve_line_staged, solve_nullspace
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
@@ -61,6 +61,10 @@ class QpResolver:
 
     def resolve(self, task: VelocityTask) -> Resolution:
         problem = SlackQp.from_task(task, self.parameters)
+        if self.chain[0] == "nullspace" and backends.BACKENDS.get("nullspace") is solve_nullspace:
+            accepted = self._fast_lane(problem)
+            if accepted is not None:
+                return self._answer(problem, accepted, [])
         fallbacks: list[dict[str, str]] = []
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
         for name in self.chain:
@@ -69,6 +73,32 @@ class QpResolver:
                 return self._answer(problem, outcome, fallbacks)
             fallbacks.append({"backend": name, "reason": outcome})
         return self._pinv_answer(problem, fallbacks)
+
+    # -- the fast lane -------------------------------------------------------------------------
+    @staticmethod
+    def _fast_lane(problem: SlackQp) -> _Accepted | None:
+        """The paper's case (1-D kernel, null-space backend first): both stages in one call.
+
+        The same closed forms and the same verification as the general path, minus its per-stage
+        bookkeeping (about half of the resolver's time, docs/qp.md). Anything unusual (damped J,
+        another kernel size, relaxed stage needed, a failed check) returns None and the general
+        path runs from the start, so fallbacks and reasons are reported as usual. Replacing
+        ``BACKENDS["nullspace"]`` (fault injection) turns the lane off.
+        """
+        outcome = solve_line_staged(problem)
+        if outcome is None:
+            return None
+        stage, u, s = outcome
+        scale = problem.scale
+        dq = u * scale
+        slack = np.zeros(problem.n) if s is None else s * scale
+        if violations(problem, stage, dq, slack):
+            return None
+        if s is not None:  # as in the general path: slack below the floor tolerance is rounding
+            s = np.where(s > FLOOR_TOLERANCE, s, 0.0)
+            slack = s * scale
+        solution = QpSolution(found=True, x=None, status="closed_form")
+        return _Accepted("nullspace", stage, solution, 0, dq, slack, None, problem.objective(u, s))
 
     # -- one backend, all its stages ------------------------------------------------------------
     @staticmethod

@@ -193,6 +193,36 @@ def _solve_small_qp(problem, stage, basis, a, c, settings) -> QpSolution:
                       iterations=iterations)
 
 
+def solve_line_staged(problem: SlackQp) -> tuple[Stage, np.ndarray, np.ndarray | None] | None:
+    """The hard and slack stages for a 1-D kernel in one call: (stage, u, s or None).
+
+    The resolver's fast lane (same closed forms as :func:`solve_nullspace`, without the per-stage
+    QpSolution round trips); None when it does not apply (damped J, kernel not 1-D) or when both
+    stages are infeasible (the relaxed stage is then needed).
+    """
+    task = problem.task
+    vector = task.pinv.null_vector
+    if vector is None or task.pinv.damped:
+        return None
+    weight = problem.parameters.continuity_weight
+    a = 1.0 + weight
+    c = weight * float(vector @ (problem.current - problem.reference))
+    v_list, u_list, s_list = vector.tolist(), problem.reference.tolist(), problem.signs.tolist()
+    bound = math.inf if problem.bound is None else problem.bound
+    floor = problem.floor
+    z = _line_hard(v_list, u_list, s_list, floor, bound, a, c)
+    if z is not None:
+        return Stage.HARD, problem.reference + vector * z, None
+    box = _line_box(v_list, u_list, bound)
+    if box is None:
+        return None
+    p = problem.parameters
+    z = _line_slack(v_list, u_list, s_list, floor, a, c, p.slack_linear_weight, p.slack_quadratic_weight, *box)
+    u = [ui + vi * z for vi, ui in zip(v_list, u_list)]
+    slack = [max(floor - si * ui, 0.0) for si, ui in zip(s_list, u)]
+    return Stage.SLACK, np.array(u), np.array(slack)
+
+
 def solve_nullspace(problem: SlackQp, stage: Stage, settings: SolverSettings) -> QpSolution:
     task = problem.task
     if stage is Stage.RELAXED:

@@ -246,3 +246,36 @@ def test_details_are_plain_json(paper_model, rng):
         decoded = json.loads(json.dumps(result.details))
         assert decoded == result.details
         assert isinstance(decoded["iterations"], int) and isinstance(decoded["verified"], bool)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]))
+def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, feasible, limit):
+    """The resolver's fast lane (1-D kernel, nullspace first) against the general staged path,
+    which runs when BACKENDS["nullspace"] is not the original function."""
+    from unittest import mock
+
+    from solvers.resolvers.qp.backends.nullspace import solve_nullspace
+
+    rng = np.random.default_rng(seed)
+    speed = 10**log_speed
+    task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
+    dq_max = None if limit is None else limit * speed * V_S
+    fast = make_resolver("qp", QpParameters(dq_max=dq_max)).resolve(task)
+    with mock.patch.dict(REGISTRY, {"nullspace": lambda *args: solve_nullspace(*args)}):
+        general = make_resolver("qp", QpParameters(dq_max=dq_max)).resolve(task)
+    np.testing.assert_allclose(fast.dq, general.dq, rtol=0, atol=1e-12)
+    assert fast.status == general.status and fast.notes == general.notes
+    for key in ("backend", "stage", "slack", "signs", "fallbacks", "verified", "floor"):
+        assert fast.details[key] == general.details[key], key
+    assert fast.details["objective"] == pytest.approx(general.details["objective"], rel=1e-12, abs=1e-12)
+
+
+def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rng):
+    from solvers.resolvers.qp.resolver import QpResolver
+
+    stages = {str(QpResolver._fast_lane(SlackQp.from_task(feasible_task(paper_model, rng, 10.0)[0], QpParameters()))
+                  .stage) for _ in range(5)}
+    assert stages == {"hard"}
+    position = random_task(paper_model, rng, 10.0, rows=slice(0, 3))  # 4-D kernel: general path
+    assert QpResolver._fast_lane(SlackQp.from_task(position, QpParameters())) is None
