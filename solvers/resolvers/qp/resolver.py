@@ -58,21 +58,35 @@ class QpResolver:
         self.parameters = parameters or QpParameters()
         self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s)
         self.chain = self.parameters.chain
+        self._fast = self.chain[0] == "nullspace"
 
     def resolve(self, task: VelocityTask) -> Resolution:
         problem = SlackQp.from_task(task, self.parameters)
-        if self.chain[0] == "nullspace" and backends.BACKENDS.get("nullspace") is solve_nullspace:
+        fallbacks: list[dict[str, str]] = []
+        chain = self.chain
+        if self._fast and backends.BACKENDS.get("nullspace") is solve_nullspace:
+            start = time.perf_counter()
             accepted = self._fast_lane(problem)
             if accepted is not None:
-                return self._answer(problem, accepted, [])
-        fallbacks: list[dict[str, str]] = []
+                late = self._over_time(time.perf_counter() - start)
+                if late is None:
+                    return self._answer(problem, accepted, fallbacks)
+                fallbacks.append({"backend": "nullspace", "reason": late})
+                chain = chain[1:]
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
-        for name in self.chain:
+        for name in chain:
             outcome = self._attempt(name, problem, feasibility)
             if isinstance(outcome, _Accepted):
                 return self._answer(problem, outcome, fallbacks)
             fallbacks.append({"backend": name, "reason": outcome})
         return self._pinv_answer(problem, fallbacks)
+
+    def _over_time(self, elapsed: float) -> str | None:
+        """Why an answer that took ``elapsed`` seconds is rejected, or None if it is in time."""
+        limit = self.settings.time_limit_s
+        if limit is not None and elapsed > limit:
+            return f"took {elapsed * 1e3:.3g} ms > time limit {limit * 1e3:.3g} ms"
+        return None
 
     # -- the fast lane -------------------------------------------------------------------------
     @staticmethod
@@ -82,8 +96,9 @@ class QpResolver:
         The same closed forms and the same verification as the general path, minus its per-stage
         bookkeeping (about half of the resolver's time, docs/qp.md). Anything unusual (damped J,
         another kernel size, relaxed stage needed, a failed check) returns None and the general
-        path runs from the start, so fallbacks and reasons are reported as usual. Replacing
-        ``BACKENDS["nullspace"]`` (fault injection) turns the lane off.
+        path runs from the start, so fallbacks and reasons are reported as usual; an answer over
+        ``time_limit_s`` is rejected like the general path's. Replacing ``BACKENDS["nullspace"]``
+        (fault injection) turns the lane off.
         """
         outcome = solve_line_staged(problem)
         if outcome is None:
@@ -144,10 +159,9 @@ class QpResolver:
                 stage = stage.next
                 continue
             return f"{stage} stage: {solution.status}"
-        limit = self.settings.time_limit_s
-        elapsed = time.perf_counter() - start
-        if limit is not None and elapsed > limit:
-            return f"took {elapsed * 1e3:.3g} ms > time limit {limit * 1e3:.3g} ms"
+        late = self._over_time(time.perf_counter() - start)
+        if late is not None:
+            return late
         n, scale = problem.n, problem.scale
         size = problem.layout_size(stage)
         x = solution.x if isinstance(solution.x, np.ndarray) else np.asarray(solution.x, dtype=float)

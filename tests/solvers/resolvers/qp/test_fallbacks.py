@@ -117,3 +117,13 @@ def test_restricted_fallback_list(monkeypatch, task):
     monkeypatch.setitem(BACKENDS, "proxsuite", _raises)
     result = _run(task, backend="osqp", fallbacks=("proxsuite",))
     assert result.details["backend"] == "pinv"
+
+
+def test_the_fast_lane_respects_the_time_limit(task):
+    """An impossible limit: the closed form (fast lane) is rejected like every other backend."""
+    result = _run(task, time_limit_s=1e-9)
+    assert [f["backend"] for f in result.details["fallbacks"]] == ["nullspace", "daqp", "proxsuite", "osqp"]
+    assert all("time limit" in f["reason"] for f in result.details["fallbacks"])
+    assert result.details["backend"] == "pinv" and result.status is Status.DEGRADED
+    relaxed_limit = _run(task, time_limit_s=1.0)
+    assert relaxed_limit.details["backend"] == "nullspace" and not relaxed_limit.details["fallbacks"]
