@@ -294,7 +294,21 @@ def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> 
     twist, dq_now = np.array([0.01, 0.0, 0.01, 0.0, 0.001, 0.002]), np.full(model.dof, 3 * vs)
     gpm = make_resolver("gpm")
     task = VelocityTask(jac, twist, dq_now, vs)
+    import pinocchio as pin
+    from scipy.linalg import lapack
+
+    padded = np.zeros((model.dof, model.dof), order="F")
+    padded[:6] = jac
+    rhs = np.zeros(model.dof)
+    rhs[:6] = twist
+    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    data = model.data
     pieces = {
+        "crba + frame Jacobian (Pinocchio alone)": lambda: (
+            pin.crba(model.model, data, q_full),
+            pin.computeFrameJacobian(model.model, data, q_full, model.ee_frame_id, frame),
+        ),
+        "LAPACK dgelss call alone (padded 7x7)": lambda: lapack.dgelss(padded, rhs, 1e-10),
         "J* (generalized_jacobian)": lambda: model.generalized_jacobian(q_full),
         "pseudoinverse() (dgesvd path, near singularities)": lambda: pseudoinverse(jac),
         "VelocityTask (dgelss: J^+ x_dot, sigma, kernel; checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
