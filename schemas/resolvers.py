@@ -57,6 +57,11 @@ class GpmParams(WireModel):
 
 
 _QP_DEFAULTS = QpParameters()
+#: Largest slack / task-slack weight accepted. At 1e12 the scaled QP is so ill-conditioned that no
+#: backend's answer passes verification at some states (every resolve then ends at the pinv
+#: fallback, after up to ~0.1 s of failed solves); up to 1e9 every backend answers (found while
+#: fuzzing; tests/solvers/test_properties.py checks it).
+QP_WEIGHT_LIMIT = 1e9
 
 
 class QpParams(WireModel):
@@ -72,11 +77,11 @@ class QpParams(WireModel):
         description="w_c >= 0: weight of |theta_dot - theta_dot_now|^2 relative to |theta_dot - J^+ x_dot|^2.",
     )
     slack_linear_weight: float = Field(
-        _QP_DEFAULTS.slack_linear_weight, gt=0.0, le=1e12, allow_inf_nan=False,
+        _QP_DEFAULTS.slack_linear_weight, gt=0.0, le=QP_WEIGHT_LIMIT, allow_inf_nan=False,
         description="w_1 > 0 per unit of floor slack (slack in units of v_s).",
     )
     slack_quadratic_weight: float = Field(
-        _QP_DEFAULTS.slack_quadratic_weight, gt=0.0, le=1e12, allow_inf_nan=False,
+        _QP_DEFAULTS.slack_quadratic_weight, gt=0.0, le=QP_WEIGHT_LIMIT, allow_inf_nan=False,
         description="w_2 > 0 on |s|^2 (keeps the Hessian positive definite).",
     )
     margin: float = Field(
@@ -91,7 +96,7 @@ class QpParams(WireModel):
         description="Joint speed limit |theta_dot_i| <= dq_max, rad/s; null for none.",
     )
     task_slack_weight: float = Field(
-        _QP_DEFAULTS.task_slack_weight, gt=0.0, le=1e12, allow_inf_nan=False,
+        _QP_DEFAULTS.task_slack_weight, gt=0.0, le=QP_WEIGHT_LIMIT, allow_inf_nan=False,
         description="w_t > 0 on |J u - x_dot / v_s|^2 when the task equality has to be relaxed.",
     )
     fallbacks: list[Literal[BACKEND_NAMES]] | None = Field(

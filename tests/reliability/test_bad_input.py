@@ -71,6 +71,8 @@ CASES = [
      "stribeck_velocity", ">= 1e-06"),
     ("v_s 5e-324 in simulate", "POST", "/v1/simulate", _sim(resolver="qp", stribeck_velocity=5e-324), None, 422,
      "stribeck_velocity", ">= 1e-06"),
+    ("qp weight 1e12 (ill-conditioned)", "POST", "/v1/resolve", _resolve("qp", qp={"task_slack_weight": 1e12}), None,
+     422, "qp.task_slack_weight", "less than or equal"),
     ("qp dq_max negative", "POST", "/v1/resolve", _resolve("qp", qp={"dq_max": -1.0}), None, 422, "qp.dq_max",
      "greater than 0"),
     ("qp time limit zero", "POST", "/v1/resolve", _resolve("qp", qp={"time_limit_s": 0.0}), None, 422,

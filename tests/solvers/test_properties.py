@@ -139,3 +139,33 @@ def test_any_valid_state_on_the_wire_is_answered_on_task(client, data, name, off
     kinematics = client.post("/v1/kinematics", json={"q": q, "base": body["base"]})
     assert kinematics.status_code == 200
     np.testing.assert_allclose(np.array(kinematics.json()["generalized_jacobian"]), jacobian, atol=1e-9)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    weights=st.fixed_dictionaries({
+        "slack_linear_weight": st.sampled_from([1.0, 1e3, 1e9]),
+        "task_slack_weight": st.sampled_from([1.0, 1e4, 1e9]),
+        "continuity_weight": st.sampled_from([0.0, 1.0, 1e9]),
+    }),
+    backend=st.sampled_from(["nullspace", "daqp", "proxsuite", "osqp"]),
+    singular=st.booleans(),
+    twist_scale=st.sampled_from([1e-12, 1e-2, 1.0, 1e3]),
+    rate_scale=st.sampled_from([0.0, 1e-2, 1e3]),
+)
+def test_qp_answers_without_the_pinv_fallback_up_to_the_wire_weight_limit(seed, weights, backend, singular, twist_scale,
+                                                                          rate_scale):
+    """Regression: at 1e12 (the old wire limit) no backend's answer verified at some states."""
+    from schemas.resolvers import QP_WEIGHT_LIMIT
+
+    assert max(weights.values()) <= QP_WEIGHT_LIMIT
+    model = shared_paper_model()
+    rng = np.random.default_rng(seed)
+    q = SINGULAR_Q if singular else rng.uniform(-np.pi, np.pi, 7)
+    jacobian = model.generalized_jacobian(model.configuration(q))
+    parameters = QpParameters(backend=backend, slack_quadratic_weight=weights["slack_linear_weight"], **weights)
+    result = resolve(make_resolver("qp", parameters), jacobian, rng.normal(size=6) * twist_scale,
+                     rng.normal(size=7) * rate_scale, VS)
+    assert result.details["backend"] != "pinv", result.diagnostics.notes
+    assert result.details["verified"] is True
