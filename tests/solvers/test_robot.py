@@ -269,3 +269,38 @@ def test_another_dh_table_loads_from_a_file_and_its_jacobian_is_physical(tmp_pat
     measured = measured_end_effector_twist(model, q_full, dq, dt=1e-5)
     predicted = model.generalized_jacobian(q_full) @ dq
     assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    rows=st.lists(st.tuples(st.sampled_from([0.0, np.pi / 2, -np.pi / 2]) | ANGLES, LENGTHS, st.sampled_from([0.0, np.pi / 2]) | ANGLES, LENGTHS), min_size=2, max_size=7),
+    mount=st.tuples(LENGTHS, LENGTHS, LENGTHS, ANGLES, ANGLES, ANGLES),
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+)
+def test_urdf_export_of_any_dh_table_gives_the_same_model(tmp_path_factory, rows, mount, seed):
+    """dh_to_urdf + Pinocchio's URDF parser against the DH build, for random tables (including
+    the gimbal-locked Rx(pi/2) Rz(pi/2) rows of the paper) and random mounts."""
+    data = {
+        "name": "random_arm",
+        "base": {"mass": 500.0, "inertia": [[50, 0, 0], [0, 60, 0], [0, 0, 70]]},
+        "mount": {"position": list(mount[:3]), "rpy": list(mount[3:])},
+        "links": [
+            {"dh": {"alpha": alpha, "a": a, "theta_offset": offset, "d": d}, "mass": 2.0 + i,
+             "com": [0.1 * i, -0.05, 0.2], "inertia": [[0.3, 0.01, 0.0], [0.01, 0.2, 0.02], [0.0, 0.02, 0.1]]}
+            for i, (alpha, a, offset, d) in enumerate(rows)
+        ],
+    }
+    dh_robot = robot_from_dict(data)
+    path = tmp_path_factory.mktemp("urdf") / "random_arm.urdf"
+    path.write_text(dh_to_urdf(dh_robot))
+    urdf_robot = robot_from_dict({"name": "random_arm_urdf", "urdf": str(path)})
+    dh_model, urdf_model = FreeFloatingModel(dh_robot), FreeFloatingModel(urdf_robot)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, len(rows))
+    quat = rng.normal(size=4)
+    dh = dh_model.kinematics(dh_model.configuration(q, [0.3, -0.2, 0.1], quat))
+    urdf = urdf_model.kinematics(urdf_model.configuration(q, [0.3, -0.2, 0.1], quat))
+    assert np.allclose(urdf.ee_position, dh.ee_position, atol=1e-9)
+    assert np.allclose(urdf.ee_rotation, dh.ee_rotation, atol=1e-9)
+    assert np.allclose(urdf.generalized_jacobian, dh.generalized_jacobian, atol=1e-9)
+    assert np.allclose(urdf.mass_matrix, dh.mass_matrix, atol=1e-8 * np.abs(dh.mass_matrix).max())
