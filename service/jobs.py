@@ -1,7 +1,8 @@
 """A bounded pool for CPU-heavy work (batch, simulate, compare), off the event loop.
 
-At most ``max_jobs`` run at once, each in a worker thread (NumPy, LAPACK and Pinocchio release the
-GIL for much of their work). A job arriving when all slots are busy is refused at once with 429 and
+At most ``max_jobs`` run at once, each in a worker thread. The threads share the GIL with the event
+loop, which still gets it at every switch interval (5 ms), so resolves keep being answered while a
+simulation runs (tests/service/test_jobs.py checks it). A job arriving when all slots are busy is refused at once with 429 and
 ``Retry-After`` instead of queueing, so load never piles up. Long jobs get a ``should_stop`` callable
 that turns true on their deadline, when the client disconnects, or when the server is shutting down
 (SIGTERM), so they stop cleanly between steps.
