@@ -105,8 +105,8 @@ def test_sigterm_under_resolve_load_answers_every_request_it_accepted():
         assert server.wait(30) in (0, -signal.SIGTERM)
     finally:
         server.stop()
-    answered = outcomes.count("answered")
-    assert answered > 100, outcomes[-20:]
+    # Work was in flight when the signal came (a loaded machine still answers dozens in 0.5 s).
+    assert outcomes.count("answered") > 20, outcomes[-20:]
     # Every request either got its whole, correct answer or was never taken (no byte sent back).
     assert set(outcomes) <= {"answered", "refused", "closed before answering"}, sorted(set(outcomes))
     assert "Traceback" not in server.log()
