@@ -14,7 +14,7 @@ from service.metrics import ServiceMetrics
 from service.problems import ServiceError
 from tests.service.conftest import LiveServer
 
-LONG_RUN = {"resolver": "pinv", "duration": 400.0}  # 4000 control steps: a few seconds here
+LONG_RUN = {"resolver": "pinv", "duration": 4000.0}  # 40000 control steps: ~3 s here, the most the scenario allows
 
 
 def test_full_pool_refuses_immediately_and_frees_its_slot():
@@ -93,7 +93,7 @@ def test_live_second_simulation_gets_429_while_resolve_still_answers(one_slot_se
 
 
 def test_live_job_time_limit_is_a_503():
-    server = LiveServer(env={"STRIBECK_JOB_TIMEOUT_SECONDS": "0.3"})
+    server = LiveServer(env={"STRIBECK_JOB_TIMEOUT_SECONDS": "0.05"})
     try:
         response = httpx.post(server.url + "/v1/simulate", json=LONG_RUN, timeout=60)
         assert response.status_code == 503
