@@ -94,9 +94,19 @@ class QpParameters:
             _check_positive("dq_max", self.dq_max)
         if self.time_limit_s is not None:
             _check_positive("time_limit_s", self.time_limit_s)
+        # Plain floats: a numpy scalar (a valid float subclass) would make every float operation
+        # of the closed form a numpy one, ~5x slower, and leak numpy types into the details.
+        for name in _FLOAT_FIELDS:
+            value = getattr(self, name)
+            if value is not None and type(value) is not float:
+                object.__setattr__(self, name, float(value))
 
     @property
     def chain(self) -> tuple[str, ...]:
         """Backends in the order they are tried."""
         rest = self.fallbacks if self.fallbacks is not None else BACKEND_NAMES
         return (self.backend,) + tuple(name for name in rest if name != self.backend)
+
+
+_FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "dq_max",
+                 "task_slack_weight", "tolerance", "time_limit_s")

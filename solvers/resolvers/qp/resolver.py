@@ -29,9 +29,11 @@ import numpy as np
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
-from .backends.nullspace import first_feasible_stage, solve_line_staged, solve_nullspace
+from .backends.nullspace import first_feasible_stage, solve_nullspace
+from .line import line_answer, solve_line
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
+from .signs import choose_signs
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
 
 
@@ -61,18 +63,19 @@ class QpResolver:
         self._fast = self.chain[0] == "nullspace"
 
     def resolve(self, task: VelocityTask) -> Resolution:
-        problem = SlackQp.from_task(task, self.parameters)
         fallbacks: list[dict[str, str]] = []
         chain = self.chain
         if self._fast and backends.BACKENDS.get("nullspace") is solve_nullspace:
-            start = time.perf_counter()
-            accepted = self._fast_lane(problem)
-            if accepted is not None:
-                late = self._over_time(time.perf_counter() - start)
+            limit = self.settings.time_limit_s
+            start = 0.0 if limit is None else _perf_counter()
+            answer = self._fast_lane(task)
+            if answer is not None:
+                late = None if limit is None else self._over_time(_perf_counter() - start)
                 if late is None:
-                    return self._answer(problem, accepted, fallbacks)
+                    return answer
                 fallbacks.append({"backend": "nullspace", "reason": late})
                 chain = chain[1:]
+        problem = SlackQp.from_task(task, self.parameters)
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
         for name in chain:
             outcome = self._attempt(name, problem, feasibility)
@@ -89,31 +92,43 @@ class QpResolver:
         return None
 
     # -- the fast lane -------------------------------------------------------------------------
-    @staticmethod
-    def _fast_lane(problem: SlackQp) -> _Accepted | None:
-        """The paper's case (1-D kernel, null-space backend first): both stages in one call.
+    def _fast_lane(self, task: VelocityTask) -> Resolution | None:
+        """The paper's case (1-D kernel, null-space backend first), straight from the task.
 
-        The same closed forms and the same verification as the general path, minus its per-stage
-        bookkeeping (about half of the resolver's time, docs/qp.md). Anything unusual (damped J,
-        another kernel size, relaxed stage needed, a failed check) returns None and the general
-        path runs from the start, so fallbacks and reasons are reported as usual; an answer over
-        ``time_limit_s`` is rejected like the general path's. Replacing ``BACKENDS["nullspace"]``
-        (fault injection) turns the lane off.
+        Signs, both closed-form stages (:func:`.line.solve_line`), the answer with its verification
+        (:func:`.line.line_answer`, the tolerances of :mod:`.verify`) and the details, in Python
+        floats, without the general path's SlackQp, per-stage QpSolution round trips and numpy calls
+        on 7-vectors (docs/qp.md has the measured gain). Anything unusual (damped J, another
+        kernel size, relaxed stage needed, a failed check) returns None and the general path runs
+        from the start, so fallbacks and reasons are reported as usual. Replacing
+        ``BACKENDS["nullspace"]`` (fault injection) turns the lane off.
         """
-        outcome = solve_line_staged(problem)
-        if outcome is None:
+        pinv = task.pinv
+        normal = pinv.null_vector
+        if normal is None or pinv.damping > 0.0:
             return None
-        stage, u, s = outcome
-        scale = problem.scale
-        dq = u * scale
-        slack = np.zeros(problem.n) if s is None else s * scale
-        if violations(problem, stage, dq, slack):
+        parameters = self.parameters
+        vs = task.stribeck_velocity
+        particular, current, normal = task.particular.tolist(), task.dq_now.tolist(), normal.tolist()
+        signs = None  # keep: read inside solve_line's pass
+        if parameters.sign_policy != "keep":
+            signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs).tolist()
+        stage, z, signs = solve_line(normal, particular, current, signs, vs, parameters)
+        if z is None:
             return None
-        if s is not None:  # as in the general path: slack below the floor tolerance is rounding
-            s = np.where(s > FLOOR_TOLERANCE, s, 0.0)
-            slack = s * scale
-        solution = QpSolution(found=True, x=None, status="closed_form")
-        return _Accepted("nullspace", stage, solution, 0, dq, slack, None, problem.objective(u, s))
+        answer = line_answer(task.jacobian, task.twist, normal, particular, current, signs, stage, z, vs, parameters)
+        if answer is None:
+            return None
+        dq, slack, objective = answer
+        notes = []
+        if stage is Stage.SLACK:
+            active = [i for i, value in enumerate(slack) if value > 0.0]
+            if active:
+                notes.append(f"floor slack active at joints {active}")
+        details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack,
+                           [1 if sign > 0.0 else -1 for sign in signs], objective, [], True,
+                           (1.0 + parameters.margin) * vs, 0.0)
+        return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
 
     # -- one backend, all its stages ------------------------------------------------------------
     @staticmethod
@@ -185,22 +200,6 @@ class QpResolver:
         return _Accepted(name, stage, solution, iterations, dq, slack, task_slack, objective)
 
     # -- answers ------------------------------------------------------------------------------
-    def _details(self, problem: SlackQp, backend: str, status: str, iterations: int, objective: float, slack,
-                 task_slack, stage: str, fallbacks, verified: bool) -> dict:
-        return {
-            "backend": backend,
-            "solver_status": status,
-            "iterations": iterations,
-            "stage": stage,
-            "slack": slack if isinstance(slack, list) else slack.tolist(),
-            "signs": [1 if v > 0 else -1 for v in problem.signs.tolist()],
-            "objective": objective,
-            "fallbacks": fallbacks,
-            "verified": verified,
-            "floor": problem.floor * problem.scale,
-            "task_slack_norm": 0.0 if task_slack is None else float(np.linalg.norm(task_slack)),
-        }
-
     def _answer(self, problem: SlackQp, accepted: _Accepted, fallbacks) -> Resolution:
         notes = []
         if fallbacks:
@@ -211,9 +210,10 @@ class QpResolver:
             notes.append(f"floor slack active at joints {active}")
         if accepted.stage is Stage.RELAXED:
             notes.append("task equality relaxed (near-singular J* or infeasible with dq_max)")
-        details = self._details(
-            problem, accepted.backend, accepted.solution.status, accepted.iterations, accepted.objective, slack,
-            accepted.task_slack, str(accepted.stage), fallbacks, True,
+        details = _details(
+            accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
+            _sign_list(problem), accepted.objective, fallbacks, True, problem.floor * problem.scale,
+            _norm(accepted.task_slack),
         )
         return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes)
 
@@ -226,10 +226,41 @@ class QpResolver:
         slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
         notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks)]
         objective = problem.objective(dq / problem.scale, slack / problem.scale) if finite else 0.0
-        details = self._details(
-            problem, "pinv", "pinv", 0, objective, slack, None, "pinv", fallbacks,
-            finite and (residual <= RESIDUAL_TOLERANCE or task.pinv.damped),
+        details = _details(
+            "pinv", "pinv", 0, "pinv", slack.tolist(), _sign_list(problem), objective, fallbacks,
+            finite and (residual <= RESIDUAL_TOLERANCE or task.pinv.damped), problem.floor * problem.scale, 0.0,
         )
         if not finite:
             return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)
         return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)
+
+
+def _details(backend: str, status: str, iterations: int, stage: str, slack: list, signs: list, objective: float,
+             fallbacks: list, verified: bool, floor: float, task_slack_norm: float) -> dict:
+    """``Resolution.details`` of every path (the keys docs/qp.md lists), plain JSON values."""
+    return {
+        "backend": backend,
+        "solver_status": status,
+        "iterations": iterations,
+        "stage": stage,
+        "slack": slack,
+        "signs": signs,
+        "objective": objective,
+        "fallbacks": fallbacks,
+        "verified": verified,
+        "floor": floor,
+        "task_slack_norm": task_slack_norm,
+    }
+
+
+def _sign_list(problem: SlackQp) -> list[int]:
+    return [1 if v > 0 else -1 for v in problem.signs.tolist()]
+
+
+def _norm(vector: np.ndarray | None) -> float:
+    return 0.0 if vector is None else float(np.linalg.norm(vector))
+
+
+_perf_counter = time.perf_counter
+_OK, _DEGRADED = Status.OK, Status.DEGRADED
+_STAGE_NAMES = {stage: stage.value for stage in Stage}

@@ -248,9 +248,12 @@ def test_details_are_plain_json(paper_model, rng):
         assert isinstance(decoded["iterations"], int) and isinstance(decoded["verified"], bool)
 
 
-@settings(max_examples=60, deadline=None)
-@given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]))
-def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, feasible, limit):
+@settings(max_examples=100, deadline=None)
+@given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]),
+       policy=st.sampled_from(["keep", "reference", "current"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]),
+       weights=st.sampled_from([(1e3, 1.0), (1.0, 5.0), (1e6, 1e-3)]))
+def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, feasible, limit, policy, continuity,
+                                                  weights):
     """The resolver's fast lane (1-D kernel, nullspace first) against the general staged path,
     which runs when BACKENDS["nullspace"] is not the original function."""
     from unittest import mock
@@ -261,21 +264,73 @@ def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, 
     speed = 10**log_speed
     task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
     dq_max = None if limit is None else limit * speed * V_S
-    fast = make_resolver("qp", QpParameters(dq_max=dq_max)).resolve(task)
+    parameters = QpParameters(dq_max=dq_max, sign_policy=policy, continuity_weight=continuity,
+                              slack_linear_weight=weights[0], slack_quadratic_weight=weights[1])
+    fast = make_resolver("qp", parameters).resolve(task)
     with mock.patch.dict(REGISTRY, {"nullspace": lambda *args: solve_nullspace(*args)}):
-        general = make_resolver("qp", QpParameters(dq_max=dq_max)).resolve(task)
+        general = make_resolver("qp", parameters).resolve(task)
     np.testing.assert_allclose(fast.dq, general.dq, rtol=0, atol=1e-12)
     assert fast.status == general.status and fast.notes == general.notes
-    for key in ("backend", "stage", "slack", "signs", "fallbacks", "verified", "floor"):
+    for key in ("backend", "stage", "signs", "fallbacks", "verified", "floor"):
         assert fast.details[key] == general.details[key], key
+    # the fast lane works in rad/s, the general path in units of v_s: equal up to rounding
+    np.testing.assert_allclose(fast.details["slack"], general.details["slack"], rtol=1e-12, atol=1e-15)
+    assert [s > 0 for s in fast.details["slack"]] == [s > 0 for s in general.details["slack"]]
+    assert all(type(s) is float for s in fast.details["slack"]) and type(fast.details["objective"]) is float
     assert fast.details["objective"] == pytest.approx(general.details["objective"], rel=1e-12, abs=1e-12)
 
 
 def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rng):
     from solvers.resolvers.qp.resolver import QpResolver
 
-    stages = {str(QpResolver._fast_lane(SlackQp.from_task(feasible_task(paper_model, rng, 10.0)[0], QpParameters()))
-                  .stage) for _ in range(5)}
-    assert stages == {"hard"}
+    resolver = QpResolver()
+    answers = [resolver._fast_lane(feasible_task(paper_model, rng, 10.0)[0]) for _ in range(5)]
+    assert {a.details["stage"] for a in answers} == {"hard"}
+    assert {a.details["solver_status"] for a in answers} == {"closed_form"}
     position = random_task(paper_model, rng, 10.0, rows=slice(0, 3))  # 4-D kernel: general path
-    assert QpResolver._fast_lane(SlackQp.from_task(position, QpParameters())) is None
+    assert resolver._fast_lane(position) is None
+    assert resolver.resolve(position).details["solver_status"] == "reduced_daqp"
+
+
+@pytest.mark.parametrize("policy", ["keep", "reference", "current"])
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, log_speed=st.floats(-1.0, 3.0))
+def test_fast_lane_signs_are_the_policys(paper_model, policy, seed, log_speed):
+    """The fast lane reads the keep signs inline (not through choose_signs): they must agree,
+    including joints exactly at +-v_s and J^+ x_dot ~ 0."""
+    from solvers.resolvers.qp import choose_signs
+
+    rng = np.random.default_rng(seed)
+    task = random_task(paper_model, rng, 10**log_speed)
+    dq_now = task.dq_now.copy()
+    dq_now[:3] = [V_S, -V_S, 0.0]  # at the band's edges, and inside it
+    twist = task.twist * (0.0 if seed % 3 == 0 else 1.0)  # J^+ x_dot = 0: the +1 default
+    result = _run(VelocityTask(task.jacobian, twist, dq_now, V_S), sign_policy=policy)
+    assert result.details["backend"] == "nullspace" and result.details["solver_status"] == "closed_form"
+    expected = choose_signs(policy, dq_now, np.linalg.pinv(task.jacobian) @ twist, V_S)
+    assert result.details["signs"] == expected.astype(int).tolist()
+
+
+def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng, monkeypatch):
+    """The fast lane checks its own answer: a wrong z (floors or the task broken) is never
+    returned; the general path answers instead, correctly."""
+    from solvers.resolvers.qp import line, resolver
+
+    def off_by(delta):
+        def solve(*args, **kwargs):
+            stage, z, signs = line.solve_line(*args, **kwargs)
+            return stage, z + delta, signs
+        return solve
+
+    for delta in (-1.0, float("nan")):  # 1 rad/s along the kernel: some floor breaks; NaN
+        monkeypatch.setattr(resolver, "solve_line", off_by(delta))
+        for _ in range(5):
+            task = feasible_task(paper_model, rng, 10.0)[0]
+            assert resolver.QpResolver()._fast_lane(task) is None
+            result = _run(task)
+            assert result.details["backend"] == "nullspace" and result.details["stage"] == "hard"
+            assert result.details["slack"] == [0.0] * 7 and result.status is Status.OK
+            assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
+    monkeypatch.setattr(resolver, "solve_line", line.solve_line)
+    task = feasible_task(paper_model, rng, 10.0)[0]
+    assert resolver.QpResolver()._fast_lane(task) is not None
