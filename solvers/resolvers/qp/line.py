@@ -31,6 +31,10 @@ c and the breakpoints together. The general path (:func:`.backends.nullspace.sol
 uses :func:`solve_line` too; both are tested against the generic QP solvers.
 """
 
+# The hot loops compare with `if` rather than calling min()/max(): a builtin call costs about
+# 60 ns, a comparison about 15 ns, and they run per joint on every request.
+# ruff: noqa: PLR1730, FURB136
+
 from __future__ import annotations
 
 import math

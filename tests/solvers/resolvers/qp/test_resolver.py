@@ -334,3 +334,37 @@ def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng
     monkeypatch.setattr(resolver, "solve_line", line.solve_line)
     task = feasible_task(paper_model, rng, 10.0)[0]
     assert resolver.QpResolver()._fast_lane(task) is not None
+
+
+def _fast_lane_against_generic(task, **common) -> str | None:
+    """The fast lane against DAQP on the full standard form (no null-space code involved): same
+    stage, same theta_dot and slack to the backends' agreement tolerance (1e-7 rad/s). Returns the
+    stage compared, or None when not comparable (relaxed stage: not the fast lane's; DAQP missed)."""
+    fast = _run(task, **common)
+    generic = _run(task, backend="daqp", fallbacks=(), **common)
+    assert fast.details["verified"] and generic.details["verified"]
+    if generic.details["backend"] != "daqp" or fast.details["solver_status"] != "closed_form":
+        return None
+    assert fast.details["stage"] == generic.details["stage"]
+    np.testing.assert_allclose(fast.dq, generic.dq, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(fast.details["slack"], generic.details["slack"], rtol=0, atol=1e-7)
+    assert fast.details["objective"] <= generic.details["objective"] + 1e-7 * (1 + abs(generic.details["objective"]))
+    return fast.details["stage"]
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]),
+       policy=st.sampled_from(["keep", "reference", "current"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]))
+def test_fast_lane_matches_the_generic_qp_solver(paper_model, seed, log_speed, feasible, limit, policy, continuity):
+    rng = np.random.default_rng(seed)
+    speed = 10**log_speed
+    task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
+    dq_max = None if limit is None else limit * speed * V_S
+    _fast_lane_against_generic(task, dq_max=dq_max, sign_policy=policy, continuity_weight=continuity)
+
+
+def test_fast_lane_comparison_covers_both_stages(paper_model, rng):
+    """The comparison above is not vacuous: without a speed limit it runs on every task."""
+    stages = [_fast_lane_against_generic(feasible_task(paper_model, rng, 10.0)[0] if i % 2
+                                         else random_task(paper_model, rng, 10.0)) for i in range(20)]
+    assert None not in stages and set(stages) == {"hard", "slack"}
