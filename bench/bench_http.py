@@ -163,6 +163,33 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
     return asyncio.run(measure())
 
 
+def resolve_latency_under_simulation(url: str, requests: int = 200) -> dict[str, tuple[float, float]]:
+    """Sequential gpm resolves (p50, p99 in us), with the server idle and while a simulation runs."""
+    import threading
+
+    body = resolve_body("gpm").encode()
+    headers = {"Content-Type": "application/json"}
+
+    def latencies(client: httpx.Client) -> tuple[float, float]:
+        samples = []
+        for _ in range(requests):
+            started = time.perf_counter()
+            client.post(url + "/v1/resolve", content=body, headers=headers).raise_for_status()
+            samples.append((time.perf_counter() - started) * 1e6)
+        samples.sort()
+        return statistics.median(samples), samples[int(0.99 * len(samples)) - 1]
+
+    with httpx.Client() as client:
+        idle = latencies(client)
+        simulation = threading.Thread(target=lambda: httpx.post(
+            url + "/v1/simulate?max_points=2", json={"resolver": "pinv", "duration": 4000.0}, timeout=120))
+        simulation.start()
+        time.sleep(0.3)
+        busy = latencies(client)
+        simulation.join()
+    return {"idle": idle, "during a simulation": busy}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=int, default=5, help="whole seconds per case per round (<= 30)")
@@ -170,6 +197,8 @@ def main(argv=None) -> int:
     parser.add_argument("--connections", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--asgi", action="store_true", help="in-process server CPU per request instead of HTTP")
+    parser.add_argument("--under-simulation", action="store_true",
+                        help="resolve latency (one connection) idle and while a 4000 s simulation runs")
     parser.add_argument("--no-pin", action="store_true",
                         help="let the OS place server and wrk (better when other jobs load the CPUs)")
     args = parser.parse_args(argv)
@@ -205,6 +234,13 @@ def main(argv=None) -> int:
             if time.monotonic() > deadline or server.poll() is not None:
                 raise RuntimeError("server did not become ready")
             time.sleep(0.2)
+        if args.under_simulation:
+            results = resolve_latency_under_simulation(url)
+            print(f"# sequential gpm resolves, 1 connection, 200 each; load average {os.getloadavg()[0]:.2f}")
+            print("| server | p50 (us) | p99 (us) |\n|---|---:|---:|")
+            for name, (p50, p99) in results.items():
+                print(f"| {name} | {p50:.0f} | {p99:.0f} |")
+            return 0
         with tempfile.TemporaryDirectory() as tmp:
             scripts = {name: (_script(m, b, Path(tmp), f"case{i}"), path) for i, (name, (m, path, b)) in enumerate(CASES.items())}
             for name, (script, path) in scripts.items():  # warm-up: caches, first-call imports

@@ -10,6 +10,7 @@ API key on /v1; plus the RFC 9457 error handlers.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from contextlib import asynccontextmanager
 
@@ -68,6 +69,9 @@ def _cancel_jobs_on_sigterm(jobs: JobPool):
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI):
+    # Job threads (simulate, compare, batch) hold the GIL for up to one switch interval at a time;
+    # the default 5 ms would add ~5 ms to every resolve while a simulation runs.
+    sys.setswitchinterval(app.state.settings.switch_interval_seconds)
     registry = app.state.robots
     check_resolvers(registry.get(registry.default))  # warm-up: backend set-up costs land here, not on a client
     restore = _cancel_jobs_on_sigterm(app.state.jobs)

@@ -43,6 +43,10 @@ class Settings(BaseSettings):
     )
     max_simulation_steps: int = Field(200_000, ge=1, description="Largest duration / control_period.")
     max_compare_resolvers: int = Field(8, ge=1)
+    switch_interval_seconds: float = Field(
+        5e-4, gt=0, le=0.1,
+        description="Python's GIL switch interval: how long a job thread may hold the GIL before a resolve gets it.",
+    )
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
 
     @field_validator("cors_origins", "robot_files", mode="before")

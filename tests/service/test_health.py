@@ -67,3 +67,10 @@ def test_unknown_paths_share_one_metrics_label(client):
     text = client.get("/metrics").text
     assert "/no/such/path" not in text
     assert _sample(text, "stribeck_http_requests_total", endpoint="unmatched", status="404") >= 2
+
+
+def test_startup_shortens_the_gil_switch_interval(client):
+    import sys
+
+    # Job threads must not hold the GIL for Python's default 5 ms while resolves wait.
+    assert sys.getswitchinterval() == client.app.state.settings.switch_interval_seconds == 5e-4
