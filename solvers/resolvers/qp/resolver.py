@@ -1,6 +1,10 @@
 """The slack QP resolver: signs, staged solve, fallback chain, verification, diagnostics.
 
-For one task: choose the floor sides sigma (:mod:`.signs`), build the scaled :class:`SlackQp`, and
+The paper's case first (the fast lane: ``nullspace`` the first backend, a 1-D kernel, J* not
+damped): both stages in closed form and the checked answer straight from the task, in Python
+floats (:mod:`.line`); anything it cannot answer goes to the general path from the start.
+
+The general path, for one task: choose the floor sides sigma (:mod:`.signs`), build the scaled :class:`SlackQp`, and
 try each backend of ``parameters.chain`` in turn. A backend runs the stages hard -> slack ->
 relaxed, moving on only when a stage is infeasible (J* near-singular starts at relaxed).
 

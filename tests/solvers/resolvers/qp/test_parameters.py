@@ -43,3 +43,15 @@ def test_make_resolver_builds_the_qp_resolver():
     assert make_resolver("qp").parameters == QpParameters()
     with pytest.raises(TypeError):
         QpResolver({"backend": "osqp"})
+
+
+def test_numeric_fields_become_plain_floats():
+    """numpy scalars and ints are valid, and are stored as float: the closed form then runs on
+    Python floats, and the details stay plain JSON."""
+    import numpy as np
+
+    p = QpParameters(dq_max=np.float64(0.5), margin=np.float64(0.02), continuity_weight=2, time_limit_s=np.float64(1e-2))
+    for name in ("dq_max", "margin", "continuity_weight", "time_limit_s", "slack_linear_weight", "tolerance"):
+        assert type(getattr(p, name)) is float, name
+    assert p.dq_max == 0.5 and p.continuity_weight == 2.0 and p.margin == pytest.approx(0.02)
+    assert QpParameters().dq_max is None and QpParameters().time_limit_s is None
