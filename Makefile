@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: serve test venv bench clean
+.PHONY: serve test venv bench container-test clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ test: venv
 
 bench: venv
 	$(BIN)/python bench/bench_resolvers.py
+	$(BIN)/python bench/bench_simulation.py
+	$(BIN)/python bench/bench_http.py
+
+# Build the image with podman and test the running container (as root; see docs/container.md).
+container-test: venv
+	STRIBECK_PYTHON=$(abspath $(BIN))/python docker/test-deploy.sh
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

@@ -10,7 +10,6 @@ from starlette.responses import Response
 
 from schemas.simulation import CompareRequest, CompareResponse, SimulateRequest, SimulateResponse
 from solvers.simulation import ScenarioError, compare, simulate
-from solvers.simulation.plots import plot_compare, plot_run
 
 from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
@@ -70,6 +69,8 @@ async def simulate_run(
             raise scenario_problem(exc) from None
         if kind == "png":
             out = io.BytesIO()
+            from solvers.simulation.plots import plot_run  # matplotlib costs ~0.4 s at start-up
+
             plot_run(result, out)
             return out.getvalue()
         if kind == "csv":
@@ -112,6 +113,8 @@ async def compare_runs(
         results = compare(model, scenario, resolvers, should_stop=should_stop)
         if kind == "png":
             out = io.BytesIO()
+            from solvers.simulation.plots import plot_compare  # lazy, as above
+
             plot_compare(results, out, labels=labels)
             return out.getvalue()
         return {
