@@ -9,10 +9,12 @@ PORT   ?= 8000
 
 .PHONY: serve test venv bench container-test clean
 
-$(BIN)/.installed: pyproject.toml
+# docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
+# tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
+$(BIN)/.installed: pyproject.toml docker/constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --upgrade pip
-	$(BIN)/pip install -e '.[test,bench]'
+	$(BIN)/pip install -c docker/constraints.txt --upgrade pip
+	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
 	touch $@
 
 venv: $(BIN)/.installed
