@@ -200,10 +200,14 @@ class FreeFloatingModel:
         mass = _crba(self.model, data, q_full)
         jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
         coupling = _solve_base_inertia(mass)
-        return mass, jac, coupling, jac[:, 6:] - jac[:, :6] @ coupling
+        return mass, jac, coupling, _generalized_jacobian(jac, coupling)
 
     def kinematics(self, q_full: np.ndarray) -> Kinematics:
-        """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4)."""
+        """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4).
+
+        Everything one state offers, as independent arrays; a loop that needs only the pose, J* and
+        J_bm at every step uses :meth:`step_kinematics` instead.
+        """
         mass, jac, coupling, generalized = self._jacobians(q_full)
         pose = self.data.oMf[self.ee_frame_id]  # placements updated by computeFrameJacobian
         return Kinematics(
@@ -215,19 +219,24 @@ class FreeFloatingModel:
             mass_matrix=mass,
         )
 
-    def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
-        """J* (6, n) only: the hot path of resolve and simulation steps (eq. 4).
+    def step_kinematics(self, q_full: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(ee_position (3,), ee_rotation (3, 3), J* (6, n), J_bm (6, n)) at ``q_full`` (eqs. 2-4).
 
-        J* = J_m - J_b X with X = H_b^{-1} H_bm, computed transposed by one BLAS gemm,
-        J*^T = J_m^T - X^T J_b^T, so that gemm's Fortran-ordered output is the C-contiguous J*
-        (whose transpose :func:`solvers.linalg.pseudoinverse` then hands to LAPACK without a copy).
-        (5.1 us against 6.2 us for the numpy expression, median in an interleaved A/B here.)
+        The per-step quantities of a simulation loop, with the meanings of :class:`Kinematics`'
+        fields of the same names, and nothing else: no dataclass, no copy of J_m, no M. The pose
+        arrays are views of one fresh 4x4 homogeneous matrix, never of the thread's ``Data``
+        (whose placement the next call overwrites), so they stay valid after the next call.
         """
+        _, jac, coupling, generalized = self._jacobians(q_full)
+        pose = self.data.oMf[self.ee_frame_id].homogeneous  # a new array, placement from computeFrameJacobian
+        return pose[:3, 3], pose[:3, :3], generalized, -coupling
+
+    def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
+        """J* (6, n) only: the hot path of resolve steps (eq. 4, :func:`_generalized_jacobian`)."""
         data = self.data
         mass = _crba(self.model, data, q_full)
-        jac_t = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA).T
-        # positional trans_a = 1 (keyword arguments cost ~0.3 us per f2py call)
-        return _dgemm(-1.0, _solve_base_inertia(mass), jac_t[:6], 1.0, jac_t[6:], 1).T
+        jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
+        return _generalized_jacobian(jac, _solve_base_inertia(mass))
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
         """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
@@ -253,6 +262,20 @@ _frame_jacobian = pin.computeFrameJacobian
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _dposv = lapack.dposv
 _dgemm = blas.dgemm
+
+
+def _generalized_jacobian(frame_jacobian: np.ndarray, coupling: np.ndarray) -> np.ndarray:
+    """J* = J_m - J_b X (eq. 4) from the frame Jacobian [J_b | J_m] (6, 6+n) and X = H_b^{-1} H_bm.
+
+    Computed transposed by one BLAS gemm, J*^T = J_m^T - X^T J_b^T, so that gemm's Fortran-ordered
+    output is the C-contiguous J* (whose transpose :func:`solvers.linalg.pseudoinverse` then hands
+    to LAPACK without a copy); gemm writes into a copy of J_m^T, the frame Jacobian is left intact.
+    (5.1 us against 6.2 us for the numpy expression in generalized_jacobian, median in an
+    interleaved A/B here.)
+    """
+    jac_t = frame_jacobian.T
+    # positional trans_a = 1 (keyword arguments cost ~0.3 us per f2py call)
+    return _dgemm(-1.0, coupling, jac_t[:6], 1.0, jac_t[6:], 1).T
 
 
 def _solve_base_inertia(mass: np.ndarray) -> np.ndarray:

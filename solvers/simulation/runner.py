@@ -162,20 +162,23 @@ def simulate(
     flags = optimised.tolist()
     dq = np.zeros(n)
     report_every = max(1, samples // PROGRESS_UPDATES)
-    pin_model, integrate, log3 = model.model, pin.integrate, pin.log3
+    pin_model, integrate, log3, step_kinematics = model.model, pin.integrate, pin.log3, model.step_kinematics
 
     for k in range(samples):
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
-        kin = start if k == 0 else model.kinematics(q_full)
-        position, rotation = kin.ee_position, kin.ee_rotation
+        if k == 0:
+            position, rotation, jacobian, base_jacobian = (
+                start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian
+            )
+        else:  # the lean per-step variant of kinematics(): pose, J*, J_bm only (eqs. 2-4)
+            position, rotation, jacobian, base_jacobian = step_kinematics(q_full)
         # CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (trajectory.pose_error, inlined)
         twist = np.empty(6)  # fresh each step: a resolver may keep a reference to its task
         twist[:3] = desired_p[k] - position
         twist[3:] = log3(desired_r[k] @ rotation.T)
         twist *= gain
         twist += feed_forward[k]
-        jacobian = kin.generalized_jacobian
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
         result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
@@ -183,7 +186,7 @@ def simulate(
         diagnostics = result.diagnostics
         residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
         v = v_rows[k]
-        v[:6] = kin.base_jacobian @ dq
+        v[:6] = base_jacobian @ dq
         v[6:] = dq
         q_rows[k][:] = q_full
         p_rows[k][:] = position

@@ -183,3 +183,27 @@ def test_each_thread_gets_its_own_workspace(paper_model):
     thread.join()
     assert seen[0] is not paper_model.data
     assert paper_model.data is paper_model.data
+
+
+def test_step_kinematics_predicts_the_free_floating_motion_and_outlives_the_next_call(paper_model, rng):
+    """The simulation loop's lean variant: [J_bm dq; dq] has zero momentum, and moving along it
+    changes the returned EE pose at the rate J* dq (central difference); the pose arrays of one
+    call are not overwritten by the following calls."""
+    model, dt = paper_model.model, 1e-4
+    for _ in range(3):
+        q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
+        dq = rng.normal(size=7)
+        position, rotation, jacobian, base_jacobian = paper_model.step_kinematics(q_full)
+        v = np.concatenate([base_jacobian @ dq, dq])
+        momentum = pin.computeCentroidalMomentum(model, model.createData(), q_full, v)
+        assert np.linalg.norm(momentum.linear) < 1e-9 and np.linalg.norm(momentum.angular) < 1e-8
+        (p_minus, r_minus, *_), (p_plus, r_plus, *_) = (
+            paper_model.step_kinematics(pin.integrate(model, q_full, v * step)) for step in (-dt, dt)
+        )
+        measured = np.concatenate([p_plus - p_minus, pin.log3(r_plus @ r_minus.T)]) / (2 * dt)
+        predicted = jacobian @ dq
+        assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
+        reference = paper_model.end_effector_pose(q_full)
+        assert np.allclose(position, reference.translation, atol=1e-12)
+        assert np.allclose(rotation, reference.rotation, atol=1e-12)
+        assert jacobian.flags["C_CONTIGUOUS"] and jacobian.shape == base_jacobian.shape == (6, 7)
