@@ -21,7 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.linalg import blas
 
-from ..linalg import Pseudoinverse, minimum_norm_solution, vector_norm
+from ..linalg import minimum_norm_solution, vector_norm
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
 #: it, and rounding must not count them as crawling.
@@ -50,7 +50,7 @@ class VelocityTask:
 
     __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular")
 
-    def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float, pinv: Pseudoinverse | None = None):
+    def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float):
         self.jacobian = jacobian = np.asarray(jacobian, dtype=float)
         self.twist = twist = np.asarray(twist, dtype=float)
         self.dq_now = dq_now = np.asarray(dq_now, dtype=float)
@@ -64,10 +64,7 @@ class VelocityTask:
             raise ValueError(f"dq_now must have {cols} entries (one per joint), got shape {dq_now.shape}")
         if not (stribeck_velocity > 0.0 and stribeck_velocity < math.inf):
             raise ValueError(f"stribeck_velocity must be positive and finite, got {stribeck_velocity}")
-        if pinv is None:
-            self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
-        else:
-            self.pinv, self.particular = pinv, pinv.apply(twist)
+        self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
 
     @property
     def dof(self) -> int:

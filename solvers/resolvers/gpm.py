@@ -176,7 +176,7 @@ class GpmResolver:
             else:
                 dq = particular + k_m * projected
         else:
-            lam_used, k_used, dq = 0.0, 0.0, particular.copy()
+            lam_used, k_used, dq = 0.0, 0.0, particular  # the task is fresh each call: no copy needed
         return Resolution(
             dq=dq,
             details={

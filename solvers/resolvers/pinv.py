@@ -21,7 +21,7 @@ class PinvResolver:
         self.parameters = parameters or PinvParameters()
 
     def resolve(self, task: VelocityTask) -> Resolution:
-        return Resolution(dq=task.particular.copy())
+        return Resolution(dq=task.particular)  # the task is fresh each call: no copy needed
 
 
 PINV = PinvResolver()

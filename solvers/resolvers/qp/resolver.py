@@ -224,15 +224,18 @@ class QpResolver:
     def _pinv_answer(self, problem: SlackQp, fallbacks) -> Resolution:
         """Last resort: J^+ x_dot; floors are not enforced, their shortfall is reported as slack."""
         task = problem.task
-        dq = task.particular.copy()
+        dq = task.particular  # a fresh array of this call's task: nothing else holds or changes it
         finite = bool(np.all(np.isfinite(dq)))
         residual = float(np.linalg.norm(task.jacobian @ dq - task.twist)) if finite else float("inf")
         slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
         notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks)]
+        if task.pinv.damped:  # resolve() adds its damping note only to an ``ok`` answer
+            notes.append(f"near-singular Jacobian: damped pseudo-inverse (mu={task.pinv.damping:.3g}), "
+                         f"task residual {residual:.3g}")
         objective = problem.objective(dq / problem.scale, slack / problem.scale) if finite else 0.0
         details = _details(
             "pinv", "pinv", 0, "pinv", slack.tolist(), _sign_list(problem), objective, fallbacks,
-            finite and (residual <= RESIDUAL_TOLERANCE or task.pinv.damped), problem.floor * problem.scale, 0.0,
+            finite and residual <= RESIDUAL_TOLERANCE, problem.floor * problem.scale, 0.0,
         )
         if not finite:
             return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)

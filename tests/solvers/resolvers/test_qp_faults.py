@@ -189,12 +189,13 @@ def test_a_backend_over_its_time_limit_only_once_is_used_again_next_time(monkeyp
 
     def sometimes_slow(problem, stage, settings_):
         if next(slow_calls) == 0:
-            time.sleep(0.03)
+            time.sleep(0.2)  # well over the limit even on a loaded machine
         return REAL["nullspace"](problem, stage, settings_)
 
     monkeypatch.setitem(BACKENDS, "nullspace", sometimes_slow)
-    first = _solve(tasks[1], time_limit_s=0.01)
-    second = _solve(tasks[1], time_limit_s=0.01)
+    # 0.05 s: a generous limit for the real backends on a loaded 2-core machine (10 ms was flaky)
+    first = _solve(tasks[1], time_limit_s=0.05)
+    second = _solve(tasks[1], time_limit_s=0.05)
     assert "time limit" in first.details["fallbacks"][0]["reason"] and first.status is Status.DEGRADED
     assert second.details["backend"] == "nullspace" and not second.details["fallbacks"]
     np.testing.assert_allclose(first.dq, second.dq, atol=1e-7)  # the fallback answered the same problem

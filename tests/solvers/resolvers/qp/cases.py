@@ -51,6 +51,16 @@ def feasible_task(model, rng, speed: float, margin: float = 0.01, rows=slice(Non
     return VelocityTask(jacobian, jacobian @ dq_star, dq_now, V_S), dq_star, sigma
 
 
+def singular_task(model, rng) -> VelocityTask:
+    """Two identical joint columns and a twist outside the range of J: rank 5, J u = x_dot infeasible."""
+    jacobian = model.generalized_jacobian(model.configuration(np.zeros(model.dof)))
+    u, sigma, vt = np.linalg.svd(jacobian)
+    sigma[-1] = 0.0
+    singular = (u[:, :6] * sigma) @ vt[:6]
+    twist = singular @ rng.normal(size=model.dof) * 0.01 + u[:, 5] * 0.01
+    return VelocityTask(singular, twist, rng.normal(size=model.dof) * 0.01, V_S)
+
+
 def kkt_violations(task: VelocityTask, parameters, signs, dq, slack, hard: bool, tol: float = 1e-6) -> list[str]:
     """Independent KKT check of (dq, slack) for the issue's slack QP (scaled by v_s).
 

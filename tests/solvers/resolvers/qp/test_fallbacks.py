@@ -8,7 +8,7 @@ import pytest
 from solvers.resolvers import Status, VelocityTask, make_resolver, resolve
 from solvers.resolvers.qp import BACKENDS, QpParameters, QpSolution
 
-from .cases import V_S, feasible_task
+from .cases import V_S, feasible_task, singular_task
 
 
 def _raises(problem, stage, settings):
@@ -100,6 +100,19 @@ def test_when_every_backend_fails_the_answer_is_pinv_degraded(monkeypatch, task)
     np.testing.assert_allclose(result.dq, np.linalg.pinv(task.jacobian) @ task.twist, atol=1e-12)
     assert result.details["verified"] is True  # the task is met; the floors are not promised
     assert len(result.details["slack"]) == 7
+
+
+def test_a_damped_pinv_fallback_that_misses_the_task_is_not_verified(monkeypatch, paper_model, rng):
+    """Rank-deficient J* and a twist outside its range: J^+ x_dot leaves a residual, so the last
+    resort is reported unverified (the damping is in the notes, not an excuse)."""
+    for name in BACKENDS:
+        monkeypatch.setitem(BACKENDS, name, _raises)
+    task = singular_task(paper_model, rng)
+    result = _run(task)
+    assert result.details["backend"] == "pinv" and result.status is Status.DEGRADED
+    assert result.diagnostics.task_residual > 1e-3  # the 0.01 component outside the range of J
+    assert result.details["verified"] is False
+    assert any("damped" in note for note in result.diagnostics.notes)
 
 
 def test_when_even_pinv_fails_the_status_is_failed(monkeypatch, task):

@@ -7,14 +7,14 @@ import threading
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from solvers.resolvers import Status, VelocityTask, make_resolver, resolve
 from solvers.resolvers.qp import BACKENDS as REGISTRY
 from solvers.resolvers.qp import QpParameters, SlackQp, SolverSettings, Stage
 
-from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task
+from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task, singular_task
 
 SPEEDS = [1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
 DETAIL_KEYS = {"backend", "solver_status", "iterations", "slack", "signs", "objective", "fallbacks", "verified"}
@@ -158,20 +158,9 @@ def test_speed_limit_below_the_floor_uses_slack(paper_model, rng, backend):
     assert np.all(np.abs(result.dq) <= 0.5 * V_S * (1 + 1e-9))
 
 
-def _singular_task(paper_model, rng):
-    """Two identical joint columns and a twist outside the range of J: rank 5, J u = x_dot infeasible."""
-    jacobian = paper_model.generalized_jacobian(paper_model.configuration(np.zeros(7)))
-    jacobian = jacobian.copy()
-    u, sigma, vt = np.linalg.svd(jacobian)
-    sigma[-1] = 0.0
-    singular = (u[:, :6] * sigma) @ vt[:6]
-    twist = singular @ rng.normal(size=7) * 0.01 + u[:, 5] * 0.01
-    return VelocityTask(singular, twist, rng.normal(size=7) * 0.01, V_S)
-
-
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_singular_jacobian_relaxes_the_equality_and_reports_degraded(paper_model, rng, backend):
-    task = _singular_task(paper_model, rng)
+    task = singular_task(paper_model, rng)
     result = _run(task, backend=backend)
     assert result.status is Status.DEGRADED
     assert result.details["stage"] == "relaxed"
@@ -302,6 +291,7 @@ def test_fast_lane_signs_are_the_policys(paper_model, policy, seed, log_speed):
 
     rng = np.random.default_rng(seed)
     task = random_task(paper_model, rng, 10**log_speed)
+    assume(not task.pinv.damped)  # a near-singular J* (a random pose can be one) never takes the fast lane
     dq_now = task.dq_now.copy()
     dq_now[:3] = [V_S, -V_S, 0.0]  # at the band's edges, and inside it
     twist = task.twist * (0.0 if seed % 3 == 0 else 1.0)  # J^+ x_dot = 0: the +1 default
