@@ -42,6 +42,10 @@ class Settings(BaseSettings):
         description="QP time limit on /v1/resolve and batch when a request sets none (resolve runs on the event loop).",
     )
     max_simulation_steps: int = Field(200_000, ge=1, description="Largest duration / control_period.")
+    max_series_points: int = Field(
+        20_000, ge=2,
+        description="Largest ?max_points of /v1/simulate: 20,000 samples are ~30 MB of JSON, ~290 MB peak to build.",
+    )
     max_compare_resolvers: int = Field(8, ge=1)
     switch_interval_seconds: float = Field(
         5e-4, gt=0, le=0.1,

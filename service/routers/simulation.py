@@ -42,6 +42,21 @@ def _check_size(request: Request, scenario) -> None:
         )
 
 
+def _check_points(request: Request, scenario, max_points: int) -> None:
+    """422 when the JSON/CSV series would keep more samples than ``max_series_points``.
+
+    The series is built in memory (~1.5 kB of JSON per sample, ~10x that at peak), so what is bounded
+    is the number of samples kept: min(max_points, steps + 1). A short run asked for a large
+    max_points keeps only its own samples and is not refused.
+    """
+    limit = request.app.state.settings.max_series_points
+    if min(max_points, scenario.steps + 1) > limit:
+        raise ServiceError(
+            422, f"max_points = {max_points} would keep {min(max_points, scenario.steps + 1)} samples of this run, "
+            f"above this server's limit of {limit}", field="max_points", code="too_many_points",
+        )
+
+
 @router.post(
     "/simulate",
     response_model=SimulateResponse,
@@ -53,13 +68,19 @@ def _check_size(request: Request, scenario) -> None:
 async def simulate_run(
     request: Request,
     format: Format | None = Query(None, description="json | csv | png; default from Accept, else json."),
-    max_points: int = Query(2000, ge=2, le=200_001, description="Series decimated to about this many samples (JSON, CSV)."),
+    max_points: int = Query(
+        2000, ge=2,
+        description="Series decimated to about this many samples (JSON, CSV). 422 when the run would keep "
+        "more than the server's STRIBECK_MAX_SERIES_POINTS (20000 by default).",
+    ),
 ) -> Response:
     body = await parse_body(request, SimulateRequest)
     kind = _negotiate(request, format, ("json", "csv", "png"))
     model = request.app.state.robots.get(body.robot)
     scenario = scenario_for(model, body)
     _check_size(request, scenario)
+    if kind != "png":  # a figure is drawn from the full series and ignores max_points
+        _check_points(request, scenario, max_points)
     resolver = resolver_for(body)
 
     def job(should_stop):

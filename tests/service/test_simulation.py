@@ -7,7 +7,7 @@ import io
 import numpy as np
 
 from schemas.simulation import CompareResponse, SimulateResponse
-from tests.service.conftest import finite_everywhere
+from tests.service.conftest import finite_everywhere, make_client
 
 PAPER_GOAL = np.array([9.5, 0.0, 3.0])
 
@@ -74,3 +74,22 @@ def test_compare_keeps_order_and_variants(client):
 def test_compare_png(client):
     response = client.post("/v1/compare?format=png", json={"resolvers": [{"resolver": "pinv"}, {"resolver": "gpm"}]})
     assert response.status_code == 200 and response.content[:4] == b"\x89PNG"
+
+
+def test_max_points_is_capped_by_the_server_setting(client):
+    # Review finding 1: up to 200,001 samples (~300 MB to build) were accepted per request.
+    long_run = {"resolver": "pinv", "duration": 4000.0}  # 40001 samples; refused before it runs
+    response = client.post("/v1/simulate?max_points=20001", json=long_run)
+    assert response.status_code == 422, response.text[:300]
+    assert response.json()["errors"][0]["field"] == "max_points"
+    assert "20000" in response.json()["detail"]
+    with make_client(max_series_points=10) as small:
+        refused = small.post("/v1/simulate?format=csv&max_points=11", json={"resolver": "pinv"})
+        assert refused.status_code == 422 and refused.json()["errors"][0]["field"] == "max_points"
+        accepted = small.post("/v1/simulate?format=csv&max_points=10", json={"resolver": "pinv"})
+        assert accepted.status_code == 200
+        assert 2 <= len(accepted.text.strip().splitlines()) - 1 <= 11  # header + about 10 samples
+        # A run shorter than max_points keeps only its own samples, which is what is bounded.
+        short = small.post("/v1/simulate?format=csv&max_points=1000",
+                           json={"resolver": "pinv", "duration": 0.5, "control_period": 0.1})
+        assert short.status_code == 200 and len(short.text.strip().splitlines()) - 1 == 6
