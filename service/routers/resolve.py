@@ -12,6 +12,10 @@ from ..problems import problem_responses
 from ..responses import json_response
 from ..translate import fallback_count, result_to_wire, run_resolve, stribeck_velocity_of
 
+class BatchCancelled(Exception):
+    """Raised by a batch job once ``should_stop`` is true; the job pool turns it into its 503."""
+
+
 router = APIRouter(prefix="/v1/resolve", tags=["resolve"], responses=problem_responses(400, 401, 413, 415, 422))
 
 
@@ -49,7 +53,14 @@ async def resolve_batch(request: Request) -> Response:
     state = request.app.state
 
     def job(should_stop) -> list[dict]:
-        return [_resolve_one(state, item, f"requests[{i}].") for i, item in enumerate(body.requests)]
+        results = []
+        for i, item in enumerate(body.requests):
+            # Checked between items (one item is at most one bounded QP): the pool answers 503 for
+            # a deadline or SIGTERM, and drops the work of a client that went away.
+            if should_stop():
+                raise BatchCancelled(f"stopped before requests[{i}]")
+            results.append(_resolve_one(state, item, f"requests[{i}]."))
+        return results
 
-    results = await state.jobs.run("batch", job)
+    results = await state.jobs.run("batch", job, request)
     return json_response({"results": results})
