@@ -39,8 +39,12 @@ def solver_parameters(choice: ResolverChoice, qp_time_limit: float | None = None
     ``qp_time_limit`` (s) replaces an unset QP ``time_limit_s``: the resolve routes run on the event
     loop, where one slow solve would stall every other client.
     """
-    block = choice.parameter_block()
-    if block is None and choice.resolver == "qp" and qp_time_limit is not None:
+    return solver_parameters_of(choice.resolver, choice.parameter_block(), qp_time_limit)
+
+
+def solver_parameters_of(name: str, block, qp_time_limit: float | None = None):
+    """:func:`solver_parameters` for a resolver ``name`` and its (possibly absent) wire block."""
+    if block is None and name == "qp" and qp_time_limit is not None:
         block = QpParams()
     if block is None:
         return None
@@ -61,9 +65,18 @@ def _cached_resolver(name: str, parameters) -> Resolver:
     return make_resolver(name, parameters)
 
 
+@lru_cache(maxsize=16)
+def _default_resolver(name: str, qp_time_limit: float | None) -> Resolver:
+    """The resolver of a request with no parameter block: the hot path of /v1/resolve (~0.3 us to
+    look up, against ~7 us to build and hash a QpParameters just to find the cache entry)."""
+    return make_resolver(name, solver_parameters_of(name, None, qp_time_limit))
+
+
 def resolver_for(choice: ResolverChoice, field_prefix: str = "", qp_time_limit: float | None = None) -> Resolver:
     """Build (or reuse: parameter dataclasses are frozen, hence hashable) the requested resolver."""
     try:
+        if choice.parameter_block() is None:
+            return _default_resolver(choice.resolver, qp_time_limit if choice.resolver == "qp" else None)
         return _cached_resolver(choice.resolver, solver_parameters(choice, qp_time_limit))
     except ImportError as exc:
         raise ServiceError(503, f"resolver {choice.resolver!r} is not available on this server ({exc.name})",

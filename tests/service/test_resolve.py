@@ -1,12 +1,16 @@
 """POST /v1/resolve and /v1/resolve/batch against the physics: the returned joint rates, with the
 momentum-conserving base motion, must move the end effector with the commanded twist."""
 
+import anyio
 import numpy as np
+import orjson
 import pytest
 
-from schemas.resolve import BatchResponse, ResolveResponse
+from schemas.resolve import BatchResponse, ResolveRequest, ResolveResponse
+from service.app import create_app
+from service.settings import Settings
 from solvers.resolvers.qp.parameters import BACKEND_NAMES
-from tests.service.conftest import finite_everywhere, resolve_body
+from tests.service.conftest import finite_everywhere, make_client, resolve_body
 from tests.service.physics import (
     ee_twist_by_finite_difference,
     momentum_conserving_velocity,
@@ -60,6 +64,7 @@ def test_qp_lifts_joints_to_the_stribeck_floor_where_it_has_no_slack(client, pap
     details = data["diagnostics"]["qp"]
     assert details["verified"] is True
     assert len(details["slack"]) == len(details["signs"]) == 7
+    assert set(details["signs"]) <= {-1, 1}  # a side of the floor per joint, never 0
     abs_dq = np.abs(data["dq"])
     # Joints whose floor slack is zero sit on or above v_s (1 + margin), up to solver tolerance.
     for i, slack in enumerate(details["slack"]):
@@ -177,13 +182,74 @@ def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monke
     from service import translate
 
     seen = []
-    real = translate._cached_resolver.__wrapped__
+    real = translate.resolve
 
-    def spy(name, parameters):
-        seen.append(parameters)
-        return real(name, parameters)
+    def spy(resolver, *args, **kwargs):
+        seen.append(resolver.parameters)
+        return real(resolver, *args, **kwargs)
 
-    monkeypatch.setattr(translate, "_cached_resolver", spy)
+    monkeypatch.setattr(translate, "resolve", spy)
     client.post("/v1/resolve", json=resolve_body("qp"))
     client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 0.5}))
     assert [p.time_limit_s for p in seen] == [0.02, 0.5]
+
+
+def test_a_request_without_parameters_reuses_its_resolver_without_building_parameters(monkeypatch):
+    # Review finding 3: the hot path built QpParams and QpParameters for every block-less qp
+    # request only to form the cache key. Once built, the default resolver is a plain lookup.
+    from service import translate
+
+    request = ResolveRequest.model_validate(resolve_body("qp"))
+    first = translate.resolver_for(request, qp_time_limit=0.02)
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("parameters built for a request without a parameter block")
+
+    monkeypatch.setattr(translate, "QpParams", forbidden)
+    monkeypatch.setattr(translate, "QpParameters", forbidden)
+    monkeypatch.setattr(translate, "GpmParameters", forbidden)
+    assert translate.resolver_for(request, qp_time_limit=0.02) is first
+    assert first.parameters.time_limit_s == 0.02
+    gpm = ResolveRequest.model_validate(resolve_body("gpm"))
+    assert translate.resolver_for(gpm, qp_time_limit=0.02) is translate.resolver_for(gpm)
+
+
+def test_batch_past_its_deadline_answers_503_instead_of_finishing():
+    # Review finding 2: the batch job ignored should_stop, so a deadline could not stop it.
+    with make_client(job_timeout_seconds=1e-9) as timed_out:
+        response = timed_out.post("/v1/resolve/batch", json={"requests": [resolve_body("qp")] * 64})
+    assert response.status_code == 503, response.text
+    assert response.json()["detail"].startswith("the run exceeded")
+    assert response.headers["retry-after"]
+
+
+def test_batch_stops_when_its_client_disconnects():
+    # A raw ASGI call whose client is gone right after sending the body: the pool's disconnect
+    # watcher (only running when the route hands it the request) must stop the batch early.
+    app = create_app(Settings())
+    resolved = []
+    record = app.state.metrics.record_resolution
+    app.state.metrics.record_resolution = lambda *args: (resolved.append(args), record(*args))
+    body = orjson.dumps({"requests": [resolve_body("qp")] * 256})
+    messages = [{"type": "http.request", "body": body, "more_body": False}]
+    sent = []
+
+    async def receive():
+        if messages:
+            return messages.pop(0)
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        sent.append(message)
+
+    scope = {
+        "type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
+        "path": "/v1/resolve/batch", "raw_path": b"/v1/resolve/batch", "query_string": b"", "root_path": "",
+        "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())],
+        "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 80),
+    }
+    anyio.run(app, scope, receive, send)
+    start = next(m for m in sent if m["type"] == "http.response.start")
+    assert start["status"] == 503
+    assert b"client disconnected" in b"".join(m.get("body", b"") for m in sent if m["type"] == "http.response.body")
+    assert len(resolved) < 256
