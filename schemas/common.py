@@ -104,7 +104,11 @@ def check_joint_vector(value: list[float] | None, info: ValidationInfo) -> list[
     """One entry per joint of the request's ``robot`` (skipped when ``robot`` itself is invalid)."""
     if value is None:
         return value
-    robot = info.data.get("robot", catalog.DEFAULT_ROBOT)
+    # An omitted robot is in info.data with its default; a robot that failed its own validation is
+    # absent, and checking q against the default robot would add a spurious length error.
+    if "robot" not in info.data:
+        return value
+    robot = info.data["robot"]
     dof = catalog.robot_dof(robot) if isinstance(robot, str) else None
     if dof is not None and len(value) != dof:
         raise ValueError(f"must have {dof} entries (one per joint of robot {robot!r}), got {len(value)}")

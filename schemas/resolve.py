@@ -75,7 +75,7 @@ class QpDetails(WireModel):
     solver_status: str = Field(description="The backend's own status string.")
     iterations: int | None = Field(None, description="Backend iterations, when it reports them.")
     slack: list[float | None] = Field(description="Floor slack per joint, rad/s (0: floor met).")
-    signs: list[int] = Field(description="Direction chosen per joint for the floor: -1, 0 or +1.")
+    signs: list[int] = Field(description="Direction chosen per joint for the floor: -1 or +1.")
     objective: float | None = Field(None, description="Objective value at the solution.")
     stage: str = Field("", description="Which problem answered: hard floors, floors with slack, or task relaxed.")
     floor: float | None = Field(None, description="Floor |theta_dot_i| >= v_s (1 + margin) in force, rad/s.")

@@ -45,6 +45,29 @@ def test_unknown_robot_is_reported_once_not_as_length_errors():
     assert _fields(error.value) == [("robot",)]
 
 
+def test_invalid_robot_does_not_check_joint_lengths_against_the_default_robot():
+    # Review finding 5: q/dq of a 3-joint robot misspelled were checked against paper_arm's 7 joints.
+    short = {**BODY, "q": [0.0] * 3, "dq": [0.0] * 3}
+    for robot in ("test_thre_joint", 5):
+        with pytest.raises(ValidationError) as error:
+            ResolveRequest.model_validate({**short, "robot": robot})
+        assert _fields(error.value) == [("robot",)]
+    with pytest.raises(ValidationError) as error:  # an omitted robot is the default one, and is checked
+        ResolveRequest.model_validate(short)
+    assert _fields(error.value) == [("q",), ("dq",)]
+    with pytest.raises(ValidationError) as error:
+        SimulateRequest.model_validate({"resolver": "pinv", "robot": "nope", "q0": [0.0] * 3})
+    assert _fields(error.value) == [("robot",)]
+
+
+def test_qp_signs_are_documented_as_the_two_directions_emitted():
+    # The floor |theta_dot_i| >= v_s picks a side per joint; 0 is never emitted (finding 9).
+    from schemas.resolve import QpDetails
+
+    description = QpDetails.model_fields["signs"].description
+    assert "-1 or +1" in description and "0" not in description
+
+
 def test_strings_and_booleans_are_not_numbers():
     for bad in ("0.1", True):
         with pytest.raises(ValidationError):
