@@ -1,9 +1,10 @@
 """A bounded pool for CPU-heavy work (batch, simulate, compare), off the event loop.
 
 At most ``max_jobs`` run at once, each in a worker thread. The threads share the GIL with the event
-loop, which still gets it at every switch interval (5 ms), so resolves keep being answered while a
-simulation runs (tests/service/test_jobs.py checks it). A job arriving when all slots are busy is refused at once with 429 and
-``Retry-After`` instead of queueing, so load never piles up. Long jobs get a ``should_stop`` callable
+loop, which still gets it at every switch interval (``STRIBECK_SWITCH_INTERVAL_SECONDS``, 0.5 ms by
+default, set in :mod:`service.app`), so resolves keep being answered while a simulation runs
+(tests/service/test_jobs.py checks it). A job arriving when all slots are busy is refused at once
+with 429 and ``Retry-After`` instead of queueing, so load never piles up. Long jobs get a ``should_stop`` callable
 that turns true on their deadline, when the client disconnects, or when the server is shutting down
 (SIGTERM), so they stop cleanly between steps.
 """

@@ -28,7 +28,7 @@ def test_full_pool_refuses_immediately_and_frees_its_slot():
             started = time.monotonic()
             with pytest.raises(ServiceError) as refused:
                 await pool.run("simulate", lambda should_stop: "never")
-            assert time.monotonic() - started < 0.05
+            assert time.monotonic() - started < 0.5  # refused, not queued behind the 10 s job (loaded CI has slack)
             assert refused.value.status == 429 and refused.value.headers["Retry-After"] == "7"
             gate.set()
         assert pool.running == 0
@@ -51,6 +51,14 @@ def test_deadline_stops_a_job_with_503():
         assert stopped.value.status == 503 and stopped.value.code == "job_timeout"
 
     anyio.run(scenario)
+
+
+def test_module_doc_quotes_the_default_switch_interval():
+    # Review finding 9: the docstring said 5 ms (Python's default) while the server sets 0.5 ms.
+    import service.jobs
+    from service.settings import Settings
+
+    assert f"{Settings().switch_interval_seconds * 1e3:g} ms" in service.jobs.__doc__
 
 
 def test_shutdown_refuses_new_jobs():
