@@ -8,7 +8,7 @@ run ``--repeats`` times after a warm-up; the report gives the median, min and ma
 ratio to the first resolver (the baseline) measured in the same process, and where one run's time
 goes: resolve() calls (timed around each call in one extra run; the per-step solve time percentiles,
 resolve's own timer, come from the run's series),
-kinematics (model.kinematics at every sample, re-timed), the rest of the control loop (path, CLIK,
+kinematics (model.step_kinematics, what the loop calls, at every sample, re-timed), the rest of the control loop (path, CLIK,
 integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
 The machine's load average is printed too: the numbers are only comparable at the same load; the
 process CPU time is reported beside the wall time because it is less sensitive to that load.
@@ -78,7 +78,7 @@ def breakdown(model, scenario, result, resolve_s: float, total_s: float) -> dict
     q, v = full_states(series)
     start = clock()
     for k in range(len(q)):
-        model.kinematics(q[k])
+        model.step_kinematics(q[k])
     kinematics = clock() - start
     start = clock()
     friction, _ = friction_series(series["dq"], scenario.control_period, scenario.friction,
