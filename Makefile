@@ -11,7 +11,8 @@ PORT   ?= 8000
 
 # docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
-$(BIN)/.installed: pyproject.toml docker/constraints.txt
+# The editable install compiles solvers._native (C++17, g++): a change to its source reinstalls.
+$(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py solvers/native/kernel.cpp
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -c docker/constraints.txt --upgrade pip
 	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'

@@ -74,9 +74,26 @@ RUN --mount=type=secret,id=hostca \
     python -m compileall -q /opt/venv
 
 # ---------------------------------------------------------------- project wheel
-# The project itself as a wheel (pure Python, ~100 kB), built offline with the pinned setuptools.
+# The project itself as a wheel, built offline with the pinned setuptools. It holds one compiled
+# module (solvers._native, C++17: setup.py), so this stage, and only this one, gets g++ and the
+# two header-only build inputs (pybind11, cmeel-eigen: pinned, installed beside the venv in
+# /opt/build-headers, never into it); the runtime stage receives the wheel alone.
 FROM dependencies AS project-wheel
-COPY README.md ./
+# hadolint ignore=DL3008
+RUN set -eux; \
+    apt-get update; \
+    apt-get install -y --no-install-recommends g++; \
+    rm -rf /var/lib/apt/lists/*
+ARG PIP_INDEX_URL
+ARG PIP_EXTRA_INDEX_URL
+ARG PIP_TRUSTED_HOST
+ARG PIP_FIND_LINKS
+RUN --mount=type=secret,id=hostca \
+    set -eu; \
+    if [ -s /run/secrets/hostca ]; then export PIP_CERT=/run/secrets/hostca; fi; \
+    pip install --no-deps --target /opt/build-headers -c docker/constraints.txt pybind11 cmeel-eigen
+ENV PYTHONPATH=/opt/build-headers
+COPY README.md setup.py ./
 COPY solvers solvers
 COPY schemas schemas
 COPY service service

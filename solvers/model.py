@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import blas, lapack
 
+from . import _native
 from .linalg import vector_norm
 from .robot import (
     RobotDescription,
@@ -199,8 +199,8 @@ class FreeFloatingModel:
         data = self.data
         mass = _crba(self.model, data, q_full)
         jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
-        coupling = _solve_base_inertia(mass)
-        return mass, jac, coupling, _generalized_jacobian(jac, coupling)
+        generalized, coupling = _generalized_jacobian(mass, jac)
+        return mass, jac, coupling, generalized
 
     def kinematics(self, q_full: np.ndarray) -> Kinematics:
         """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4).
@@ -236,7 +236,7 @@ class FreeFloatingModel:
         data = self.data
         mass = _crba(self.model, data, q_full)
         jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
-        return _generalized_jacobian(jac, _solve_base_inertia(mass))
+        return _generalized_jacobian(mass, jac)[0]
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
         """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
@@ -260,31 +260,15 @@ class FreeFloatingModel:
 _crba = pin.crba
 _frame_jacobian = pin.computeFrameJacobian
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_dposv = lapack.dposv
-_dgemm = blas.dgemm
-
-
-def _generalized_jacobian(frame_jacobian: np.ndarray, coupling: np.ndarray) -> np.ndarray:
-    """J* = J_m - J_b X (eq. 4) from the frame Jacobian [J_b | J_m] (6, 6+n) and X = H_b^{-1} H_bm.
-
-    Computed transposed by one BLAS gemm, J*^T = J_m^T - X^T J_b^T, so that gemm's Fortran-ordered
-    output is the C-contiguous J* (whose transpose :func:`solvers.linalg.pseudoinverse` then hands
-    to LAPACK without a copy); gemm writes into a copy of J_m^T, the frame Jacobian is left intact.
-    (5.1 us against 6.2 us for the numpy expression in generalized_jacobian, median in an
-    interleaved A/B here.)
-    """
-    jac_t = frame_jacobian.T
-    # positional trans_a = 1 (keyword arguments cost ~0.3 us per f2py call)
-    return _dgemm(-1.0, coupling, jac_t[:6], 1.0, jac_t[6:], 1).T
+#: (J*, X) from (M, [J_b | J_m]): J* = J_m - J_b X and X = H_b^{-1} H_bm (eqs. 3-4), H_b by
+#: Cholesky (it is SPD; numpy.linalg.LinAlgError when it is not). One compiled call (Eigen),
+#: 1.1 us against 3.0 us for the LAPACK dposv + BLAS dgemm calls it replaced (docs/benchmarks.md).
+#: crba fills the whole symmetric M in Pinocchio >= 3 (checked in the tests); only H_b's
+#: lower triangle and H_bm are read.
+_generalized_jacobian = _native.generalized_jacobian
 
 
 def _solve_base_inertia(mass: np.ndarray) -> np.ndarray:
-    """X = H_b^{-1} H_bm (6, n) from the floating-base mass matrix (eq. 3), by Cholesky (H_b is SPD).
-
-    J_bm = -X. crba fills the whole symmetric matrix in Pinocchio >= 3 (checked in the tests);
-    dposv reads only H_b's upper triangle.
-    """
-    _, solution, info = _dposv(mass[:6, :6], mass[:6, 6:])
-    if info != 0:
-        raise np.linalg.LinAlgError("base inertia H_b is not positive definite")
-    return solution
+    """X = H_b^{-1} H_bm (6, n) from the floating-base mass matrix (eq. 3); J_bm = -X."""
+    nv = mass.shape[0]
+    return _generalized_jacobian(mass, np.zeros((6, nv)))[1]

@@ -19,9 +19,8 @@ from enum import StrEnum
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.linalg import blas
-
-from ..linalg import minimum_norm_solution, vector_norm
+from .. import _native
+from ..linalg import minimum_norm_solution
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
 #: it, and rounding must not count them as crawling.
@@ -139,8 +138,8 @@ def resolve(
     ``ok`` into ``degraded``.
 
     This is the hot path of the service and of every simulation step: the diagnostics of a
-    7-vector are computed with Python floats and direct BLAS calls rather than numpy reductions,
-    whose per-call overhead dominates at this size.
+    7-vector are one compiled call (:mod:`solvers._native`) rather than numpy reductions, whose
+    per-call overhead dominates at this size.
     """
     active = resolver if optimise else _pinv_resolver()
     start = _perf_counter_ns()
@@ -154,41 +153,41 @@ def resolve(
 
     status, notes, dq = resolution.status, resolution.notes, resolution.dq
     joints = task.dof if task is not None else _joint_count(dq_now)
-    problem = None
     if dq is not None:
         dq = np.asarray(dq, dtype=float)
         if dq.shape != (joints,):
-            problem = f"resolver returned {dq.shape} joint velocities for {joints} joints"
-        else:
-            values = dq.tolist()
-            # A finite sum proves every entry finite (inf and NaN propagate through a sum); only
-            # a sum that overflowed from finite entries needs the elementwise check.
-            if not (_isfinite(sum(values)) or np.isfinite(dq).all()):
-                problem = "resolver produced non-finite joint velocities"
-    if dq is None or problem is not None:
-        if status is not Status.FAILED and problem is not None:
-            notes = [*notes, problem]
+            if status is not Status.FAILED:
+                notes = [*notes, f"resolver returned {dq.shape} joint velocities for {joints} joints"]
+            dq = None
+    if task is None:  # the task could not even be formed: nothing about it is trustworthy
         status = Status.FAILED
         dq = np.zeros(joints)
-        values = dq.tolist()
-    if task is not None:
+        residual, sigma_min, damping = _LARGEST, 0.0, 0.0
+        # v_s unknown; the zero command is below any positive v_s
+        min_abs_dq, below = 0.0, tuple(range(joints))
+    else:
+        floor = task.stribeck_velocity * _FLOOR
+        if dq is not None:
+            # one compiled pass (solvers/native/kernel.cpp): finiteness, ||J dq - x_dot||, speeds
+            finite, residual, min_abs_dq, below = _diagnose(task.jacobian, task.twist, dq, floor)
+            if not finite:
+                if status is not Status.FAILED:
+                    notes = [*notes, "resolver produced non-finite joint velocities"]
+                dq = None
+            elif not residual <= _LARGEST:  # overflow or NaN (a non-finite Jacobian or twist)
+                if status is not Status.FAILED:  # the answer cannot be checked: do not send it
+                    notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
+                dq = None
+        if dq is None:
+            status = Status.FAILED
+            dq = np.zeros(joints)
+            finite, residual, min_abs_dq, below = _diagnose(task.jacobian, task.twist, dq, floor)
+            if not residual <= _LARGEST:
+                residual = _LARGEST
         if status is Status.OK and task.pinv.damping > 0.0:
             status = Status.DEGRADED
             notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
-        residual = vector_norm(_dgemv(1.0, task.jacobian, dq, -1.0, task.twist))
-        if not residual <= _LARGEST:  # overflow or NaN (a non-finite Jacobian or twist)
-            residual = _LARGEST
-            if status is not Status.FAILED:  # the answer cannot be checked: do not send it
-                status = Status.FAILED
-                notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
-                dq = np.zeros(joints)
-                values = dq.tolist()
         sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
-        floor = task.stribeck_velocity * _FLOOR
-    else:  # the task could not even be formed: nothing about it is trustworthy
-        residual, sigma_min, damping = _LARGEST, 0.0, 0.0
-        floor = math.inf  # v_s unknown; the zero command is below any positive v_s
-    min_abs_dq, below = _speed_statistics(values, floor)
     diagnostics = _frozen(Diagnostics, {
         "task_residual": residual,
         "sigma_min": sigma_min,
@@ -202,19 +201,6 @@ def resolve(
         "resolver": active.name, "dq": dq, "status": status, "diagnostics": diagnostics,
         "details": resolution.details,
     })
-
-
-def _speed_statistics(values: list[float], floor: float) -> tuple[float, tuple[int, ...]]:
-    """(min_i |theta_dot_i|, indices with |theta_dot_i| < floor) in one pass over Python floats."""
-    smallest = math.inf if values else 0.0
-    below = []
-    for index, value in enumerate(values):
-        magnitude = value if value > 0.0 else -value
-        if magnitude < smallest:
-            smallest = magnitude
-        if magnitude < floor:
-            below.append(index)
-    return smallest + 0.0, tuple(below)  # + 0.0: never report -0.0
 
 
 def _frozen(cls, values: dict):
@@ -242,7 +228,7 @@ def _pinv_resolver() -> Resolver:
 _perf_counter_ns = time.perf_counter_ns
 _object_new = object.__new__
 _isfinite = math.isfinite
-_dgemv = blas.dgemv
+_diagnose = _native.diagnose
 _LARGEST = float(np.finfo(float).max)
 _FLOOR = 1.0 - FLOOR_TOLERANCE
 _NUMERIC_ERRORS = (np.linalg.LinAlgError, ValueError, TypeError, FloatingPointError, ArithmeticError)

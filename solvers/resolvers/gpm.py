@@ -32,6 +32,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from .. import _native
 from ..linalg import vector_norm
 from .base import Resolution, VelocityTask
 
@@ -96,29 +97,6 @@ def _guarded_gap(gap: float, guard: float) -> float:
     return gap
 
 
-def _projected_terms(dq_now, particular, null_vector, stribeck_velocity, pole_guard):
-    """H, (grad H . n), grad H . (J^+ x_dot - theta_dot_now) in one pass, for a 1-D kernel n.
-
-    With a unit null vector n, P grad H = (n . grad H) n and |P grad H| = |n . grad H|, so the
-    gradient itself never needs to exist as an array: for the paper's 6-D task on 7 joints this
-    loop over Python floats replaces eight numpy calls whose overhead dominates at n = 7.
-    """
-    vs2 = stribeck_velocity * stribeck_velocity
-    guard = pole_guard * vs2
-    h_value = along_null = along_step = 0.0
-    for rate, target, null in zip(dq_now.tolist(), particular.tolist(), null_vector.tolist()):
-        gap = rate * rate - vs2
-        if -guard < gap < guard:
-            gap = guard if gap >= 0.0 else -guard
-        inverse = 1.0 / gap
-        inverse_sq = inverse * inverse
-        h_value += inverse_sq
-        derivative = -4.0 * rate * inverse_sq * inverse
-        along_null += derivative * null
-        along_step += derivative * (target - rate)
-    return h_value, along_null, along_step
-
-
 class GpmResolver:
     """Gradient projection with the k_m of eq. 11 (or Sun's / a constant factor), gated on gamma.
 
@@ -156,27 +134,26 @@ class GpmResolver:
         particular = task.particular
         null_vector = task.pinv.null_vector
         if null_vector is not None:
-            h_value, along_null, along_step = _projected_terms(
-                task.dq_now, particular, null_vector, task.stribeck_velocity, p.pole_guard
+            # The paper's case, one compiled call (solvers/native/kernel.cpp, gpm_line): with a unit
+            # null vector n, P grad H = (n . grad H) n and |P grad H| = |n . grad H|, so the
+            # gradient itself is never formed; the factor, gate and step are the code below.
+            dq, k_used, lam_used, gamma, h_value, projected_norm = _gpm_line(
+                task.dq_now, particular, null_vector, task.stribeck_velocity, p.pole_guard, p.lambda_, p.rho,
+                _FACTOR_CODES[p.factor],
             )
-            projected_norm = abs(along_null)
         else:  # kernel of another dimension (a 3-D task, or a square/tall J)
             h_value, gradient = performance_index(task.dq_now, task.stribeck_velocity, p.pole_guard)
             projected = task.pinv.null_projection(gradient)
             projected_norm = vector_norm(projected)
             along_step = float(gradient @ (particular - task.dq_now))
-        k_m = self.scale_factor(vector_norm(particular), projected_norm)
-        # gamma = dH/dt to first order along the step (section 3): only gamma < 0 can lower H.
-        # A NaN (overflowing gradient) compares false and closes the gate as well.
-        gamma = along_step + k_m * projected_norm * projected_norm
-        if gamma < 0.0:
-            lam_used, k_used = p.lambda_, k_m
-            if null_vector is not None:
-                dq = particular + (k_m * along_null) * null_vector
+            k_m = self.scale_factor(vector_norm(particular), projected_norm)
+            # gamma = dH/dt to first order along the step (section 3): only gamma < 0 can lower H.
+            # A NaN (overflowing gradient) compares false and closes the gate as well.
+            gamma = along_step + k_m * projected_norm * projected_norm
+            if gamma < 0.0:
+                lam_used, k_used, dq = p.lambda_, k_m, particular + k_m * projected
             else:
-                dq = particular + k_m * projected
-        else:
-            lam_used, k_used, dq = 0.0, 0.0, particular  # the task is fresh each call: no copy needed
+                lam_used, k_used, dq = 0.0, 0.0, particular  # the task is fresh each call: no copy needed
         return Resolution(
             dq=dq,
             details={
@@ -188,3 +165,8 @@ class GpmResolver:
                 "factor": p.factor,
             },
         )
+
+
+_gpm_line = _native.gpm_line
+#: the kernel's codes for GpmParameters.factor
+_FACTOR_CODES = {"balanced": 0, "sun": 1, "constant": 2}

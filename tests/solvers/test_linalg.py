@@ -150,7 +150,7 @@ def test_vector_norm_does_not_overflow_or_underflow():
 @settings(max_examples=60, deadline=None)
 @given(seed=SEEDS, rows=st.sampled_from([3, 6, 7]), sigma_min=st.sampled_from([0.0, 1e-8, 5e-3, 2e-2, 0.5]))
 def test_one_call_minimum_norm_solution_equals_the_svd_path(seed, rows, sigma_min):
-    """minimum_norm_solution (dgelss on the zero-padded J) gives what pseudoinverse + apply give,
+    """minimum_norm_solution (QR route when well conditioned) gives what pseudoinverse + apply give,
     damped or not, with the same kernel, singular values and (lazily derived) J^+."""
     from solvers.linalg import minimum_norm_solution
 
@@ -177,7 +177,7 @@ def test_one_call_path_keeps_the_null_vector_of_the_paper_task(paper_model):
 
     jac = paper_model.generalized_jacobian(paper_model.configuration(PAPER_Q0))
     pinv, _ = minimum_norm_solution(jac, np.ones(6))
-    assert pinv.null_vector is not None and pinv._left_t is None, "fast path expected"
+    assert pinv.null_vector is not None and pinv._svd_factors is None, "QR route expected"
     assert np.linalg.norm(jac @ pinv.null_vector) < 1e-13 and np.isclose(np.linalg.norm(pinv.null_vector), 1.0)
-    # U_r derived as J V_r / sigma: the SVD's left singular vectors up to sign
+    # U_r from the lazily computed SVD: the SVD's left singular vectors up to sign
     assert np.allclose(np.abs(pinv.left_t @ pseudoinverse(jac).left_t.T), np.eye(6), atol=1e-10)

@@ -25,127 +25,55 @@ units of v_s) becomes, in rad/s and up to a constant,
   stationary point is not to the right of it holds the minimum (at that point, or at the piece's
   left end, a kink). Then clip to the speed-limit interval.
 
-Why floats: seven joints. A numpy ufunc on a 7-vector costs about 0.5 us of call overhead, a float
-operation about 20 ns; one pass over the joints reads the signs (keep policy), the intervals,
-c and the breakpoints together. The general path (:func:`.backends.nullspace.solve_nullspace`)
-uses :func:`solve_line` too; both are tested against the generic QP solvers.
+Why compiled: seven joints. A numpy ufunc on a 7-vector costs about 0.5 us of call overhead, so
+one pass over the joints (the signs of the keep policy, the intervals, c and the breakpoints
+together) is done in the compiled kernel (solvers/native/kernel.cpp: solve_line_core,
+line_answer_core; same maths, same tolerances), and the fast lane makes a single call for
+both (:func:`fast_lane`). The general path (:func:`.backends.nullspace.solve_nullspace`) uses
+:func:`solve_line` too; both are tested against the generic QP solvers.
 """
-
-# The hot loops compare with `if` rather than calling min()/max(): a builtin call costs about
-# 60 ns, a comparison about 15 ns, and they run per joint on every request.
-# ruff: noqa: PLR1730, FURB136
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
+from ... import _native
 from .problem import Stage
 from .signs import ZERO_FRACTION
-from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, task_residual
+from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE
 
 #: |n_i| below this: the null space does not move joint i (n is a unit vector; rounding is ~1e-16).
 STILL_JOINT = 1e-12
 _INF = math.inf
-_array = np.array
+_STAGE_CODES = {None: -1, Stage.HARD: 0, Stage.SLACK: 1}
+_STAGES = (Stage.HARD, Stage.SLACK)
+_solve_line, _line_answer, _qp_lane = _native.solve_line, _native.line_answer, _native.qp_lane
+
+
+def line_parameters(stribeck_velocity: float, parameters) -> tuple:
+    """The kernel's parameter tuple for v_s and a :class:`.QpParameters` (dq_max None -> inf)."""
+    return (stribeck_velocity, parameters.margin, _INF if parameters.dq_max is None else parameters.dq_max,
+            parameters.slack_linear_weight, parameters.slack_quadratic_weight, parameters.continuity_weight,
+            ZERO_FRACTION, STILL_JOINT)
 
 
 def solve_line(normal, particular, current, signs, stribeck_velocity: float, parameters, stage=None):
     """The minimiser z (rad/s along ``normal``) of one stage: ``(stage, z, signs)``.
 
-    Arguments are lists of floats (n joints): ``normal`` the unit null vector n (all zeros for a
-    square J), ``particular`` p = J^+ x_dot, ``current`` theta_dot_now, ``signs`` sigma, or None
-    to read them by the ``keep`` policy in the same pass (:func:`.signs.choose_signs` defines it;
-    tests check they agree). ``parameters`` is a :class:`.QpParameters`.
+    Arguments are vectors (lists or arrays of n floats): ``normal`` the unit null vector n (all
+    zeros for a square J), ``particular`` p = J^+ x_dot, ``current`` theta_dot_now, ``signs``
+    sigma, or None to read them by the ``keep`` policy in the same pass
+    (:func:`.signs.choose_signs` defines it; tests check they agree). ``parameters`` is a
+    :class:`.QpParameters`.
 
     ``stage`` None: the first feasible of hard and slack (the fast lane); Stage.HARD or
     Stage.SLACK: that stage alone (the backend protocol). ``z`` is None when the stage returned
     is infeasible (for ``stage`` None: slack infeasible, i.e. the speed limit alone cannot be met
-    with the task; the relaxed stage is then needed). ``signs`` is the sigma list used.
+    with the task; the relaxed stage is then needed). ``signs`` is the sigma list used (floats).
     """
-    vs = stribeck_velocity
-    floor = (1.0 + parameters.margin) * vs
-    limit = _INF if parameters.dq_max is None else parameters.dq_max
-    bounded = limit < _INF
-    linear_weight = parameters.slack_linear_weight * vs  # w_1 per rad/s of slack
-    quadratic_weight = parameters.slack_quadratic_weight
-    keep = signs is None
-    given = None if keep else iter(signs)
-    chosen = []
-    zero = ZERO_FRACTION * vs
-    c = 0.0
-    lo, hi = -_INF, _INF  # the floors' interval (hard stage)
-    box_lo, box_hi = -_INF, _INF  # the speed limit's interval (both stages)
-    floors_possible = box_possible = True
-    curvature = offset = 0.0  # sum over the slacks active at z -> -inf of alpha^2, alpha (w_1 + w_2 r)
-    events = []
-    for n_i, p_i, now in zip(normal, particular, current):
-        # keep: the sign of theta_dot_now when clear of the band, else of p (+1 when ~0)
-        if (now >= vs or (now > -vs and p_i >= -zero)) if keep else next(given) > 0.0:
-            chosen.append(1.0)
-            alpha, r = n_i, floor - p_i  # sigma_i n_i, floor - sigma_i p_i without the products
-        else:
-            chosen.append(-1.0)
-            alpha, r = -n_i, floor + p_i
-        c += n_i * (now - p_i)
-        if alpha > STILL_JOINT:  # floor: z >= r / alpha; slack active left of it
-            breakpoint_ = r / alpha
-            if breakpoint_ > lo:
-                lo = breakpoint_
-            square, linear = alpha * alpha, alpha * (linear_weight + quadratic_weight * r)
-            curvature += square
-            offset += linear
-            events.append((breakpoint_, -square, -linear))
-        elif alpha < -STILL_JOINT:  # floor: z <= r / alpha; slack active right of it
-            breakpoint_ = r / alpha
-            if breakpoint_ < hi:
-                hi = breakpoint_
-            events.append((breakpoint_, alpha * alpha, alpha * (linear_weight + quadratic_weight * r)))
-        elif r > 0.0:  # a joint the null space cannot move, below its floor: constant slack
-            floors_possible = False
-        if bounded:
-            if n_i > STILL_JOINT:
-                low, high = (-limit - p_i) / n_i, (limit - p_i) / n_i
-            elif n_i < -STILL_JOINT:
-                low, high = (limit - p_i) / n_i, (-limit - p_i) / n_i
-            else:
-                if not -limit <= p_i <= limit:
-                    box_possible = False
-                continue
-            if low > box_lo:
-                box_lo = low
-            if high < box_hi:
-                box_hi = high
-    c *= parameters.continuity_weight
-    a = 1.0 + parameters.continuity_weight
-    box_possible = box_possible and box_lo <= box_hi
-    if stage is not Stage.SLACK:
-        if lo < box_lo:
-            lo = box_lo
-        if hi > box_hi:
-            hi = box_hi
-        if floors_possible and box_possible and lo <= hi:
-            z = c / a
-            return Stage.HARD, (lo if z < lo else hi if z > hi else z), chosen
-        if stage is Stage.HARD:
-            return Stage.HARD, None, chosen
-    if not box_possible:
-        return Stage.SLACK, None, chosen
-    events.sort()
-    left = -_INF
-    for breakpoint_, d_square, d_linear in events:
-        z = (c + offset) / (a + quadratic_weight * curvature)
-        if z <= breakpoint_:
-            break
-        curvature += d_square
-        offset += d_linear
-        left = breakpoint_
-    else:
-        z = (c + offset) / (a + quadratic_weight * curvature)
-    if z < left:
-        z = left
-    return Stage.SLACK, (box_lo if z < box_lo else box_hi if z > box_hi else z), chosen
+    code, z, chosen = _solve_line(normal, particular, current, signs,
+                                  line_parameters(stribeck_velocity, parameters), _STAGE_CODES[stage])
+    return _STAGES[code], z, chosen
 
 
 def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: float, stribeck_velocity: float,
@@ -154,47 +82,23 @@ def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: f
 
     ``dq`` an array (rad/s), ``slack`` a list (rad/s; zero below FLOOR_TOLERANCE v_s, as in the
     general path), ``objective`` the issue's objective in v_s units (:meth:`.SlackQp.objective`,
-    constants included). None when the answer fails a
-    check of :mod:`.verify` (the same tolerances, done in this one pass over the joints, then the
-    task residual through BLAS): a non-finite value, a floor below its reported slack, the speed
-    limit, ||J theta_dot - x_dot|| > RESIDUAL_TOLERANCE.
+    constants included). None when the answer fails a check of :mod:`.verify` (the same
+    tolerances): a non-finite value, a floor below its reported slack, the speed limit,
+    ||J theta_dot - x_dot|| > RESIDUAL_TOLERANCE.
     """
-    vs = stribeck_velocity
-    tolerance = FLOOR_TOLERANCE * vs
-    floor = (1.0 + parameters.margin) * vs
-    lowest = floor - tolerance
-    limit = _INF if parameters.dq_max is None else parameters.dq_max + tolerance
-    dq, slack = [], []
-    continuity = total = squares = 0.0
-    if stage is Stage.HARD:  # no slack: every floor must hold by itself
-        for n_i, p_i, now, sign in zip(normal, particular, current, signs):
-            d = p_i + n_i * z
-            if not (sign * d >= lowest and -limit <= d <= limit):  # NaN fails too
-                return None
-            dq.append(d)
-            step = d - now
-            continuity += step * step
-        slack = [0.0] * len(dq)
-    else:
-        for n_i, p_i, now, sign in zip(normal, particular, current, signs):
-            d = p_i + n_i * z
-            e = floor - sign * d  # the slack that makes the floor hold
-            if not (e <= tolerance):  # active slack (NaN goes here, and fails below)
-                total += e
-                squares += e * e
-            else:  # floor held, or short by rounding only
-                e = 0.0
-            if not (sign * d + e >= lowest and -limit <= d <= limit):
-                return None
-            dq.append(d)
-            slack.append(e)
-            step = d - now
-            continuity += step * step
-    # |theta_dot - p|^2 = z^2 |n|^2 = z^2: n is a unit singular vector (to rounding, 1e-16).
-    objective = (0.5 * z * z + 0.5 * parameters.continuity_weight * continuity
-                 + parameters.slack_linear_weight * vs * total
-                 + 0.5 * parameters.slack_quadratic_weight * squares) / (vs * vs)
-    dq = _array(dq)
-    if not task_residual(jacobian, dq, twist) <= RESIDUAL_TOLERANCE:
+    return _line_answer(jacobian, twist, normal, particular, current, signs, _STAGE_CODES[stage], z,
+                        line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
+
+
+def fast_lane(jacobian, twist, normal, particular, current, signs, stribeck_velocity: float, parameters):
+    """:func:`solve_line` (first feasible stage) then :func:`line_answer`, in one kernel call.
+
+    ``(stage, dq, slack list, signs as +-1 ints, objective)``, or None when the slack stage is
+    infeasible or the answer fails its check.
+    """
+    answer = _qp_lane(jacobian, twist, normal, particular, current, signs,
+                      line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
+    if answer is None:
         return None
-    return dq, slack, objective
+    code, dq, slack, chosen, objective = answer
+    return _STAGES[code], dq, slack, chosen, objective

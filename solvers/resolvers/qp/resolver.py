@@ -1,8 +1,8 @@
 """The slack QP resolver: signs, staged solve, fallback chain, verification, diagnostics.
 
 The paper's case first (the fast lane: ``nullspace`` the first backend, a 1-D kernel, J* not
-damped): both stages in closed form and the checked answer straight from the task, in Python
-floats (:mod:`.line`); anything it cannot answer goes to the general path from the start.
+damped): both stages in closed form and the checked answer straight from the task, in
+one compiled call (:mod:`.line`); anything it cannot answer goes to the general path from the start.
 
 The general path, for one task: choose the floor sides sigma (:mod:`.signs`), build the scaled :class:`SlackQp`, and
 try each backend of ``parameters.chain`` in turn. A backend runs the stages hard -> slack ->
@@ -34,7 +34,7 @@ from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
-from .line import line_answer, solve_line
+from .line import fast_lane
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
 from .signs import choose_signs
@@ -99,10 +99,10 @@ class QpResolver:
     def _fast_lane(self, task: VelocityTask) -> Resolution | None:
         """The paper's case (1-D kernel, null-space backend first), straight from the task.
 
-        Signs, both closed-form stages (:func:`.line.solve_line`), the answer with its verification
-        (:func:`.line.line_answer`, the tolerances of :mod:`.verify`) and the details, in Python
-        floats, without the general path's SlackQp, per-stage QpSolution round trips and numpy calls
-        on 7-vectors (docs/qp.md has the measured gain). Anything unusual (damped J, another
+        Signs, both closed-form stages and the answer with its verification (the tolerances of
+        :mod:`.verify`) in one kernel call (:func:`.line.fast_lane`), then the details, without the
+        general path's SlackQp, per-stage QpSolution round trips and numpy calls on 7-vectors
+        (docs/qp.md has the measured gain). Anything unusual (damped J, another
         kernel size, relaxed stage needed, a failed check) returns None and the general path runs
         from the start, so fallbacks and reasons are reported as usual. Replacing
         ``BACKENDS["nullspace"]`` (fault injection) turns the lane off.
@@ -113,24 +113,19 @@ class QpResolver:
             return None
         parameters = self.parameters
         vs = task.stribeck_velocity
-        particular, current, normal = task.particular.tolist(), task.dq_now.tolist(), normal.tolist()
-        signs = None  # keep: read inside solve_line's pass
+        signs = None  # keep: read inside the kernel's pass
         if parameters.sign_policy != "keep":
-            signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs).tolist()
-        stage, z, signs = solve_line(normal, particular, current, signs, vs, parameters)
-        if z is None:
-            return None
-        answer = line_answer(task.jacobian, task.twist, normal, particular, current, signs, stage, z, vs, parameters)
+            signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs)
+        answer = fast_lane(task.jacobian, task.twist, normal, task.particular, task.dq_now, signs, vs, parameters)
         if answer is None:
             return None
-        dq, slack, objective = answer
+        stage, dq, slack, signs, objective = answer
         notes = []
         if stage is Stage.SLACK:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
                 notes.append(f"floor slack active at joints {active}")
-        details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack,
-                           [1 if sign > 0.0 else -1 for sign in signs], objective, [], True,
+        details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
                            (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
 

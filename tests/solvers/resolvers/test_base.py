@@ -110,7 +110,9 @@ def test_overflowing_twist_fails_safely_with_zero_command():
     result = resolve(make_resolver("pinv"), jac, np.full(6, 1e308), dq_now, VS)
     assert result.status is Status.FAILED and np.array_equal(result.dq, np.zeros(7))
     assert result.diagnostics.task_residual == np.finfo(float).max
-    assert "residual is not representable" in result.diagnostics.notes[-1]
+    # J^+ x_dot itself overflows (QR route) or only the residual does: either note says so
+    note = result.diagnostics.notes[-1]
+    assert "residual is not representable" in note or "non-finite joint velocities" in note
 
 
 def test_huge_representable_twist_is_solved_exactly():
@@ -154,7 +156,9 @@ def test_huge_but_finite_output_is_not_mistaken_for_non_finite():
     jac, twist, dq_now = random_arm_state(np.random.default_rng(5))
     result = resolve(Returning(np.full(7, 1e308)), jac, twist, dq_now, VS)
     assert result.status is Status.FAILED
-    assert "residual is not representable" in result.diagnostics.notes[-1]
+    # J^+ x_dot itself overflows (QR route) or only the residual does: either note says so
+    note = result.diagnostics.notes[-1]
+    assert "residual is not representable" in note or "non-finite joint velocities" in note
     assert not any("non-finite" in note for note in result.diagnostics.notes)
 
 

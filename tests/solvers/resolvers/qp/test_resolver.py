@@ -56,9 +56,11 @@ def test_random_states_track_the_task_and_hold_floors_where_slack_is_zero(paper_
 
 #: tasks per (backend, speed) in the exact-penalty test, and how many the first backend must answer
 #: itself (the others go down the fallback chain; the final answer is checked in every case).
-#: OSQP and ProxQP, first-order/proximal methods, miss some thin feasible sets (docs/qp.md).
+#: OSQP and ProxQP, first-order/proximal methods, miss some thin feasible sets (docs/qp.md):
+#: ProxQP answered 164 of 200 such tasks itself at 1000 v_s (82 %; 199-200 of 200 at 1-100 v_s),
+#: so 5 of 8 is the bound that a correct ProxQP meets with ~95 % probability per seed, not 6.
 EXACT_CASES = 8
-MIN_OWN_ANSWERS = {"nullspace": 8, "daqp": 8, "proxsuite": 6, "osqp": 6}
+MIN_OWN_ANSWERS = {"nullspace": 8, "daqp": 8, "proxsuite": 5, "osqp": 6}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -302,26 +304,31 @@ def test_fast_lane_signs_are_the_policys(paper_model, policy, seed, log_speed):
 
 
 def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng, monkeypatch):
-    """The fast lane checks its own answer: a wrong z (floors or the task broken) is never
-    returned; the general path answers instead, correctly."""
+    """The lane checks its own answer: a wrong z (1 rad/s along the kernel breaks some floor; NaN
+    breaks everything) fails the check of line_answer, the same compiled check the fused
+    fast_lane runs; and when the lane gives no answer the general path answers, correctly."""
     from solvers.resolvers.qp import line, resolver
 
-    def off_by(delta):
-        def solve(*args, **kwargs):
-            stage, z, signs = line.solve_line(*args, **kwargs)
-            return stage, z + delta, signs
-        return solve
-
-    for delta in (-1.0, float("nan")):  # 1 rad/s along the kernel: some floor breaks; NaN
-        monkeypatch.setattr(resolver, "solve_line", off_by(delta))
+    parameters = QpParameters()
+    for delta in (-1.0, float("nan")):
         for _ in range(5):
             task = feasible_task(paper_model, rng, 10.0)[0]
-            assert resolver.QpResolver()._fast_lane(task) is None
-            result = _run(task)
-            assert result.details["backend"] == "nullspace" and result.details["stage"] == "hard"
-            assert result.details["slack"] == [0.0] * 7 and result.status is Status.OK
-            assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
-    monkeypatch.setattr(resolver, "solve_line", line.solve_line)
+            common = (task.pinv.null_vector, task.particular, task.dq_now)
+            stage, z, signs = line.solve_line(*common, None, V_S, parameters)
+            right = line.line_answer(task.jacobian, task.twist, *common, signs, stage, z, V_S, parameters)
+            assert right is not None
+            fused = line.fast_lane(task.jacobian, task.twist, *common, None, V_S, parameters)
+            assert fused[0] is stage and np.array_equal(fused[1], right[0]) and fused[2] == right[1]
+            assert line.line_answer(task.jacobian, task.twist, *common, signs, stage, z + delta, V_S, parameters) is None
+    monkeypatch.setattr(resolver, "fast_lane", lambda *args, **kwargs: None)
+    for _ in range(5):
+        task = feasible_task(paper_model, rng, 10.0)[0]
+        assert resolver.QpResolver()._fast_lane(task) is None
+        result = _run(task)
+        assert result.details["backend"] == "nullspace" and result.details["stage"] == "hard"
+        assert result.details["slack"] == [0.0] * 7 and result.status is Status.OK
+        assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
+    monkeypatch.undo()
     task = feasible_task(paper_model, rng, 10.0)[0]
     assert resolver.QpResolver()._fast_lane(task) is not None
 
