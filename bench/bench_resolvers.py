@@ -282,7 +282,7 @@ def interleaved_medians(pieces: dict, rounds: int, calls: int, warmup: int = 200
 
 
 def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> list[tuple[str, float]]:
-    """Where a J* + gpm step goes, at the paper's initial pose: each piece timed alone, interleaved,
+    """Where a J* + gpm (and qp) step goes, at the paper's initial pose: each piece timed alone, interleaved,
     min over rounds of the per-round median (us). Not additive to the microsecond (timer and call
     overheads), but it shows which piece to attack."""
     from solvers.linalg import pseudoinverse
@@ -292,29 +292,34 @@ def breakdown(model: FreeFloatingModel, rounds: int = 10, calls: int = 1000) -> 
     q_full = model.configuration(np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0]))
     jac = model.generalized_jacobian(q_full)
     twist, dq_now = np.array([0.01, 0.0, 0.01, 0.0, 0.001, 0.002]), np.full(model.dof, 3 * vs)
-    gpm = make_resolver("gpm")
+    gpm, qp = make_resolver("gpm"), make_resolver("qp")
     task = VelocityTask(jac, twist, dq_now, vs)
     import pinocchio as pin
-    from scipy.linalg import lapack
 
-    padded = np.zeros((model.dof, model.dof), order="F")
-    padded[:6] = jac
-    rhs = np.zeros(model.dof)
-    rhs[:6] = twist
+    from solvers import _native
+    from solvers.linalg import MAX_DAMPING, SINGULAR_THRESHOLD
+
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     data = model.data
+    mass = pin.crba(model.model, data, q_full)
+    frame_jacobian = pin.computeFrameJacobian(model.model, data, q_full, model.ee_frame_id, frame)
     pieces = {
         "crba + frame Jacobian (Pinocchio alone)": lambda: (
             pin.crba(model.model, data, q_full),
             pin.computeFrameJacobian(model.model, data, q_full, model.ee_frame_id, frame),
         ),
-        "LAPACK dgelss call alone (padded 7x7)": lambda: lapack.dgelss(padded, rhs, 1e-10),
+        "kernel generalized_jacobian alone (eq. 4 from M and [J_b | J_m])":
+            lambda: _native.generalized_jacobian(mass, frame_jacobian),
         "J* (generalized_jacobian)": lambda: model.generalized_jacobian(q_full),
-        "pseudoinverse() (dgesvd path, near singularities)": lambda: pseudoinverse(jac),
-        "VelocityTask (dgelss: J^+ x_dot, sigma, kernel; checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
+        "kernel minimum_norm alone (QR route: J^+ x_dot, sigma, kernel)":
+            lambda: _native.minimum_norm(jac, twist, SINGULAR_THRESHOLD, MAX_DAMPING),
+        "pseudoinverse() (SVD route, near singularities)": lambda: pseudoinverse(jac),
+        "VelocityTask (minimum_norm + input checks)": lambda: VelocityTask(jac, twist, dq_now, vs),
         "GpmResolver.resolve(task)": lambda: gpm.resolve(task),
+        "QpResolver.resolve(task) (fast lane)": lambda: qp.resolve(task),
         "resolve(gpm) (task + gpm + diagnostics)": lambda: resolve(gpm, jac, twist, dq_now, vs),
         "J* + resolve(gpm)": lambda: resolve(gpm, model.generalized_jacobian(q_full), twist, dq_now, vs),
+        "J* + resolve(qp)": lambda: resolve(qp, model.generalized_jacobian(q_full), twist, dq_now, vs),
     }
     medians = interleaved_medians(pieces, rounds, calls)
     best = {name: min(values) for name, values in medians.items()}

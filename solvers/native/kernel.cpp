@@ -129,7 +129,11 @@ py::tuple minimum_norm_sized(const ConstMatrixMap& jac, const py::object& twist_
     const auto rows = jac.rows(), cols = jac.cols();
     const auto rank = std::min(rows, cols);
     const Matrix jacobian = jac;
-    const Eigen::JacobiSVD<Matrix> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeFullV);
+    // Eigen offers thin U for a dynamic column count only; the fixed shapes dispatched here are
+    // wide, where the full U (m x m) is the thin one.
+    constexpr int left_flag = Cols == Eigen::Dynamic ? Eigen::ComputeThinU : Eigen::ComputeFullU;
+    static_assert(Cols == Eigen::Dynamic || Rows <= Cols, "fixed shapes must be wide");
+    const Eigen::JacobiSVD<Matrix> svd(jacobian, left_flag | Eigen::ComputeFullV);
     const auto& sigma = svd.singularValues();
     const double sigma_min = sigma(rank - 1);
     if (!(sigma_min >= 0.0 && std::isfinite(sigma(0)))) throw LinAlgError("SVD of the Jacobian is not finite");
