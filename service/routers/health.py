@@ -17,7 +17,7 @@ from ..responses import json_response
 router = APIRouter(tags=["health"])
 
 #: Compiled extension modules the service depends on; importing them proves the install works.
-COMPILED_MODULES = ("pinocchio", "proxsuite", "osqp", "daqp")
+COMPILED_MODULES = ("solvers._native", "pinocchio", "proxsuite", "osqp", "daqp")
 
 
 @router.get("/healthz", response_model=Health, summary="Liveness: the compiled modules import")
@@ -37,7 +37,7 @@ def _compiled_module_versions() -> dict[str, str]:
 
 def _distribution_version(module_name: str) -> str:
     try:
-        return metadata.version({"pinocchio": "pin"}.get(module_name, module_name))
+        return metadata.version({"pinocchio": "pin", "solvers._native": "stribeck"}.get(module_name, module_name))
     except metadata.PackageNotFoundError:
         return "unknown"
 
