@@ -136,5 +136,12 @@ class ResolverChoice(WireModel):
         return value
 
     def parameter_block(self) -> GpmParams | QpParams | None:
-        return getattr(self, self.resolver, None)
+        # Plain attribute reads: getattr(self, "pinv", None) goes through pydantic's __getattr__,
+        # which raises (and catches) an AttributeError, ~2 us on every pinv resolve.
+        resolver = self.resolver
+        if resolver == "gpm":
+            return self.gpm
+        if resolver == "qp":
+            return self.qp
+        return None
 

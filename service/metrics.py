@@ -47,6 +47,7 @@ class ServiceMetrics:
         # labels() takes a lock and builds a key each call; the label sets are few and fixed, so
         # the children are looked up once and kept (this is on every request's path).
         self._children: dict[tuple, object] = {}
+        self._resolution_children: dict[tuple[str, str], tuple] = {}
 
     def child(self, metric, *labels: str):
         key = (id(metric), *labels)
@@ -56,8 +57,15 @@ class ServiceMetrics:
         return found
 
     def record_resolution(self, resolver: str, status: str, solve_time_us: float, fallbacks: int) -> None:
-        self.child(self.solve_time, resolver).observe(solve_time_us * 1e-6)
-        self.child(self.resolutions, resolver, status).inc()
+        # One lookup for both children of this (resolver, status): every resolve comes here. The
+        # fallback child is made on the first fallback only (no zero series before one happens).
+        children = self._resolution_children.get((resolver, status))
+        if children is None:
+            children = self._resolution_children[(resolver, status)] = (
+                self.child(self.solve_time, resolver), self.child(self.resolutions, resolver, status),
+            )
+        children[0].observe(solve_time_us * 1e-6)
+        children[1].inc()
         if fallbacks:
             self.child(self.fallbacks, resolver).inc(fallbacks)
 
