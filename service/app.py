@@ -27,6 +27,7 @@ from .readiness import check_resolvers
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
 from .body import BODY_MODELS
+from .fastpath import DirectRouteMiddleware
 from .security import ApiKeyMiddleware, add_security_to_openapi
 from .settings import Settings
 
@@ -109,7 +110,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _include_simulation(app)
 
     # add_middleware wraps what is there: the last added runs first. Order on the way in:
-    # metrics -> body limit -> CORS (answers preflights) -> API key -> routes.
+    # metrics -> body limit -> CORS (answers preflights) -> API key -> POST /v1/resolve direct -> routes.
+    app.add_middleware(DirectRouteMiddleware, route=resolve.RESOLVE_ROUTE)
     if app.state.api_key is not None:
         app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     if settings.cors_origins:
