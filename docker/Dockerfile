@@ -79,10 +79,15 @@ RUN --mount=type=secret,id=hostca \
 # two header-only build inputs (pybind11, cmeel-eigen: pinned, installed beside the venv in
 # /opt/build-headers, never into it); the runtime stage receives the wheel alone.
 FROM dependencies AS project-wheel
-# hadolint ignore=DL3008
+# Debian's python3 (the local base) ships without its C headers: python3-dev then; the python
+# image has them. $packages is split into words on purpose (SC2086).
+# hadolint ignore=DL3008,SC2086
 RUN set -eux; \
+    packages="g++"; \
+    python3 -c 'import os, sysconfig; raise SystemExit(not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' \
+        || packages="$packages python3-dev"; \
     apt-get update; \
-    apt-get install -y --no-install-recommends g++; \
+    apt-get install -y --no-install-recommends $packages; \
     rm -rf /var/lib/apt/lists/*
 ARG PIP_INDEX_URL
 ARG PIP_EXTRA_INDEX_URL
