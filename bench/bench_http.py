@@ -12,7 +12,9 @@ connection.
 
 ``--asgi`` calls the ASGI app in-process (no sockets, no wrk) and reports the CPU time
 (``time.process_time``) each case costs the server: on a shared machine this is steadier than
-wall-clock req/s, and it shows what the resolve path adds to the trivial one.
+wall-clock req/s, and it shows what the resolve path adds to the trivial one. Two extra pinv rows:
+the numerics replaced by a precomputed answer (the service's own share), and the request sent
+through FastAPI's router instead of :mod:`service.fastpath`'s direct dispatch (what that saves).
 """
 
 from __future__ import annotations
@@ -158,6 +160,18 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
             costs["POST /v1/resolve pinv, numerics stubbed"] = await cost("POST", "/v1/resolve", raw)
         finally:
             resolve_router.run_resolve = real
+        # What the direct dispatch of service.fastpath saves: the same request through FastAPI's
+        # router (routing, dependency solving, exit stacks, exception wrappers), as before it.
+        from service.fastpath import DirectRouteMiddleware
+
+        async def through_router(self, scope, receive, send):
+            await self.app(scope, receive, send)
+
+        direct, DirectRouteMiddleware.__call__ = DirectRouteMiddleware.__call__, through_router
+        try:
+            costs["POST /v1/resolve pinv, through FastAPI's router"] = await cost("POST", "/v1/resolve", raw)
+        finally:
+            DirectRouteMiddleware.__call__ = direct
         return costs
 
     return asyncio.run(measure())
