@@ -26,11 +26,16 @@ from .problems import ServiceError
 
 
 def _finite(value: Any) -> float | None:
+    if type(value) is float:  # the common case, without float() and its try
+        return value if _isfinite(value) else None
     try:
         number = float(value)
     except (TypeError, ValueError):
         return None
     return number if math.isfinite(number) else None
+
+
+_isfinite = math.isfinite
 
 
 def solver_parameters(choice: ResolverChoice, qp_time_limit: float | None = None):
@@ -105,6 +110,12 @@ def _gpm_block(details: dict) -> dict:
     }
 
 
+def _flat(values) -> list:
+    """The values of a vector detail as a flat sequence. The QP's details are flat lists already
+    (solvers.resolvers.qp.resolver._details), which np.ravel would copy into an array for ~1.4 us."""
+    return values if type(values) is list else np.ravel(values).tolist()
+
+
 def _qp_block(details: dict) -> dict:
     iterations = details.get("iterations")
     verified = details.get("verified")
@@ -112,8 +123,8 @@ def _qp_block(details: dict) -> dict:
         "backend": str(details.get("backend", "")),
         "solver_status": str(details.get("solver_status", "")),
         "iterations": int(iterations) if isinstance(iterations, (int, np.integer)) else None,
-        "slack": [_finite(v) for v in np.ravel(details.get("slack", []))],
-        "signs": [int(v) for v in np.ravel(details.get("signs", []))],
+        "slack": [_finite(v) for v in _flat(details.get("slack", []))],
+        "signs": [int(v) for v in _flat(details.get("signs", []))],
         "objective": _finite(details.get("objective")),
         "stage": str(details.get("stage", "")),
         "floor": _finite(details.get("floor")),
