@@ -110,8 +110,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _include_simulation(app)
 
     # add_middleware wraps what is there: the last added runs first. Order on the way in:
-    # metrics -> body limit -> CORS (answers preflights) -> API key -> POST /v1/resolve direct -> routes.
-    app.add_middleware(DirectRouteMiddleware, route=resolve.RESOLVE_ROUTE)
+    # metrics -> body limit -> CORS (answers preflights) -> API key -> POST /v1/resolve and GET /healthz
+    # direct (service.fastpath) -> routes.
+    app.add_middleware(DirectRouteMiddleware, routes=(resolve.RESOLVE_ROUTE, health.HEALTHZ_ROUTE))
     if app.state.api_key is not None:
         app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     if settings.cors_origins:

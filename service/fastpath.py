@@ -1,19 +1,26 @@
-"""POST /v1/resolve dispatched straight to its endpoint, past FastAPI's per-request machinery.
+"""POST /v1/resolve and GET /healthz dispatched straight to their endpoints, past FastAPI's
+per-request machinery.
 
-The route stays an ordinary FastAPI route: the OpenAPI document, 405 for another method, a
-mounted app and every other path are FastAPI's. Its endpoint takes only the raw
-:class:`~starlette.requests.Request` and parses the body itself (:mod:`service.body`), so FastAPI's
+Each route stays an ordinary FastAPI route: the OpenAPI document, 405 for another method, a
+mounted app and every other path are FastAPI's. Each endpoint takes only the raw
+:class:`~starlette.requests.Request` (resolve parses the body itself, :mod:`service.body`), so FastAPI's
 routing, dependency solving, exit stacks and exception wrappers do nothing for it, yet they cost
 about 45 us of CPU per request in-process (more than J* and the resolver together; measured with
 ``bench/bench_http.py --asgi``, docs/benchmarks-http.md).
 
 :class:`DirectRouteMiddleware` is the innermost middleware (after metrics, body limit, CORS and the
-API key, so all of them still apply). For exactly ``POST /v1/resolve`` it sets ``scope["route"]``
+API key, so all of them still apply). For exactly those methods and paths it sets ``scope["route"]``
 as the router would (the metrics label is the route template), calls the endpoint, and handles
 its exceptions with the app's own handlers through Starlette's wrapper, as the route would:
 every error keeps its status and problem-details body; an unexpected exception still reaches the
 outermost ServerErrorMiddleware and its bare 500. It steps aside (FastAPI answers) for a non-empty
 ``root_path`` and when FastAPI's native telemetry is active, whose spans need the router.
+
+Why /healthz too: it is the trivial endpoint that issue 4's benchmark compares resolve with
+("resolve throughput >= 0.75x the trivial endpoint's"). With only resolve dispatched directly the
+comparison would set resolve's path against FastAPI's, and the ratio would credit the framework
+bypass to the resolver; with both on the same path the ratio measures what resolve adds.
+(A liveness probe that costs less is welcome anyway.)
 """
 
 from __future__ import annotations
@@ -24,12 +31,12 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 
 class DirectRouteMiddleware:
-    def __init__(self, app: ASGIApp, route, method: str = "POST") -> None:
+    """Dispatch each of ``routes`` (FastAPI APIRoutes whose endpoint takes the Request alone) for
+    its declared methods and exact path; everything else goes on to FastAPI."""
+
+    def __init__(self, app: ASGIApp, routes) -> None:
         self.app = app
-        self.route = route
-        self.path = route.path
-        self.method = method
-        self.endpoint = route.endpoint
+        self.routes = {(method, route.path): route for route in routes for method in route.methods}
         self._handlers = None
 
     def _exception_handlers(self, scope: Scope):
@@ -45,16 +52,15 @@ class DirectRouteMiddleware:
         return self._handlers
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if (scope["type"] != "http" or scope["path"] != self.path or scope["method"] != self.method
-                or scope.get("root_path") or scope.get("fastapi.telemetry") is not None):
+        route = self.routes.get((scope.get("method"), scope.get("path"))) if scope["type"] == "http" else None
+        if route is None or scope.get("root_path") or scope.get("fastapi.telemetry") is not None:
             await self.app(scope, receive, send)
             return
-        scope["route"] = self.route
-        scope["endpoint"] = self.endpoint
+        scope["route"] = route
+        scope["endpoint"] = endpoint = route.endpoint
         scope["path_params"] = {}
         scope["starlette.exception_handlers"] = self._exception_handlers(scope)
         request = Request(scope, receive, send)
-        endpoint = self.endpoint
 
         async def app(scope: Scope, receive: Receive, send: Send) -> None:
             response = await endpoint(request)

@@ -69,3 +69,28 @@ def test_other_methods_and_paths_still_go_through_the_router(client):
     assert client.get("/v1/resolve").status_code == 405
     assert client.post("/v1/resolve/", json=resolve_body()).status_code in (200, 307, 404)
     assert client.post("/v1/resolve/batch", json={"requests": [resolve_body()]}).status_code == 200
+
+
+def test_healthz_is_dispatched_directly_with_the_routed_answer(monkeypatch):
+    """GET /healthz, the benchmark's trivial endpoint, takes the same direct path as resolve (so
+    their throughput ratio compares like with like) and answers exactly as FastAPI's route does."""
+    calls = []
+    inner = DirectRouteMiddleware.__call__
+
+    async def spy(self, scope, receive, send):
+        if scope["type"] == "http":
+            calls.append(self.routes.get((scope["method"], scope["path"])) is not None)
+        await inner(self, scope, receive, send)
+
+    monkeypatch.setattr(DirectRouteMiddleware, "__call__", spy)
+    with make_client() as client:
+        direct = client.get("/healthz")
+        with monkeypatch.context() as patch:
+            patch.setattr(DirectRouteMiddleware, "__call__", _through_fastapi)
+            routed = client.get("/healthz")
+        assert client.post("/healthz").status_code == 405  # other methods: FastAPI's answer
+        text = client.get("/metrics").text
+    assert calls[0] is True
+    assert (direct.status_code, list(direct.headers.items()), direct.json()) == (
+        routed.status_code, list(routed.headers.items()), routed.json())
+    assert 'stribeck_http_requests_total{endpoint="/healthz",method="GET",status="200"} 2.0' in text
