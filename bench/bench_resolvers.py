@@ -68,11 +68,18 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
     from solvers.simulation import Scenario, runner, simulate
 
     recorded, configurations = [], []
-    inner_resolve, inner_kinematics = runner.resolve, model.kinematics
+    inner_resolve = runner.resolve
+    inner_kinematics, inner_step_kinematics = model.kinematics, model.step_kinematics
 
+    # The loop calls step_kinematics() per step (kinematics() once at the start): record both, so
+    # every resolve() is paired with the configuration its J* came from.
     def kinematics(q_full):
         configurations.append(np.array(q_full, copy=True))
         return inner_kinematics(q_full)
+
+    def step_kinematics(q_full):
+        configurations.append(np.array(q_full, copy=True))
+        return inner_step_kinematics(q_full)
 
     def recording(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=True):
         if optimise:
@@ -80,12 +87,12 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
             recorded.append((q_full, q_full[7:].copy(), np.array(twist, copy=True), np.array(dq_now, copy=True)))
         return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise)
 
-    runner.resolve, model.kinematics = recording, kinematics
+    runner.resolve, model.kinematics, model.step_kinematics = recording, kinematics, step_kinematics
     try:
         simulate(model, Scenario(), make_resolver(resolver_name))
     finally:
         runner.resolve = inner_resolve
-        del model.kinematics  # back to the class attribute
+        del model.kinematics, model.step_kinematics  # back to the class attributes
     if not recorded:
         raise RuntimeError("the paper scenario made no optimised resolve() call")
     return [recorded[i % len(recorded)] for i in range(count)]
