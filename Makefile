@@ -13,6 +13,10 @@ PORT   ?= 8000
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
 # The editable install compiles solvers._native (C++17, g++): a change to its source reinstalls.
 $(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py solvers/native/kernel.cpp
+	@command -v c++ >/dev/null || command -v g++ >/dev/null || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "no C++ compiler: installing g++ with apt-get"; apt-get update -qq && apt-get install -y -qq g++ >/dev/null; \
+	  else echo "a C++17 compiler is needed to build solvers._native: install g++ (e.g. apt-get install g++)"; exit 1; fi; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -c docker/constraints.txt --upgrade pip
 	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
