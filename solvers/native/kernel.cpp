@@ -276,6 +276,8 @@ py::tuple gpm_line(const InArray& dq_now_in, const InArray& particular_in, const
         const double rate = dq_now(i);
         double gap = rate * rate - vs2;  // the pole of eq. 9 at |theta_dot_i| = v_s, guarded
         if (-guard < gap && gap < guard) gap = gap >= 0.0 ? guard : -guard;
+        // only when pole_guard * v_s^2 underflows to 0 (v_s < ~1e-154): no finite H exists
+        if (gap == 0.0) throw py::value_error("performance index H (eq. 9) has a pole at theta_dot_now: the pole guard underflows for this stribeck_velocity");
         const double inverse = 1.0 / gap;
         const double inverse_sq = inverse * inverse;
         h_value += inverse_sq;
@@ -332,7 +334,13 @@ struct Event {
     double breakpoint;
     double d_square;
     double d_linear;
-    bool operator<(const Event& other) const { return breakpoint < other.breakpoint; }
+    // lexicographic, as Python sorts (breakpoint, d_square, d_linear) tuples: ties at one
+    // breakpoint are applied in a fixed order
+    bool operator<(const Event& other) const {
+        if (breakpoint != other.breakpoint) return breakpoint < other.breakpoint;
+        if (d_square != other.d_square) return d_square < other.d_square;
+        return d_linear < other.d_linear;
+    }
 };
 
 // The minimiser z along n of one stage (stage kNone: the first feasible of hard and slack).

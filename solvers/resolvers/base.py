@@ -174,19 +174,19 @@ def resolve(
                 if status is not Status.FAILED:
                     notes = [*notes, "resolver produced non-finite joint velocities"]
                 dq = None
-            elif not residual <= _LARGEST:  # overflow or NaN (a non-finite Jacobian or twist)
-                if status is not Status.FAILED:  # the answer cannot be checked: do not send it
-                    notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
-                dq = None
+        if status is Status.OK and task.pinv.damping > 0.0:
+            status = Status.DEGRADED
+            notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
+        if dq is not None and not residual <= _LARGEST:  # overflow or NaN (a non-finite twist)
+            if status is not Status.FAILED:  # the answer cannot be checked: do not send it
+                notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
+            dq = None
         if dq is None:
             status = Status.FAILED
             dq = np.zeros(joints)
             finite, residual, min_abs_dq, below = _diagnose(task.jacobian, task.twist, dq, floor)
             if not residual <= _LARGEST:
                 residual = _LARGEST
-        if status is Status.OK and task.pinv.damping > 0.0:
-            status = Status.DEGRADED
-            notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
         sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
     diagnostics = _frozen(Diagnostics, {
         "task_residual": residual,
