@@ -240,7 +240,7 @@ class FreeFloatingModel:
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
         """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
-        return -_solve_base_inertia(_crba(self.model, self.data, q_full))
+        return -self._jacobians(q_full)[2]  # off the hot path: the frame Jacobian comes along
 
     def base_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Momentum-conserving base twist [v_b; omega_b] in the base frame (eq. 4, J_bm theta_dot)."""
@@ -266,9 +266,3 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: crba fills the whole symmetric M in Pinocchio >= 3 (checked in the tests); only H_b's
 #: lower triangle and H_bm are read.
 _generalized_jacobian = _native.generalized_jacobian
-
-
-def _solve_base_inertia(mass: np.ndarray) -> np.ndarray:
-    """X = H_b^{-1} H_bm (6, n) from the floating-base mass matrix (eq. 3); J_bm = -X."""
-    nv = mass.shape[0]
-    return _generalized_jacobian(mass, np.zeros((6, nv)))[1]

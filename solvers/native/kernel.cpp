@@ -14,7 +14,7 @@
 //                          the slack QP in closed form on a 1-D kernel     (solvers/resolvers/qp/line.py)
 //   diagnose               the common diagnostics of resolve()             (solvers/resolvers/base.py)
 //
-// Linear algebra is Eigen's (LLT, JacobiSVD); nothing numerical is hand-rolled beyond the
+// Linear algebra is Eigen's (LLT, HouseholderQR, SelfAdjointEigenSolver, JacobiSVD); nothing numerical is hand-rolled beyond the
 // closed forms of the paper's one-dimensional problems. Every function checks its argument
 // shapes and raises ValueError naming the argument; numerical failure raises
 // numpy.linalg.LinAlgError, as the numpy code it replaced did.
@@ -29,7 +29,6 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 namespace py = pybind11;
@@ -120,10 +119,10 @@ double damping_squared(double sigma_min, double threshold, double max_damping) {
     return (1.0 - ratio * ratio) * max_damping * max_damping;
 }
 
-// The SVD part of minimum_norm for a J of compile-time shape (Rows, Cols), or Eigen::Dynamic:
-// fixed sizes keep Eigen's Jacobi sweeps off the heap (measured 6.4 -> see docs/benchmarks.md).
+// The SVD route for a J of compile-time shape (Rows, Cols), or Eigen::Dynamic: fixed sizes keep
+// Eigen's Jacobi sweeps off the heap (6.4 -> 5.4 us per call for 6 x 7, measured here).
 template <int Rows, int Cols>
-py::tuple minimum_norm_sized(const ConstMatrixMap& jac, const py::object& twist_in, double threshold,
+py::tuple svd_sized(const ConstMatrixMap& jac, const py::object& twist_in, double threshold,
                              double max_damping) {
     using Matrix = Eigen::Matrix<double, Rows, Cols, (Cols == 1 ? Eigen::ColMajor : Eigen::RowMajor)>;
     const auto rows = jac.rows(), cols = jac.cols();
@@ -168,9 +167,9 @@ py::tuple minimum_norm_sized(const ConstMatrixMap& jac, const py::object& twist_
 
 py::tuple svd_dispatch(const ConstMatrixMap& jac, const py::object& twist_in, double threshold, double max_damping) {
     const auto rows = jac.rows(), cols = jac.cols();
-    if (rows == 6 && cols == 7) return minimum_norm_sized<6, 7>(jac, twist_in, threshold, max_damping);
-    if (rows == 3 && cols == 7) return minimum_norm_sized<3, 7>(jac, twist_in, threshold, max_damping);
-    return minimum_norm_sized<Eigen::Dynamic, Eigen::Dynamic>(jac, twist_in, threshold, max_damping);
+    if (rows == 6 && cols == 7) return svd_sized<6, 7>(jac, twist_in, threshold, max_damping);
+    if (rows == 3 && cols == 7) return svd_sized<3, 7>(jac, twist_in, threshold, max_damping);
+    return svd_sized<Eigen::Dynamic, Eigen::Dynamic>(jac, twist_in, threshold, max_damping);
 }
 
 void check_jacobian(const ConstMatrixMap& jac) {
@@ -197,9 +196,9 @@ py::tuple pseudoinverse(const InArray& jacobian_in, const py::object& twist_in, 
 //   sigma_i(J)^2 = eigenvalues of R^T R = J J^T.
 // The Gram eigenvalues carry a relative error of about eps kappa^2, kappa = sigma_max / sigma_min,
 // so this route is taken only for kappa <= kMaxQrCondition (error <= ~1e-8) and sigma_min >= the
-// damping threshold (then no damping is needed); any other case is answered by the SVD. Returns None when that decision says "damp" (or a value
-// is not finite), else (kernel basis as rows (n - m, n), sigma (m,) descending, sigma_min,
-// J^+ x_dot (n,)).
+// damping threshold (then no damping is needed); any other case is answered by the SVD. Returns
+// None when it is not taken (or a value is not finite), else (kernel basis as rows (n - m, n),
+// sigma (m,) descending, sigma_min, J^+ x_dot (n,)).
 constexpr double kMaxQrCondition = 1e4;
 
 template <int Rows, int Cols>
@@ -237,7 +236,8 @@ py::object minimum_norm_qr(const ConstMatrixMap& jac, const ConstVectorMap& twis
 }
 
 // J^+ x_dot and what the resolvers need of J, by the cheapest exact route: minimum_norm_qr's
-// 4-tuple for a wide J with sigma_min >= singular_threshold, else pseudoinverse's 7-tuple.
+// 4-tuple when it takes the case (wide J, sigma_min >= singular_threshold, kappa <= 1e4), else
+// pseudoinverse's 7-tuple.
 py::tuple minimum_norm(const InArray& jacobian_in, const InArray& twist_in, double threshold, double max_damping) {
     const auto jac = matrix_arg(jacobian_in, "jacobian");
     check_jacobian(jac);

@@ -100,7 +100,8 @@ def test_other_dh_robot_is_accepted():
 
 
 def test_crba_fills_the_whole_symmetric_mass_matrix(paper_model, rng):
-    """_solve_base_inertia reads the base rows of M: they must not be left as an empty triangle."""
+    """eq. 4 (solvers._native.generalized_jacobian) reads the base rows of M: they must not be left
+    as an empty triangle."""
     q_full = paper_model.configuration(rng.uniform(-np.pi, np.pi, 7), *random_base(rng))
     mass = pin.crba(paper_model.model, paper_model.model.createData(), q_full)
     assert np.abs(mass[6:, :6]).max() > 1.0
