@@ -71,6 +71,20 @@ def _pinned(cpu: int, command: list[str]) -> list[str]:
     return ["taskset", "-c", str(cpu), *command]
 
 
+def wait_until_ready(url: str, server: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Poll ``/readyz`` until 200; RuntimeError if ``server`` exits or ``timeout`` s pass."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            if httpx.get(url + "/readyz", timeout=2).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        if time.monotonic() > deadline or server.poll() is not None:
+            raise RuntimeError("server did not become ready")
+        time.sleep(0.2)
+
+
 def _script(method: str, body: str | None, directory: Path, name: str) -> Path:
     path = directory / f"{name}.lua"
     lines = [f'wrk.method = "{method}"']
@@ -238,16 +252,7 @@ def main(argv=None) -> int:
     server = subprocess.Popen(_pinned(0, [str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(port),
                                           "--workers", "1"]), cwd=REPO, env=env)
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(url + "/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise RuntimeError("server did not become ready")
-            time.sleep(0.2)
+        wait_until_ready(url, server)
         if args.under_simulation:
             results = resolve_latency_under_simulation(url)
             print(f"# sequential gpm resolves, 1 connection, 200 each; load average {os.getloadavg()[0]:.2f}")
