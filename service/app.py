@@ -81,6 +81,7 @@ async def _lifespan(app: FastAPI):
     finally:
         app.state.jobs.shutting_down.set()
         restore()
+        app.state.metrics.process_exit()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

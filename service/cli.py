@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Sequence
 
 from pydantic import ValidationError
@@ -41,16 +43,31 @@ def _serve(args: argparse.Namespace) -> int:
 
     import uvicorn
 
-    uvicorn.run(
-        "service.app:app",
-        host=settings.host,
-        port=settings.port,
-        workers=settings.workers,
-        log_level=settings.log_level,
-        access_log=settings.access_log,
-        timeout_graceful_shutdown=settings.shutdown_grace_seconds,
-        server_header=False,
-    )
+    # Workers share the socket, so a scrape of /metrics reaches any one of them: they keep their
+    # metrics in prometheus_client's multiprocess files, which every worker's /metrics sums
+    # (service.metrics). A directory the user set is theirs to keep; ours is fresh and removed.
+    own_metrics_dir = None
+    user_metrics_dir = os.environ.get("PROMETHEUS_MULTIPROC_DIR")
+    if user_metrics_dir and not os.path.isdir(user_metrics_dir):
+        print(f"stribeck serve: PROMETHEUS_MULTIPROC_DIR: {user_metrics_dir!r} is not a directory", file=sys.stderr)
+        return 2
+    if settings.workers > 1 and not user_metrics_dir:
+        own_metrics_dir = tempfile.mkdtemp(prefix="stribeck-metrics-")
+        os.environ["PROMETHEUS_MULTIPROC_DIR"] = own_metrics_dir
+    try:
+        uvicorn.run(
+            "service.app:app",
+            host=settings.host,
+            port=settings.port,
+            workers=settings.workers,
+            log_level=settings.log_level,
+            access_log=settings.access_log,
+            timeout_graceful_shutdown=settings.shutdown_grace_seconds,
+            server_header=False,
+        )
+    finally:
+        if own_metrics_dir is not None:
+            shutil.rmtree(own_metrics_dir, ignore_errors=True)
     return 0
 
 

@@ -1,15 +1,26 @@
 """Prometheus metrics: requests by endpoint and status, latency, resolver solve time and fallbacks.
 
-Each app has its own registry (several apps can live in one process, as in the tests). With
-``--workers N`` every worker keeps its own counters; scrape each worker or run one worker per
-container.
+Each app has its own registry (several apps can live in one process, as in the tests).
+
+Several worker processes (``stribeck serve --workers N``) share one listening socket, so a scrape
+reaches whichever worker accepts it. Their metrics are therefore kept in prometheus_client's
+multiprocess mode: when ``PROMETHEUS_MULTIPROC_DIR`` is set (``stribeck serve`` sets it to a fresh
+temporary directory for N > 1 and removes it at exit), every worker writes its values to files
+there, and ``/metrics`` on any worker sums all of them (the running-jobs gauge counts live
+workers only). With one worker the values stay in memory.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from prometheus_client import multiprocess
+from prometheus_client import values as prometheus_values
+
+#: prometheus_client's own switch: the directory shared by the worker processes' metric files.
+MULTIPROCESS_DIR_ENV = "PROMETHEUS_MULTIPROC_DIR"
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 # Request latencies from ~50 us (a resolve) to a minute (a long simulation).
@@ -39,7 +50,9 @@ class ServiceMetrics:
         self.fallbacks = Counter(
             "stribeck_resolver_fallbacks", "QP backend fallbacks taken.", ("resolver",), registry=self.registry,
         )
-        self.jobs_running = Gauge("stribeck_jobs_running", "CPU-heavy jobs running.", registry=self.registry)
+        # livesum: across workers, the jobs of live processes only (a dead worker runs none).
+        self.jobs_running = Gauge("stribeck_jobs_running", "CPU-heavy jobs running.", registry=self.registry,
+                                  multiprocess_mode="livesum")
         self.jobs_rejected = Counter(
             "stribeck_jobs_rejected", "CPU-heavy jobs refused (429/503).", ("kind",), registry=self.registry,
         )
@@ -48,6 +61,10 @@ class ServiceMetrics:
         # the children are looked up once and kept (this is on every request's path).
         self._children: dict[tuple, object] = {}
         self._resolution_children: dict[tuple[str, str], tuple] = {}
+        # prometheus_client chose file-backed values when it was first imported, if the variable was
+        # set then; only in that case are there files to read (a variable set later changes nothing).
+        file_backed = prometheus_values.ValueClass is not prometheus_values.MutexValue
+        self.multiprocess_dir = os.environ.get(MULTIPROCESS_DIR_ENV) if file_backed else None
 
     def child(self, metric, *labels: str):
         key = (id(metric), *labels)
@@ -70,7 +87,17 @@ class ServiceMetrics:
             self.child(self.fallbacks, resolver).inc(fallbacks)
 
     def exposition(self) -> tuple[bytes, str]:
-        return generate_latest(self.registry), CONTENT_TYPE_LATEST
+        """The text exposition: this process's registry, or every worker's files in multiprocess mode."""
+        if self.multiprocess_dir is None:
+            return generate_latest(self.registry), CONTENT_TYPE_LATEST
+        registry = CollectorRegistry()
+        multiprocess.MultiProcessCollector(registry, path=self.multiprocess_dir)
+        return generate_latest(registry), CONTENT_TYPE_LATEST
+
+    def process_exit(self) -> None:
+        """At a worker's shutdown: drop its live-gauge files, so the gauge no longer counts it."""
+        if self.multiprocess_dir is not None:
+            multiprocess.mark_process_dead(os.getpid(), self.multiprocess_dir)
 
 
 class MetricsMiddleware:

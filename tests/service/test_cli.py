@@ -23,6 +23,13 @@ def test_invalid_setting_is_a_clear_exit_2(capsys, monkeypatch):
     assert "STRIBECK_PORT" in capsys.readouterr().err
 
 
+def test_missing_metrics_directory_is_a_clear_exit_2(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("STRIBECK_WORKERS", "1")  # serve writes --workers into the environment; restored after
+    monkeypatch.setenv("PROMETHEUS_MULTIPROC_DIR", str(tmp_path / "absent"))
+    assert main(["serve", "--workers", "2"]) == 2
+    assert "PROMETHEUS_MULTIPROC_DIR" in capsys.readouterr().err
+
+
 def test_simulate_subcommand_runs():
     completed = subprocess.run([str(STRIBECK), "simulate", "--help"], capture_output=True, text=True, timeout=60)
     assert completed.returncode == 0 and "--duration" in completed.stdout
@@ -72,3 +79,35 @@ def test_environment_configures_serve_and_workers():
     finally:
         assert server.stop() in (0, -15)
     assert "from-env" not in server.output()
+
+
+def _sample(metrics_text: str, name: str, labels: str) -> float:
+    prefix = f"{name}{{{labels}}} "
+    line = next((line for line in metrics_text.splitlines() if line.startswith(prefix)), None)
+    return float(line[len(prefix):]) if line is not None else 0.0
+
+
+def test_workers_answer_metrics_for_all_of_them(tmp_path):
+    """With two workers a scrape reaches either one; each must report both workers' counts."""
+    server = LiveServer(env={"STRIBECK_WORKERS": "2", "TMPDIR": str(tmp_path)})
+    body = {"resolver": "pinv", "q": [0.3] * 7, "dq": [0.01] * 7, "twist": [0.01, 0, 0, 0, 0, 0]}
+    try:
+        (metrics_dir,) = tmp_path.glob("stribeck-metrics-*")  # made by serve for N > 1
+        sent, writers = 0, set()
+        # Fresh connections (no client), so the workers take turns at random; go on until the
+        # counter files show that both have answered some.
+        while sent < 400 and len(writers) < 2:
+            assert httpx.post(server.url + "/v1/resolve", json=body, timeout=10).status_code == 200
+            sent += 1
+            writers = {path.stem.rsplit("_", 1)[1] for path in metrics_dir.glob("counter_*.db")}
+        assert len(writers) == 2, f"one worker answered all {sent} requests"
+        labels = 'endpoint="/v1/resolve",method="POST",status="200"'
+        for _ in range(8):  # each scrape lands on either worker
+            text = httpx.get(server.url + "/metrics", timeout=10).text
+            assert _sample(text, "stribeck_http_requests_total", labels) == sent
+            assert _sample(text, "stribeck_http_request_duration_seconds_count", 'endpoint="/v1/resolve"') == sent
+            assert _sample(text, "stribeck_resolutions_total", 'resolver="pinv",status="ok"') == sent
+    finally:
+        assert server.stop() in (0, -15)
+    assert not list(tmp_path.glob("stribeck-metrics-*")), "serve left its metrics directory behind"
+    assert "Traceback" not in server.output()
