@@ -19,8 +19,10 @@ its timers. Reported per request, in us:
   configuration + J* (Pinocchio crba, frame Jacobian, eq. 4), resolver (``solvers.resolvers.resolve``:
   pseudo-inverse, resolver, diagnostics), metrics record, result_to_wire, json_response (orjson).
 
-Each timer adds ~0.2 us to what it wraps. Nested pieces are included in their parents. The cases
-are run in ``--rounds`` interleaved rounds; every cell is the median over the rounds.
+Each timer adds ~0.25 us (sync) to ~0.4 us (async) to what it wraps, measured in a loop. A
+resolve passes eight (the endpoint's and seven inside it), a /healthz one; both also pass the
+app's and the two sends'. Nested pieces are included in their parents. The cases are run in
+``--rounds`` interleaved rounds; every cell is the median over the rounds.
 
     .venv/bin/python bench/bench_http_breakdown.py --duration 5 --rounds 3 [--connections 8]   # ~2 min
 """
@@ -106,7 +108,7 @@ def _serve_instrumented(port: int, out: Path) -> None:
     import service.translate as translate
     import solvers.model as model
 
-    # Before create_app: service.fastpath reads each route's endpoint when the app is built.
+    # On the route objects themselves: service.fastpath calls ``route.endpoint`` of the route it holds.
     timed(resolve.RESOLVE_ROUTE, "endpoint")
     timed(health.HEALTHZ_ROUTE, "endpoint")
     for name in ("parse_body", "result_to_wire", "json_response"):
@@ -154,6 +156,9 @@ def _serve_instrumented(port: int, out: Path) -> None:
 def _wrk(url: str, script: Path, connections: int, duration: int) -> float:
     out = subprocess.run(_pinned(1, ["wrk", "-t1", f"-c{connections}", f"-d{duration}s", "-s", str(script), url]),
                          capture_output=True, text=True, check=True, timeout=duration + 30).stdout
+    failed = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    if failed or "Socket errors" in out:
+        raise RuntimeError(f"wrk saw failed requests on {url}; not timing them:\n{out}")
     return float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))
 
 
@@ -175,7 +180,12 @@ def _measure_case(method: str, path: str, resolver: str | None, connections: int
         rps = _wrk(url + path, script, connections, duration)
     finally:
         child.send_signal(signal.SIGUSR2)
-        child.wait(60)
+        try:
+            child.wait(60)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+            raise
     timers = json.loads(out.read_text())
     requests = timers["app"]["count"]
     row = {"rps": rps, "wall (1 / throughput)": 1e6 / rps}
@@ -196,6 +206,8 @@ def main(argv=None) -> int:
     if args.child:
         _serve_instrumented(int(args.child[0]), Path(args.child[1]))
         return 0
+    # A SIGTERM (e.g. from `timeout`) unwinds through the finally blocks that stop the child server.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     if not shutil.which("wrk"):
         print("wrk not found: apt-get install -y wrk", file=sys.stderr)
         return 2
@@ -211,7 +223,7 @@ def main(argv=None) -> int:
     names = list(rows)
     print(f"# per request (us) under uvicorn, 1 worker on CPU 0, wrk on CPU 1, {connections} connections, "
           f"median of {rounds} x {duration} s per case; load average at start {load:.2f}; "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+          f"finished {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print("| piece | " + " | ".join(names) + " |")
     print("|---|" + "---:|" * len(names))
     print("| req/s | " + " | ".join(f"{rows[n]['rps']:.0f}" for n in names) + " |")

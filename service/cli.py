@@ -20,6 +20,10 @@ from pydantic import ValidationError
 
 from .settings import Settings
 
+#: prometheus_client's multiprocess directory (service.metrics.MULTIPROCESS_DIR_ENV, repeated so that
+#: parsing the flags does not import the metrics module, prometheus_client and starlette).
+METRICS_DIR_ENV = "PROMETHEUS_MULTIPROC_DIR"
+
 
 def _serve(args: argparse.Namespace) -> int:
     overrides = {
@@ -47,13 +51,13 @@ def _serve(args: argparse.Namespace) -> int:
     # metrics in prometheus_client's multiprocess files, which every worker's /metrics sums
     # (service.metrics). A directory the user set is theirs to keep; ours is fresh and removed.
     own_metrics_dir = None
-    user_metrics_dir = os.environ.get("PROMETHEUS_MULTIPROC_DIR")
-    if user_metrics_dir and not os.path.isdir(user_metrics_dir):
-        print(f"stribeck serve: PROMETHEUS_MULTIPROC_DIR: {user_metrics_dir!r} is not a directory", file=sys.stderr)
+    user_metrics_dir = os.environ.get(METRICS_DIR_ENV)
+    if user_metrics_dir is not None and not os.path.isdir(user_metrics_dir):  # "" too: not a directory
+        print(f"stribeck serve: {METRICS_DIR_ENV}: {user_metrics_dir!r} is not a directory", file=sys.stderr)
         return 2
-    if settings.workers > 1 and not user_metrics_dir:
+    if settings.workers > 1 and user_metrics_dir is None:
         own_metrics_dir = tempfile.mkdtemp(prefix="stribeck-metrics-")
-        os.environ["PROMETHEUS_MULTIPROC_DIR"] = own_metrics_dir
+        os.environ[METRICS_DIR_ENV] = own_metrics_dir
     try:
         uvicorn.run(
             "service.app:app",
@@ -68,6 +72,7 @@ def _serve(args: argparse.Namespace) -> int:
     finally:
         if own_metrics_dir is not None:
             shutil.rmtree(own_metrics_dir, ignore_errors=True)
+            os.environ.pop(METRICS_DIR_ENV, None)
     return 0
 
 

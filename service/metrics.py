@@ -6,8 +6,11 @@ Several worker processes (``stribeck serve --workers N``) share one listening so
 reaches whichever worker accepts it. Their metrics are therefore kept in prometheus_client's
 multiprocess mode: when ``PROMETHEUS_MULTIPROC_DIR`` is set (``stribeck serve`` sets it to a fresh
 temporary directory for N > 1 and removes it at exit), every worker writes its values to files
-there, and ``/metrics`` on any worker sums all of them (the running-jobs gauge counts live
-workers only). With one worker the values stay in memory.
+there, and ``/metrics`` on any worker sums all of them. The running-jobs gauge sums the workers
+that are running; a worker killed without a clean shutdown leaves its last value in the sum
+until ``serve`` restarts (uvicorn's supervisor has no hook to clear it). A resolve request's
+metric updates cost ~7 us more file-backed than in memory (10.0 against 3.1 us in a loop), so
+with one worker the values stay in memory.
 """
 
 from __future__ import annotations
@@ -18,10 +21,10 @@ import time
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Gauge, Histogram, generate_latest
 from prometheus_client import multiprocess
 from prometheus_client import values as prometheus_values
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 #: prometheus_client's own switch: the directory shared by the worker processes' metric files.
 MULTIPROCESS_DIR_ENV = "PROMETHEUS_MULTIPROC_DIR"
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 # Request latencies from ~50 us (a resolve) to a minute (a long simulation).
 _LATENCY_BUCKETS = (5e-5, 1e-4, 2e-4, 4e-4, 8e-4, 1.6e-3, 5e-3, 2e-2, 0.1, 0.5, 2.0, 10.0, 60.0)
@@ -63,8 +66,10 @@ class ServiceMetrics:
         self._resolution_children: dict[tuple[str, str], tuple] = {}
         # prometheus_client chose file-backed values when it was first imported, if the variable was
         # set then; only in that case are there files to read (a variable set later changes nothing).
+        # An empty variable counts as set for prometheus_client, which then writes its files into
+        # the current directory: read them from there rather than fail every scrape.
         file_backed = prometheus_values.ValueClass is not prometheus_values.MutexValue
-        self.multiprocess_dir = os.environ.get(MULTIPROCESS_DIR_ENV) if file_backed else None
+        self.multiprocess_dir = (os.environ.get(MULTIPROCESS_DIR_ENV) or os.curdir) if file_backed else None
 
     def child(self, metric, *labels: str):
         key = (id(metric), *labels)

@@ -2,10 +2,14 @@
 down cleanly on SIGTERM, also in the middle of a simulation."""
 
 import concurrent.futures
+import shutil
 import subprocess
 import time
+from pathlib import Path
 
 import httpx
+from prometheus_client import CollectorRegistry
+from prometheus_client.multiprocess import MultiProcessCollector
 
 from service.cli import build_parser, main
 from tests.service.conftest import STRIBECK, LiveServer
@@ -27,6 +31,12 @@ def test_missing_metrics_directory_is_a_clear_exit_2(capsys, monkeypatch, tmp_pa
     monkeypatch.setenv("STRIBECK_WORKERS", "1")  # serve writes --workers into the environment; restored after
     monkeypatch.setenv("PROMETHEUS_MULTIPROC_DIR", str(tmp_path / "absent"))
     assert main(["serve", "--workers", "2"]) == 2
+    assert "PROMETHEUS_MULTIPROC_DIR" in capsys.readouterr().err
+
+
+def test_empty_metrics_directory_is_a_clear_exit_2(capsys, monkeypatch):
+    monkeypatch.setenv("PROMETHEUS_MULTIPROC_DIR", "")  # prometheus_client would write into the cwd
+    assert main(["serve"]) == 2
     assert "PROMETHEUS_MULTIPROC_DIR" in capsys.readouterr().err
 
 
@@ -87,27 +97,52 @@ def _sample(metrics_text: str, name: str, labels: str) -> float:
     return float(line[len(prefix):]) if line is not None else 0.0
 
 
+def _resolves_per_worker(metrics_dir: Path, scratch: Path) -> dict[str, float]:
+    """pinv resolutions counted by each worker, read from that worker's own counter file alone."""
+    counts = {}
+    for path in metrics_dir.glob("counter_*.db"):
+        pid = path.stem.rsplit("_", 1)[1]
+        alone = scratch / pid
+        alone.mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, alone / path.name)
+        registry = CollectorRegistry()
+        MultiProcessCollector(registry, path=str(alone))
+        counts[pid] = registry.get_sample_value("stribeck_resolutions_total", {"resolver": "pinv", "status": "ok"}) or 0.0
+    return counts
+
+
 def test_workers_answer_metrics_for_all_of_them(tmp_path):
     """With two workers a scrape reaches either one; each must report both workers' counts."""
-    server = LiveServer(env={"STRIBECK_WORKERS": "2", "TMPDIR": str(tmp_path)})
+    temporary = tmp_path / "tmp"  # serve's TMPDIR: its metrics directory appears (and goes) here
+    temporary.mkdir()
+    server = LiveServer(env={"STRIBECK_WORKERS": "2", "TMPDIR": str(temporary)})
     body = {"resolver": "pinv", "q": [0.3] * 7, "dq": [0.01] * 7, "twist": [0.01, 0, 0, 0, 0, 0]}
     try:
-        (metrics_dir,) = tmp_path.glob("stribeck-metrics-*")  # made by serve for N > 1
-        sent, writers = 0, set()
-        # Fresh connections (no client), so the workers take turns at random; go on until the
-        # counter files show that both have answered some.
-        while sent < 400 and len(writers) < 2:
+        (metrics_dir,) = temporary.glob("stribeck-metrics-*")  # made by serve for N > 1
+        # Fresh connections (no client), so the workers take turns at random; go on until each
+        # worker's own file shows resolves it answered (the second may still be starting).
+        sent, deadline = 0, time.monotonic() + 60
+        while True:
             assert httpx.post(server.url + "/v1/resolve", json=body, timeout=10).status_code == 200
             sent += 1
-            writers = {path.stem.rsplit("_", 1)[1] for path in metrics_dir.glob("counter_*.db")}
-        assert len(writers) == 2, f"one worker answered all {sent} requests"
+            per_worker = _resolves_per_worker(metrics_dir, tmp_path / "scratch")
+            if sum(count > 0 for count in per_worker.values()) >= 2 or time.monotonic() > deadline:
+                break
+        assert sum(count > 0 for count in per_worker.values()) == 2, f"one worker answered all {sent} resolves"
+        assert sum(per_worker.values()) == sent
         labels = 'endpoint="/v1/resolve",method="POST",status="200"'
         for _ in range(8):  # each scrape lands on either worker
             text = httpx.get(server.url + "/metrics", timeout=10).text
+            # Counted before the answer is sent, so every one is in by now.
+            assert _sample(text, "stribeck_resolutions_total", 'resolver="pinv",status="ok"') == sent
+            # Counted after the answer's last byte (the middleware's finally): allow that moment.
+            settle = time.monotonic() + 5
+            while _sample(text, "stribeck_http_requests_total", labels) < sent and time.monotonic() < settle:
+                time.sleep(0.05)
+                text = httpx.get(server.url + "/metrics", timeout=10).text
             assert _sample(text, "stribeck_http_requests_total", labels) == sent
             assert _sample(text, "stribeck_http_request_duration_seconds_count", 'endpoint="/v1/resolve"') == sent
-            assert _sample(text, "stribeck_resolutions_total", 'resolver="pinv",status="ok"') == sent
     finally:
         assert server.stop() in (0, -15)
-    assert not list(tmp_path.glob("stribeck-metrics-*")), "serve left its metrics directory behind"
+    assert not list(temporary.glob("stribeck-metrics-*")), "serve left its metrics directory behind"
     assert "Traceback" not in server.output()
