@@ -34,7 +34,6 @@ import asyncio
 import collections
 import json
 import os
-import re
 import shutil
 import signal
 import statistics
@@ -48,7 +47,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
 
-from bench_http import _free_port, _pinned, resolve_body, wait_until_ready  # noqa: E402
+from bench_http import _free_port, _pinned, _script, resolve_body, run_wrk, wait_until_ready  # noqa: E402
 
 CASES = {
     "GET /healthz (trivial)": ("GET", "/healthz", None),
@@ -153,31 +152,26 @@ def _serve_instrumented(port: int, out: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- parent: the driver
-def _wrk(url: str, script: Path, connections: int, duration: int) -> float:
-    out = subprocess.run(_pinned(1, ["wrk", "-t1", f"-c{connections}", f"-d{duration}s", "-s", str(script), url]),
-                         capture_output=True, text=True, check=True, timeout=duration + 30).stdout
-    failed = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
-    if failed or "Socket errors" in out:
-        raise RuntimeError(f"wrk saw failed requests on {url}; not timing them:\n{out}")
-    return float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))
+def _wrk_rps(url: str, script: Path, connections: int, duration: int) -> float:
+    """wrk's req/s (:func:`bench_http.run_wrk`); refuses a run with failed requests."""
+    result = run_wrk(url, script, connections, duration)
+    if result["errors"] or result["socket_errors"]:
+        raise RuntimeError(f"wrk saw failed requests on {url} ({result}); not timing them")
+    return result["rps"]
 
 
 def _measure_case(method: str, path: str, resolver: str | None, connections: int, duration: int, tmp: Path) -> dict:
     port, out = _free_port(), tmp / f"timers-{time.monotonic_ns()}.json"
-    script = tmp / f"case-{time.monotonic_ns()}.lua"
-    lines = [f'wrk.method = "{method}"']
-    if resolver is not None:
-        lines += ['wrk.headers["Content-Type"] = "application/json"', f"wrk.body = [[{resolve_body(resolver)}]]"]
-    script.write_text("\n".join(lines) + "\n")
+    script = _script(method, None if resolver is None else resolve_body(resolver), tmp, f"case-{time.monotonic_ns()}")
     child = subprocess.Popen(_pinned(0, [sys.executable, __file__, "--child", str(port), str(out)]), cwd=REPO,
                              env={**os.environ, "STRIBECK_LOG_LEVEL": "warning"})
     url = f"http://127.0.0.1:{port}"
     try:
         wait_until_ready(url, child)
-        _wrk(url + path, script, connections, 1)  # warm-up
+        _wrk_rps(url + path, script, connections, 1)  # warm-up
         child.send_signal(signal.SIGUSR1)
         time.sleep(0.1)
-        rps = _wrk(url + path, script, connections, duration)
+        rps = _wrk_rps(url + path, script, connections, duration)
     finally:
         child.send_signal(signal.SIGUSR2)
         try:

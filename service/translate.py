@@ -32,7 +32,7 @@ def _finite(value: Any) -> float | None:
         number = float(value)
     except (TypeError, ValueError):
         return None
-    return number if math.isfinite(number) else None
+    return number if _isfinite(number) else None
 
 
 _isfinite = math.isfinite

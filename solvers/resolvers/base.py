@@ -227,7 +227,6 @@ def _pinv_resolver() -> Resolver:
 
 _perf_counter_ns = time.perf_counter_ns
 _object_new = object.__new__
-_isfinite = math.isfinite
 _diagnose = _native.diagnose
 _LARGEST = float(np.finfo(float).max)
 _FLOOR = 1.0 - FLOOR_TOLERANCE
