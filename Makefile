@@ -12,7 +12,7 @@ PORT   ?= 8000
 # docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
 # The editable install compiles solvers._native (C++17, g++): a change to its source reinstalls.
-$(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py solvers/native/kernel.cpp
+$(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py $(wildcard solvers/native/*.cpp solvers/native/*.hpp)
 	@command -v c++ >/dev/null || command -v g++ >/dev/null || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "no C++ compiler: installing g++ with apt-get"; apt-get update -qq && apt-get install -y -qq g++ >/dev/null; \

@@ -1,4 +1,4 @@
-"""Build of the one compiled module, ``solvers._native`` (solvers/native/kernel.cpp).
+"""Build of the one compiled module, ``solvers._native`` (solvers/native/*.cpp, one file per concept).
 
 Everything else about the package is declared in pyproject.toml. The extension needs a C++17
 compiler and two header-only libraries that pip installs into the build environment from PyPI
@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pybind11.setup_helpers import Pybind11Extension, build_ext
+from pybind11.setup_helpers import ParallelCompile, Pybind11Extension, build_ext
 from setuptools import setup
 
 
@@ -25,9 +25,21 @@ def eigen_include() -> str:
     raise RuntimeError("Eigen headers not found: install cmeel-eigen (pip) or libeigen3-dev (apt)")
 
 
+# One compiler process per core for the concept files (NPY_NUM_BUILD_JOBS overrides the count).
+ParallelCompile("NPY_NUM_BUILD_JOBS").install()
+
 native = Pybind11Extension(
     "solvers._native",
-    ["solvers/native/kernel.cpp"],
+    # module.cpp holds PYBIND11_MODULE; each other file registers one concept's functions.
+    [
+        "solvers/native/module.cpp",
+        "solvers/native/model.cpp",
+        "solvers/native/linalg.cpp",
+        "solvers/native/gpm.cpp",
+        "solvers/native/qp_line.cpp",
+        "solvers/native/diagnostics.cpp",
+    ],
+    depends=["solvers/native/arrays.hpp"],
     include_dirs=[eigen_include()],
     cxx_std=17,
     # -O3 and no -ffast-math: the kernels rely on NaN comparing false (IEEE semantics).

@@ -1,0 +1,46 @@
+// solvers._native: the per-step arithmetic of a resolve, compiled.
+//
+// Why this exists: the matrices are tiny (J* is 6 x 7), so a resolve step written with numpy
+// makes a dozen library calls whose fixed cost per call is larger than the arithmetic inside
+// them. Each function here replaces one group of such calls with one call; the maths is that of
+// the Python module named beside it, whose docstrings cite the paper's equations. One source file
+// per concept, mirroring the Python modules:
+//
+//   model.cpp        generalized_jacobian   eq. 4: J* = J_m - J_b H_b^{-1} H_bm   (solvers/model.py)
+//   linalg.cpp       minimum_norm, pseudoinverse
+//                                           J^+ x_dot, ker J, singular values     (solvers/linalg.py)
+//   gpm.cpp          gpm_line               eqs. 8-11                             (solvers/resolvers/gpm.py)
+//   qp_line.cpp      solve_line, line_answer, qp_lane
+//                                           the slack QP on a 1-D kernel          (solvers/resolvers/qp/line.py)
+//   diagnostics.cpp  diagnose               resolve()'s common diagnostics        (solvers/resolvers/base.py)
+//
+// Linear algebra is Eigen's (LLT, HouseholderQR, SelfAdjointEigenSolver, JacobiSVD); nothing
+// numerical is hand-rolled beyond the closed forms of the paper's one-dimensional problems.
+//
+// To add a concept: a new file defining `void register_<concept>(pybind11::module_& m)`, its
+// declaration and call below, and its path in setup.py.
+
+#include "arrays.hpp"
+
+void register_model(pybind11::module_& m);
+void register_linalg(pybind11::module_& m);
+void register_gpm(pybind11::module_& m);
+void register_qp_line(pybind11::module_& m);
+void register_diagnostics(pybind11::module_& m);
+
+PYBIND11_MODULE(_native, m) {
+    m.doc() = "Compiled per-step arithmetic of stribeck's resolvers (solvers/native/module.cpp lists the files).";
+    static pybind11::object linalg_error = pybind11::module_::import("numpy.linalg").attr("LinAlgError");
+    pybind11::register_exception_translator([](std::exception_ptr pointer) {
+        try {
+            if (pointer) std::rethrow_exception(pointer);
+        } catch (const native::LinAlgError& error) {
+            PyErr_SetString(linalg_error.ptr(), error.what());
+        }
+    });
+    register_model(m);
+    register_linalg(m);
+    register_gpm(m);
+    register_qp_line(m);
+    register_diagnostics(m);
+}

@@ -1,0 +1,297 @@
+// The slack QP in closed form on a one-dimensional kernel (solvers/resolvers/qp/line.py has the maths).
+
+#include "arrays.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace {
+
+using namespace native;
+
+// The slack QP on a one-dimensional kernel (solvers/resolvers/qp/line.py has the maths)
+
+struct LineParameters {
+    double stribeck_velocity;
+    double margin;
+    double dq_max;  // +inf: no speed limit
+    double slack_linear_weight;
+    double slack_quadratic_weight;
+    double continuity_weight;
+    double zero_fraction;  // signs.ZERO_FRACTION
+    double still_joint;    // line.STILL_JOINT
+};
+
+enum Stage { kNone = -1, kHard = 0, kSlack = 1 };
+
+struct LineSolution {
+    int stage;
+    double z;  // NaN: the stage returned is infeasible
+    std::vector<double> signs;
+};
+
+struct Event {
+    double breakpoint;
+    double d_square;
+    double d_linear;
+    // lexicographic, as Python sorts (breakpoint, d_square, d_linear) tuples: ties at one
+    // breakpoint are applied in a fixed order
+    bool operator<(const Event& other) const {
+        if (breakpoint != other.breakpoint) return breakpoint < other.breakpoint;
+        if (d_square != other.d_square) return d_square < other.d_square;
+        return d_linear < other.d_linear;
+    }
+};
+
+// The minimiser z along n of one stage (stage kNone: the first feasible of hard and slack).
+// signs empty: chosen by the keep policy in the same pass.
+LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
+                             const ConstVectorMap& current, const double* given_signs,
+                             const LineParameters& p, int stage) {
+    const double vs = p.stribeck_velocity;
+    const double floor = (1.0 + p.margin) * vs;
+    const double limit = p.dq_max;
+    const bool bounded = limit < kInf;
+    const double linear_weight = p.slack_linear_weight * vs;  // w_1 per rad/s of slack
+    const double quadratic_weight = p.slack_quadratic_weight;
+    const double zero = p.zero_fraction * vs;
+    const auto n = normal.size();
+    LineSolution out{stage, kNaN, std::vector<double>(static_cast<size_t>(n))};
+    double c = 0.0;
+    double lo = -kInf, hi = kInf;          // the floors' interval (hard stage)
+    double box_lo = -kInf, box_hi = kInf;  // the speed limit's interval (both stages)
+    bool floors_possible = true, box_possible = true;
+    double curvature = 0.0, offset = 0.0;  // slacks active at z -> -inf: sum alpha^2, alpha (w_1 + w_2 r)
+    std::vector<Event> events;
+    events.reserve(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double n_i = normal(i), p_i = particular(i), now = current(i);
+        bool positive;
+        if (given_signs == nullptr) {  // keep: sign of theta_dot_now when clear of the band, else of p
+            positive = now >= vs || (now > -vs && p_i >= -zero);
+        } else {
+            positive = given_signs[i] > 0.0;
+        }
+        double alpha, r;
+        if (positive) {
+            out.signs[static_cast<size_t>(i)] = 1.0;
+            alpha = n_i;
+            r = floor - p_i;
+        } else {
+            out.signs[static_cast<size_t>(i)] = -1.0;
+            alpha = -n_i;
+            r = floor + p_i;
+        }
+        c += n_i * (now - p_i);
+        if (alpha > p.still_joint) {  // floor: z >= r / alpha; slack active left of it
+            const double breakpoint = r / alpha;
+            if (breakpoint > lo) lo = breakpoint;
+            const double square = alpha * alpha, linear = alpha * (linear_weight + quadratic_weight * r);
+            curvature += square;
+            offset += linear;
+            events.push_back({breakpoint, -square, -linear});
+        } else if (alpha < -p.still_joint) {  // floor: z <= r / alpha; slack active right of it
+            const double breakpoint = r / alpha;
+            if (breakpoint < hi) hi = breakpoint;
+            events.push_back({breakpoint, alpha * alpha, alpha * (linear_weight + quadratic_weight * r)});
+        } else if (r > 0.0) {  // a joint the null space cannot move, below its floor
+            floors_possible = false;
+        }
+        if (bounded) {
+            double low, high;
+            if (n_i > p.still_joint) {
+                low = (-limit - p_i) / n_i;
+                high = (limit - p_i) / n_i;
+            } else if (n_i < -p.still_joint) {
+                low = (limit - p_i) / n_i;
+                high = (-limit - p_i) / n_i;
+            } else {
+                if (!(-limit <= p_i && p_i <= limit)) box_possible = false;
+                continue;
+            }
+            if (low > box_lo) box_lo = low;
+            if (high < box_hi) box_hi = high;
+        }
+    }
+    c *= p.continuity_weight;
+    const double a = 1.0 + p.continuity_weight;
+    box_possible = box_possible && box_lo <= box_hi;
+    if (stage != kSlack) {
+        if (lo < box_lo) lo = box_lo;
+        if (hi > box_hi) hi = box_hi;
+        if (floors_possible && box_possible && lo <= hi) {
+            const double z = c / a;
+            out.stage = kHard;
+            out.z = z < lo ? lo : (z > hi ? hi : z);
+            return out;
+        }
+        if (stage == kHard) {
+            out.stage = kHard;
+            return out;
+        }
+    }
+    out.stage = kSlack;
+    if (!box_possible) return out;
+    std::sort(events.begin(), events.end());
+    double left = -kInf;
+    double z = (c + offset) / (a + quadratic_weight * curvature);
+    for (const Event& event : events) {
+        z = (c + offset) / (a + quadratic_weight * curvature);
+        if (z <= event.breakpoint) break;
+        curvature += event.d_square;
+        offset += event.d_linear;
+        left = event.breakpoint;
+        z = (c + offset) / (a + quadratic_weight * curvature);
+    }
+    if (z < left) z = left;
+    out.z = z < box_lo ? box_lo : (z > box_hi ? box_hi : z);
+    return out;
+}
+
+struct LineAnswer {
+    bool ok;
+    py::array_t<double> dq;
+    std::vector<double> slack;
+    double objective;
+};
+
+// theta_dot = p + z n, checked (the tolerances of qp/verify.py), with its slack and objective.
+LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
+                            const ConstVectorMap& particular, const ConstVectorMap& current,
+                            const std::vector<double>& signs, int stage, double z, const LineParameters& p,
+                            double floor_tolerance, double residual_tolerance) {
+    const double vs = p.stribeck_velocity;
+    const double tolerance = floor_tolerance * vs;
+    const double floor = (1.0 + p.margin) * vs;
+    const double lowest = floor - tolerance;
+    const double limit = p.dq_max + tolerance;
+    const auto n = normal.size();
+    LineAnswer out{false, new_vector(n), std::vector<double>(static_cast<size_t>(n), 0.0), 0.0};
+    auto dq = vector_view(out.dq);
+    double continuity = 0.0, total = 0.0, squares = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double d = particular(i) + normal(i) * z;
+        const double sign = signs[static_cast<size_t>(i)];
+        double e = 0.0;
+        if (stage != kHard) {
+            e = floor - sign * d;  // the slack that makes the floor hold
+            if (!(e <= tolerance)) {  // active slack (NaN goes here and fails below)
+                total += e;
+                squares += e * e;
+            } else {  // floor held, or short by rounding only
+                e = 0.0;
+            }
+        }
+        if (!(sign * d + e >= lowest && -limit <= d && d <= limit)) return out;  // NaN fails too
+        dq(i) = d;
+        out.slack[static_cast<size_t>(i)] = e;
+        const double step = d - current(i);
+        continuity += step * step;
+    }
+    // |theta_dot - p|^2 = z^2: n is a unit singular vector
+    out.objective = (0.5 * z * z + 0.5 * p.continuity_weight * continuity + p.slack_linear_weight * vs * total +
+                     0.5 * p.slack_quadratic_weight * squares) / (vs * vs);
+    const double residual = (jac * dq - twist).stableNorm();
+    out.ok = residual <= residual_tolerance;  // NaN fails
+    return out;
+}
+
+LineParameters line_parameters(const py::tuple& values) {
+    if (values.size() != 8) throw py::value_error("line parameters must be an 8-tuple");
+    return LineParameters{values[0].cast<double>(), values[1].cast<double>(), values[2].cast<double>(),
+                          values[3].cast<double>(), values[4].cast<double>(), values[5].cast<double>(),
+                          values[6].cast<double>(), values[7].cast<double>()};
+}
+
+// sigma from None (nullptr: the keep policy) or a vector of n floats, held alive by ``holder``.
+const double* optional_signs(const py::object& signs_in, InArray& holder, py::ssize_t n) {
+    if (signs_in.is_none()) return nullptr;
+    holder = InArray::ensure(signs_in);
+    if (!holder) throw py::value_error("signs must be a vector of floats");
+    return vector_arg(holder, "signs", n).data();
+}
+
+py::list to_list(const std::vector<double>& values) {
+    py::list out(values.size());
+    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
+    return out;
+}
+
+// (stage, z or None, signs list) for the given stage (-1: first feasible of hard and slack).
+py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                     const py::object& signs_in, const py::tuple& parameters, int stage) {
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const auto particular = vector_arg(particular_in, "particular", n);
+    const auto current = vector_arg(current_in, "current", n);
+    InArray signs_array;
+    const double* signs = optional_signs(signs_in, signs_array, n);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters), stage);
+    py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
+    return py::make_tuple(solution.stage, z, to_list(solution.signs));
+}
+
+struct LaneVectors {
+    ConstMatrixMap jac;
+    ConstVectorMap twist, normal, particular, current;
+};
+
+// J (m, n), x_dot (m), n, p and theta_dot_now (n each), shapes checked.
+LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                         const InArray& particular_in, const InArray& current_in) {
+    const auto jac = matrix_arg(jacobian_in, "jacobian");
+    const auto n = jac.cols();
+    return LaneVectors{jac, vector_arg(twist_in, "twist", jac.rows()), vector_arg(normal_in, "normal", n),
+                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n)};
+}
+
+// (dq, slack list, objective) or None when the answer fails a check.
+py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                       const InArray& particular_in, const InArray& current_in, const InArray& signs_in, int stage,
+                       double z, const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in);
+    const auto& [jac, twist, normal, particular, current] = v;
+    const auto n = jac.cols();
+    const auto signs_map = vector_arg(signs_in, "signs", n);
+    const std::vector<double> signs(signs_map.data(), signs_map.data() + n);
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, signs, stage, z,
+                                         line_parameters(parameters), floor_tolerance, residual_tolerance);
+    if (!answer.ok) return py::none();
+    return py::make_tuple(answer.dq, to_list(answer.slack), answer.objective);
+}
+
+// The fast lane: solve_line (first feasible stage) then line_answer. None when the lane cannot
+// answer (slack stage infeasible, or a failed check); else (stage, dq, slack list, signs list of
+// +-1 ints, objective).
+py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                   const InArray& particular_in, const InArray& current_in, const py::object& signs_in,
+                   const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in);
+    const auto& [jac, twist, normal, particular, current] = v;
+    const auto n = jac.cols();
+    InArray signs_array;
+    const double* signs = optional_signs(signs_in, signs_array, n);
+    const LineParameters p = line_parameters(parameters);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, p, kNone);
+    if (std::isnan(solution.z)) return py::none();
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, solution.signs, solution.stage,
+                                         solution.z, p, floor_tolerance, residual_tolerance);
+    if (!answer.ok) return py::none();
+    py::list sign_ints(static_cast<size_t>(n));
+    for (size_t i = 0; i < static_cast<size_t>(n); ++i) sign_ints[i] = solution.signs[i] > 0.0 ? 1 : -1;
+    return py::make_tuple(solution.stage, answer.dq, to_list(answer.slack), sign_ints, answer.objective);
+}
+
+}  // namespace
+
+void register_qp_line(pybind11::module_& m) {
+    m.def("solve_line", &solve_line, py::arg("normal"), py::arg("particular"), py::arg("current"),
+          py::arg("signs"), py::arg("parameters"), py::arg("stage"));
+    m.def("line_answer", &line_answer, py::arg("jacobian"), py::arg("twist"), py::arg("normal"),
+          py::arg("particular"), py::arg("current"), py::arg("signs"), py::arg("stage"), py::arg("z"),
+          py::arg("parameters"), py::arg("floor_tolerance"), py::arg("residual_tolerance"));
+    m.def("qp_lane", &qp_lane, py::arg("jacobian"), py::arg("twist"), py::arg("normal"), py::arg("particular"),
+          py::arg("current"), py::arg("signs"), py::arg("parameters"), py::arg("floor_tolerance"),
+          py::arg("residual_tolerance"));
+}
