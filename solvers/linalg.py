@@ -41,11 +41,12 @@ SINGULAR_THRESHOLD = 1e-2
 #: damping at an exact singularity, mu_max.
 MAX_DAMPING = 1e-2
 
-#: Euclidean norm of a vector without overflow or underflow (BLAS dnrm2 scales), and ~4x
-#: cheaper than numpy.linalg.norm on a 7-vector.
-vector_norm = blas.dnrm2
-_minimum_norm = _native.minimum_norm
-_svd = _native.pseudoinverse
+
+
+def vector_norm(vector: np.ndarray) -> float:
+    """Euclidean norm of a float vector without overflow or underflow: BLAS dnrm2 rescales as it
+    sums, where numpy.linalg.norm squares first (|x|^2 overflows for |x| > ~1e154)."""
+    return blas.dnrm2(vector)
 
 
 class Pseudoinverse:
@@ -96,7 +97,7 @@ class Pseudoinverse:
 
     def _factors(self) -> tuple:
         if self._svd_factors is None:  # QR route: undamped by construction
-            right_t, _, _, _, inverse_sigma, left_t, _ = _svd(self._jacobian, None, 0.0, 0.0)
+            right_t, _, _, _, inverse_sigma, left_t, _ = _native.pseudoinverse(self._jacobian, None, 0.0, 0.0)
             self._svd_factors = (right_t, inverse_sigma, left_t)
         return self._svd_factors
 
@@ -174,7 +175,7 @@ def pseudoinverse(
     Raises ``numpy.linalg.LinAlgError`` when J is empty or not finite.
     """
     jacobian = np.ascontiguousarray(jacobian, dtype=float)
-    return Pseudoinverse.from_svd(jacobian, _svd(jacobian, None, singular_threshold, max_damping))
+    return Pseudoinverse.from_svd(jacobian, _native.pseudoinverse(jacobian, None, singular_threshold, max_damping))
 
 
 def minimum_norm_solution(
@@ -191,7 +192,7 @@ def minimum_norm_solution(
     Raises ``numpy.linalg.LinAlgError`` when J is empty or not finite, ``ValueError`` when the
     twist's length is not J's row count.
     """
-    answer = _minimum_norm(jacobian, twist, singular_threshold, max_damping)
+    answer = _native.minimum_norm(jacobian, twist, singular_threshold, max_damping)
     if len(answer) == 4:  # QR route: (kernel rows, sigma, sigma_min, J^+ x_dot)
         null_rows, sigma, sigma_min, particular = answer
         return Pseudoinverse(jacobian, sigma.shape[0], sigma, sigma_min, 0.0, null_rows), particular

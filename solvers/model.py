@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import _native
-from .linalg import vector_norm
+from .linalg import pseudoinverse, vector_norm
 from .robot import (
     RobotDescription,
     RobotDescriptionError,
@@ -62,6 +62,21 @@ class Kinematics:
     fixed_base_jacobian: np.ndarray
     base_jacobian: np.ndarray
     mass_matrix: np.ndarray
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of J*, descending: the SVD the resolvers use (:mod:`solvers.linalg`)."""
+        return pseudoinverse(self.generalized_jacobian).singular_values
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value of J*: how far the arm is from a singular configuration (0 at one)."""
+        return float(self.singular_values[-1])
+
+    @property
+    def manipulability(self) -> float:
+        """Yoshikawa's measure of J*, sqrt(det(J* J*^T)): the product of its singular values."""
+        return float(np.prod(self.singular_values))
 
 
 def _inertia(body) -> pin.Inertia:
@@ -195,11 +210,16 @@ class FreeFloatingModel:
         return q_full
 
     def _jacobians(self, q_full: np.ndarray):
-        """(M, frame Jacobian [J_b | J_m], X = H_b^{-1} H_bm, J*) at ``q_full`` (eqs. 2-4)."""
+        """(M, frame Jacobian [J_b | J_m], X = H_b^{-1} H_bm, J*) at ``q_full`` (eqs. 2-4).
+
+        crba fills the whole symmetric M (Pinocchio >= 3, checked in the tests). J* = J_m - J_b X
+        with X from a Cholesky solve of H_b (it is SPD; numpy.linalg.LinAlgError when it is not),
+        in one compiled call (solvers/native/model.cpp) that reads H_b and H_bm only.
+        """
         data = self.data
-        mass = _crba(self.model, data, q_full)
-        jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
-        generalized, coupling = _generalized_jacobian(mass, jac)
+        mass = pin.crba(self.model, data, q_full)
+        jac = pin.computeFrameJacobian(self.model, data, q_full, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        generalized, coupling = _native.generalized_jacobian(mass, jac)
         return mass, jac, coupling, generalized
 
     def kinematics(self, q_full: np.ndarray) -> Kinematics:
@@ -232,11 +252,8 @@ class FreeFloatingModel:
         return pose[:3, 3], pose[:3, :3], generalized, -coupling
 
     def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
-        """J* (6, n) only: the hot path of resolve steps (eq. 4, :func:`_generalized_jacobian`)."""
-        data = self.data
-        mass = _crba(self.model, data, q_full)
-        jac = _frame_jacobian(self.model, data, q_full, self.ee_frame_id, _LWA)
-        return _generalized_jacobian(mass, jac)[0]
+        """J* (6, n) at ``q_full`` (eq. 4)."""
+        return self._jacobians(q_full)[3]
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
         """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
@@ -256,13 +273,3 @@ class FreeFloatingModel:
         pin.framesForwardKinematics(self.model, data, q_full)
         return data.oMf[self.ee_frame_id].copy()
 
-
-_crba = pin.crba
-_frame_jacobian = pin.computeFrameJacobian
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: (J*, X) from (M, [J_b | J_m]): J* = J_m - J_b X and X = H_b^{-1} H_bm (eqs. 3-4), H_b by
-#: Cholesky (it is SPD; numpy.linalg.LinAlgError when it is not). One compiled call (Eigen),
-#: 1.1 us against 3.0 us for the LAPACK dposv + BLAS dgemm calls it replaced (docs/benchmarks.md).
-#: crba fills the whole symmetric M in Pinocchio >= 3 (checked in the tests); only H_b's
-#: lower triangle and H_bm are read.
-_generalized_jacobian = _native.generalized_jacobian

@@ -138,18 +138,18 @@ def resolve(
     ``ok`` into ``degraded``.
 
     This is the hot path of the service and of every simulation step: the diagnostics of a
-    7-vector are one compiled call (:mod:`solvers._native`) rather than numpy reductions, whose
-    per-call overhead dominates at this size.
+    7-vector are one compiled call (:mod:`solvers._native`) rather than several numpy reductions,
+    each of which costs more in call overhead than in arithmetic at this size.
     """
     active = resolver if optimise else _pinv_resolver()
-    start = _perf_counter_ns()
+    start = time.perf_counter_ns()
     task = None
     try:
         task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity)
         resolution = active.resolve(task)
     except _NUMERIC_ERRORS as exc:
         resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])
-    elapsed_us = (_perf_counter_ns() - start) * 1e-3
+    elapsed_us = (time.perf_counter_ns() - start) * 1e-3
 
     status, notes, dq = resolution.status, resolution.notes, resolution.dq
     joints = task.dof if task is not None else _joint_count(dq_now)
@@ -168,8 +168,8 @@ def resolve(
     else:
         floor = task.stribeck_velocity * _FLOOR
         if dq is not None:
-            # one compiled pass (solvers/native/kernel.cpp): finiteness, ||J dq - x_dot||, speeds
-            finite, residual, min_abs_dq, below = _diagnose(task.jacobian, task.twist, dq, floor)
+            # one compiled pass (solvers/native/diagnostics.cpp): finiteness, ||J dq - x_dot||, speeds
+            finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
             if not finite:
                 if status is not Status.FAILED:
                     notes = [*notes, "resolver produced non-finite joint velocities"]
@@ -184,34 +184,22 @@ def resolve(
         if dq is None:
             status = Status.FAILED
             dq = np.zeros(joints)
-            finite, residual, min_abs_dq, below = _diagnose(task.jacobian, task.twist, dq, floor)
+            finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
             if not residual <= _LARGEST:
                 residual = _LARGEST
         sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
-    diagnostics = _frozen(Diagnostics, {
-        "task_residual": residual,
-        "sigma_min": sigma_min,
-        "damping": damping,
-        "min_abs_dq": min_abs_dq,
-        "joints_below_stribeck": below,
-        "solve_time_us": elapsed_us,
-        "notes": tuple(notes),
-    })
-    return _frozen(ResolveResult, {
-        "resolver": active.name, "dq": dq, "status": status, "diagnostics": diagnostics,
-        "details": resolution.details,
-    })
-
-
-def _frozen(cls, values: dict):
-    """An instance of the frozen dataclass ``cls`` with these field values (all of them).
-
-    Equal to ``cls(**values)``, without the generated ``__init__``, which assigns each field
-    through ``object.__setattr__``: about 1 us for the two result objects, 5 % of a resolve step.
-    """
-    instance = _object_new(cls)
-    instance.__dict__.update(values)
-    return instance
+    diagnostics = Diagnostics(
+        task_residual=residual,
+        sigma_min=sigma_min,
+        damping=damping,
+        min_abs_dq=min_abs_dq,
+        joints_below_stribeck=below,
+        solve_time_us=elapsed_us,
+        notes=tuple(notes),
+    )
+    return ResolveResult(
+        resolver=active.name, dq=dq, status=status, diagnostics=diagnostics, details=resolution.details,
+    )
 
 
 def _joint_count(dq_now) -> int:
@@ -225,9 +213,6 @@ def _pinv_resolver() -> Resolver:
     return PINV
 
 
-_perf_counter_ns = time.perf_counter_ns
-_object_new = object.__new__
-_diagnose = _native.diagnose
 _LARGEST = float(np.finfo(float).max)
 _FLOOR = 1.0 - FLOOR_TOLERANCE
 _NUMERIC_ERRORS = (np.linalg.LinAlgError, ValueError, TypeError, FloatingPointError, ArithmeticError)

@@ -94,14 +94,17 @@ class SimulationResult:
         }
 
     def csv_columns(self) -> tuple[list[str], np.ndarray]:
-        """Header and rows (object array) of the CSV export: one column per scalar component."""
+        """Header and rows (object array) of the CSV export: one column per scalar component.
+
+        Column names say what and in which unit: ``t_s``, ``dq_joint1_rad_s`` (series, joint
+        name, unit), ``ee_position_x_m``, ``base_velocity_wz_rad_s`` (:data:`CSV_COLUMNS`).
+        """
         header, columns = [], []
         for name, values in self.series.items():
+            header.extend(csv_names(name, values.shape[1] if values.ndim > 1 else None, self.joint_names))
             if values.ndim == 1:
-                header.append(name)
                 columns.append(values.astype(object))
             else:
-                header.extend(f"{name}_{i}" for i in range(values.shape[1]))
                 columns.extend(values[:, i].astype(object) for i in range(values.shape[1]))
         return header, np.column_stack(columns)
 
@@ -113,6 +116,48 @@ class SimulationResult:
         else:
             with open(file, "w", newline="") as fh:
                 _write_csv(fh, header, rows)
+
+
+_XYZ = ("x", "y", "z")
+_QUATERNION = ("qx", "qy", "qz", "qw")
+#: CSV naming of each series: (components, unit). Components "joints" are the robot's joint names,
+#: a tuple names the components of a vector, None is a scalar; the unit ends the column name
+#: ("rad_s" is rad/s, "rad_s2" rad/s^2, "N_m" N m; "" for no unit or one already in the name).
+CSV_COLUMNS = {
+    "t": (None, "s"),
+    "q": ("joints", "rad"),
+    "dq": ("joints", "rad_s"),
+    "ddq": ("joints", "rad_s2"),
+    "tau": ("joints", "N_m"),
+    "friction": ("joints", "N_m"),
+    "bristle": ("joints", "rad"),
+    "ee_position": (_XYZ, "m"),
+    "ee_orientation": (_QUATERNION, ""),
+    "base_position": (_XYZ, "m"),
+    "base_orientation": (_QUATERNION, ""),
+    "base_velocity": (("vx_m_s", "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s", "wz_rad_s"), ""),
+    "base_acceleration": (("vx_m_s2", "vy_m_s2", "vz_m_s2", "wx_rad_s2", "wy_rad_s2", "wz_rad_s2"), ""),
+    "tracking_error_position": (None, "m"),
+    "tracking_error_orientation": (None, "rad"),
+}
+
+
+def csv_names(name: str, width: int | None, joint_names: tuple[str, ...] = ()) -> list[str]:
+    """The CSV column names of series ``name`` with ``width`` components (None: a scalar).
+
+    A series not in :data:`CSV_COLUMNS` is named by its joints when it has one column per joint,
+    else by component index.
+    """
+    components, unit = CSV_COLUMNS.get(name, (None, ""))
+    suffix = f"_{unit}" if unit else ""
+    if width is None:
+        return [f"{name}{suffix}"]
+    joints = joint_names if len(joint_names) == width else tuple(f"joint{i + 1}" for i in range(width))
+    if components == "joints" or (components is None and name not in CSV_COLUMNS and width == len(joint_names)):
+        components = joints
+    if not isinstance(components, tuple) or len(components) != width:
+        components = tuple(str(i) for i in range(width))
+    return [f"{name}_{component}{suffix}" for component in components]
 
 
 def _write_csv(fh, header, rows) -> None:

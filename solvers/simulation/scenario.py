@@ -3,6 +3,10 @@
 Reading of the paper's timing: ``t_ini = 0``, ``t_final = 40 s``; its ``t_0 = 0.1 s`` is read as the
 sampling (control) period, and the low-speed optimisation runs only in ``[t1, t2] = [3, 37] s``
 (outside it every resolver runs as plain pinv, as the paper does).
+
+The window belongs to the manoeuvre: when the duration changes and no window is given, the
+window keeps its place in the run, [3, 37] s of 40 s becoming [1.5, 18.5] s of 20 s. The HTTP
+API and the CLI both build their scenarios through :meth:`Scenario.with_changes`, so they agree.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ MAX_POSITION = 1e4
 MAX_FRICTION_SUBSTEPS = 4_000_000
 #: Paper section 4.2: theta_ini = [-50, -170, 150, -60, 130, 170, 0] deg.
 PAPER_Q0 = tuple(float(v) for v in np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0]))
+#: Paper section 4: the run, and the optimisation window [t1, t2] within it, s.
+PAPER_DURATION = 40.0
+PAPER_WINDOW = (3.0, 37.0)
 #: Paper section 4.2: x_e = [9.5, 0, 3.0, 0, -0.5, -2.0] (m, then orientation in rad).
 PAPER_TARGET_POSE = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
 TASKS = ("pose", "position")
@@ -47,7 +54,8 @@ class Scenario:
     Attributes:
         duration: t_final, s (t_ini = 0).
         control_period: resolver period h, s; must divide ``duration`` (paper's t_0 = 0.1 s).
-        window: [t1, t2], s: where the resolver optimises (elsewhere plain pinv) and the metrics apply.
+        window: [t1, t2], s: where the resolver optimises (elsewhere plain pinv) and the metrics
+            apply. None (the default): the paper's [3, 37] s of 40 s, scaled to ``duration``.
         q0: initial joint angles, rad (theta_ini).
         base_position: initial base position, m.
         base_orientation: initial base attitude, quaternion xyzw.
@@ -63,9 +71,9 @@ class Scenario:
         friction_substep: longest LuGre sub-step, s (each control period is split evenly).
     """
 
-    duration: float = 40.0
+    duration: float = PAPER_DURATION
     control_period: float = 0.1
-    window: tuple[float, float] = (3.0, 37.0)
+    window: tuple[float, float] | None = None
     q0: tuple[float, ...] = PAPER_Q0
     base_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     base_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
@@ -80,6 +88,9 @@ class Scenario:
     friction_substep: float = 1e-3
 
     def __post_init__(self) -> None:
+        if self.window is None:
+            _number("duration", self.duration)
+            object.__setattr__(self, "window", _scaled_window(PAPER_WINDOW, PAPER_DURATION, self.duration))
         for name, length in (("window", 2), ("q0", None), ("base_position", 3), ("base_orientation", 4), ("target_pose", 6)):
             object.__setattr__(self, name, _vector(name, getattr(self, name), length))
         for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold", "friction_substep"):
@@ -148,7 +159,13 @@ class Scenario:
         return max(1, math.ceil(self.control_period / self.friction_substep - 1e-9))
 
     def with_changes(self, **changes: Any) -> "Scenario":
-        """A copy with some fields replaced (validated again); ``friction`` may be a dict of changes."""
+        """A copy with some fields replaced (validated again); ``friction`` may be a dict of changes.
+
+        A new ``duration`` without a ``window`` scales the window with it (module docstring).
+        """
+        if "duration" in changes and "window" not in changes:
+            _number("duration", changes["duration"])
+            changes["window"] = _scaled_window(self.window, self.duration, changes["duration"])
         friction = changes.get("friction")
         if isinstance(friction, dict):
             try:
@@ -176,6 +193,11 @@ class Scenario:
             if key not in names:
                 raise ScenarioError(key, "unknown scenario field")
         return (base if base is not None else cls()).with_changes(**dict(data))
+
+
+def _scaled_window(window, duration: float, new_duration: float) -> tuple[float, float]:
+    """``window`` of a run of ``duration`` s, at the same place in a run of ``new_duration`` s."""
+    return tuple(t * new_duration / duration for t in window)
 
 
 def _vector(name: str, value, length: int | None) -> tuple[float, ...]:

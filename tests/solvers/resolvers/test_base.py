@@ -20,7 +20,7 @@ from solvers.resolvers import (
     make_resolver,
     resolve,
 )
-from solvers.resolvers.base import FLOOR_TOLERANCE, _frozen
+from solvers.resolvers.base import FLOOR_TOLERANCE
 from tests.conftest import SINGULAR_Q, VS, random_arm_state, shared_paper_model
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
@@ -219,7 +219,6 @@ def test_results_are_ordinary_frozen_dataclasses():
     assert rebuilt == result.diagnostics
     with pytest.raises(dataclasses.FrozenInstanceError):
         result.diagnostics.task_residual = 0.0
-    assert _frozen(Diagnostics, dataclasses.asdict(rebuilt)) == rebuilt
 
 
 def test_unknown_resolver_names_the_choices():

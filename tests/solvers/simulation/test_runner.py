@@ -143,9 +143,12 @@ def test_decimate_json_and_csv(default_runs):
     small.to_csv(buffer)
     lines = buffer.getvalue().splitlines()
     header = lines[0].split(",")
-    assert len(lines) == len(t) + 1 and "tau_6" in header and "status" in header
+    assert len(lines) == len(t) + 1 and "tau_joint7_N_m" in header and "status" in header
+    assert len(header) == len(set(header))  # every column named once
     row = dict(zip(header, lines[-1].split(",")))
-    assert float(row["t"]) == 40.0 and float(row["dq_3"]) == small.series["dq"][-1, 3]
+    assert float(row["t_s"]) == 40.0 and float(row["dq_joint4_rad_s"]) == small.series["dq"][-1, 3]
+    assert float(row["base_velocity_wz_rad_s"]) == small.series["base_velocity"][-1, 5]
+    assert float(row["ee_orientation_qw"]) == small.series["ee_orientation"][-1, 3]
 
 
 def test_no_friction_torques_are_pure_dynamics(paper_model):

@@ -80,3 +80,23 @@ def test_joint_count_is_checked_against_the_model(paper_model):
     with pytest.raises(ScenarioError) as info:
         simulate(paper_model, Scenario(q0=(0.0, 0.0, 0.0)), make_resolver("pinv"))
     assert info.value.field == "q0"
+
+
+def test_the_window_keeps_its_place_when_only_the_duration_changes():
+    """[3, 37] s of 40 s is 7.5 % to 92.5 % of the run: the same share for any duration, whether
+    the scenario is built, changed, or read from a dict (the CLI's --scenario file)."""
+    assert Scenario(duration=20.0).window == (1.5, 18.5)
+    assert Scenario().with_changes(duration=20.0).window == (1.5, 18.5)
+    assert Scenario.from_dict({"duration": 4.0}).window == pytest.approx((0.3, 3.7))
+    custom = Scenario(duration=10.0, window=(2.0, 4.0))
+    assert custom.with_changes(duration=20.0).window == (4.0, 8.0)  # a chosen window scales too
+    # a window given with the duration is taken as it is
+    assert Scenario().with_changes(duration=20.0, window=(0.0, 20.0)).window == (0.0, 20.0)
+    assert Scenario().with_changes(control_period=0.05).window == (3.0, 37.0)
+
+
+def test_a_bad_duration_is_named_before_the_window_is_scaled():
+    with pytest.raises(ScenarioError, match="^duration"):
+        Scenario().with_changes(duration="long")
+    with pytest.raises(ScenarioError, match="^duration"):
+        Scenario(duration=float("nan"))
