@@ -1,5 +1,5 @@
 """The ``stribeck`` console script: ``serve`` (this package) plus ``simulate`` / ``compare``
-(registered by :mod:`solvers.simulation.cli`).
+(registered by :mod:`service.simulation_cli`).
 
 ``serve`` flags are written into the ``STRIBECK_*`` environment variables read by
 :class:`service.settings.Settings`, so the app (and every worker process) sees one configuration.
@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pydantic import ValidationError
 
 from .settings import Settings
+from .version import package_version
 
 #: prometheus_client's multiprocess directory (service.metrics.MULTIPROCESS_DIR_ENV, repeated so that
 #: parsing the flags does not import the metrics module, prometheus_client and starlette).
@@ -42,7 +43,7 @@ def _serve(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         for error in exc.errors():
             field = ".".join(str(part) for part in error["loc"])
-            print(f"stribeck serve: STRIBECK_{field.upper()}: {error['msg']}", file=sys.stderr)
+            print(f"stribeck serve: {_setting_source(args, field)}: {error['msg']}", file=sys.stderr)
         return 2
 
     import uvicorn
@@ -76,14 +77,31 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
+#: serve's flags, by the Settings field each one sets
+SERVE_FLAGS = {"host": "--host", "port": "--port", "workers": "--workers", "log_level": "--log-level"}
+
+
+def _setting_source(args: argparse.Namespace, field: str) -> str:
+    """Where a setting's bad value came from: the flag when one was given, else its variable."""
+    flag = SERVE_FLAGS.get(field)
+    if flag is not None and getattr(args, field, None) is not None:
+        return flag
+    return f"STRIBECK_{field.upper()}"
+
+
 def _simulation_unavailable(args: argparse.Namespace) -> int:
-    print(f"stribeck {args.command}: the simulator (solvers.simulation.cli) is not installed in this build",
+    print(f"stribeck {args.command}: the simulator (service.simulation_cli) is not installed in this build",
           file=sys.stderr)
     return 2
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stribeck", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="stribeck",
+        description="Velocity-level redundancy resolution for free-floating space manipulators: run the HTTP "
+        "service (serve) or simulate the paper's manoeuvre from the command line (simulate, compare).",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     subparsers = parser.add_subparsers(dest="command", required=True)
     serve = subparsers.add_parser("serve", help="run the HTTP service (uvicorn)")
     serve.add_argument("--host", help="bind address (default 127.0.0.1; env STRIBECK_HOST)")
@@ -94,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--access-log", action="store_true", help="log every request (off by default)")
     serve.set_defaults(func=_serve)
     try:
-        from solvers.simulation.cli import register
+        from .simulation_cli import register
     except ImportError:
         for name in ("simulate", "compare"):
             subparsers.add_parser(name, help="(simulator not installed)").set_defaults(func=_simulation_unavailable)

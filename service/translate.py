@@ -17,7 +17,6 @@ import pinocchio as pin
 from schemas.kinematics import KinematicsRequest
 from schemas.resolve import ResolveRequest
 from schemas.resolvers import GpmParams, QpParams, ResolverChoice
-from solvers.linalg import pseudoinverse
 from solvers.model import FreeFloatingModel
 from solvers.resolvers.qp.parameters import QpParameters
 from solvers.resolvers import GpmParameters, ResolveResult, Resolver, make_resolver, resolve
@@ -187,8 +186,6 @@ def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> f
 def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> dict:
     kin = model.kinematics(configuration(model, request.q, request.base))
     jacobian = kin.generalized_jacobian
-    # The solvers' SVD (the one the resolvers use); sqrt(det(J J^T)) is the product of its values.
-    singular_values = pseudoinverse(jacobian).singular_values
     quaternion = pin.Quaternion(kin.ee_rotation).coeffs()  # [x, y, z, w]
     return {
         "robot": request.robot,
@@ -197,8 +194,8 @@ def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> 
         "fixed_base_jacobian": kin.fixed_base_jacobian.tolist(),
         "base_jacobian": kin.base_jacobian.tolist(),
         "base_jacobian_frame": "base",
-        "sigma_min": float(singular_values.min()),
-        "manipulability": float(np.prod(singular_values)),
+        "sigma_min": kin.sigma_min,
+        "manipulability": kin.manipulability,
     }
 
 
@@ -210,11 +207,8 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
     """
     from solvers.simulation import Scenario, ScenarioError
 
+    # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
     changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
-    if overrides.duration is not None and overrides.window is None:
-        # The paper's window [3, 37] s of 40 s, kept in proportion for another duration.
-        paper = Scenario()
-        changes["window"] = tuple(t * overrides.duration / paper.duration for t in paper.window)
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
                  "task", "clik_gain", "stribeck_velocity", "seed"):
         value = getattr(overrides, name)
@@ -236,3 +230,14 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
 def scenario_problem(exc) -> ServiceError:
     """422 naming the field of a :class:`solvers.simulation.ScenarioError` ("field: message")."""
     return ServiceError(422, str(exc).split(": ", 1)[-1], field=exc.field, code="invalid_scenario")
+
+
+def compare_labels(entries) -> list[str]:
+    """The name of each compare variant: its label, else its resolver; a repeated name gets
+    ``#2``, ``#3``, ... so every variant is told apart (HTTP and CLI alike)."""
+    labels, seen = [], {}
+    for entry in entries:
+        base = entry.label or entry.resolver
+        seen[base] = seen.get(base, 0) + 1
+        labels.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
+    return labels

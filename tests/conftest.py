@@ -3,7 +3,9 @@ import pinocchio as pin
 import pytest
 
 from solvers.model import FreeFloatingModel
+from solvers.resolvers import make_resolver
 from solvers.robot import PAPER_STRIBECK_VELOCITY
+from solvers.simulation import Scenario, simulate
 
 PAPER_Q0 = np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0])
 #: A configuration where J* of the paper arm is singular (sigma_min ~ 3e-9 at these rounded values),
@@ -26,6 +28,12 @@ def shared_paper_model() -> FreeFloatingModel:
 @pytest.fixture(scope="session")
 def paper_model() -> FreeFloatingModel:
     return shared_paper_model()
+
+
+@pytest.fixture(scope="session")
+def default_runs(paper_model):
+    """The paper's default scenario (40 s at 10 Hz, 401 samples) with pinv and gpm, run once."""
+    return {name: simulate(paper_model, Scenario(), make_resolver(name)) for name in ("pinv", "gpm")}
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ from solvers.simulation import ScenarioError, compare, simulate
 from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
-from ..translate import resolver_for, scenario_for, scenario_problem
+from ..translate import compare_labels, resolver_for, scenario_for, scenario_problem
 
 router = APIRouter(prefix="/v1", tags=["simulation"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
 
@@ -90,7 +90,7 @@ async def simulate_run(
             raise scenario_problem(exc) from None
         if kind == "png":
             out = io.BytesIO()
-            from solvers.simulation.plots import plot_run  # matplotlib costs ~0.4 s at start-up
+            from ..plots import plot_run  # matplotlib costs ~0.4 s at start-up
 
             plot_run(result, out)
             return out.getvalue()
@@ -128,13 +128,13 @@ async def compare_runs(
     scenario = scenario_for(model, body)
     _check_size(request, scenario)
     resolvers = [resolver_for(entry, f"resolvers[{i}].") for i, entry in enumerate(body.resolvers)]
-    labels = _labels(body)
+    labels = compare_labels(body.resolvers)
 
     def job(should_stop):
         results = compare(model, scenario, resolvers, should_stop=should_stop)
         if kind == "png":
             out = io.BytesIO()
-            from solvers.simulation.plots import plot_compare  # lazy, as above
+            from ..plots import plot_compare  # lazy, as above
 
             plot_compare(results, out, labels=labels)
             return out.getvalue()
@@ -147,15 +147,6 @@ async def compare_runs(
     if kind == "png":
         return Response(payload, media_type="image/png", headers={"Content-Disposition": 'attachment; filename="compare.png"'})
     return json_response(payload)
-
-
-def _labels(body: CompareRequest) -> list[str]:
-    labels, seen = [], {}
-    for entry in body.resolvers:
-        base = entry.label or entry.resolver
-        seen[base] = seen.get(base, 0) + 1
-        labels.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
-    return labels
 
 
 async def _job(request: Request, kind: str, job):

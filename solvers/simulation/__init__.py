@@ -9,8 +9,9 @@
     result.summary["low_speed_fraction"], result.series["tau"]
 
 Modules: :mod:`.scenario` (what to run, validated), :mod:`.trajectory` (path and CLIK),
-:mod:`.dynamics` (torques, eq. 7), :mod:`.metrics` (summary), :mod:`.runner` (the loop),
-:mod:`.plots` (figures like the paper's Fig. 3/4), :mod:`.cli` (``stribeck simulate|compare``).
+:mod:`.dynamics` (torques, eq. 7), :mod:`.metrics` (summary), :mod:`.runner` (the loop). Numerics
+only: the figures (:mod:`service.plots`) and the ``stribeck simulate|compare`` commands
+(:mod:`service.simulation_cli`) belong to the application layer.
 """
 
 from ..friction import FrictionParameters

@@ -21,10 +21,17 @@ def test_subcommands_serve_simulate_compare():
     assert {"serve", "simulate", "compare"} <= set(choices)
 
 
-def test_invalid_setting_is_a_clear_exit_2(capsys, monkeypatch):
+def test_invalid_setting_is_a_clear_exit_2_naming_the_flag(capsys, monkeypatch):
     monkeypatch.setenv("STRIBECK_PORT", "8000")  # serve writes flags into the environment; restored after
     assert main(["serve", "--port", "70000"]) == 2
-    assert "STRIBECK_PORT" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "stribeck serve: --port:" in err and "STRIBECK_PORT" not in err
+
+
+def test_invalid_environment_setting_names_the_variable(capsys, monkeypatch):
+    monkeypatch.setenv("STRIBECK_PORT", "70000")
+    assert main(["serve"]) == 2
+    assert "stribeck serve: STRIBECK_PORT:" in capsys.readouterr().err
 
 
 def test_missing_metrics_directory_is_a_clear_exit_2(capsys, monkeypatch, tmp_path):

@@ -51,7 +51,7 @@ def test_csv_by_query_and_png_by_accept(client):
     response = client.post("/v1/simulate?format=csv&max_points=5", json={"resolver": "pinv"})
     assert response.status_code == 200 and response.headers["content-type"].startswith("text/csv")
     rows = list(csv.reader(io.StringIO(response.text)))
-    assert rows[0][0] == "t" and "tau_0" in rows[0] and len(rows) - 1 <= 6
+    assert rows[0][0] == "t_s" and "tau_joint1_N_m" in rows[0] and len(rows) - 1 <= 6
     assert float(rows[-1][0]) == 40.0
     png = client.post("/v1/simulate", json={"resolver": "pinv"}, headers={"Accept": "image/png"})
     assert png.status_code == 200 and png.headers["content-type"] == "image/png"
