@@ -94,9 +94,10 @@ def test_live_second_simulation_gets_429_while_resolve_still_answers(one_slot_se
         assert second.headers["content-type"] == "application/problem+json"
         # The event loop is free: a resolve is answered while the simulation runs.
         body = {"resolver": "gpm", "q": [0.3] * 7, "dq": [0.01] * 7, "twist": [0.01, 0, 0, 0, 0, 0]}
-        started = time.monotonic()
+        # Judged by order, not by a wall-clock bound (which a loaded CI machine breaks): the
+        # resolve's answer arrives while the first simulation still holds its slot.
         assert httpx.post(url + "/v1/resolve", json=body).status_code == 200
-        assert time.monotonic() - started < 1.0
+        assert not first.done(), "the resolve was only answered after the simulation ended"
         assert first.result().status_code == 200
 
 
