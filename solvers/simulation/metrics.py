@@ -12,6 +12,13 @@ consecutive samples (k-1, k) with both in the window. Unless named otherwise, me
 * ``peak_dq`` (rad/s), ``peak_tau`` (N m): per joint, max |.| over window samples.
 * ``torque_total_variation``: per joint, sum over steps of |delta tau_i|, N m (the jitter of Fig. 3/4).
 * ``max_task_residual``: max ||J theta_dot - x_dot_cmd|| over window samples.
+* ``band_free_infeasible_fraction``: share of window samples at which no theta_dot meets the
+  commanded task with every joint clear of the band, v_s <= |theta_dot_i| <= theta_dot_max,i
+  (series ``forced_in_band`` > 0; :mod:`solvers.band`, exact for a 1-D null space). It is the
+  physical floor: at those samples some joint is in the band whatever the resolver does.
+* ``low_speed_fraction_floor``: the least ``low_speed_fraction`` any resolver could have had at
+  this run's states: sum over window samples of ``forced_in_band`` (the fewest joints that must
+  be in the band there), over (joints x samples).
 
 Over the whole run: ``final_position_error`` (m) and ``final_orientation_error`` (rad) of the last
 sample against the goal, ``base_rotation`` (max geodesic angle of the base from its initial
@@ -31,7 +38,8 @@ from .trajectory import orientation_distance
 
 METRIC_NAMES = (
     "low_speed_fraction", "low_speed_time_s", "velocity_jumps", "peak_joint_acceleration", "sign_changes",
-    "peak_dq", "peak_tau", "torque_total_variation", "max_task_residual", "final_position_error",
+    "peak_dq", "peak_tau", "torque_total_variation", "max_task_residual", "band_free_infeasible_fraction",
+    "low_speed_fraction_floor", "final_position_error",
     "final_orientation_error", "base_rotation", "statuses", "solve_time_us", "wall_time_s",
 )
 
@@ -54,6 +62,7 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
     delta_tau = np.diff(tau, axis=0)[steps]
     signs = (dq[1:] * dq[:-1] < 0.0)[steps]
     joints = dq.shape[1]
+    forced = series["forced_in_band"][inside]
 
     base = Rotation.from_quat(series["base_orientation"])
     base_angle = (base[0].inv() * base).magnitude().max()
@@ -74,6 +83,8 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
         "peak_tau": per_joint_max(tau[inside]),
         "torque_total_variation": [float(v) for v in np.abs(delta_tau).sum(axis=0)],
         "max_task_residual": float(series["task_residual"][inside].max()) if inside.any() else 0.0,
+        "band_free_infeasible_fraction": float(np.mean(forced > 0)) if forced.size else 0.0,
+        "low_speed_fraction_floor": float(forced.sum() / (forced.size * joints)) if forced.size else 0.0,
         "final_position_error": float(np.linalg.norm(series["ee_position"][-1] - goal_position)),
         "final_orientation_error": orientation_distance(goal_rotation, ee_final),
         "base_rotation": float(base_angle),

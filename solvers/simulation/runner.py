@@ -27,9 +27,10 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from ..band import fewest_in_band_series
 from ..friction import friction_series
 from ..model import FreeFloatingModel
-from ..resolvers.base import resolve
+from ..resolvers.base import FLOOR_TOLERANCE, resolve
 from .dynamics import orbital_dynamics
 from .metrics import summarize, window_mask
 from .scenario import Scenario, ScenarioError
@@ -166,6 +167,16 @@ def _write_csv(fh, header, rows) -> None:
     writer.writerows(rows.tolist())
 
 
+def band_speed_limit(model: FreeFloatingModel):
+    """The joint speed limits the band-free floor is computed with (rad/s, per joint), or None.
+
+    The robot's velocity limits when its description has them; without any, a band-free
+    theta_dot almost always exists (far enough along ker J every joint is fast), so the floor is
+    then only what the kinematics alone force.
+    """
+    return getattr(model.robot, "velocity_limits", None)
+
+
 def simulate(
     model: FreeFloatingModel,
     scenario: Scenario,
@@ -200,6 +211,9 @@ def simulate(
     ee_rotation = np.empty((samples, 3, 3))
     residual = np.empty(samples)
     solve_us = np.empty(samples)
+    task_rows = 3 if position_only else 6
+    jacobians = np.empty((samples, task_rows, n))  # each step's task, for the band-free floor
+    twists = np.empty((samples, task_rows))
     status = [""] * samples
     # Lists of row views: indexing them in the hot loop creates no new view object per access.
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
@@ -226,6 +240,8 @@ def simulate(
         twist += feed_forward[k]
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
+        jacobians[k] = jacobian
+        twists[k] = twist
         result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
         dq = result.dq
         diagnostics = result.diagnostics
@@ -250,6 +266,7 @@ def simulate(
         joint_dq, h, scenario.friction, v_s, substeps=scenario.friction_substeps, seed=scenario.seed
     )
     tau, base_acceleration = orbital_dynamics(model).joint_torques(q_series, v_series, ddq, friction)
+    forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE), band_speed_limit(model))
     if progress is not None:
         progress(1.0)
 
@@ -273,6 +290,7 @@ def simulate(
         "tracking_error_position": tracking_position,
         "tracking_error_orientation": tracking_orientation,
         "solve_time_us": solve_us,
+        "forced_in_band": forced,
     }
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
     return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names)

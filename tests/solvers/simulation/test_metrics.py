@@ -35,6 +35,8 @@ def recompute(result):
         "peak_tau": [max(abs(s["tau"][k, i]) for k in idx) for i in range(n)],
         "torque_total_variation": [sum(abs(s["tau"][k, i] - s["tau"][k - 1, i]) for k in steps) for i in range(n)],
         "max_task_residual": max(s["task_residual"][k] for k in idx),
+        "band_free_infeasible_fraction": sum(s["forced_in_band"][k] > 0 for k in idx) / len(idx),
+        "low_speed_fraction_floor": sum(s["forced_in_band"][k] for k in idx) / (len(idx) * n),
         "final_position_error": float(np.linalg.norm(s["ee_position"][-1] - np.array(sc.target_pose[:3]))),
         "final_orientation_error": (goal.inv() * final).magnitude(),
         "base_rotation": max(2 * np.arccos(min(1.0, abs(float(np.dot(base0, q))))) for q in s["base_orientation"]),
