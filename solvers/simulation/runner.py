@@ -267,6 +267,7 @@ def simulate(
     )
     tau, base_acceleration = orbital_dynamics(model).joint_torques(q_series, v_series, ddq, friction)
     forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE), band_speed_limit(model))
+    forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
     if progress is not None:
         progress(1.0)
 
