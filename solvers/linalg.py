@@ -158,7 +158,11 @@ class Pseudoinverse:
 
 
 def damping_for(sigma_min: float, singular_threshold: float, max_damping: float) -> float:
-    """mu^2 of the damping schedule: 0 above the threshold, rising to mu_max^2 at sigma_min = 0."""
+    """mu^2 of the damping schedule: 0 above the threshold, rising to mu_max^2 at sigma_min = 0.
+
+    The reference of ``solvers._native.damping_for``, which the compiled pseudo-inverse applies
+    (solvers/native/linalg.cpp); the tests compare the two.
+    """
     if sigma_min >= singular_threshold:
         return 0.0
     ratio = sigma_min / singular_threshold

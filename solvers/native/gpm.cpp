@@ -1,4 +1,6 @@
-// The gradient projection method, eqs. 8-11 (solvers/resolvers/gpm.py).
+// The gradient projection method, eqs. 8-11: the compiled twin of gpm_step in
+// solvers/resolvers/gpm.py, which is the reference (the maths is in its docstring; the tests run
+// both on the same inputs and compare).
 
 #include "arrays.hpp"
 
@@ -8,20 +10,22 @@ namespace {
 
 using namespace native;
 
-// GPM, eqs. 8-11, one-dimensional kernel spanned by the unit vector n
+// GpmParameters.factor; exposed to Python as _native.GpmFactor with the same member names.
+enum class GpmFactor { balanced, sun, constant };
 
-enum Factor { kBalanced = 0, kSun = 1, kConstant = 2 };
-
-// (theta_dot, k used, lambda used, gamma, H, |P grad H|): see solvers/resolvers/gpm.py.
-py::tuple gpm_line(const InArray& dq_now_in, const InArray& particular_in, const InArray& normal_in,
-                   double stribeck_velocity, double pole_guard, double lambda, double rho, int factor) {
+// (theta_dot, k used, lambda used, gamma, H, |P grad H|) for an orthonormal basis of ker J as the
+// rows of null_rows (k, n), any k >= 0: P grad H = N^T (N grad H) and |P grad H| = |N grad H|.
+py::tuple gpm_step(const InArray& dq_now_in, const InArray& particular_in, const InArray& null_rows_in,
+                   double stribeck_velocity, double pole_guard, double lambda, double rho, GpmFactor factor) {
     const auto dq_now = vector_arg(dq_now_in, "dq_now", -1);
     const auto n = dq_now.size();
     const auto particular = vector_arg(particular_in, "particular", n);
-    const auto normal = vector_arg(normal_in, "null_vector", n);
+    const auto null_rows = matrix_arg(null_rows_in, "null_rows");
+    if (null_rows.cols() != n) throw py::value_error("null_rows must have one column per joint");
     const double vs2 = stribeck_velocity * stribeck_velocity;
     const double guard = pole_guard * vs2;
-    double h_value = 0.0, along_null = 0.0, along_step = 0.0;
+    Vector gradient(n);
+    double h_value = 0.0, along_step = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) {
         const double rate = dq_now(i);
         double gap = rate * rate - vs2;  // the pole of eq. 9 at |theta_dot_i| = v_s, guarded
@@ -31,16 +35,16 @@ py::tuple gpm_line(const InArray& dq_now_in, const InArray& particular_in, const
         const double inverse = 1.0 / gap;
         const double inverse_sq = inverse * inverse;
         h_value += inverse_sq;
-        const double derivative = -4.0 * rate * inverse_sq * inverse;  // dH/dtheta_dot_i
-        along_null += derivative * normal(i);
-        along_step += derivative * (particular(i) - rate);
+        gradient(i) = -4.0 * rate * inverse_sq * inverse;  // dH/dtheta_dot_i
+        along_step += gradient(i) * (particular(i) - rate);
     }
-    const double projected_norm = std::fabs(along_null);
+    const Vector along_null = null_rows * gradient;  // N grad H
+    const double projected_norm = along_null.stableNorm();
     const double particular_norm = particular.stableNorm();
     double k = lambda;
-    if (factor != kConstant) {
-        const double denominator = factor == kSun ? particular_norm + projected_norm
-                                                  : std::hypot(particular_norm, projected_norm) + rho;
+    if (factor != GpmFactor::constant) {
+        const double denominator = factor == GpmFactor::sun ? particular_norm + projected_norm
+                                                            : std::hypot(particular_norm, projected_norm) + rho;
         k = denominator > 0.0 ? lambda * particular_norm / denominator : 0.0;
     }
     // gamma < 0 only can lower H; NaN compares false and closes the gate too
@@ -51,7 +55,7 @@ py::tuple gpm_line(const InArray& dq_now_in, const InArray& particular_in, const
     if (gamma < 0.0) {
         lambda_used = lambda;
         k_used = k;
-        dq = particular + (k * along_null) * normal;
+        dq.noalias() = particular + k * (null_rows.transpose() * along_null);
     } else {
         dq = particular;
     }
@@ -61,6 +65,11 @@ py::tuple gpm_line(const InArray& dq_now_in, const InArray& particular_in, const
 }  // namespace
 
 void register_gpm(pybind11::module_& m) {
-    m.def("gpm_line", &gpm_line, py::arg("dq_now"), py::arg("particular"), py::arg("null_vector"),
-          py::arg("stribeck_velocity"), py::arg("pole_guard"), py::arg("lambda_"), py::arg("rho"), py::arg("factor"));
+    py::enum_<GpmFactor>(m, "GpmFactor", "GpmParameters.factor: eq. 11, Sun's eq. 1, or k = lambda.")
+        .value("balanced", GpmFactor::balanced)
+        .value("sun", GpmFactor::sun)
+        .value("constant", GpmFactor::constant);
+    m.def("gpm_step", &gpm_step, py::arg("dq_now"), py::arg("particular"), py::arg("null_rows"),
+          py::arg("stribeck_velocity"), py::arg("pole_guard"), py::arg("lambda_"), py::arg("rho"), py::arg("factor"),
+          "Compiled twin of solvers.resolvers.gpm.gpm_step (eqs. 8-11, any kernel dimension).");
 }

@@ -11,8 +11,8 @@ using namespace native;
 
 // Pseudo-inverse
 
-// mu^2 of the Nakamura-Hanafusa schedule (solvers.linalg.damping_for).
-double damping_squared(double sigma_min, double threshold, double max_damping) {
+// mu^2 of the Nakamura-Hanafusa schedule: the compiled twin of solvers.linalg.damping_for.
+double damping_for(double sigma_min, double threshold, double max_damping) {
     if (sigma_min >= threshold) return 0.0;
     const double ratio = sigma_min / threshold;
     return (1.0 - ratio * ratio) * max_damping * max_damping;
@@ -35,7 +35,7 @@ py::tuple svd_sized(const ConstMatrixMap& jac, const py::object& twist_in, doubl
     const auto& sigma = svd.singularValues();
     const double sigma_min = sigma(rank - 1);
     if (!(sigma_min >= 0.0 && std::isfinite(sigma(0)))) throw LinAlgError("SVD of the Jacobian is not finite");
-    const double mu2 = damping_squared(sigma_min, threshold, max_damping);
+    const double mu2 = damping_for(sigma_min, threshold, max_damping);
 
     auto right_t_out = new_matrix(cols, cols);
     matrix_view(right_t_out) = svd.matrixV().transpose();
@@ -161,6 +161,8 @@ py::tuple minimum_norm(const InArray& jacobian_in, const InArray& twist_in, doub
 void register_linalg(pybind11::module_& m) {
     m.def("minimum_norm", &minimum_norm, py::arg("jacobian"), py::arg("twist"), py::arg("singular_threshold"),
           py::arg("max_damping"));
+    m.def("damping_for", &damping_for, py::arg("sigma_min"), py::arg("singular_threshold"), py::arg("max_damping"),
+          "Compiled twin of solvers.linalg.damping_for (mu^2 of the damping schedule).");
     m.def("pseudoinverse", &pseudoinverse, py::arg("jacobian"), py::arg("twist"), py::arg("singular_threshold"),
           py::arg("max_damping"));
 }

@@ -7,12 +7,16 @@
 // per concept, mirroring the Python modules:
 //
 //   model.cpp        generalized_jacobian   eq. 4: J* = J_m - J_b H_b^{-1} H_bm   (solvers/model.py)
-//   linalg.cpp       minimum_norm, pseudoinverse
+//   linalg.cpp       minimum_norm, pseudoinverse, damping_for
 //                                           J^+ x_dot, ker J, singular values     (solvers/linalg.py)
-//   gpm.cpp          gpm_line               eqs. 8-11                             (solvers/resolvers/gpm.py)
-//   qp_line.cpp      solve_line, line_answer, qp_lane
+//   gpm.cpp          gpm_step, GpmFactor    eqs. 8-11, any kernel dimension       (solvers/resolvers/gpm.py)
+//   qp_line.cpp      solve_line, line_answer, qp_lane, keep_signs, LineStage
 //                                           the slack QP on a 1-D kernel          (solvers/resolvers/qp/line.py)
 //   diagnostics.cpp  diagnose               resolve()'s common diagnostics        (solvers/resolvers/base.py)
+//
+// A function with a Python reference (gpm_step, damping_for, keep_signs) is its compiled twin:
+// same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
+// here with the member names the Python side uses, so no integer code is copied by hand.
 //
 // Linear algebra is Eigen's (LLT, HouseholderQR, SelfAdjointEigenSolver, JacobiSVD); nothing
 // numerical is hand-rolled beyond the closed forms of the paper's one-dimensional problems.

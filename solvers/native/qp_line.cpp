@@ -2,8 +2,11 @@
 
 #include "arrays.hpp"
 
+#include <pybind11/stl.h>
+
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 namespace {
@@ -23,10 +26,19 @@ struct LineParameters {
     double still_joint;    // line.STILL_JOINT
 };
 
-enum Stage { kNone = -1, kHard = 0, kSlack = 1 };
+// The stages of solvers.resolvers.qp.problem.Stage that have a closed form here; exposed to Python
+// as _native.LineStage with the same member names as Stage's values.
+enum class LineStage { hard, slack };
+
+// The keep sign policy for one joint: the compiled twin of solvers.resolvers.qp.signs.keep_signs
+// (the reference; the tests compare the two). +1 / -1 is the side of the floor joint i takes.
+bool keep_positive(double now, double reference, double stribeck_velocity, double zero) {
+    // clear of the band: stay on the side it moves on; inside it: the side of J^+ x_dot, +1 when ~0
+    return now >= stribeck_velocity || (now > -stribeck_velocity && reference >= -zero);
+}
 
 struct LineSolution {
-    int stage;
+    LineStage stage;
     double z;  // NaN: the stage returned is infeasible
     std::vector<double> signs;
 };
@@ -44,11 +56,11 @@ struct Event {
     }
 };
 
-// The minimiser z along n of one stage (stage kNone: the first feasible of hard and slack).
+// The minimiser z along n of one stage (no stage: the first feasible of hard and slack).
 // signs empty: chosen by the keep policy in the same pass.
 LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
                              const ConstVectorMap& current, const double* given_signs,
-                             const LineParameters& p, int stage) {
+                             const LineParameters& p, std::optional<LineStage> stage) {
     const double vs = p.stribeck_velocity;
     const double floor = (1.0 + p.margin) * vs;
     const double limit = p.dq_max;
@@ -57,7 +69,7 @@ LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap&
     const double quadratic_weight = p.slack_quadratic_weight;
     const double zero = p.zero_fraction * vs;
     const auto n = normal.size();
-    LineSolution out{stage, kNaN, std::vector<double>(static_cast<size_t>(n))};
+    LineSolution out{LineStage::hard, kNaN, std::vector<double>(static_cast<size_t>(n))};
     double c = 0.0;
     double lo = -kInf, hi = kInf;          // the floors' interval (hard stage)
     double box_lo = -kInf, box_hi = kInf;  // the speed limit's interval (both stages)
@@ -69,7 +81,7 @@ LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap&
         const double n_i = normal(i), p_i = particular(i), now = current(i);
         bool positive;
         if (given_signs == nullptr) {  // keep: sign of theta_dot_now when clear of the band, else of p
-            positive = now >= vs || (now > -vs && p_i >= -zero);
+            positive = keep_positive(now, p_i, vs, zero);
         } else {
             positive = given_signs[i] > 0.0;
         }
@@ -117,21 +129,21 @@ LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap&
     c *= p.continuity_weight;
     const double a = 1.0 + p.continuity_weight;
     box_possible = box_possible && box_lo <= box_hi;
-    if (stage != kSlack) {
+    if (stage != LineStage::slack) {
         if (lo < box_lo) lo = box_lo;
         if (hi > box_hi) hi = box_hi;
         if (floors_possible && box_possible && lo <= hi) {
             const double z = c / a;
-            out.stage = kHard;
+            out.stage = LineStage::hard;
             out.z = z < lo ? lo : (z > hi ? hi : z);
             return out;
         }
-        if (stage == kHard) {
-            out.stage = kHard;
+        if (stage == LineStage::hard) {
+            out.stage = LineStage::hard;
             return out;
         }
     }
-    out.stage = kSlack;
+    out.stage = LineStage::slack;
     if (!box_possible) return out;
     std::sort(events.begin(), events.end());
     double left = -kInf;
@@ -159,7 +171,7 @@ struct LineAnswer {
 // theta_dot = p + z n, checked (the tolerances of qp/verify.py), with its slack and objective.
 LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
                             const ConstVectorMap& particular, const ConstVectorMap& current,
-                            const std::vector<double>& signs, int stage, double z, const LineParameters& p,
+                            const std::vector<double>& signs, LineStage stage, double z, const LineParameters& p,
                             double floor_tolerance, double residual_tolerance) {
     const double vs = p.stribeck_velocity;
     const double tolerance = floor_tolerance * vs;
@@ -174,7 +186,7 @@ LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twi
         const double d = particular(i) + normal(i) * z;
         const double sign = signs[static_cast<size_t>(i)];
         double e = 0.0;
-        if (stage != kHard) {
+        if (stage != LineStage::hard) {
             e = floor - sign * d;  // the slack that makes the floor hold
             if (!(e <= tolerance)) {  // active slack (NaN goes here and fails below)
                 total += e;
@@ -218,9 +230,9 @@ py::list to_list(const std::vector<double>& values) {
     return out;
 }
 
-// (stage, z or None, signs list) for the given stage (-1: first feasible of hard and slack).
+// (stage, z or None, signs list) for the given stage (None: the first feasible of hard and slack).
 py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
-                     const py::object& signs_in, const py::tuple& parameters, int stage) {
+                     const py::object& signs_in, const py::tuple& parameters, std::optional<LineStage> stage) {
     const auto normal = vector_arg(normal_in, "normal", -1);
     const auto n = normal.size();
     const auto particular = vector_arg(particular_in, "particular", n);
@@ -248,7 +260,7 @@ LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, co
 
 // (dq, slack list, objective) or None when the answer fails a check.
 py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                       const InArray& particular_in, const InArray& current_in, const InArray& signs_in, int stage,
+                       const InArray& particular_in, const InArray& current_in, const InArray& signs_in, LineStage stage,
                        double z, const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
     const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in);
     const auto& [jac, twist, normal, particular, current] = v;
@@ -273,7 +285,7 @@ py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const In
     InArray signs_array;
     const double* signs = optional_signs(signs_in, signs_array, n);
     const LineParameters p = line_parameters(parameters);
-    const LineSolution solution = solve_line_core(normal, particular, current, signs, p, kNone);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, p, std::nullopt);
     if (std::isnan(solution.z)) return py::none();
     LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, solution.signs, solution.stage,
                                          solution.z, p, floor_tolerance, residual_tolerance);
@@ -283,9 +295,28 @@ py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const In
     return py::make_tuple(solution.stage, answer.dq, to_list(answer.slack), sign_ints, answer.objective);
 }
 
+// sigma (n,) of +-1.0 by the keep policy, for theta_dot_now and J^+ x_dot.
+py::array_t<double> keep_signs(const InArray& dq_now_in, const InArray& particular_in, double stribeck_velocity,
+                               double zero_fraction) {
+    const auto dq_now = vector_arg(dq_now_in, "dq_now", -1);
+    const auto particular = vector_arg(particular_in, "particular", dq_now.size());
+    const double zero = zero_fraction * stribeck_velocity;
+    auto out = new_vector(dq_now.size());
+    auto signs = vector_view(out);
+    for (Eigen::Index i = 0; i < dq_now.size(); ++i) {
+        signs(i) = keep_positive(dq_now(i), particular(i), stribeck_velocity, zero) ? 1.0 : -1.0;
+    }
+    return out;
+}
+
 }  // namespace
 
 void register_qp_line(pybind11::module_& m) {
+    py::enum_<LineStage>(m, "LineStage", "The QP stages with a closed form on a 1-D kernel (qp.problem.Stage).")
+        .value("hard", LineStage::hard)
+        .value("slack", LineStage::slack);
+    m.def("keep_signs", &keep_signs, py::arg("dq_now"), py::arg("particular"), py::arg("stribeck_velocity"),
+          py::arg("zero_fraction"), "Compiled twin of solvers.resolvers.qp.signs.keep_signs.");
     m.def("solve_line", &solve_line, py::arg("normal"), py::arg("particular"), py::arg("current"),
           py::arg("signs"), py::arg("parameters"), py::arg("stage"));
     m.def("line_answer", &line_answer, py::arg("jacobian"), py::arg("twist"), py::arg("normal"),

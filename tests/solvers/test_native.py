@@ -17,6 +17,7 @@ from solvers.linalg import MAX_DAMPING, SINGULAR_THRESHOLD, damping_for
 from .test_linalg import matrix_with_singular_values
 
 V_S = 3.4906585039886591e-3
+BALANCED = _native.GpmFactor.balanced
 
 
 def _spd(rng, n):
@@ -135,13 +136,15 @@ def test_argument_shapes_and_types_are_checked_by_name():
     with pytest.raises(ValueError, match="jacobian"):
         _native.minimum_norm(np.zeros(7), np.zeros(6), SINGULAR_THRESHOLD, MAX_DAMPING)
     with pytest.raises(ValueError, match="particular"):
-        _native.gpm_line(np.zeros(7), np.zeros(6), np.zeros(7), V_S, 1e-6, -1.0, 1e-4, 0)
+        _native.gpm_step(np.zeros(7), np.zeros(6), np.zeros((1, 7)), V_S, 1e-6, -1.0, 1e-4, BALANCED)
+    with pytest.raises(ValueError, match="null_rows"):
+        _native.gpm_step(np.zeros(7), np.zeros(7), np.zeros((1, 6)), V_S, 1e-6, -1.0, 1e-4, BALANCED)
     with pytest.raises(ValueError, match="dq"):
         _native.diagnose(jac, np.zeros(6), np.zeros(6), V_S)
     with pytest.raises(ValueError, match="signs"):
-        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(3), (V_S, 0, np.inf, 1, 1, 0, 0, 0), -1)
+        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(3), (V_S, 0, np.inf, 1, 1, 0, 0, 0), None)
     with pytest.raises(ValueError, match="8-tuple"):
-        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), None, (V_S,), -1)
+        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), None, (V_S,), None)
     with pytest.raises(TypeError):
         _native.minimum_norm("not a matrix", np.zeros(6), SINGULAR_THRESHOLD, MAX_DAMPING)
     # lists are accepted and converted
@@ -172,19 +175,19 @@ def _gpm_reference(jac, twist, dq_now, factor, lam=-1.0, rho=1e-4, guard=1e-6):
     return particular, 0.0, 0.0, gamma, h_value, np.linalg.norm(projected)
 
 
-@pytest.mark.parametrize("factor", [("balanced", 0), ("sun", 1), ("constant", 2)])
+@pytest.mark.parametrize("name", ["balanced", "sun", "constant"])
 @pytest.mark.parametrize("seed", range(8))
-def test_gpm_line_is_eqs_8_to_11_with_the_explicit_projector(factor, seed):
-    name, code = factor
+def test_gpm_step_is_eqs_8_to_11_with_the_explicit_projector(name, seed):
+    code = _native.GpmFactor.__members__[name]
     rng = np.random.default_rng(seed)
     jac = rng.normal(size=(6, 7))
     twist = rng.normal(size=6) * 0.01
     dq_now = rng.normal(size=7) * 3 * V_S
     dq_now[0] = V_S  # at the pole: guarded
     lam = -1e-12 if name == "constant" else -1.0  # constant k multiplies grad H (~1e10) directly
-    null = _native.minimum_norm(jac, twist, SINGULAR_THRESHOLD, MAX_DAMPING)[0][0]
+    null = _native.minimum_norm(jac, twist, SINGULAR_THRESHOLD, MAX_DAMPING)[0]
     particular = np.linalg.pinv(jac) @ twist
-    got = _native.gpm_line(dq_now, particular, null, V_S, 1e-6, lam, 1e-4, code)
+    got = _native.gpm_step(dq_now, particular, null, V_S, 1e-6, lam, 1e-4, code)
     expected = _gpm_reference(jac, twist, dq_now, name, lam)
     assert np.allclose(got[0], expected[0], rtol=1e-9, atol=1e-12)
     assert got[1:3] == pytest.approx(expected[1:3], rel=1e-9)
@@ -193,17 +196,17 @@ def test_gpm_line_is_eqs_8_to_11_with_the_explicit_projector(factor, seed):
     assert np.all(np.isfinite(got[0]))
 
 
-def test_gpm_line_gate_closes_when_the_step_cannot_lower_h():
+def test_gpm_step_gate_closes_when_the_step_cannot_lower_h():
     """lambda > 0 ascends H: gamma >= 0, so lambda is set to 0 and theta_dot = J^+ x_dot."""
     rng = np.random.default_rng(2)
     jac = rng.normal(size=(6, 7))
     twist = rng.normal(size=6) * 0.01
-    null = _native.minimum_norm(jac, twist, SINGULAR_THRESHOLD, MAX_DAMPING)[0][0]
+    null = _native.minimum_norm(jac, twist, SINGULAR_THRESHOLD, MAX_DAMPING)[0]
     particular = np.linalg.pinv(jac) @ twist
     dq_now = particular.copy()  # grad H . (J^+ x_dot - theta_dot_now) = 0: only k decides
-    dq, k_used, lam_used, gamma, _, _ = _native.gpm_line(dq_now, particular, null, V_S, 1e-6, 1.0, 1e-4, 0)
+    dq, k_used, lam_used, gamma, _, _ = _native.gpm_step(dq_now, particular, null, V_S, 1e-6, 1.0, 1e-4, BALANCED)
     assert gamma >= 0 and k_used == 0.0 and lam_used == 0.0 and np.array_equal(dq, particular)
-    dq, k_used, lam_used, gamma, _, _ = _native.gpm_line(dq_now, particular, null, V_S, 1e-6, -1.0, 1e-4, 0)
+    dq, k_used, lam_used, gamma, _, _ = _native.gpm_step(dq_now, particular, null, V_S, 1e-6, -1.0, 1e-4, BALANCED)
     assert gamma < 0 and k_used < 0 and lam_used == -1.0
 
 

@@ -25,12 +25,14 @@ units of v_s) becomes, in rad/s and up to a constant,
   stationary point is not to the right of it holds the minimum (at that point, or at the piece's
   left end, a kink). Then clip to the speed-limit interval.
 
-Why compiled: seven joints. A numpy ufunc on a 7-vector costs about 0.5 us of call overhead, so
-one pass over the joints (the signs of the keep policy, the intervals, c and the breakpoints
-together) is done in the compiled kernel (solvers/native/kernel.cpp: solve_line_core,
-line_answer_core; same maths, same tolerances), and the fast lane makes a single call for
-both (:func:`fast_lane`). The general path (:func:`.backends.nullspace.solve_nullspace`) uses
-:func:`solve_line` too; both are tested against the generic QP solvers.
+Why compiled: seven joints. A numpy call on a 7-vector costs more in call overhead than in
+arithmetic, so one pass over the joints (the signs of the keep policy, the intervals, c and the
+breakpoints together) is done in the compiled kernel (solvers/native/qp_line.cpp:
+solve_line_core, line_answer_core; same maths, same tolerances), and the fast lane makes a
+single call for both (:func:`fast_lane`). The general path
+(:func:`.backends.nullspace.solve_nullspace`) uses :func:`solve_line` too; both are tested
+against the generic QP solvers. Stages cross as ``_native.LineStage``, whose members are named
+like :class:`.problem.Stage`'s values.
 """
 
 from __future__ import annotations
@@ -44,15 +46,11 @@ from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE
 
 #: |n_i| below this: the null space does not move joint i (n is a unit vector; rounding is ~1e-16).
 STILL_JOINT = 1e-12
-_INF = math.inf
-_STAGE_CODES = {None: -1, Stage.HARD: 0, Stage.SLACK: 1}
-_STAGES = (Stage.HARD, Stage.SLACK)
-_solve_line, _line_answer, _qp_lane = _native.solve_line, _native.line_answer, _native.qp_lane
 
 
 def line_parameters(stribeck_velocity: float, parameters) -> tuple:
     """The kernel's parameter tuple for v_s and a :class:`.QpParameters` (dq_max None -> inf)."""
-    return (stribeck_velocity, parameters.margin, _INF if parameters.dq_max is None else parameters.dq_max,
+    return (stribeck_velocity, parameters.margin, math.inf if parameters.dq_max is None else parameters.dq_max,
             parameters.slack_linear_weight, parameters.slack_quadratic_weight, parameters.continuity_weight,
             ZERO_FRACTION, STILL_JOINT)
 
@@ -71,9 +69,9 @@ def solve_line(normal, particular, current, signs, stribeck_velocity: float, par
     is infeasible (for ``stage`` None: slack infeasible, i.e. the speed limit alone cannot be met
     with the task; the relaxed stage is then needed). ``signs`` is the sigma list used (floats).
     """
-    code, z, chosen = _solve_line(normal, particular, current, signs,
-                                  line_parameters(stribeck_velocity, parameters), _STAGE_CODES[stage])
-    return _STAGES[code], z, chosen
+    code, z, chosen = _native.solve_line(normal, particular, current, signs,
+                                         line_parameters(stribeck_velocity, parameters), _line_stage(stage))
+    return Stage(code.name), z, chosen
 
 
 def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: float, stribeck_velocity: float,
@@ -86,8 +84,8 @@ def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: f
     tolerances): a non-finite value, a floor below its reported slack, the speed limit,
     ||J theta_dot - x_dot|| > RESIDUAL_TOLERANCE.
     """
-    return _line_answer(jacobian, twist, normal, particular, current, signs, _STAGE_CODES[stage], z,
-                        line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
+    return _native.line_answer(jacobian, twist, normal, particular, current, signs, _line_stage(stage), z,
+                               line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
 
 
 def fast_lane(jacobian, twist, normal, particular, current, signs, stribeck_velocity: float, parameters):
@@ -96,9 +94,14 @@ def fast_lane(jacobian, twist, normal, particular, current, signs, stribeck_velo
     ``(stage, dq, slack list, signs as +-1 ints, objective)``, or None when the slack stage is
     infeasible or the answer fails its check.
     """
-    answer = _qp_lane(jacobian, twist, normal, particular, current, signs,
-                      line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
+    answer = _native.qp_lane(jacobian, twist, normal, particular, current, signs,
+                             line_parameters(stribeck_velocity, parameters), FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
     if answer is None:
         return None
     code, dq, slack, chosen, objective = answer
-    return _STAGES[code], dq, slack, chosen, objective
+    return Stage(code.name), dq, slack, chosen, objective
+
+
+def _line_stage(stage: Stage | None):
+    """The kernel's member for a :class:`.problem.Stage` (None: the first feasible stage)."""
+    return None if stage is None else _native.LineStage.__members__[stage.value]

@@ -25,15 +25,26 @@ def _sign_or(values: np.ndarray, fallback: np.ndarray, zero: float) -> np.ndarra
     return np.where(np.abs(values) > zero, np.sign(values), fallback)
 
 
+def keep_signs(dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float,
+               zero_fraction: float = ZERO_FRACTION) -> np.ndarray:
+    """sigma (n,) of +-1.0 by the ``keep`` policy (module docstring).
+
+    The reference of ``solvers._native.keep_signs``, the policy the compiled fast lane applies
+    (solvers/native/qp_line.cpp); the tests compare the two.
+    """
+    zero = zero_fraction * stribeck_velocity
+    return np.array([
+        (1.0 if now > 0.0 else -1.0) if abs(now) >= stribeck_velocity
+        else (1.0 if ref > 0.0 else -1.0) if abs(ref) > zero else 1.0
+        for now, ref in zip(dq_now.tolist(), particular.tolist())
+    ])
+
+
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
     """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
+    if policy == "keep":
+        return keep_signs(dq_now, particular, stribeck_velocity)
     zero = ZERO_FRACTION * stribeck_velocity
-    if policy == "keep":  # the hot path: plain floats beat seven-element numpy calls
-        return np.array([
-            (1.0 if now > 0.0 else -1.0) if abs(now) >= stribeck_velocity
-            else (1.0 if ref > 0.0 else -1.0) if abs(ref) > zero else 1.0
-            for now, ref in zip(dq_now.tolist(), particular.tolist())
-        ])
     reference = _sign_or(particular, 1.0, zero)
     if policy == "reference":
         return reference
