@@ -96,7 +96,8 @@ def _draw(result: SimulationResult, velocity_axis, torque_axis, reversal_axis, t
     reversal_axis.set_xlabel("time (s)")
     velocity_axis.legend(ncol=3, **LEGEND_STYLE)
     torque_axis.legend(ncol=3, **LEGEND_STYLE)
-    reversal_axis.legend(**LEGEND_STYLE)
+    # above the panel, where it hides no tick
+    reversal_axis.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, borderaxespad=0.1)
 
 
 def _symlog(velocity_axis, torque_axis, v_s_deg: float) -> None:
