@@ -24,8 +24,8 @@ are one call into the compiled kernel (:mod:`solvers._native`, Eigen):
   threshold, never inverted. Anything else takes the SVD route.
 * :func:`pseudoinverse`: Eigen's JacobiSVD (full V, thin U).
 
-Measured on this machine (docs/benchmarks.md): 2.9 us for the first route on the paper's J*,
-5.4 us for the SVD, against 7.3 us for the LAPACK dgelss call it replaced.
+Both routes are faster than the LAPACK SVD call they replaced; docs/benchmarks.md has the
+measurements and the command to repeat them.
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ double damping_for(double sigma_min, double threshold, double max_damping) {
     return (1.0 - ratio * ratio) * max_damping * max_damping;
 }
 
-// The SVD route for a J of compile-time shape (Rows, Cols), or Eigen::Dynamic: fixed sizes keep
-// Eigen's Jacobi sweeps off the heap (6.4 -> 5.4 us per call for 6 x 7, measured here).
+// The SVD route for a J of compile-time shape (Rows, Cols), or Eigen::Dynamic: with fixed sizes
+// Eigen keeps the Jacobi sweeps' work arrays on the stack instead of allocating them per call.
 template <int Rows, int Cols>
 py::tuple svd_sized(const ConstMatrixMap& jac, const py::object& twist_in, double threshold,
                              double max_damping) {

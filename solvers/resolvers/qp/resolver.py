@@ -71,10 +71,10 @@ class QpResolver:
         chain = self.chain
         if self._fast and backends.BACKENDS.get("nullspace") is solve_nullspace:
             limit = self.settings.time_limit_s
-            start = 0.0 if limit is None else _perf_counter()
+            start = 0.0 if limit is None else time.perf_counter()
             answer = self._fast_lane(task)
             if answer is not None:
-                late = None if limit is None else self._over_time(_perf_counter() - start)
+                late = None if limit is None else self._over_time(time.perf_counter() - start)
                 if late is None:
                     return answer
                 fallbacks.append({"backend": "nullspace", "reason": late})
@@ -125,7 +125,7 @@ class QpResolver:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
                 notes.append(f"floor slack active at joints {active}")
-        details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
+        details = _details("nullspace", "closed_form", 0, stage.value, slack, signs, objective, [], True,
                            (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
 
@@ -263,6 +263,4 @@ def _norm(vector: np.ndarray | None) -> float:
     return 0.0 if vector is None else float(np.linalg.norm(vector))
 
 
-_perf_counter = time.perf_counter
 _OK, _DEGRADED = Status.OK, Status.DEGRADED
-_STAGE_NAMES = {stage: stage.value for stage in Stage}

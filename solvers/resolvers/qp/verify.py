@@ -19,14 +19,12 @@ RESIDUAL_TOLERANCE = 1e-8
 #: floor and limit violations allowed, as a fraction of v_s (base.FLOOR_TOLERANCE's order).
 FLOOR_TOLERANCE = 1e-6
 
-_dgemv, _dnrm2 = blas.dgemv, blas.dnrm2
 
 
 def task_residual(jacobian: np.ndarray, dq: np.ndarray, twist: np.ndarray) -> float:
-    """||J dq - x_dot|| (NaN or inf when anything is not finite), one BLAS gemv and nrm2: about
-    half the numpy expression's cost on a 6 x 7 Jacobian. gemv gets J^T, a Fortran-ordered view of
-    the C-ordered J, with trans = 1 (positional: keywords cost ~0.3 us), so f2py copies nothing."""
-    return _dnrm2(_dgemv(1.0, jacobian.T, dq, -1.0, twist, 0, 1, 0, 1, 1))
+    """||J dq - x_dot|| (NaN or inf when anything is not finite). BLAS dnrm2 rescales as it sums,
+    so a residual whose square would overflow is still finite."""
+    return blas.dnrm2(jacobian @ dq - twist)
 
 
 def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray) -> list[str]:
