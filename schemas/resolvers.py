@@ -91,6 +91,21 @@ class QpParams(WireModel):
     sign_policy: Literal[SIGN_POLICIES] = Field(
         _QP_DEFAULTS.sign_policy, description="Which side of the non-convex floor each joint takes."
     )
+    hysteresis: float = Field(
+        _QP_DEFAULTS.hysteresis, ge=0.0, le=1e3, allow_inf_nan=False,
+        description="sign_policy 'interval': how much farther (rad/s along ker J*) theta_dot_now's own "
+        "band-free interval may be than the nearest one and still be kept.",
+    )
+    max_acceleration: float | None = Field(
+        _QP_DEFAULTS.max_acceleration, gt=0.0, le=1e6, allow_inf_nan=False,
+        description="sign_policy 'interval': each joint changes by at most this times the call period "
+        "per call, rad/s^2, where the task allows (the simulator gives the period); null for no bound.",
+    )
+    window_blend: float = Field(
+        _QP_DEFAULTS.window_blend, ge=0.0, le=1e3, allow_inf_nan=False,
+        description="simulate/compare: ramp the optimisation in over this many seconds before t1 and "
+        "out after t2 (0: switch at t1 and t2, as the paper does), s.",
+    )
     dq_max: float | None = Field(
         _QP_DEFAULTS.dq_max, gt=0.0, le=1e3, allow_inf_nan=False,
         description="Joint speed limit |theta_dot_i| <= dq_max, rad/s; null for none.",

@@ -1,4 +1,4 @@
-"""The ``stribeck`` console script: ``serve`` (this package) plus ``simulate`` / ``compare``
+"""The ``stribeck`` console script: ``serve`` (this package) plus ``simulate`` / ``compare`` / ``band``
 (registered by :mod:`service.simulation_cli`).
 
 ``serve`` flags are written into the ``STRIBECK_*`` environment variables read by
@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     try:
         from .simulation_cli import register
     except ImportError:
-        for name in ("simulate", "compare"):
+        for name in ("simulate", "compare", "band"):
             subparsers.add_parser(name, help="(simulator not installed)").set_defaults(func=_simulation_unavailable)
     else:
         register(subparsers)

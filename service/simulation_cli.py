@@ -43,6 +43,8 @@ from .version import package_version
 #: (summary key, label, how lists are reduced, format) of the printed table.
 TABLE_ROWS = (
     ("low_speed_fraction", "fraction below v_s", None, "{:.2%}"),
+    ("low_speed_fraction_floor", "  floor: least possible fraction below v_s", None, "{:.2%}"),
+    ("band_free_infeasible_fraction", "  samples with no band-free theta_dot", None, "{:.2%}"),
     ("low_speed_time_s", "time below v_s, sum over joints (s)", sum, "{:.1f}"),
     ("velocity_jumps", "velocity jumps (steps)", None, "{:d}"),
     ("peak_joint_acceleration", "peak joint acceleration (rad/s^2)", None, "{:.3g}"),
@@ -56,6 +58,8 @@ TABLE_ROWS = (
     ("base_rotation", "base rotation (rad)", None, "{:.4f}"),
 )
 TABLE_TITLE = "metric (window [t1, t2] unless final/base)"
+#: The rows ``stribeck band`` prints: the run's share below v_s against the band-free floor.
+BAND_KEYS = ("low_speed_fraction", "low_speed_fraction_floor", "band_free_infeasible_fraction")
 
 EXIT_INVALID = 2
 EXIT_FAILED = 1
@@ -220,7 +224,7 @@ def build_resolver(entry: CompareEntry):
 
 
 def _entries(args: argparse.Namespace) -> list[CompareEntry]:
-    if args.command == "simulate":
+    if args.command in ("simulate", "band"):
         return [compare_entry(args.resolver, _pairs(args.param, "param"))]
     variants = getattr(args, "variants", None)
     if variants and args.resolvers is not None:
@@ -230,15 +234,20 @@ def _entries(args: argparse.Namespace) -> list[CompareEntry]:
     return [compare_entry(v["resolver"], _pairs(v["params"], "param"), v["label"]) for v in variants]
 
 
-def summary_rows(results: Sequence[SimulationResult]) -> list[list[str]]:
-    """The printed table's rows (metric label, then one formatted cell per run)."""
+def summary_rows(results: Sequence[SimulationResult], keys: Sequence[str] | None = None) -> list[list[str]]:
+    """The printed table's rows (metric label, then one formatted cell per run); ``keys``: only
+    those metrics (no status and timing rows)."""
     rows = []
     for key, label, reduce, fmt in TABLE_ROWS:
+        if keys is not None and key not in keys:
+            continue
         cells = []
         for result in results:
             value = result.summary[key]
             cells.append(fmt.format(reduce(value) if reduce else value))
         rows.append([label, *cells])
+    if keys is not None:
+        return rows
     rows.append(["statuses ok/degraded/failed", *(
         "/".join(str(r.summary["statuses"][s]) for s in ("ok", "degraded", "failed")) for r in results)])
     rows.append(["solve time p50/p99 (us)", *(
@@ -247,23 +256,24 @@ def summary_rows(results: Sequence[SimulationResult]) -> list[list[str]]:
     return rows
 
 
-def summary_table(results: Sequence[SimulationResult], labels: Sequence[str], title: str) -> Table:
+def summary_table(results: Sequence[SimulationResult], labels: Sequence[str], title: str,
+                  keys: Sequence[str] | None = None) -> Table:
     table = Table(title=title)
     table.add_column(escape(TABLE_TITLE))
     for label in labels:
         table.add_column(escape(label), justify="right")
-    for row in summary_rows(results):
+    for row in summary_rows(results, keys):
         table.add_row(*(escape(cell) for cell in row))
     return table
 
 
-def markdown_table(results: Sequence[SimulationResult], labels: Sequence[str]) -> str:
+def markdown_table(results: Sequence[SimulationResult], labels: Sequence[str], keys: Sequence[str] | None = None) -> str:
     """The summary table as GitHub Markdown (pipes in cells escaped)."""
     def line(cells) -> str:
         return "| " + " | ".join(str(cell).replace("|", "\\|") for cell in cells) + " |"
 
     lines = [line([TABLE_TITLE, *labels]), "|---|" + "---:|" * len(labels)]
-    lines += [line(row) for row in summary_rows(results)]
+    lines += [line(row) for row in summary_rows(results, keys)]
     return "\n".join(lines)
 
 
@@ -315,10 +325,11 @@ def _run(args: argparse.Namespace, console: Console) -> list[SimulationResult]:
                   TimeElapsedColumn(), console=console, disable=args.quiet, transient=True) as bar:
         task = bar.add_task(escape(", ".join(labels)), total=1.0)
         results = compare(model, scenario, resolvers, progress=lambda f: bar.update(task, completed=f))
+    keys = BAND_KEYS if args.command == "band" else None
     if args.markdown:
-        console.print(markdown_table(results, labels), markup=False, highlight=False, soft_wrap=True)
+        console.print(markdown_table(results, labels, keys), markup=False, highlight=False, soft_wrap=True)
     else:
-        console.print(summary_table(results, labels, _scenario_title(scenario)))
+        console.print(summary_table(results, labels, _scenario_title(scenario), keys))
     _write_outputs(args, results, labels, console)
     return results
 
@@ -376,6 +387,17 @@ def register(subparsers) -> None:
     sim.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
     _add_scenario_options(sim)
     sim.set_defaults(func=run_command)
+    band = subparsers.add_parser(
+        "band", help="the band-free floor along one run",
+        description="Run one scenario with one resolver and print its share of samples below v_s against the "
+        "physical floor: the samples at which no theta_dot meets the task with every joint at v_s <= |theta_dot_i| "
+        "<= theta_dot_max,i (the robot's velocity limits), and the least share below v_s any resolver could have "
+        "had at the run's states. --csv writes the series, forced_in_band among them.",
+    )
+    band.add_argument("--resolver", default="pinv", help=f"one of {', '.join(RESOLVER_NAMES)} (default pinv)")
+    band.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
+    _add_scenario_options(band)
+    band.set_defaults(func=run_command)
     cmp_ = subparsers.add_parser(
         "compare", help="run one scenario with several resolvers",
         description="Run the same scenario with several resolvers (or several parameter sets of one) and print a "

@@ -101,9 +101,11 @@ def joint_intervals(normal_i: float, particular_i: float, floor: float, limit_i:
 
 
 def limit_box(normal, particular, limits) -> tuple[float, float]:
-    """The z interval where every joint of ``p + z n`` is within its speed limit (lo > hi: none)."""
+    """The z interval where every joint of ``p + z n`` is within its speed limit (lo > hi: none).
+
+    Arguments are sequences of floats (n, p, one limit per joint)."""
     lo, hi = -math.inf, math.inf
-    for n_i, p_i, l_i in zip(normal.tolist(), particular.tolist(), limits.tolist()):
+    for n_i, p_i, l_i in zip(normal, particular, limits):
         if abs(n_i) <= STILL_JOINT:
             if abs(p_i) > l_i:
                 return math.inf, -math.inf
@@ -122,15 +124,22 @@ def line_intervals(normal, particular, floor: float, limit=None) -> LineBand:
     does (the task itself needs more than the limits allow) it is taken over every z, a joint
     beyond its limit counting as not clear.
     """
-    normal = np.asarray(normal, dtype=float)
-    particular = np.asarray(particular, dtype=float)
-    joints = normal.shape[0]
-    limits = _limits(limit, joints)
+    # plain floats: this runs once per resolve step of the ``interval`` sign policy, and numpy's
+    # per-call overhead on 7-vectors would dominate it
+    normal = normal.tolist() if isinstance(normal, np.ndarray) else [float(v) for v in normal]
+    particular = particular.tolist() if isinstance(particular, np.ndarray) else [float(v) for v in particular]
+    joints = len(normal)
+    if limit is None or isinstance(limit, (int, float)):
+        limits = [math.inf if limit is None else float(limit)] * joints
+        if not limits[0] > 0:
+            raise ValueError(f"limit must be positive (rad/s), got {limit!r}")
+    else:
+        limits = _limits(limit, joints).tolist()
     box_lo, box_hi = limit_box(normal, particular, limits)
     within = box_lo <= box_hi
     events = []  # (z, 0 = opens, 1 = closes): at a tie, opening first keeps touching intervals closed
     always = 0  # joints clear for every z
-    for n_i, p_i, l_i in zip(normal.tolist(), particular.tolist(), limits.tolist()):
+    for n_i, p_i, l_i in zip(normal, particular, limits):
         pieces = joint_intervals(n_i, p_i, floor, l_i)
         if pieces is None:
             always += 1

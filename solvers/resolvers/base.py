@@ -43,13 +43,15 @@ class VelocityTask:
         stribeck_velocity: v_s > 0, rad/s.
         pinv: SVD (damped near singularities) pseudo-inverse of J.
         particular: the minimum-norm particular solution J^+ x_dot (eq. 8, first term).
+        period: time since the previous call of this sequence, s, when the caller knows it (the
+            simulator's control period); None otherwise.
 
     Raises ``ValueError`` naming the argument when shapes disagree or v_s is not positive.
     """
 
-    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular")
+    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular", "period")
 
-    def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float):
+    def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float, period: float | None = None):
         self.jacobian = jacobian = np.asarray(jacobian, dtype=float)
         self.twist = twist = np.asarray(twist, dtype=float)
         self.dq_now = dq_now = np.asarray(dq_now, dtype=float)
@@ -64,6 +66,7 @@ class VelocityTask:
         if not (stribeck_velocity > 0.0 and stribeck_velocity < math.inf):
             raise ValueError(f"stribeck_velocity must be positive and finite, got {stribeck_velocity}")
         self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
+        self.period = period
 
     @property
     def dof(self) -> int:
@@ -128,10 +131,12 @@ def resolve(
     stribeck_velocity: float,
     *,
     optimise: bool = True,
+    period: float | None = None,
 ) -> ResolveResult:
     """Run ``resolver`` (plain pinv when ``optimise`` is false) and add the common diagnostics.
 
-    ``optimise=False`` is the paper's behaviour outside the window [t1, t2]. The pseudo-inverse
+    ``optimise=False`` is the paper's behaviour outside the window [t1, t2]. ``period`` (s), when
+    the caller knows the time between its calls, lets a resolver bound how fast its answer moves. The pseudo-inverse
     (SVD) is built and timed here because every resolver needs it. Whatever happens inside, the
     answer is finite: a failure (including malformed input) is ``Status.FAILED`` with all-zero
     joint velocities and a note saying why. A damped pseudo-inverse (near-singular J) turns an
@@ -145,7 +150,7 @@ def resolve(
     start = time.perf_counter_ns()
     task = None
     try:
-        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity)
+        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period)
         resolution = active.resolve(task)
     except _NUMERIC_ERRORS as exc:
         resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])

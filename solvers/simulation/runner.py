@@ -174,7 +174,33 @@ def band_speed_limit(model: FreeFloatingModel):
     theta_dot almost always exists (far enough along ker J every joint is fast), so the floor is
     then only what the kinematics alone force.
     """
-    return getattr(model.robot, "velocity_limits", None)
+    limits = getattr(model.robot, "limits", None)
+    velocity = getattr(limits, "velocity", None)
+    if velocity is None:
+        return None
+    velocity = np.asarray(velocity, dtype=float)
+    return None if np.all(np.isinf(velocity)) else velocity
+
+
+def window_blend(resolver) -> float:
+    """Seconds over which ``resolver`` is ramped in before t1 and out after t2 (0: a switch)."""
+    return float(getattr(getattr(resolver, "parameters", None), "window_blend", 0.0) or 0.0)
+
+
+def blend_weights(t: np.ndarray, window, blend: float) -> np.ndarray:
+    """Weight of the optimising answer at each sample: 1 in [t1, t2], ramping smoothly to 0
+    over ``blend`` seconds before t1 and after t2 (smoothstep 3x^2 - 2x^3: the weight and its
+    rate are continuous), 0 elsewhere. Outside the window the answer is
+    ``w theta_dot_opt + (1 - w) J^+ x_dot``; both meet the task, so the blend does too.
+    """
+    t1, t2 = window
+    slack = 1e-9 * max(blend, 1.0)
+    before = np.clip((t - (t1 - blend)) / blend, 0.0, 1.0)
+    after = np.clip(((t2 + blend) - t) / blend, 0.0, 1.0)
+    ramp = np.minimum(before, after)
+    weights = ramp * ramp * (3.0 - 2.0 * ramp)
+    weights[(t >= t1 - slack) & (t <= t2 + slack)] = 1.0
+    return weights
 
 
 def simulate(
@@ -184,8 +210,13 @@ def simulate(
     *,
     progress: Callable[[float], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    band_limit=None,
 ) -> SimulationResult:
-    """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here)."""
+    """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here).
+
+    ``band_limit``: the joint speed limits (rad/s, one or per joint) of the band-free floor; None
+    for the robot's (:func:`band_speed_limit`).
+    """
     started = time.perf_counter()
     n = model.dof
     if len(scenario.q0) != n:
@@ -219,6 +250,8 @@ def simulate(
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
     flags = optimised.tolist()
+    blend = window_blend(resolver)
+    weights = blend_weights(t, scenario.window, blend).tolist() if blend > 0.0 else flags
     dq = np.zeros(n)
     report_every = max(1, samples // PROGRESS_UPDATES)
     pin_model, integrate, log3, step_kinematics = model.model, pin.integrate, pin.log3, model.step_kinematics
@@ -242,10 +275,17 @@ def simulate(
             jacobian, twist = jacobian[:3], twist[:3]
         jacobians[k] = jacobian
         twists[k] = twist
-        result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
-        dq = result.dq
+        weight = weights[k]
+        result = resolve(resolver, jacobian, twist, dq, v_s, optimise=weight > 0.0, period=h)
         diagnostics = result.diagnostics
         residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
+        if 0.0 < weight < 1.0:  # ramping in or out: blend with the plain pinv answer
+            plain = resolve(resolver, jacobian, twist, dq, v_s, optimise=False)
+            dq = weight * result.dq + (1.0 - weight) * plain.dq
+            residual[k] = float(np.linalg.norm(jacobian @ dq - twist))
+            solve_us[k] += plain.diagnostics.solve_time_us
+        else:
+            dq = result.dq
         v = v_rows[k]
         v[:6] = base_jacobian @ dq
         v[6:] = dq
@@ -266,7 +306,8 @@ def simulate(
         joint_dq, h, scenario.friction, v_s, substeps=scenario.friction_substeps, seed=scenario.seed
     )
     tau, base_acceleration = orbital_dynamics(model).joint_torques(q_series, v_series, ddq, friction)
-    forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE), band_speed_limit(model))
+    forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE),
+                                   band_speed_limit(model) if band_limit is None else band_limit)
     forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
     if progress is not None:
         progress(1.0)

@@ -174,3 +174,13 @@ def test_help_is_plain_text(argv):
     assert completed.returncode == 0 and "usage: stribeck" in completed.stdout
     for markup in ("``", ":mod:", ":class:", ":func:", ":meth:"):
         assert markup not in completed.stdout, f"raw reST {markup!r} in stribeck {' '.join(argv)}"
+
+
+def test_band_prints_the_share_below_v_s_against_the_floor(capsys):
+    code = main(["band", "--resolver", "pinv", *SHORT, "--markdown"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    lines = [line for line in printed.splitlines() if line.startswith("|")]
+    assert len(lines) == 2 + 3  # header, rule, and the three band rows only
+    assert "fraction below v_s" in printed and "no band-free theta_dot" in printed
+    assert "torque" not in printed

@@ -44,7 +44,17 @@ class QpParameters:
             floors are hard in a first stage, slack only enters when that stage is infeasible.
         slack_quadratic_weight: w_2 > 0 (keeps the Hessian positive definite for every backend).
         margin: floors sit at v_s (1 + margin), margin >= 0 (default 1 %).
-        sign_policy: which side of the non-convex floor each joint takes (:mod:`.signs`).
+        sign_policy: which side of the non-convex floor each joint takes (:mod:`.signs`;
+            ``interval`` chooses among every band-free interval, :mod:`.intervals`).
+        hysteresis: ``interval`` policy: how much farther (rad/s along ker J) the interval of
+            theta_dot_now's own signs may be than the nearest one and still be kept.
+        max_acceleration: ``interval`` policy: the null-space motion changes by at most
+            max_acceleration x period per call (rad/s^2), when the caller gives the period
+            (the simulator does); None for no bound. Moving between intervals is then a slew,
+            not a step.
+        window_blend: the simulator ramps this resolver in over the window_blend seconds before
+            t1 and out over those after t2 (s; 0 switches at t1 and t2, as the paper does).
+            A one-step caller (REST) does its own windowing.
         dq_max: joint speed limit |theta_dot_i| <= dq_max, rad/s, or None.
         task_slack_weight: w_t > 0, weight of |J u - x_dot / v_s|^2 when the equality is relaxed
             (singular J*, or the speed limit makes it infeasible). Equivalent damping
@@ -62,6 +72,9 @@ class QpParameters:
     slack_quadratic_weight: float = 1.0
     margin: float = 0.01
     sign_policy: str = "keep"
+    hysteresis: float = 0.0
+    max_acceleration: float | None = None
+    window_blend: float = 0.0
     dq_max: float | None = None
     task_slack_weight: float = 1e4
     fallbacks: tuple[str, ...] | None = None
@@ -90,6 +103,10 @@ class QpParameters:
         _check_positive("margin", self.margin, allow_zero=True)
         _check_positive("task_slack_weight", self.task_slack_weight)
         _check_positive("tolerance", self.tolerance)
+        _check_positive("hysteresis", self.hysteresis, allow_zero=True)
+        _check_positive("window_blend", self.window_blend, allow_zero=True)
+        if self.max_acceleration is not None:
+            _check_positive("max_acceleration", self.max_acceleration)
         if self.dq_max is not None:
             _check_positive("dq_max", self.dq_max)
         if self.time_limit_s is not None:
@@ -108,5 +125,6 @@ class QpParameters:
         return (self.backend,) + tuple(name for name in rest if name != self.backend)
 
 
-_FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "dq_max",
+_FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "hysteresis",
+                 "max_acceleration", "window_blend", "dq_max",
                  "task_slack_weight", "tolerance", "time_limit_s")

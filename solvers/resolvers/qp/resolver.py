@@ -25,6 +25,7 @@ pinv (J^+ x_dot, floors not enforced), ``degraded``.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -34,7 +35,8 @@ from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
-from .line import fast_lane
+from .intervals import IntervalChoice, choose_interval, null_coordinate, slew
+from .line import fast_lane, line_answer, solve_line
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
 from .signs import choose_signs
@@ -113,8 +115,12 @@ class QpResolver:
             return None
         parameters = self.parameters
         vs = task.stribeck_velocity
+        if parameters.sign_policy == "interval":
+            interval = self._interval_lane(task, normal, vs)
+            if interval is not None:
+                return interval
         signs = None  # keep: read inside the kernel's pass
-        if parameters.sign_policy != "keep":
+        if parameters.sign_policy not in ("keep", "interval"):
             signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs)
         answer = fast_lane(task.jacobian, task.twist, normal, task.particular, task.dq_now, signs, vs, parameters)
         if answer is None:
@@ -126,6 +132,38 @@ class QpResolver:
             if active:
                 notes.append(f"floor slack active at joints {active}")
         details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
+                           (1.0 + parameters.margin) * vs, 0.0)
+        return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
+
+    def _interval_lane(self, task: VelocityTask, normal: np.ndarray, vs: float) -> Resolution | None:
+        """The ``interval`` policy's answer (:mod:`.intervals`), checked by :func:`.line.line_answer`.
+
+        Where no band-free interval exists, keep's signs and the slack stage's minimiser, slewed.
+        None when the slack stage is infeasible (dq_max with the task) or the check fails: the
+        general path answers.
+        """
+        parameters = self.parameters
+        normal_list, particular, current = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
+        choice = choose_interval(normal_list, particular, current, vs, parameters, task.period)
+        if choice is None:  # nowhere band-free: keep's signs, the slack stage's minimiser, slewed
+            stage, z, signs = solve_line(normal_list, particular, current, None, vs, parameters, Stage.SLACK)
+            if z is None:
+                return None
+            z = slew(z, null_coordinate(normal_list, current, particular), normal_list, particular, current,
+                     parameters, task.period)
+            choice = IntervalChoice(math.nan, math.nan, signs, math.nan, z, False, 0)
+        stage = Stage.HARD if choice.inside else Stage.SLACK
+        answer = line_answer(task.jacobian, task.twist, normal, task.particular, task.dq_now, choice.signs, stage,
+                             choice.z, vs, parameters)
+        if answer is None:
+            return None
+        dq, slack, objective = answer
+        notes = []
+        active = [i for i, value in enumerate(slack) if value > 0.0]
+        if active:
+            notes.append(f"moving between band-free intervals: floor slack at joints {active}")
+        signs = [1 if v > 0 else -1 for v in choice.signs]
+        details = _details("nullspace", "interval", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
                            (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
 

@@ -9,13 +9,15 @@ sigma_i theta_dot_i >= v_s (1 + margin). Policies:
 * ``reference``: always the sign of (J^+ x_dot)_i (+1 when ~0): follow the minimum-norm motion,
   accepting reversals.
 * ``current``: always the sign of theta_dot_now,i (then of (J^+ x_dot)_i, then +1, when ~0).
+* ``interval``: the signs of a band-free interval of ker J, chosen for continuity
+  (:mod:`.intervals`); with a null space other than a line, or no band-free interval, ``keep``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-SIGN_POLICIES = ("keep", "reference", "current")
+SIGN_POLICIES = ("keep", "reference", "current", "interval")
 
 #: |x| below this fraction of v_s counts as "~0" when reading a sign.
 ZERO_FRACTION = 1e-6
@@ -28,7 +30,7 @@ def _sign_or(values: np.ndarray, fallback: np.ndarray, zero: float) -> np.ndarra
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
     """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
     zero = ZERO_FRACTION * stribeck_velocity
-    if policy == "keep":  # the hot path: plain floats beat seven-element numpy calls
+    if policy in ("keep", "interval"):  # the hot path (interval: its fallback; .intervals decides): plain floats beat seven-element numpy calls
         return np.array([
             (1.0 if now > 0.0 else -1.0) if abs(now) >= stribeck_velocity
             else (1.0 if ref > 0.0 else -1.0) if abs(ref) > zero else 1.0

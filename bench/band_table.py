@@ -1,0 +1,99 @@
+"""The README's band table: pinv, gpm, the old qp, the band-free qp and the floor, at two periods.
+
+    python bench/band_table.py [--periods 0.1 0.001] [--figure docs/img/qp_band_velocities.png]
+
+Runs the paper scenario (kinematic plant) with each configuration at each control period and
+prints one Markdown table per period; the floor columns are the summary's
+``band_free_infeasible_fraction`` and ``low_speed_fraction_floor`` of each run, with the joint
+speed limit ``--speed-limit`` (default 10 deg/s), which is also the band-free qp's ``dq_max``. ``--figure`` also draws the band-free qp's joint velocities at the first
+period with the band |theta_dot| < v_s shaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from solvers.model import FreeFloatingModel  # noqa: E402
+from solvers.resolvers import make_resolver  # noqa: E402
+from solvers.resolvers.qp import QpParameters  # noqa: E402
+from solvers.simulation import Scenario, simulate  # noqa: E402
+
+#: The band-free configuration: interval signs, bounded joint acceleration, 1 s window ramps.
+BAND_FREE = {"sign_policy": "interval", "max_acceleration": 0.05, "window_blend": 1.0}
+
+
+def configurations(dq_max: float):
+    return {
+        "pinv": make_resolver("pinv"),
+        "gpm (paper)": make_resolver("gpm"),
+        "qp, keep signs (old default)": make_resolver("qp"),
+        "qp, band-free (interval)": make_resolver("qp", QpParameters(**BAND_FREE, dq_max=dq_max)),
+    }
+
+
+def row(label, s, wall):
+    return (f"| {label} | {s['low_speed_fraction']:.2%} | {s['band_free_infeasible_fraction']:.2%} | "
+            f"{s['low_speed_fraction_floor']:.2%} | {s['velocity_jumps']} | {max(s['peak_dq']):.3f} | "
+            f"{max(s['peak_tau']):.3g} | {sum(s['torque_total_variation']):.4g} | {s['max_task_residual']:.1e} | "
+            f"{s['final_position_error']:.1e} | {s['final_orientation_error']:.1e} | "
+            f"{s['statuses']['ok']}/{s['statuses']['degraded']}/{s['statuses']['failed']} | {wall:.1f} |")
+
+
+def figure(result, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s, sc = result.series, result.scenario
+    v_s = sc.stribeck_velocity
+    fig, ax = plt.subplots(figsize=(10, 5))
+    ax.axhspan(-v_s, v_s, color="tab:red", alpha=0.2, label=f"band |θ̇| < v_s = {v_s:.2g} rad/s")
+    for t in sc.window:
+        ax.axvline(t, color="grey", lw=0.8, ls="--")
+    for i in range(s["dq"].shape[1]):
+        ax.plot(s["t"], s["dq"][:, i], lw=1.0, label=f"joint {i + 1}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("θ̇ (rad/s)")
+    ax.set_title(f"qp, band-free (interval signs), h = {sc.control_period:g} s: "
+                 f"{result.summary['low_speed_fraction']:.2%} of samples below v_s")
+    ax.set_ylim(-0.05, 0.05)
+    ax.legend(loc="upper right", fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--periods", type=float, nargs="+", default=[0.1, 0.001])
+    parser.add_argument("--figure", type=Path)
+    parser.add_argument("--speed-limit", type=float, default=float(np.deg2rad(10.0)),
+                        help="joint speed limit of the band-free floor, rad/s (default 10 deg/s)")
+    args = parser.parse_args(argv)
+    model = FreeFloatingModel()
+    for index, period in enumerate(args.periods):
+        scenario = Scenario(control_period=period)
+        print(f"\nControl period {period:g} s:\n")
+        print("| resolver | below v_s | band-free infeasible | floor (pairs) | jumps | peak abs(θ̇) (rad/s) | "
+              "peak abs(τ) (N m) | Σ torque variation (N m) | max task residual | final position error (m) | "
+              "final orientation error (rad) | ok/degraded/failed | wall (s) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for label, resolver in configurations(args.speed_limit).items():
+            start = time.perf_counter()
+            result = simulate(model, scenario, resolver, band_limit=args.speed_limit)
+            print(row(label, result.summary, time.perf_counter() - start), flush=True)
+            if args.figure is not None and index == 0 and label.startswith("qp, band-free"):
+                figure(result, args.figure)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
