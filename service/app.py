@@ -3,8 +3,9 @@
 Start-up builds every robot model once (Pinocchio), the metrics registry and the job pool; routes
 only read them from ``app.state``; the start-up also solves one tiny problem with every resolver
 and QP backend (their first-call set-up must not land on a client). Cross-cutting concerns live
-here, once, as pure ASGI middleware: metrics, body size limit (413), CORS (off unless configured),
-API key on /v1; plus the RFC 9457 error handlers.
+here, once, as pure ASGI middleware: metrics, admission (request deadline 408, body size limit
+413, connection and in-flight bounds 503), CORS (off unless configured), API key on /v1 and its
+rate limit; plus the RFC 9457 error handlers.
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ from fastapi.middleware.cors import CORSMiddleware
 from schemas.problems import Problem
 
 from . import problems
+from .admission import AdmissionMiddleware
+from .connections import ConnectionGuard, fit_descriptor_limit
 from .jobs import JobPool
-from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
+from .ratelimit import RateLimitMiddleware
 from .readiness import check_resolvers
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
@@ -99,8 +102,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics
     app.state.robots = RobotRegistry("paper_arm", settings.robot_files)
     app.state.jobs = JobPool(settings.max_jobs, settings.retry_after_seconds, settings.job_timeout_seconds, metrics)
-    key = settings.api_key_value()
-    app.state.api_key = key.encode("utf-8", "surrogateescape") if key else None
+    app.state.api_keys = tuple(key.encode("utf-8", "surrogateescape") for key in settings.api_key_values())
+    # The served process's connections (service.connections) report to this app's metrics.
+    guard = ConnectionGuard.active = ConnectionGuard(
+        settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),
+        settings.retry_after_seconds, metrics.count_timeout, metrics.count_refused,
+    )
 
     problems.install(app)
     # Resolve first: routes are matched in order and it is the hot path.
@@ -111,11 +118,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _include_simulation(app)
 
     # add_middleware wraps what is there: the last added runs first. Order on the way in:
-    # metrics -> body limit -> CORS (answers preflights) -> API key -> POST /v1/resolve and GET /healthz
-    # direct (service.fastpath) -> routes.
+    # metrics -> admission (connection bound, whole body within the deadline and the size limit,
+    # in-flight bound: service.admission) -> CORS (answers preflights) -> API key -> rate limit per
+    # key -> POST /v1/resolve and GET /healthz direct
+    # (service.fastpath) -> routes.
     app.add_middleware(DirectRouteMiddleware, routes=(resolve.RESOLVE_ROUTE, health.HEALTHZ_ROUTE))
-    if app.state.api_key is not None:
-        app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
+    if app.state.api_keys:
+        if settings.rate_limit_per_second is not None:
+            app.add_middleware(RateLimitMiddleware, rate=settings.rate_limit_per_second,
+                               burst=settings.rate_limit_burst, count_limited=metrics.count_rate_limited)
+        app.add_middleware(ApiKeyMiddleware, api_keys=app.state.api_keys)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -123,7 +135,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "X-API-Key", "Content-Type", "Accept"],
         )
-    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(AdmissionMiddleware, guard=guard, max_body_bytes=settings.max_body_bytes,
+                       max_requests_in_flight=settings.max_requests_in_flight)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     _customise_openapi(app)
     return app
@@ -151,7 +164,7 @@ def _customise_openapi(app: FastAPI) -> None:
                 for name, sub in model_schema.pop("$defs", {}).items():
                     components.setdefault(name, sub)
                 components.setdefault(model.__name__, model_schema)
-            if app.state.api_key is not None:
+            if app.state.api_keys:
                 add_security_to_openapi(schema)
             app.openapi_schema = schema
         return app.openapi_schema

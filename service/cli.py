@@ -43,7 +43,8 @@ def _serve(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         for error in exc.errors():
             field = ".".join(str(part) for part in error["loc"])
-            print(f"stribeck serve: {_setting_source(args, field)}: {error['msg']}", file=sys.stderr)
+            where = f"{_setting_source(args, field)}: " if field else ""  # "": a rule across settings
+            print(f"stribeck serve: {where}{error['msg']}", file=sys.stderr)
         return 2
 
     import uvicorn
@@ -68,6 +69,10 @@ def _serve(args: argparse.Namespace) -> int:
             log_level=settings.log_level,
             access_log=settings.access_log,
             timeout_graceful_shutdown=settings.shutdown_grace_seconds,
+            timeout_keep_alive=settings.keep_alive_timeout_seconds,
+            # uvicorn's protocol with the request deadline and the connection bound (service.connections);
+            # uvicorn's limit_concurrency stays off: service.admission answers 503 with Retry-After.
+            http="service.connections:GuardedHttpProtocol",
             server_header=False,
         )
     finally:

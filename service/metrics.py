@@ -1,4 +1,5 @@
-"""Prometheus metrics: requests by endpoint and status, latency, resolver solve time and fallbacks.
+"""Prometheus metrics: requests by endpoint and status, latency, resolver solve time and fallbacks,
+and what was shed (request timeouts, refused connections, rate-limited requests).
 
 Each app has its own registry (several apps can live in one process, as in the tests).
 
@@ -59,6 +60,23 @@ class ServiceMetrics:
         self.jobs_rejected = Counter(
             "stribeck_jobs_rejected", "CPU-heavy jobs refused (429/503).", ("kind",), registry=self.registry,
         )
+        # What was shed: an operator sees an attack or a broken client here. Every phase and reason
+        # is created at 0, so a dashboard finds the series before the first event.
+        self.request_timeouts = Counter(
+            "stribeck_request_timeouts", "Requests not received completely in time (408), by the phase cut short.",
+            ("phase",), registry=self.registry,
+        )
+        self.connections_refused = Counter(
+            "stribeck_connections_refused", "Connections or requests refused with 503 (or closed unanswered above "
+            "the hard bound), by the bound hit.", ("reason",), registry=self.registry,
+        )
+        self.rate_limited = Counter(
+            "stribeck_rate_limited", "Requests refused with 429 by the per-API-key rate limit.", registry=self.registry,
+        )
+        for phase in ("headers", "body"):
+            self.request_timeouts.labels(phase)
+        for reason in ("connections", "requests"):
+            self.connections_refused.labels(reason)
 
         # labels() takes a lock and builds a key each call; the label sets are few and fixed, so
         # the children are looked up once and kept (this is on every request's path).
@@ -90,6 +108,15 @@ class ServiceMetrics:
         children[1].inc()
         if fallbacks:
             self.child(self.fallbacks, resolver).inc(fallbacks)
+
+    def count_timeout(self, phase: str) -> None:
+        self.child(self.request_timeouts, phase).inc()
+
+    def count_refused(self, reason: str) -> None:
+        self.child(self.connections_refused, reason).inc()
+
+    def count_rate_limited(self) -> None:
+        self.rate_limited.inc()
 
     def exposition(self) -> tuple[bytes, str]:
         """The text exposition: this process's registry, or every worker's files in multiprocess mode."""

@@ -1,8 +1,11 @@
-"""Optional API key on every /v1 route (``STRIBECK_API_KEY``); health endpoints stay open.
+"""Optional API keys on every /v1 route (``STRIBECK_API_KEY``, ``STRIBECK_API_KEYS``); health
+endpoints stay open.
 
 A pure ASGI middleware, so the check costs one header scan and no per-route dependency. The key
 may come as ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``; it is compared in constant
-time (``hmac.compare_digest``) and never logged or echoed.
+time (``hmac.compare_digest``) with every configured key, and never logged or echoed. The position
+of the key that matched goes into ``scope["state"][API_KEY_STATE]`` (the per-key rate limit of
+:mod:`service.ratelimit` keys on it).
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from .problems import problem_response
 
 PROTECTED_PREFIX = "/v1"
+#: ``scope["state"]`` entry: the position of the configured key a request carried.
+API_KEY_STATE = "stribeck_api_key"
 SECURITY_SCHEMES = {
     "bearerAuth": {"type": "http", "scheme": "bearer", "description": "The API key as a bearer token."},
     "apiKeyHeader": {"type": "apiKey", "in": "header", "name": "X-API-Key", "description": "The API key."},
@@ -26,9 +31,9 @@ def _matches(candidate: bytes | None, expected: bytes) -> bool:
 
 
 class ApiKeyMiddleware:
-    def __init__(self, app: ASGIApp, api_key: bytes) -> None:
+    def __init__(self, app: ASGIApp, api_keys: tuple[bytes, ...]) -> None:
         self.app = app
-        self.expected = api_key
+        self.expected = api_keys
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or not scope["path"].startswith(PROTECTED_PREFIX):
@@ -40,10 +45,15 @@ class ApiKeyMiddleware:
                 bearer = value[7:].strip()
             elif name == b"x-api-key":
                 header_key = value.strip()
-        # Both compared, so timing does not tell which header carried a near-miss.
-        ok_bearer = _matches(bearer, self.expected)
-        ok_header = _matches(header_key, self.expected)
-        if ok_bearer or ok_header:
+        # Both headers compared with every key, so timing does not tell which carried a near-miss.
+        matched = None
+        for position, expected in enumerate(self.expected):
+            ok_bearer = _matches(bearer, expected)
+            ok_header = _matches(header_key, expected)
+            if (ok_bearer or ok_header) and matched is None:
+                matched = position
+        if matched is not None:
+            scope.setdefault("state", {})[API_KEY_STATE] = matched
             await self.app(scope, receive, send)
             return
         message = "missing or wrong API key; send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
@@ -24,6 +24,10 @@ class Settings(BaseSettings):
 
     api_key: SecretStr | None = Field(
         None, description="When set, every /v1 route needs it (Authorization: Bearer or X-API-Key)."
+    )
+    api_keys: Annotated[list[SecretStr], NoDecode] = Field(
+        default_factory=list,
+        description="More API keys (comma-separated), one per client: each gets its own rate-limit bucket.",
     )
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="Comma-separated allowed origins; empty: CORS off."
@@ -53,14 +57,37 @@ class Settings(BaseSettings):
     )
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
 
-    @field_validator("cors_origins", "robot_files", mode="before")
+    request_timeout_seconds: float = Field(
+        10.0, gt=0, le=3600,
+        description="A request (headers and body) not received completely this long after its first byte gets 408.",
+    )
+    keep_alive_timeout_seconds: int = Field(5, ge=1, description="Idle keep-alive connections are closed after this.")
+    max_connections: int = Field(
+        1024, ge=1, le=1_000_000,
+        description="Open connections per worker; a connection above it gets 503 + Retry-After on its first request.",
+    )
+    max_requests_in_flight: int = Field(
+        128, ge=1, description="Requests received and not yet answered, per worker; one more gets 503 + Retry-After.",
+    )
+    rate_limit_per_second: float | None = Field(
+        None, gt=0, description="Per-API-key token bucket refill rate (requests/s); unset: no rate limit.",
+    )
+    rate_limit_burst: int = Field(20, ge=1, description="Per-API-key token bucket size (requests at once).")
+
+    @field_validator("api_keys", "cors_origins", "robot_files", mode="before")
     @classmethod
     def _comma_separated(cls, value):
         if isinstance(value, str):
             return [item.strip() for item in value.split(",") if item.strip()]
         return value
 
-    def api_key_value(self) -> str | None:
-        if self.api_key is None or not self.api_key.get_secret_value():
-            return None
-        return self.api_key.get_secret_value()
+    @model_validator(mode="after")
+    def _rate_limit_needs_a_key(self):
+        if self.rate_limit_per_second is not None and not self.api_key_values():
+            raise ValueError("rate_limit_per_second is per API key: set STRIBECK_API_KEY or STRIBECK_API_KEYS too")
+        return self
+
+    def api_key_values(self) -> list[str]:
+        """Every configured key, STRIBECK_API_KEY first; empty ones are no key."""
+        keys = [self.api_key] if self.api_key is not None else []
+        return [value for key in (*keys, *self.api_keys) if (value := key.get_secret_value())]

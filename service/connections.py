@@ -1,0 +1,234 @@
+"""The served process's connections: a deadline on receiving each request, a bound on open ones.
+
+Why at the protocol level. uvicorn calls the ASGI app only once a request's headers are parsed,
+and its one time limit, the keep-alive idle timeout, is disarmed by the first byte that arrives:
+a client that sends half a request line, half its headers or nothing at all holds its socket for
+ever, and no middleware ever hears of it. So the part of the deadline before the app is called,
+and the connection count, live in the HTTP protocol, through uvicorn's documented extension point
+for it: ``Config(http=...)`` takes a protocol class or its import string
+(``stribeck serve`` passes ``service.connections:GuardedHttpProtocol``). The class is the protocol
+uvicorn's ``--http auto`` picks (httptools when installed, else h11) with three
+:class:`asyncio.Protocol` methods extended and nothing else of uvicorn's touched:
+
+* ``connection_made``: count the connection, arm its deadline; above the hard bound, close it at
+  once (the descriptor is what must not run out);
+* ``data_received``: the first byte of a request on an idle keep-alive connection arms a new
+  deadline;
+* ``connection_lost``: uncount it, disarm.
+
+A request that is not complete ``request_timeout`` seconds after its first byte (or after the
+connection opened) is answered ``408`` (problem details, ``Connection: close``) and its connection
+closed. Before the app is called this module writes that answer; afterwards the app answers it
+(:mod:`service.admission`, which waits on the body with the rest of the same deadline).
+
+The app finds its connection through the context variable :data:`CURRENT_CONNECTION`: uvicorn
+starts each request's task from inside ``data_received``, and asyncio copies the caller's context
+into every new task. (uvicorn's opt-in ``reset_contextvars`` hides it; ``stribeck serve`` leaves
+it off. Without a connection, as under a test client or another server, the app counts the
+deadline from its own start and sees no connection bound.)
+
+Connections above ``max_connections`` are answered ``503`` + ``Retry-After`` on their first request
+(by :mod:`service.admission`, so the answer is the usual problem details) and closed; above the
+hard bound (``max_connections`` + a quarter) they are closed at once, unanswered. uvicorn's own
+``limit_concurrency`` is not used: its 503 is plain text without ``Retry-After``, it counts
+connections and running requests against one number, and it counts nothing in /metrics.
+
+All of this is per worker process: each has its own connections, descriptors and event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import resource
+from contextvars import ContextVar
+from http import HTTPStatus
+
+from uvicorn.protocols.http.auto import AutoHTTPProtocol
+
+from .problems import problem_response
+
+log = logging.getLogger("stribeck.service")
+
+#: The connection of the request being handled, set by :class:`GuardedHttpProtocol` while uvicorn
+#: starts the request's task (which keeps a copy of it).
+CURRENT_CONNECTION: ContextVar["GuardedConnection | None"] = ContextVar("stribeck_connection", default=None)
+
+#: Descriptors kept for everything else a worker opens (models, logs, metrics files, job store).
+RESERVED_DESCRIPTORS = 256
+
+
+def hard_connection_bound(max_connections: int) -> int:
+    """Connections above this are closed unanswered: the 503 answers get a quarter more room."""
+    return max_connections + max(16, max_connections // 4)
+
+
+def fit_descriptor_limit(max_connections: int) -> int:
+    """The connection bound this process can hold: raise the soft descriptor limit to what the hard
+    bound needs (up to the hard limit), and lower the bound if even that is not enough."""
+    needed = hard_connection_bound(max_connections) + RESERVED_DESCRIPTORS
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft != resource.RLIM_INFINITY and soft < needed:
+        target = needed if hard == resource.RLIM_INFINITY else min(needed, hard)
+        try:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+            soft = target
+        except (ValueError, OSError):
+            pass
+    if soft == resource.RLIM_INFINITY or soft >= needed:
+        return max_connections
+    fitted = max(1, (soft - RESERVED_DESCRIPTORS) * 4 // 5)
+    log.warning("open-file limit %d: serving at most %d connections (not %d)", soft, fitted, max_connections)
+    return fitted
+
+
+class ConnectionGuard:
+    """Per process: the deadline, the connection bounds, and the counts of what was shed.
+
+    ``timeouts(phase)`` and ``refused(reason)`` are callables counting one event (the metrics'
+    counters); this module knows nothing of Prometheus.
+    """
+
+    #: The guard of the app being served in this process (set by :func:`service.app.create_app`).
+    active: "ConnectionGuard | None" = None
+
+    def __init__(self, request_timeout: float, max_connections: int, retry_after_seconds: int,
+                 count_timeout=lambda phase: None, count_refused=lambda reason: None) -> None:
+        self.request_timeout = request_timeout
+        self.max_connections = max_connections
+        self.hard_bound = hard_connection_bound(max_connections)
+        self.retry_after_seconds = retry_after_seconds
+        self.count_timeout = count_timeout
+        self.count_refused = count_refused
+        self.open_connections = 0
+        # Written to a connection whose request headers did not arrive in time (no app involved).
+        response = timeout_problem(request_timeout, "request", instance=None)
+        status = HTTPStatus(408)
+        head = [f"HTTP/1.1 {status.value} {status.phrase}\r\n".encode("ascii")]
+        head += [name + b": " + value + b"\r\n" for name, value in response.raw_headers]
+        self.timeout_bytes = b"".join(head) + b"\r\n" + response.body
+
+
+def timeout_problem(request_timeout: float, field: str, instance: str | None):
+    message = f"not received completely within {request_timeout:g} s"
+    return problem_response(408, f"{field}: {message}", instance,
+                            [{"field": field, "message": message, "type": "request_timeout"}],
+                            headers={"Connection": "close"})
+
+
+class GuardedConnection:
+    """One TCP connection's deadline: armed from a request's first byte until its app call takes over.
+
+    States: *receiving* (``deadline`` set, the timer armed until the app starts), *in the app*
+    (``request`` set; the app enforces ``deadline`` on the body, then clears it), *idle*.
+    """
+
+    __slots__ = ("guard", "transport", "loop", "deadline", "timer", "request", "early_data", "over_bound")
+
+    def __init__(self, guard: ConnectionGuard, transport: asyncio.Transport, loop: asyncio.AbstractEventLoop) -> None:
+        self.guard = guard
+        self.transport = transport
+        self.loop = loop
+        self.deadline: float | None = None
+        self.timer: asyncio.TimerHandle | None = None
+        self.request: object | None = None  # the token of the request in the app
+        self.early_data = False  # bytes of a next request arrived while one was in the app
+        self.over_bound = False  # answered 503 on its first request
+
+    # --- protocol side ---
+    def begin_request(self) -> None:
+        self.deadline = self.loop.time() + self.guard.request_timeout
+        self._arm()
+
+    def data_arrived(self) -> None:
+        if self.request is None:
+            if self.deadline is None:
+                self.begin_request()
+        elif self.deadline is None:
+            self.early_data = True
+
+    def closed(self) -> None:
+        self._disarm()
+        self.deadline = None
+
+    def _arm(self) -> None:
+        self._disarm()
+        if self.deadline is not None:
+            self.timer = self.loop.call_at(self.deadline, self._expired)
+
+    def _disarm(self) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+            self.timer = None
+
+    def _expired(self) -> None:
+        self.timer = None
+        if self.request is not None or self.transport.is_closing():
+            return  # the app has this request and answers the timeout itself
+        self.guard.count_timeout("headers")
+        self.transport.write(self.guard.timeout_bytes)
+        self.transport.close()
+
+    # --- app side (service.admission) ---
+    def app_started(self, token: object) -> float:
+        """A request reached the app: returns its deadline (loop time) for receiving the body."""
+        self._disarm()
+        self.request = token
+        if self.deadline is None:
+            self.deadline = self.loop.time() + self.guard.request_timeout
+        return self.deadline
+
+    def body_received(self, token: object) -> None:
+        if self.request is token:
+            self.deadline = None
+
+    def app_finished(self, token: object) -> None:
+        """The response is complete (or the app gave up): the connection may carry the next request."""
+        if self.request is not token:
+            return
+        self.request = None
+        if self.deadline is not None:  # answered before its body arrived: the rest keeps the deadline
+            self._arm()
+        elif self.early_data:
+            self.early_data = False
+            self.begin_request()
+
+
+class GuardedHttpProtocol(AutoHTTPProtocol):
+    """uvicorn's HTTP protocol with :class:`GuardedConnection` deadlines and the connection bounds."""
+
+    stribeck_connection: GuardedConnection | None = None
+
+    def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        guard = ConnectionGuard.active
+        if guard is None:
+            return
+        connection = self.stribeck_connection = GuardedConnection(guard, transport, asyncio.get_running_loop())
+        guard.open_connections += 1
+        if guard.open_connections > guard.hard_bound:
+            guard.count_refused("connections")
+            transport.abort()
+            return
+        connection.over_bound = guard.open_connections > guard.max_connections
+        connection.begin_request()
+
+    def data_received(self, data: bytes) -> None:
+        connection = self.stribeck_connection
+        if connection is None:
+            super().data_received(data)
+            return
+        connection.data_arrived()
+        token = CURRENT_CONNECTION.set(connection)
+        try:
+            super().data_received(data)
+        finally:
+            CURRENT_CONNECTION.reset(token)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        connection = self.stribeck_connection
+        if connection is not None:
+            self.stribeck_connection = None
+            connection.closed()
+            connection.guard.open_connections -= 1
+        super().connection_lost(exc)
