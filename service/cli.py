@@ -73,6 +73,9 @@ def _serve(args: argparse.Namespace) -> int:
             # uvicorn's protocol with the request deadline and the connection bound (service.connections);
             # uvicorn's limit_concurrency stays off: service.admission answers 503 with Retry-After.
             http="service.connections:GuardedHttpProtocol",
+            # No WebSocket routes: an upgrade is an ordinary request (uvicorn's WebSocket protocol
+            # would take the connection past service.connections' count and deadline).
+            ws="none",
             server_header=False,
         )
     finally:

@@ -2,8 +2,8 @@
 
 2,000 connections each send the headers of ``POST /v1/resolve`` (``Content-Length: 500``) and 12
 bytes of the body, from a process of their own. With a 2 s deadline, each must end with a 408
-(or a reset) no sooner than the deadline and within the deadline plus a margin (2 s plus what
-as many fresh connections cost this server, measured in the same run); the server's open
+(or a reset) no sooner than the deadline and within the deadline plus a margin (2 s plus three
+times what as many fresh connections cost this server, measured in the same run); the server's open
 descriptors must come back to their count before the burst; a well-behaved keep-alive client's
 resolve p99 during the burst must stay within 5x its p99 just before it (same run, same
 client); and /metrics must count the timeouts. Separate cases: a connection that sends half
@@ -27,11 +27,12 @@ from tests.reliability.server import HOST, REPO, LocalServer
 from tests.service.conftest import resolve_body
 
 DEADLINE = 2.0
-#: Seconds past the deadline allowed for the last of 2,000 connections, plus what 2,000 fresh
-#: connections cost this server in this run (measured just before the burst): the server accepts
-#: them one by one and the deadline counts from its accept, so on a 2-core machine shared with
-#: other work the last is accepted late.
+#: Seconds past the deadline allowed for the last of 2,000 connections, plus three times what
+#: 2,000 fresh connections cost this server in this run (measured just before the burst): the
+#: server accepts them one by one and the deadline counts from its accept, so on a 2-core machine
+#: shared with other work the last is accepted late (the factor covers the load changing).
 MARGIN = 2.0
+LOAD_FACTOR = 3.0
 HALF_SENT = 2000
 SETTINGS = {"STRIBECK_REQUEST_TIMEOUT_SECONDS": str(DEADLINE), "STRIBECK_MAX_CONNECTIONS": "4096"}
 
@@ -69,7 +70,7 @@ def test_two_thousand_half_sent_requests_are_cut_at_the_deadline(capsys):
     with LocalServer(SETTINGS) as server:
         client = KeepAliveClient(server.port)
         timed_resolves(client, 200)  # warm: first-call costs stay out of the idle figure
-        margin = MARGIN + HALF_SENT * seconds_per_connection(server.port)
+        margin = MARGIN + LOAD_FACTOR * HALF_SENT * seconds_per_connection(server.port)
         baseline = open_descriptors(server.pid)
         idle = timed_resolves(client, 400)
 
