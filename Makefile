@@ -1,6 +1,6 @@
-# Two commands do all set-up on a fresh machine with Python 3.11:
-#   make serve   - create .venv, install, run the service on 127.0.0.1:8000
-#   make test    - create .venv, install with test extras, run the test suite
+# Two commands do all set-up on a fresh machine with Python 3.11 and g++:
+#   make serve   - create .venv, install the service (runtime dependencies only), run it on 127.0.0.1:8000
+#   make test    - create .venv, install with the test and benchmark extras, run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -11,28 +11,48 @@ PORT   ?= 8000
 
 # docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
-# The editable install compiles solvers._native (C++17, g++): a change to its source reinstalls.
-$(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py $(wildcard solvers/native/*.cpp solvers/native/*.hpp)
+# The editable install compiles solvers._native (C++17, g++): a change to its sources reinstalls.
+# Two markers: .installed-runtime (the service alone, `make serve`) and .installed (everything,
+# `make test`/`make bench`; it implies the runtime one). A venv made by `make serve` gets the
+# extras at the first `make test`; one made by `make test` serves without reinstalling.
+INSTALL_INPUTS := pyproject.toml docker/constraints.txt setup.py $(wildcard solvers/native/*.cpp solvers/native/*.hpp solvers/native/*.h)
+RUNTIME_MARKER := $(BIN)/.installed-runtime
+FULL_MARKER    := $(BIN)/.installed
+
+$(BIN)/python:
 	@command -v c++ >/dev/null || command -v g++ >/dev/null || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "no C++ compiler: installing g++ with apt-get"; apt-get update -qq && apt-get install -y -qq g++ >/dev/null; \
 	  else echo "a C++17 compiler is needed to build solvers._native: install g++ (e.g. apt-get install g++)"; exit 1; fi; }
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install -c docker/constraints.txt --upgrade pip
-	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
+	$(BIN)/pip install -q -c docker/constraints.txt --upgrade pip
+
+$(RUNTIME_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
+	@if [ -f $(FULL_MARKER) ] && [ -z "$$(find $(INSTALL_INPUTS) -newer $(FULL_MARKER))" ]; then \
+	  echo "$(VENV): the full install is up to date"; \
+	else echo "$(BIN)/pip install -c docker/constraints.txt -e ."; $(BIN)/pip install -c docker/constraints.txt -e .; fi
 	touch $@
 
-venv: $(BIN)/.installed
+$(FULL_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
+	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
+	touch $@ $(RUNTIME_MARKER)
 
-serve: venv
-	$(BIN)/stribeck serve --host $(HOST) --port $(PORT)
+venv: $(FULL_MARKER)
+
+# exec: the server replaces the recipe's shell, so SIGTERM sent to the server (or Ctrl-C) ends
+# it after its graceful drain with status 0, and make then exits 0 too. (A SIGTERM sent to make
+# itself ends make with 143 by make's own rule; the server still drains.)
+serve: $(RUNTIME_MARKER)
+	exec $(BIN)/stribeck serve --host $(HOST) --port $(PORT)
 
 # pytest exits 5 when it collected no tests: that is a failure here.
-test: venv
+test: $(FULL_MARKER)
 	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 
-bench: venv
+bench: $(FULL_MARKER)
+	@command -v wrk >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  apt-get update -qq && apt-get install -y -qq wrk >/dev/null; } || echo "wrk missing: bench_http.py will say so"
 	$(BIN)/python bench/bench_resolvers.py
 	$(BIN)/python bench/bench_simulation.py
 	$(BIN)/python bench/bench_http.py

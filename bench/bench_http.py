@@ -1,20 +1,22 @@
-"""HTTP benchmark of the service: req/s and latency percentiles of /v1/resolve (pinv, gpm, qp)
-against a trivial endpoint (GET /healthz) on the same server, in the same run.
+"""HTTP benchmark of the service: latency percentiles and req/s of POST /v1/resolve (pinv, gpm, qp)
+beside a trivial endpoint (GET /healthz) on the same server, in the same run; and how throughput
+grows with ``stribeck serve --workers N``.
 
-Bounded and local only: one ``stribeck serve`` worker on 127.0.0.1 (pinned to CPU 0 when
-``taskset`` exists), driven by ``wrk`` (Debian package ``wrk``; pinned to CPU 1), each case for
-``--duration`` seconds per round, cases interleaved over ``--rounds`` rounds, medians reported.
-Targets (issue 4): resolve throughput >= 0.75x the trivial endpoint's; p50 <= 400 us at one
-connection.
+Bounded and local only: ``stribeck serve`` on 127.0.0.1, driven by ``wrk`` (Debian package
+``wrk``), each case for ``--duration`` seconds per round, cases interleaved over ``--rounds``
+rounds, medians reported. Placement (when ``taskset`` exists and there are at least 2 CPUs): wrk on
+the last CPU; one worker on CPU 0; N workers on all CPUs (then they share the last one with wrk).
 
-    .venv/bin/python bench/bench_http.py --duration 5 --rounds 3 [--json out.json]
-    .venv/bin/python bench/bench_http.py --asgi        # server-side CPU per request, no network
+Targets: at one connection, resolve p50 <= 400 us and p99 <= 2 ms (pinv, gpm, qp); with
+``--workers 2``, throughput at 8 connections >= 1.4x one worker's.
+
+    .venv/bin/python bench/bench_http.py --duration 5 --rounds 3               # 1 worker, 1 and 8 connections
+    .venv/bin/python bench/bench_http.py --workers 1 2 --connections 8         # scaling with workers
+    .venv/bin/python bench/bench_http.py --asgi                                # server CPU per request, no network
 
 ``--asgi`` calls the ASGI app in-process (no sockets, no wrk) and reports the CPU time
 (``time.process_time``) each case costs the server: on a shared machine this is steadier than
-wall-clock req/s, and it shows what the resolve path adds to the trivial one. Two extra pinv rows:
-the numerics replaced by a precomputed answer (the service's own share), and the request sent
-through FastAPI's router instead of :mod:`service.fastpath`'s direct dispatch (what that saves).
+wall-clock req/s.
 """
 
 from __future__ import annotations
@@ -42,18 +44,22 @@ PAPER_Q0 = [-0.8726646259971648, -2.9670597283903604, 2.6179938779914944, -1.047
 DQ_NOW = [0.002, -0.001, 0.0015, 0.0005, -0.002, 0.001, 0.0]
 TWIST = [0.01, -0.005, 0.002, 0.001, 0.0, -0.002]
 UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "m": 60.0}
+P50_TARGET_US, P99_TARGET_US, WORKER_SCALING_TARGET = 400.0, 2000.0, 1.4
 
 
 def resolve_body(resolver: str) -> str:
     return json.dumps({"resolver": resolver, "q": PAPER_Q0, "dq": DQ_NOW, "twist": TWIST})
 
 
+TRIVIAL = "GET /healthz (trivial)"
 CASES = {
-    "GET /healthz (trivial)": ("GET", "/healthz", None),
+    TRIVIAL: ("GET", "/healthz", None),
     "POST /v1/resolve pinv": ("POST", "/v1/resolve", resolve_body("pinv")),
     "POST /v1/resolve gpm": ("POST", "/v1/resolve", resolve_body("gpm")),
     "POST /v1/resolve qp": ("POST", "/v1/resolve", resolve_body("qp")),
 }
+
+PIN = True
 
 
 def _free_port() -> int:
@@ -62,13 +68,20 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
-PIN = True
+def _can_pin() -> bool:
+    return PIN and bool(shutil.which("taskset")) and (os.cpu_count() or 1) >= 2
 
 
-def _pinned(cpu: int, command: list[str]) -> list[str]:
-    if not PIN or not shutil.which("taskset") or os.cpu_count() < 2:
-        return command
-    return ["taskset", "-c", str(cpu), *command]
+def _pinned(cpus: str, command: list[str]) -> list[str]:
+    return ["taskset", "-c", cpus, *command] if _can_pin() else command
+
+
+def _cpus(workers: int) -> str:
+    """CPUs of the server: CPU 0 for one worker, all of them for several."""
+    return "0" if workers == 1 else f"0-{(os.cpu_count() or 1) - 1}"
+
+
+WRK_CPU = str((os.cpu_count() or 1) - 1)
 
 
 def wait_until_ready(url: str, server: subprocess.Popen, timeout: float = 60.0) -> None:
@@ -100,20 +113,57 @@ def _seconds(text: str) -> float:
 
 
 def run_wrk(url: str, script: Path, connections: int, duration: float) -> dict:
-    command = _pinned(1, ["wrk", "-t1", f"-c{connections}", f"-d{int(duration)}s", "--latency", "-s", str(script), url])
+    command = _pinned(WRK_CPU, ["wrk", "-t1", f"-c{connections}", f"-d{int(duration)}s", "--latency", "-s", str(script), url])
     out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 30, check=True).stdout
     percentiles = dict(re.findall(r"^\s*(50|99)(?:\.0+)?%\s+(\S+)\s*$", out, re.M))
     if set(percentiles) != {"50", "99"}:
         raise RuntimeError(f"cannot read wrk's latency distribution from:\n{out}")
     errors = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
-    socket_errors = re.search(r"Socket errors: (.*)$", out, re.M)
     return {
         "rps": float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1)),
         "p50": _seconds(percentiles["50"]),
         "p99": _seconds(percentiles["99"]),
         "errors": int(errors.group(1)) if errors else 0,
-        "socket_errors": socket_errors.group(1) if socket_errors else "",
     }
+
+
+def measure(workers: int, connections: list[int], duration: int, rounds: int) -> dict:
+    """``{case: {connections: [wrk result per round]}}`` against one ``stribeck serve --workers N``."""
+    port = _free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = {**os.environ, "STRIBECK_LOG_LEVEL": "warning"}
+    command = [str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(port), "--workers", str(workers)]
+    server = subprocess.Popen(_pinned(_cpus(workers), command), cwd=REPO, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_until_ready(url, server)
+        with tempfile.TemporaryDirectory() as tmp:
+            scripts = {name: (_script(m, b, Path(tmp), f"case{i}"), path) for i, (name, (m, path, b)) in enumerate(CASES.items())}
+            for script, path in scripts.values():  # warm-up: caches, first-call imports, every worker
+                run_wrk(url + path, script, max(connections), 1)
+            raw: dict = {name: {c: [] for c in connections} for name in CASES}
+            for _ in range(rounds):
+                for c in connections:
+                    for name, (script, path) in scripts.items():
+                        raw[name][c].append(run_wrk(url + path, script, c, duration))
+    finally:
+        server.terminate()
+        server.wait(30)
+    return raw
+
+
+def summarise(raw: dict) -> list[dict]:
+    rows = []
+    for name, by_connections in raw.items():
+        for connections, runs in by_connections.items():
+            rows.append({
+                "case": name, "connections": connections,
+                "rps": statistics.median(r["rps"] for r in runs),
+                "p50_us": statistics.median(r["p50"] for r in runs) * 1e6,
+                "p99_us": statistics.median(r["p99"] for r in runs) * 1e6,
+                "errors": sum(r["errors"] for r in runs),
+            })
+    return rows
 
 
 def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
@@ -160,62 +210,15 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
             samples.append((time.process_time() - started) / requests * 1e6)
         return statistics.median(samples)
 
-    async def measure() -> dict[str, float]:
-        costs = {name: await cost(method, path, (body or "").encode()) for name, (method, path, body) in CASES.items()}
-        # The service's own share of a resolve: the same request with the numerics (J* and the
-        # resolver) replaced by a precomputed answer; parsing, validation, metrics and JSON remain.
-        from schemas.resolve import ResolveRequest
-        from service.routers import resolve as resolve_router
+    async def measure_all() -> dict[str, float]:
+        async with app.router.lifespan_context(app):
+            return {name: await cost(method, path, (body or "").encode()) for name, (method, path, body) in CASES.items()}
 
-        raw = resolve_body("pinv").encode()
-        answer = resolve_router.run_resolve(app.state.robots.get("paper_arm"), ResolveRequest.model_validate_json(raw))
-        real, resolve_router.run_resolve = resolve_router.run_resolve, lambda *args, **kwargs: answer
-        try:
-            costs["POST /v1/resolve pinv, numerics stubbed"] = await cost("POST", "/v1/resolve", raw)
-        finally:
-            resolve_router.run_resolve = real
-        # What the direct dispatch of service.fastpath saves: the same request through FastAPI's
-        # router (routing, dependency solving, exit stacks, exception wrappers), as before it.
-        from service.fastpath import DirectRouteMiddleware
-
-        async def through_router(self, scope, receive, send):
-            await self.app(scope, receive, send)
-
-        direct, DirectRouteMiddleware.__call__ = DirectRouteMiddleware.__call__, through_router
-        try:
-            costs["POST /v1/resolve pinv, through FastAPI's router"] = await cost("POST", "/v1/resolve", raw)
-        finally:
-            DirectRouteMiddleware.__call__ = direct
-        return costs
-
-    return asyncio.run(measure())
+    return asyncio.run(measure_all())
 
 
-def resolve_latency_under_simulation(url: str, requests: int = 200) -> dict[str, tuple[float, float]]:
-    """Sequential gpm resolves (p50, p99 in us), with the server idle and while a simulation runs."""
-    import threading
-
-    body = resolve_body("gpm").encode()
-    headers = {"Content-Type": "application/json"}
-
-    def latencies(client: httpx.Client) -> tuple[float, float]:
-        samples = []
-        for _ in range(requests):
-            started = time.perf_counter()
-            client.post(url + "/v1/resolve", content=body, headers=headers).raise_for_status()
-            samples.append((time.perf_counter() - started) * 1e6)
-        samples.sort()
-        return statistics.median(samples), samples[int(0.99 * len(samples)) - 1]
-
-    with httpx.Client() as client:
-        idle = latencies(client)
-        simulation = threading.Thread(target=lambda: httpx.post(
-            url + "/v1/simulate?max_points=2", json={"resolver": "pinv", "duration": 4000.0}, timeout=120))
-        simulation.start()
-        time.sleep(0.3)
-        busy = latencies(client)
-        simulation.join()
-    return {"idle": idle, "during a simulation": busy}
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "NOT met"
 
 
 def main(argv=None) -> int:
@@ -223,10 +226,10 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=int, default=5, help="whole seconds per case per round (<= 30)")
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (<= 5)")
     parser.add_argument("--connections", type=int, nargs="+", default=[1, 8])
+    parser.add_argument("--workers", type=int, nargs="+", default=[1],
+                        help="one server per value, measured in turn (e.g. 1 2: the scaling with workers)")
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--asgi", action="store_true", help="in-process server CPU per request instead of HTTP")
-    parser.add_argument("--under-simulation", action="store_true",
-                        help="resolve latency (one connection) idle and while a 4000 s simulation runs")
     parser.add_argument("--no-pin", action="store_true",
                         help="let the OS place server and wrk (better when other jobs load the CPUs)")
     args = parser.parse_args(argv)
@@ -234,64 +237,48 @@ def main(argv=None) -> int:
     PIN = not args.no_pin
     if args.asgi:
         costs = asgi_cpu_costs()
-        trivial = costs[next(iter(CASES))]
         print(f"# in-process ASGI, CPU time per request (median of 5 x 2000); load average {os.getloadavg()[0]:.2f}")
-        print("| endpoint | CPU us/request | x trivial | added to trivial (us) |")
-        print("|---|---:|---:|---:|")
-        for name, cost in costs.items():
-            print(f"| {name} | {cost:.0f} | {cost / trivial:.2f} | {cost - trivial:.0f} |")
+        print("| endpoint | CPU us/request | x trivial |")
+        print("|---|---:|---:|")
+        for name, value in costs.items():
+            print(f"| {name} | {value:.0f} | {value / costs[TRIVIAL]:.2f} |")
         return 0
     if not shutil.which("wrk"):
         print("wrk not found: apt-get install -y wrk", file=sys.stderr)
         return 2
-    duration, rounds = max(1, min(args.duration, 30)), min(args.rounds, 5)
+    duration, rounds = max(1, min(args.duration, 30)), max(1, min(args.rounds, 5))
+    load = os.getloadavg()
+    results = {workers: summarise(measure(workers, args.connections, duration, rounds)) for workers in args.workers}
 
-    port = _free_port()
-    url = f"http://127.0.0.1:{port}"
-    env = {**os.environ, "STRIBECK_LOG_LEVEL": "warning"}
-    server = subprocess.Popen(_pinned(0, [str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(port),
-                                          "--workers", "1"]), cwd=REPO, env=env)
-    try:
-        wait_until_ready(url, server)
-        if args.under_simulation:
-            results = resolve_latency_under_simulation(url)
-            print(f"# sequential gpm resolves, 1 connection, 200 each; load average {os.getloadavg()[0]:.2f}")
-            print("| server | p50 (us) | p99 (us) |\n|---|---:|---:|")
-            for name, (p50, p99) in results.items():
-                print(f"| {name} | {p50:.0f} | {p99:.0f} |")
-            return 0
-        with tempfile.TemporaryDirectory() as tmp:
-            scripts = {name: (_script(m, b, Path(tmp), f"case{i}"), path) for i, (name, (m, path, b)) in enumerate(CASES.items())}
-            for name, (script, path) in scripts.items():  # warm-up: caches, first-call imports
-                run_wrk(url + path, script, 1, 1)
-            raw: dict = {name: {c: [] for c in args.connections} for name in CASES}
-            load = os.getloadavg()
-            for _ in range(rounds):
-                for connections in args.connections:
-                    for name, (script, path) in scripts.items():
-                        raw[name][connections].append(run_wrk(url + path, script, connections, duration))
-    finally:
-        server.terminate()
-        server.wait(30)
-
-    trivial = {c: statistics.median(r["rps"] for r in raw[next(iter(CASES))][c]) for c in args.connections}
-    placement = "server on CPU 0, wrk on CPU 1" if PIN else "unpinned"
-    print(f"# {rounds} rounds x {duration:g} s per case, 1 worker, {placement}; load average at start {load[0]:.2f}")
-    print("| endpoint | connections | req/s | x trivial | p50 (us) | p99 (us) | non-2xx |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    summary = []
-    for name in CASES:
-        for connections in args.connections:
-            runs = raw[name][connections]
-            rps = statistics.median(r["rps"] for r in runs)
-            p50 = statistics.median(r["p50"] for r in runs) * 1e6
-            p99 = statistics.median(r["p99"] for r in runs) * 1e6
-            errors = sum(r["errors"] for r in runs)
-            summary.append({"case": name, "connections": connections, "rps": rps, "ratio": rps / trivial[connections],
-                            "p50_us": p50, "p99_us": p99, "errors": errors})
-            print(f"| {name} | {connections} | {rps:.0f} | {rps / trivial[connections]:.2f} | {p50:.0f} | {p99:.0f} | {errors} |")
+    placement = f"wrk on CPU {WRK_CPU}, 1 worker on CPU 0, N workers on CPUs {_cpus(2)}" if _can_pin() else "unpinned"
+    print(f"# {rounds} rounds x {duration} s per case; {placement}; {os.cpu_count()} CPUs; "
+          f"load average at start {load[0]:.2f}")
+    print("| endpoint | workers | connections | req/s | x trivial | p50 (us) | p99 (us) | non-2xx |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for workers, rows in results.items():
+        trivial = {r["connections"]: r["rps"] for r in rows if r["case"] == TRIVIAL}
+        for r in rows:
+            print(f"| {r['case']} | {workers} | {r['connections']} | {r['rps']:.0f} | {r['rps'] / trivial[r['connections']]:.2f} "
+                  f"| {r['p50_us']:.0f} | {r['p99_us']:.0f} | {r['errors']} |")
+    one = {(r["case"], r["connections"]): r for r in results.get(1, [])}
+    resolve_at_one = [r for (case, c), r in one.items() if c == 1 and case != TRIVIAL]
+    if resolve_at_one:
+        worst_p50 = max(r["p50_us"] for r in resolve_at_one)
+        worst_p99 = max(r["p99_us"] for r in resolve_at_one)
+        print(f"\nresolve at 1 connection, 1 worker: worst p50 {worst_p50:.0f} us (target <= {P50_TARGET_US:.0f}: "
+              f"{_verdict(worst_p50 <= P50_TARGET_US)}), worst p99 {worst_p99:.0f} us "
+              f"(target <= {P99_TARGET_US:.0f}: {_verdict(worst_p99 <= P99_TARGET_US)})")
+    for workers, rows in results.items():
+        if workers == 1 or not one:
+            continue
+        for r in rows:
+            base = one.get((r["case"], r["connections"]))
+            if base and r["connections"] == max(args.connections):
+                ratio = r["rps"] / base["rps"]
+                target = f" (target >= {WORKER_SCALING_TARGET}: {_verdict(ratio >= WORKER_SCALING_TARGET)})" if workers == 2 else ""
+                print(f"{r['case']}, {r['connections']} connections: {workers} workers / 1 = {ratio:.2f}x{target}")
     if args.json:
-        args.json.write_text(json.dumps({"summary": summary, "raw": raw, "load_average": load}, indent=1))
+        args.json.write_text(json.dumps({"results": {str(k): v for k, v in results.items()}, "load_average": load}, indent=1))
     return 0
 
 

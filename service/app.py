@@ -4,7 +4,8 @@ Start-up builds every robot model once (Pinocchio), the metrics registry and the
 only read them from ``app.state``; the start-up also solves one tiny problem with every resolver
 and QP backend (their first-call set-up must not land on a client). Cross-cutting concerns live
 here, once, as pure ASGI middleware: metrics, body size limit (413), CORS (off unless configured),
-API key on /v1; plus the RFC 9457 error handlers.
+API key on /v1; plus the RFC 9457 error handlers. Every route is an ordinary FastAPI route, and
+``/docs`` and ``/redoc`` are served with their assets from the installed packages (no CDN).
 """
 
 from __future__ import annotations
@@ -17,18 +18,16 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
-from schemas.problems import Problem
-
 from . import problems
+from .body import add_body_schemas
 from .jobs import JobPool
 from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .readiness import check_resolvers
 from .robots import RobotRegistry
+from . import docs
 from .routers import health, kinematics, resolve, robots
-from .body import BODY_MODELS
-from .fastpath import DirectRouteMiddleware
-from .security import ApiKeyMiddleware, add_security_to_openapi
+from .security import OPENAPI_SECURITY, ApiKeyMiddleware
 from .settings import Settings
 
 API_DESCRIPTION = """\
@@ -91,6 +90,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version="0.1.0",
         description=API_DESCRIPTION,
         lifespan=_lifespan,
+        docs_url=None,  # service.docs serves both pages, with local assets
+        redoc_url=None,
         # operationId = the route function's name: generated clients get resolve_one(), simulate_run(), ...
         generate_unique_id_function=lambda route: route.name,
     )
@@ -103,17 +104,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.api_key = key.encode("utf-8", "surrogateescape") if key else None
 
     problems.install(app)
+    # With a key, the /v1 routes declare it, so the OpenAPI document shows it; ApiKeyMiddleware
+    # checks it (before routing: unknown /v1 paths need it too, and reveal nothing).
+    v1 = OPENAPI_SECURITY if app.state.api_key is not None else []
     # Resolve first: routes are matched in order and it is the hot path.
-    app.include_router(resolve.router)
-    app.include_router(kinematics.router)
+    app.include_router(resolve.router, dependencies=v1)
+    app.include_router(kinematics.router, dependencies=v1)
     app.include_router(health.router)
-    app.include_router(robots.router)
-    _include_simulation(app)
+    app.include_router(robots.router, dependencies=v1)
+    _include_simulation(app, v1)
+    docs.install(app)
 
     # add_middleware wraps what is there: the last added runs first. Order on the way in:
-    # metrics -> body limit -> CORS (answers preflights) -> API key -> POST /v1/resolve and GET /healthz
-    # direct (service.fastpath) -> routes.
-    app.add_middleware(DirectRouteMiddleware, routes=(resolve.RESOLVE_ROUTE, health.HEALTHZ_ROUTE))
+    # metrics -> body limit -> CORS (answers preflights) -> API key -> routes.
     if app.state.api_key is not None:
         app.add_middleware(ApiKeyMiddleware, api_key=app.state.api_key)
     if settings.cors_origins:
@@ -125,34 +128,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
-    _customise_openapi(app)
+    _openapi_with_body_schemas(app)
     return app
 
 
-def _include_simulation(app: FastAPI) -> None:
+def _include_simulation(app: FastAPI, dependencies: list) -> None:
     try:
         from .routers import simulation
     except ImportError:  # the simulator is not part of this install
         return
-    app.include_router(simulation.router)
+    app.include_router(simulation.router, dependencies=dependencies)
 
 
-def _customise_openapi(app: FastAPI) -> None:
-    """Add what FastAPI cannot see: request-body schemas parsed by :mod:`service.body`, the Problem
-    schema of problem+json responses, and the API key (required on /v1 when configured)."""
-    original = app.openapi
+def _openapi_with_body_schemas(app: FastAPI) -> None:
+    """FastAPI's document, plus the schemas of the request bodies :mod:`service.body` parses (the
+    routes name them in ``openapi_extra``; FastAPI does not see a body it does not parse)."""
+    generate = app.openapi
 
     def openapi():
         if app.openapi_schema is None:
-            schema = original()
-            components = schema.setdefault("components", {}).setdefault("schemas", {})
-            for model in (Problem, *BODY_MODELS.values()):
-                model_schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
-                for name, sub in model_schema.pop("$defs", {}).items():
-                    components.setdefault(name, sub)
-                components.setdefault(model.__name__, model_schema)
-            if app.state.api_key is not None:
-                add_security_to_openapi(schema)
+            schema = generate()
+            add_body_schemas(schema)
             app.openapi_schema = schema
         return app.openapi_schema
 

@@ -1,9 +1,10 @@
 """JSON request bodies parsed and validated in one pass by pydantic-core, straight from bytes.
 
-FastAPI's own body handling decodes JSON with the stdlib and validates the resulting dict: about
-half the cost of a resolve. Routes here take the raw request, call :func:`parse_body`, and declare
-the schema for OpenAPI with :func:`json_body`, so the document is unchanged. Errors keep FastAPI's
-locations (``("body", "q", 3)``) and go through the same problem-details handler.
+FastAPI's own body handling decodes JSON with the stdlib and then validates the resulting dict, in
+Python mode; ``model_validate_json`` does both in one pass, about twice as fast, and validates in
+JSON mode. Routes take the ``Request``, call :func:`parse_body`, and declare their body for the
+OpenAPI document with :func:`json_body`. Errors keep FastAPI's locations (``("body", "q", 3)``)
+and go through the same problem-details handler.
 """
 
 from __future__ import annotations
@@ -13,18 +14,19 @@ from typing import Any, TypeVar
 from fastapi import Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ValidationError
+from starlette.requests import ClientDisconnect
 
 from .problems import ServiceError
 
 Model = TypeVar("Model", bound=BaseModel)
 
-#: Models referenced by ``json_body``; :func:`service.app.create_app` puts their schemas in
-#: ``components.schemas`` of the OpenAPI document.
+#: Models named by ``json_body``: FastAPI does not see a body it does not parse, so
+#: :func:`add_body_schemas` puts their schemas in the OpenAPI document's ``components``.
 BODY_MODELS: dict[str, type[BaseModel]] = {}
 
 
 def json_body(model: type[BaseModel], description: str | None = None) -> dict[str, Any]:
-    """``openapi_extra`` declaring a required JSON body of ``model``."""
+    """``openapi_extra`` of a route whose body is ``model`` as JSON (parsed by :func:`parse_body`)."""
     BODY_MODELS[model.__name__] = model
     body: dict[str, Any] = {
         "required": True,
@@ -35,29 +37,30 @@ def json_body(model: type[BaseModel], description: str | None = None) -> dict[st
     return {"requestBody": body}
 
 
+def add_body_schemas(schema: dict[str, Any]) -> None:
+    """Add the schemas of :data:`BODY_MODELS` (and the models they use) to an OpenAPI document."""
+    components = schema.setdefault("components", {}).setdefault("schemas", {})
+    for model in BODY_MODELS.values():
+        model_schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+        for name, sub in model_schema.pop("$defs", {}).items():
+            components.setdefault(name, sub)
+        components.setdefault(model.__name__, model_schema)
+
+
 def _is_json(content_type: str) -> bool:
     media = content_type.split(";", 1)[0].strip().lower()
     return media == "application/json" or (media.startswith("application/") and media.endswith("+json"))
 
 
-async def _read(request: Request) -> bytes:
-    """The whole body, straight from ``receive`` (Request.body() goes through an async generator)."""
-    chunks = []
-    while True:
-        message = await request.receive()
-        if message["type"] == "http.disconnect":
-            raise ServiceError(400, "client disconnected before the body was complete", field="body", code="disconnected")
-        chunks.append(message.get("body", b""))
-        if not message.get("more_body", False):
-            return chunks[0] if len(chunks) == 1 else b"".join(chunks)
-
-
 async def parse_body(request: Request, model: type[Model]) -> Model:
-    # A scan of the raw header list: cheaper than building request.headers on this hot path.
-    content_type = next((v.decode("latin-1") for k, v in request.scope["headers"] if k == b"content-type"), None)
+    content_type = request.headers.get("content-type")
     if content_type is not None and not _is_json(content_type):
         raise ServiceError(415, "content type must be application/json", field="body", code="content_type")
-    raw = await _read(request)
+    try:
+        raw = await request.body()
+    except ClientDisconnect:
+        raise ServiceError(400, "client disconnected before the body was complete", field="body",
+                           code="disconnected") from None
     try:
         return model.model_validate_json(raw)
     except ValidationError as exc:

@@ -5,15 +5,24 @@
 :class:`service.settings.Settings`, so the app (and every worker process) sees one configuration.
 The API key is deliberately not a flag: command lines are visible to every local user (``ps``);
 set ``STRIBECK_API_KEY`` instead.
+
+``serve`` logs one line once the service answers (``listening on http://HOST:PORT — docs at
+/docs``), and ends with exit status 0 on SIGTERM or Ctrl-C after uvicorn's graceful drain: a stop
+that was asked for is not a failure.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import http.client
+import logging
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from collections.abc import Sequence
 
 from pydantic import ValidationError
@@ -24,6 +33,50 @@ from .version import package_version
 #: prometheus_client's multiprocess directory (service.metrics.MULTIPROCESS_DIR_ENV, repeated so that
 #: parsing the flags does not import the metrics module, prometheus_client and starlette).
 METRICS_DIR_ENV = "PROMETHEUS_MULTIPROC_DIR"
+
+log = logging.getLogger("stribeck.serve")
+
+
+def _logging_config(settings: Settings) -> dict:
+    """uvicorn's logging configuration (its documented ``log_config``) with our levels: uvicorn's
+    own messages at ``log_level``, one access line per request at info when ``access_log`` is on,
+    and this module's start-up line."""
+    from uvicorn.config import LOGGING_CONFIG
+
+    config = copy.deepcopy(LOGGING_CONFIG)
+    loggers = config["loggers"]
+    loggers["uvicorn"]["level"] = loggers["uvicorn.error"]["level"] = settings.log_level.upper()
+    loggers["uvicorn.access"]["level"] = "INFO" if settings.access_log else "WARNING"
+    loggers[log.name] = {"handlers": ["default"], "level": "INFO", "propagate": False}
+    return config
+
+
+def _announce_when_ready(host: str, port: int, stop: threading.Event) -> None:
+    """Log the start-up line once GET /healthz answers (whichever worker takes it), or give up
+    when ``stop`` is set. With port 0 the port is not known here, so nothing is logged."""
+    if port == 0:
+        return
+    probe = {"0.0.0.0": "127.0.0.1", "::": "::1", "": "127.0.0.1"}.get(host, host)
+    url_host = f"[{host}]" if ":" in host else host
+    while not stop.wait(0.05):
+        connection = http.client.HTTPConnection(probe, port, timeout=2)
+        try:
+            connection.request("GET", "/healthz")
+            if connection.getresponse().status == 200:
+                log.info("listening on http://%s:%d — docs at /docs", url_host, port)
+                return
+        except OSError:
+            pass
+        finally:
+            connection.close()
+
+
+def _exit_normally_on_stop_signals() -> None:
+    """After its graceful shutdown uvicorn restores the SIGTERM/SIGINT handlers it found and raises
+    the signal again, so that they decide how the process ends. With Python's defaults that is
+    status 143 for SIGTERM; these handlers let ``serve`` return, and the status is 0."""
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda signum, frame: None)
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -59,21 +112,28 @@ def _serve(args: argparse.Namespace) -> int:
     if settings.workers > 1 and user_metrics_dir is None:
         own_metrics_dir = tempfile.mkdtemp(prefix="stribeck-metrics-")
         os.environ[METRICS_DIR_ENV] = own_metrics_dir
+    _exit_normally_on_stop_signals()
+    finished = threading.Event()  # set when uvicorn returns: ends the announcement
+    announcer = threading.Thread(target=_announce_when_ready, args=(settings.host, settings.port, finished),
+                                 name="stribeck-announce", daemon=True)
+    announcer.start()
     try:
         uvicorn.run(
             "service.app:app",
             host=settings.host,
             port=settings.port,
             workers=settings.workers,
-            log_level=settings.log_level,
+            log_config=_logging_config(settings),
             access_log=settings.access_log,
             timeout_graceful_shutdown=settings.shutdown_grace_seconds,
             server_header=False,
         )
     finally:
+        finished.set()
         if own_metrics_dir is not None:
             shutil.rmtree(own_metrics_dir, ignore_errors=True)
             os.environ.pop(METRICS_DIR_ENV, None)
+    log.info("stopped: drained, exit status 0")
     return 0
 
 
@@ -109,7 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--workers", type=int, help="worker processes (default 1; env STRIBECK_WORKERS)")
     serve.add_argument("--log-level", choices=("critical", "error", "warning", "info", "debug", "trace"),
                        help="uvicorn log level (default warning; env STRIBECK_LOG_LEVEL)")
-    serve.add_argument("--access-log", action="store_true", help="log every request (off by default)")
+    serve.add_argument("--access-log", action="store_true",
+                       help="log every request at info level, on stdout (off by default; env STRIBECK_ACCESS_LOG)")
     serve.set_defaults(func=_serve)
     try:
         from .simulation_cli import register

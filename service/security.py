@@ -9,15 +9,22 @@ from __future__ import annotations
 
 import hmac
 
+from fastapi import Security
+from fastapi.security import APIKeyHeader, HTTPBearer
 from starlette.types import ASGIApp, Receive, Scope, Send
 
 from .problems import problem_response
 
 PROTECTED_PREFIX = "/v1"
-SECURITY_SCHEMES = {
-    "bearerAuth": {"type": "http", "scheme": "bearer", "description": "The API key as a bearer token."},
-    "apiKeyHeader": {"type": "apiKey", "in": "header", "name": "X-API-Key", "description": "The API key."},
-}
+
+#: The two ways to send the key, as FastAPI security dependencies: the app puts them on the /v1
+#: routers when a key is configured, so the OpenAPI document declares the key where it is needed.
+#: They refuse nothing (``auto_error=False``): :class:`ApiKeyMiddleware` checks the key, before
+#: routing, so that unknown /v1 paths and methods need it too and reveal nothing.
+OPENAPI_SECURITY = [
+    Security(HTTPBearer(auto_error=False, scheme_name="bearerAuth", description="The API key as a bearer token.")),
+    Security(APIKeyHeader(name="X-API-Key", auto_error=False, scheme_name="apiKeyHeader", description="The API key.")),
+]
 
 
 def _matches(candidate: bytes | None, expected: bytes) -> bool:
@@ -53,12 +60,3 @@ class ApiKeyMiddleware:
             headers={"WWW-Authenticate": "Bearer"},
         )
         await response(scope, receive, send)
-
-
-def add_security_to_openapi(schema: dict) -> None:
-    """Declare the key (required on /v1 operations) in an OpenAPI document."""
-    schema.setdefault("components", {})["securitySchemes"] = SECURITY_SCHEMES
-    for path, operations in schema.get("paths", {}).items():
-        if path.startswith(PROTECTED_PREFIX):
-            for operation in operations.values():
-                operation["security"] = [{"bearerAuth": []}, {"apiKeyHeader": []}]

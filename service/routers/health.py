@@ -21,12 +21,8 @@ COMPILED_MODULES = ("solvers._native", "pinocchio", "proxsuite", "osqp", "daqp")
 
 
 @router.get("/healthz", response_model=Health, summary="Liveness: the compiled modules import")
-async def healthz(request: Request) -> Response:  # the Request alone: service.fastpath dispatches it
+async def healthz() -> Response:
     return json_response({"status": "ok", "modules": _compiled_module_versions()})
-
-
-#: The route of healthz; service.fastpath dispatches GET /healthz to it directly.
-HEALTHZ_ROUTE = next(route for route in router.routes if route.endpoint is healthz)
 
 
 @functools.cache

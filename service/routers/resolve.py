@@ -41,11 +41,6 @@ async def resolve_one(request: Request) -> Response:
     return json_response(_resolve_one(request.app.state, body))
 
 
-#: The route of resolve_one (the object the router puts in scope["route"]): service.fastpath
-#: dispatches POST /v1/resolve to it directly.
-RESOLVE_ROUTE = next(route for route in router.routes if route.endpoint is resolve_one)
-
-
 @router.post(
     "/batch",
     response_model=BatchResponse,

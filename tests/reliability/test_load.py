@@ -18,4 +18,4 @@ def test_fifteen_seconds_of_mixed_load_hold(capsys):
                                                              "memory", "server_exit_code")}))
     assert problems == [], (problems, summary)
     assert summary["requests"] >= 1000, summary
-    assert summary["server_exit_code"] in (0, -15), summary  # uvicorn may re-raise SIGTERM after draining
+    assert summary["server_exit_code"] == 0, summary  # SIGTERM: graceful drain, then status 0

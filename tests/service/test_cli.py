@@ -60,7 +60,7 @@ def test_serve_answers_and_exits_cleanly_on_sigterm():
         assert httpx.get(server.url + "/openapi.json", timeout=10).json()["info"]["title"] == "stribeck"
     finally:
         started = time.monotonic()
-        assert server.stop() in (0, -15)  # uvicorn re-raises SIGTERM after its graceful shutdown
+        assert server.stop() == 0  # a stop that was asked for: status 0 after the drain
         assert time.monotonic() - started < 10
     assert "Traceback" not in server.output()
 
@@ -76,7 +76,7 @@ def test_sigterm_during_a_simulation_answers_it_and_exits():
         started = time.monotonic()
         server.process.terminate()
         response = pending.result()
-        assert server.process.wait(30) in (0, -15)
+        assert server.process.wait(30) == 0
     # Cancelled cleanly with a 503 problem (not a dropped connection), well before the run would end.
     assert response.status_code == 503, response.text
     assert "shutting down" in response.json()["detail"]
@@ -94,7 +94,7 @@ def test_environment_configures_serve_and_workers():
             assert ok.status_code == 200
         assert httpx.get(server.url + "/healthz").status_code == 200
     finally:
-        assert server.stop() in (0, -15)
+        assert server.stop() == 0
     assert "from-env" not in server.output()
 
 
@@ -150,6 +150,6 @@ def test_workers_answer_metrics_for_all_of_them(tmp_path):
             assert _sample(text, "stribeck_http_requests_total", labels) == sent
             assert _sample(text, "stribeck_http_request_duration_seconds_count", 'endpoint="/v1/resolve"') == sent
     finally:
-        assert server.stop() in (0, -15)
+        assert server.stop() == 0
     assert not list(temporary.glob("stribeck-metrics-*")), "serve left its metrics directory behind"
     assert "Traceback" not in server.output()

@@ -92,11 +92,11 @@ def test_live_second_simulation_gets_429_while_resolve_still_answers(one_slot_se
         assert second.status_code == 429, second.text
         assert second.headers["retry-after"] == "1"
         assert second.headers["content-type"] == "application/problem+json"
-        # The event loop is free: a resolve is answered while the simulation runs.
+        # The event loop is free: a resolve is answered while the simulation still runs (checked
+        # against the run itself, not a wall-clock bound, which a loaded machine can miss).
         body = {"resolver": "gpm", "q": [0.3] * 7, "dq": [0.01] * 7, "twist": [0.01, 0, 0, 0, 0, 0]}
-        started = time.monotonic()
         assert httpx.post(url + "/v1/resolve", json=body).status_code == 200
-        assert time.monotonic() - started < 1.0
+        assert 'stribeck_jobs_running 1.0' in httpx.get(url + "/metrics").text and not first.done()
         assert first.result().status_code == 200
 
 

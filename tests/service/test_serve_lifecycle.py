@@ -1,0 +1,153 @@
+"""``stribeck serve`` and ``make serve`` as an operator meets them: one line when the service
+answers, an access log a flag away, and exit status 0 after a graceful drain on SIGTERM or
+Ctrl-C (SIGINT), also when ``make serve`` started it."""
+
+import concurrent.futures
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.service.conftest import REPO, STRIBECK, LiveServer, free_port
+
+READY = "listening on http://127.0.0.1:{port} — docs at /docs"
+RESOLVE = {"resolver": "pinv", "q": [0.3] * 7, "dq": [0.01] * 7, "twist": [0.01, 0, 0, 0, 0, 0]}
+
+
+def _wait_for_line(read, text: str, timeout: float = 60) -> str:
+    deadline, seen = time.monotonic() + timeout, ""
+    while time.monotonic() < deadline:
+        seen = read()
+        if text in seen:
+            return seen
+        time.sleep(0.1)
+    raise AssertionError(f"{text!r} not logged in {timeout} s:\n{seen}")
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_serve_says_when_it_listens_and_exits_0_after_draining(stop, tmp_path):
+    log = tmp_path / "serve.log"
+    port = free_port()
+    with log.open("wb") as out:
+        process = subprocess.Popen([str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(port)],
+                                   cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        text = _wait_for_line(log.read_text, READY.format(port=port))
+        assert text.count("listening on") == 1
+        # The line comes once the service answers: a request right after it succeeds.
+        assert httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=10).status_code == 200
+        # A run in flight when the signal comes is answered before the process ends: SIGTERM stops
+        # it at its next step with a 503 problem, Ctrl-C lets it finish (uvicorn's drain).
+        url = f"http://127.0.0.1:{port}"
+        with concurrent.futures.ThreadPoolExecutor(1) as executor:
+            pending = executor.submit(httpx.post, url + "/v1/simulate?max_points=2",
+                                      json={"resolver": "pinv", "duration": 400.0}, timeout=120)
+            deadline = time.monotonic() + 30
+            while "stribeck_jobs_running 1.0" not in httpx.get(url + "/metrics").text:
+                assert time.monotonic() < deadline and not pending.done(), "the run never started"
+                time.sleep(0.02)
+            process.send_signal(stop)
+            assert process.wait(60) == 0
+            answer = pending.result()
+        assert answer.status_code == (503 if stop == signal.SIGTERM else 200), answer.text
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    output = log.read_text()
+    assert "Traceback" not in output and "KeyboardInterrupt" not in output
+    assert output.rstrip().endswith("stopped: drained, exit status 0")
+
+
+def test_access_log_is_a_flag_away():
+    quiet = LiveServer()
+    try:
+        httpx.post(quiet.url + "/v1/resolve", json=RESOLVE, timeout=10).raise_for_status()
+    finally:
+        assert quiet.stop() == 0
+    assert '"POST /v1/resolve HTTP/1.1" 200' not in quiet.output()
+    chatty = LiveServer(args=("--access-log",))
+    try:
+        httpx.post(chatty.url + "/v1/resolve", json=RESOLVE, timeout=10).raise_for_status()
+    finally:
+        assert chatty.stop() == 0
+    output = chatty.output()
+    assert '"POST /v1/resolve HTTP/1.1" 200' in output
+    assert "INFO" in output.split('"POST /v1/resolve')[0].splitlines()[-1]
+
+
+def _fake_venv(root: Path) -> Path:
+    """A venv directory for ``make VENV=...`` whose ``stribeck`` and ``python`` are this test run's,
+    marked installed (markers newer than every install input), so make installs nothing."""
+    venv = root / "venv"
+    (venv / "bin").mkdir(parents=True)
+    (venv / "bin" / "python").symlink_to(sys.executable)
+    (venv / "bin" / "stribeck").symlink_to(STRIBECK)
+    for marker in (".installed", ".installed-runtime"):
+        (venv / "bin" / marker).touch()  # now: after every file of the checkout
+    return venv
+
+
+def _make(*args: str) -> list[str]:
+    return ["make", "--no-print-directory", "-C", str(REPO), *args]
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+@pytest.mark.parametrize("how", ["SIGTERM to the server", "Ctrl-C to the terminal's process group"])
+def test_make_serve_drains_and_the_server_exits_0(how, tmp_path):
+    """SIGTERM to the server: make exits 0 too. Ctrl-C reaches make as well, and GNU make, once its
+    child is done, ends itself by the same signal (status 130, silently); the server still drains
+    and exits 0, which its last log line says. Either way, no "make: *** ..." message."""
+    venv = _fake_venv(tmp_path)
+    port = free_port()
+    log = tmp_path / "make.log"
+    with log.open("wb") as out:
+        make = subprocess.Popen(_make("serve", f"VENV={venv}", f"PORT={port}"), stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        _wait_for_line(log.read_text, READY.format(port=port))
+        if how.startswith("SIGTERM"):
+            # exec in the recipe: make's child is the server itself, not a shell around it.
+            (server_pid,) = subprocess.run(["pgrep", "-P", str(make.pid)], capture_output=True, text=True).stdout.split()
+            assert Path(f"/proc/{server_pid}/cmdline").read_bytes().split(b"\0")[1].endswith(b"stribeck")
+            os.kill(int(server_pid), signal.SIGTERM)
+        else:
+            os.killpg(make.pid, signal.SIGINT)
+        status = make.wait(60)
+    finally:
+        if make.poll() is None:
+            os.killpg(make.pid, signal.SIGKILL)
+            make.wait()
+    output = log.read_text()
+    assert status == (0 if how.startswith("SIGTERM") else -signal.SIGINT), output
+    assert "stopped: drained, exit status 0" in output
+    assert "***" not in output and "Traceback" not in output
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_path):
+    """make's own plan (dry run) for a fresh venv, one made by ``make serve``, one by ``make test``."""
+    venv = tmp_path / "venv"
+
+    def plan(target: str) -> str:
+        return subprocess.run(_make("-n", target, f"VENV={venv}"), capture_output=True, text=True, check=True).stdout
+
+    fresh = plan("serve")
+    assert "-m venv" in fresh and "pip install -c docker/constraints.txt -e ." in fresh
+    assert "[test,bench]" not in fresh
+    # As `make serve` leaves it: the runtime marker only. make test must add the extras.
+    (venv / "bin").mkdir(parents=True)
+    (venv / "bin" / "python").symlink_to(sys.executable)
+    (venv / "bin" / ".installed-runtime").touch()
+    assert "pip install" not in plan("serve")
+    served_then_tested = plan("test")
+    assert "-e '.[test,bench]'" in served_then_tested and "-m venv" not in served_then_tested
+    # As `make test` leaves it: both markers. Serving installs nothing more.
+    (venv / "bin" / ".installed").touch()
+    assert "pip install" not in plan("serve") and "pip install" not in plan("test")
