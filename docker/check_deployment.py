@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 import time
 import urllib.error
@@ -168,6 +169,23 @@ def check_api_key(checks: Checks, base_url: str, api_key: str) -> None:
     checks.check("API key: X-API-Key -> 200", status == 200, f"got {status}")
 
 
+def check_offline_docs(checks: Checks, base_url: str) -> None:
+    """/docs and /redoc, and every script, style sheet and icon they reference, come from the image."""
+    for page in ("/docs", "/redoc"):
+        with urllib.request.urlopen(base_url + page, timeout=HTTP_TIMEOUT_S) as response:
+            html = response.read().decode()
+        references = re.findall(r"""(?:src|href)\s*=\s*["']([^"']+)["']""", html)
+        checks.check(f"{page}: references local assets only", bool(references) and all(r.startswith("/") for r in references),
+                     f"got {references}")
+        for reference in references:
+            try:
+                with urllib.request.urlopen(base_url + reference, timeout=HTTP_TIMEOUT_S) as response:
+                    size = len(response.read())
+                checks.check(f"{page}: {reference} served ({size} bytes)", size > 1000, "too small")
+            except urllib.error.HTTPError as error:
+                checks.check(f"{page}: {reference} served", False, f"got {error.code}")
+
+
 def main(base_url: str, api_key: str) -> int:
     checks = Checks()
     auth = {"Authorization": f"Bearer {api_key}"}
@@ -176,6 +194,7 @@ def main(base_url: str, api_key: str) -> int:
     status, answer = request(base_url, "GET", "/readyz")
     checks.check("/readyz: 200", status == 200, f"got {status}: {answer}")
     check_api_key(checks, base_url, api_key)
+    check_offline_docs(checks, base_url)
     check_resolvers(checks, base_url, auth)
     started = time.monotonic()
     check_simulate(checks, base_url, auth)
