@@ -71,12 +71,19 @@ def _announce_when_ready(host: str, port: int, stop: threading.Event) -> None:
             connection.close()
 
 
+def _stop_requested(signum, frame) -> None:
+    raise SystemExit(0)
+
+
 def _exit_normally_on_stop_signals() -> None:
-    """After its graceful shutdown uvicorn restores the SIGTERM/SIGINT handlers it found and raises
-    the signal again, so that they decide how the process ends. With Python's defaults that is
-    status 143 for SIGTERM; these handlers let ``serve`` return, and the status is 0."""
+    """SIGTERM and SIGINT end ``serve`` with status 0.
+
+    uvicorn replaces these handlers while it runs (its graceful drain), then restores them and
+    raises the signal again, so that they decide how the process ends: with Python's defaults,
+    status 143 for SIGTERM. A signal before uvicorn takes over (while the models load) ends the
+    start-up the same way."""
     for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda signum, frame: None)
+        signal.signal(signum, _stop_requested)
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -128,6 +135,9 @@ def _serve(args: argparse.Namespace) -> int:
             timeout_graceful_shutdown=settings.shutdown_grace_seconds,
             server_header=False,
         )
+    except SystemExit as exc:
+        if exc.code not in (0, None):  # uvicorn's own start-up failure (status 3)
+            raise
     finally:
         finished.set()
         if own_metrics_dir is not None:

@@ -151,3 +151,32 @@ def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_
     # As `make test` leaves it: both markers. Serving installs nothing more.
     (venv / "bin" / ".installed").touch()
     assert "pip install" not in plan("serve") and "pip install" not in plan("test")
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether the process has a SIGTERM handler installed (Linux /proc: the SigCgt mask)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+def test_sigterm_while_starting_up_ends_with_status_0(tmp_path):
+    """A stop asked for before the service is up (the models load, the resolvers warm up) is not a
+    failure either: status 0, no traceback."""
+    log = tmp_path / "serve.log"
+    with log.open("wb") as out:
+        process = subprocess.Popen([str(STRIBECK), "serve", "--host", "127.0.0.1", "--port", str(free_port())],
+                                   cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 60
+        while not _catches_sigterm(process.pid):  # serve has installed its handler
+            assert process.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.005)
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(60) == 0, log.read_text()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert "Traceback" not in log.read_text()
