@@ -18,14 +18,13 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
-from . import problems
+from . import docs, problems
 from .body import add_body_schemas
 from .jobs import JobPool
 from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .readiness import check_resolvers
 from .robots import RobotRegistry
-from . import docs
 from .routers import health, kinematics, resolve, robots
 from .security import OPENAPI_SECURITY, ApiKeyMiddleware
 from .settings import Settings

@@ -114,7 +114,7 @@ def test_make_serve_drains_and_the_server_exits_0(how, tmp_path):
         _wait_for_line(log.read_text, READY.format(port=port))
         if how.startswith("SIGTERM"):
             # exec in the recipe: make's child is the server itself, not a shell around it.
-            (server_pid,) = subprocess.run(["pgrep", "-P", str(make.pid)], capture_output=True, text=True).stdout.split()
+            (server_pid,) = subprocess.run(["pgrep", "-P", str(make.pid)], capture_output=True, text=True, check=True).stdout.split()
             assert Path(f"/proc/{server_pid}/cmdline").read_bytes().split(b"\0")[1].endswith(b"stribeck")
             os.kill(int(server_pid), signal.SIGTERM)
         else:
