@@ -19,7 +19,7 @@ $(BIN)/.installed: pyproject.toml docker/constraints.txt setup.py $(wildcard sol
 	  else echo "a C++17 compiler is needed to build solvers._native: install g++ (e.g. apt-get install g++)"; exit 1; fi; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -c docker/constraints.txt --upgrade pip
-	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
+	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench,ray]'
 	touch $@
 
 venv: $(BIN)/.installed

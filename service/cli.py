@@ -118,6 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
             subparsers.add_parser(name, help="(simulator not installed)").set_defaults(func=_simulation_unavailable)
     else:
         register(subparsers)
+    from .sweep_cli import register as register_sweep
+
+    register_sweep(subparsers)
     return parser
 
 

@@ -1,0 +1,134 @@
+"""Sweeps on the wire: the spec (the same JSON for ``POST /v1/sweeps`` and ``stribeck sweep``),
+a sweep's status with its paired statistics, and one row per (scenario, variant).
+
+Runs are the product grid points x random draws x variants (``solvers.sweep.plan``). A grid field
+lists values for one scenario field, validated exactly as that field is in ``/v1/simulate``;
+friction parameters are named ``friction.NAME`` (``"friction.coulomb": [0.5, 1.0]``).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, create_model, model_validator
+
+from .common import WireModel
+from .simulation import MAX_COMPARE, CompareEntry, FrictionOverrides, ScenarioOverrides
+
+#: Most values one grid field may list (the run count has its own server limit).
+MAX_GRID_VALUES = 1000
+#: Scenario fields a grid cannot vary: every run of a sweep uses one robot model.
+NOT_GRIDDED = ("robot", "friction")
+
+
+def _values_of(field, alias: str | None = None) -> Any:
+    """``list[T]`` of a scenario field's own type and constraints, for its grid entry."""
+    item = Annotated[(field.annotation, *field.metadata)] if field.metadata else field.annotation
+    return (list[item] | None, Field(None, alias=alias, min_length=1, max_length=MAX_GRID_VALUES,
+                                     description=f"Values of: {field.description or 'this scenario field'}"))
+
+
+_GRID_FIELDS = {name: _values_of(f) for name, f in ScenarioOverrides.model_fields.items() if name not in NOT_GRIDDED}
+_GRID_FIELDS.update({f"friction_{name}": _values_of(f, alias=f"friction.{name}")
+                     for name, f in FrictionOverrides.model_fields.items()})
+
+SweepGrid = create_model(
+    "SweepGrid",
+    __base__=WireModel,
+    __doc__="Listed values per scenario field; the grid is their product (omitted fields keep the base scenario's).",
+    **_GRID_FIELDS,
+)
+
+
+class SweepRandom(WireModel):
+    """Seeded random goals: joint offsets ~ U[-goal_offset, goal_offset] rad from q0 per draw,
+    mapped to target_pose by forward kinematics (base at its initial pose)."""
+
+    count: int = Field(ge=1, le=1_000_000, description="Number of random goals (paired scenarios per grid point).")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="Seed; draw d depends on (seed, d) only.")
+    goal_offset: float = Field(0.3, gt=0.0, le=3.1416, allow_inf_nan=False,
+                               description="Largest joint-space offset of a goal from q0, rad.")
+
+
+class SweepSpec(WireModel):
+    """A sweep: variants x (grid x random draws) over a base scenario."""
+
+    variants: list[CompareEntry] = Field(
+        min_length=1, max_length=MAX_COMPARE,
+        description="Resolvers to compare (as in /v1/compare); labels must be unique (default: the resolver name).",
+    )
+    scenario: ScenarioOverrides = Field(default_factory=ScenarioOverrides, description="The base scenario.")
+    grid: SweepGrid | None = Field(None, description="Listed values per scenario field (product over fields).")
+    random: SweepRandom | None = Field(None, description="Random reachable goals (replace target_pose).")
+    engine: Literal["local", "ray"] = Field("local", description="'local': a process pool here; 'ray': Ray tasks "
+                                            "(needs the ray extra; RAY_ADDRESS names an existing cluster).")
+
+    @model_validator(mode="after")
+    def _unique_labels(self):
+        labels = [entry.label or entry.resolver for entry in self.variants]
+        duplicated = sorted({label for label in labels if labels.count(label) > 1})
+        if duplicated:
+            raise ValueError(f"variants: labels must be unique, {', '.join(duplicated)} repeats; give each variant a label")
+        return self
+
+    def labels(self) -> list[str]:
+        return [entry.label or entry.resolver for entry in self.variants]
+
+    def grid_items(self) -> dict[str, list[Any]]:
+        """The grid as {wire field name: values} (friction parameters as ``friction.NAME``)."""
+        if self.grid is None:
+            return {}
+        return self.grid.model_dump(by_alias=True, exclude_none=True)
+
+
+SweepState = Literal["queued", "running", "done", "failed", "cancelled"]
+
+
+class SweepStatistic(WireModel):
+    metric: str
+    a: str = Field(description="Label of the reference variant.")
+    b: str = Field(description="Label of the variant compared with it: differences are b - a.")
+    n: int = Field(description="Paired scenarios (both variants finished).")
+    mean_difference: float | None
+    median_difference: float | None
+    ci95: list[float] | None = Field(description="Bootstrap 95 % interval of the mean difference [lo, hi].")
+    win_rate: float | None = Field(description="Share of scenarios where b is lower (better) than a; ties count half.")
+    wins: int
+    ties: int
+
+
+class SweepLinks(WireModel):
+    self: str
+    rows: str
+    rows_csv: str
+    rows_parquet: str
+    plots: dict[str, str] = Field(default_factory=dict, description="metric -> PNG, once done.")
+
+
+class SweepStatus(WireModel):
+    id: str
+    state: SweepState
+    engine: str
+    runs_done: int
+    runs_total: int
+    eta_seconds: float | None = Field(None, description="Estimated seconds to go while running.")
+    created: float = Field(description="Unix time, s.")
+    started: float | None = None
+    finished: float | None = None
+    error: str | None = None
+    statistics: list[SweepStatistic] | None = Field(None, description="Once done (or cancelled: over the finished runs).")
+    links: SweepLinks
+
+
+class SweepRow(WireModel):
+    run_index: int
+    scenario_index: int = Field(description="The paired unit: every variant runs scenario s.")
+    label: str
+    resolver: str
+    varied: dict[str, Any] = Field(description="The grid values and random goal offsets of this run.")
+    scenario: dict[str, Any] = Field(description="The full scenario that ran, as /v1/simulate takes it.")
+    summary: dict[str, Any] | None = Field(description="The simulator's summary metrics; null when the run failed.")
+    error: str | None = None
+
+
+__all__ = ["SweepGrid", "SweepRandom", "SweepRow", "SweepSpec", "SweepStatistic", "SweepStatus"]

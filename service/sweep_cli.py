@@ -1,0 +1,173 @@
+"""``stribeck sweep SPEC.json --out DIR``: a sweep from the command line, resumable.
+
+The spec is the JSON of ``POST /v1/sweeps`` (:class:`schemas.sweeps.SweepSpec`). Finished runs are
+committed to ``DIR/sweep.sqlite`` as they finish (one transaction per batch, the job store the
+server uses), so an interrupted sweep (Ctrl-C, SIGTERM, SIGKILL, a crash) is resumed by the same
+command, which runs only the missing runs. At the end the command writes ``DIR/rows.csv``,
+``DIR/rows.parquet``, ``DIR/statistics.json`` and ``DIR/plot-METRIC.png``, and prints the paired
+statistics. Exit status: 0 done, 2 invalid input (the message names the field), 1 failed or
+interrupted (rerun to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import os
+import sys
+import uuid
+from pathlib import Path
+
+from pydantic import ValidationError
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from schemas.sweeps import SweepSpec
+from solvers.simulation.cli import _interrupt_on_sigterm, markdown_table
+
+from .job_store import JobStore
+from .problems import ServiceError, field_name
+from .sweep_engines import ENGINES, EngineUnavailable, make_engine
+from .sweeps import KIND, plan_for, run_sweep, spec_id, write_outputs
+
+EXIT_INVALID = 2
+EXIT_FAILED = 1
+#: Metrics of the printed table (all of them are in statistics.json).
+TABLE_METRICS = ("low_speed_fraction", "velocity_jumps", "torque_total_variation", "final_position_error",
+                 "final_orientation_error")
+
+
+def register(subparsers) -> None:
+    sweep = subparsers.add_parser(
+        "sweep", help="run a sweep: many scenarios x resolver variants, with paired statistics",
+        description=__doc__.split("\n\n")[0])
+    sweep.add_argument("spec", type=Path, metavar="SPEC.json", help="the sweep spec (the body of POST /v1/sweeps)")
+    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (created; resumable)")
+    sweep.add_argument("--engine", choices=ENGINES, help="where runs execute (default: the spec's engine, else local)")
+    sweep.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    sweep.add_argument("--batch-size", type=int, default=1, help="runs per task and per commit (default 1)")
+    sweep.add_argument("--ray-address", help="Ray cluster address (default: RAY_ADDRESS, else a local Ray instance)")
+    sweep.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    sweep.add_argument("--markdown", action="store_true", help="print the statistics table as Markdown")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=sweep_command)
+
+
+def _invalid(err: Console, message: str) -> int:
+    err.print(f"invalid input: {message}", markup=False, highlight=False)
+    return EXIT_INVALID
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    console, err = Console(), Console(stderr=True)
+    try:
+        spec = SweepSpec.model_validate_json(args.spec.read_bytes())
+    except OSError as exc:
+        return _invalid(err, f"spec: cannot read {args.spec}: {exc}")
+    except ValidationError as exc:
+        return _invalid(err, "; ".join(f"{field_name(e['loc']) or 'spec'}: {e['msg']}" for e in exc.errors()))
+    if args.engine is not None:
+        spec = spec.model_copy(update={"engine": args.engine})
+    if args.workers is not None and args.workers < 1:
+        return _invalid(err, "--workers: must be >= 1")
+    if args.batch_size < 1:
+        return _invalid(err, "--batch-size: must be >= 1")
+    from .robots import RobotRegistry
+
+    try:
+        registry = RobotRegistry("paper_arm")
+        plan = plan_for(spec, registry.get)
+        engine = make_engine(spec.engine, args.workers, ray_address=args.ray_address)
+    except ServiceError as exc:
+        return _invalid(err, f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+    except EngineUnavailable as exc:
+        return _invalid(err, f"engine: {exc}")
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    lock = open(args.out / ".lock", "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return _invalid(err, f"--out: another stribeck sweep is running in {args.out}")
+    store = JobStore(args.out / "sweep.sqlite")
+    job_id = spec_id(spec)
+    others = [job for job in store.jobs(KIND) if job.id != job_id]
+    if others:
+        return _invalid(err, f"--out: {args.out} holds the results of a different spec; use another directory")
+    known = {job.id: job for job in store.jobs(KIND)}
+    if job_id not in known:
+        store.create(KIND, spec.model_dump(mode="json"), plan.runs_total, job_id)
+    else:
+        store.reopen(job_id)
+    owner = f"cli-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    store.claim(job_id, owner)
+    resumed = len(store.done_indices(job_id))
+    if resumed:
+        console.print(f"resuming: {resumed} of {plan.runs_total} runs already in {args.out}")
+
+    restore = _interrupt_on_sigterm()
+    try:
+        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
+                      TextColumn("ETA"), TimeRemainingColumn(), console=console, disable=args.quiet) as bar:
+            task = bar.add_task("sweep", total=plan.runs_total, completed=resumed)
+            state = run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=owner,
+                              batch_size=args.batch_size, progress=lambda done, total: bar.update(task, completed=done))
+    except KeyboardInterrupt:
+        store.finish(job_id, "cancelled", result=None)
+        err.print(f"interrupted: {store.get(job_id).runs_done} of {plan.runs_total} runs are kept in {args.out}; "
+                  "rerun the same command to finish")
+        return EXIT_FAILED
+    except EngineUnavailable as exc:
+        return _invalid(err, f"engine: {exc}")
+    except Exception as exc:
+        err.print(f"failed: {exc}", markup=False, highlight=False)
+        return EXIT_FAILED
+    finally:
+        restore()
+
+    job = store.get(job_id)
+    statistics = job.result["statistics"]
+    write_outputs(args.out, store.rows(job_id), statistics, plan.labels, plots=not args.no_plots)
+    table = statistics_table(statistics, TABLE_METRICS)
+    if args.markdown:
+        console.print(markdown_table(table), markup=False, highlight=False, soft_wrap=True)
+    else:
+        console.print(table)
+    failed = sum(1 for row in store.rows(job_id) if row["error"])
+    console.print(f"{state}: {job.runs_done} runs ({failed} failed) -> {args.out}/rows.csv, rows.parquet, "
+                  "statistics.json" + ("" if args.no_plots else ", plot-*.png"))
+    return 0 if state == "done" else EXIT_FAILED
+
+
+def statistics_table(statistics: list[dict], metrics) -> Table:
+    table = Table(title="paired differences b - a over the scenarios (lower is better: win = b lower)")
+    for column in ("metric", "b - a", "n", "mean", "95 % CI", "median", "win rate of b"):
+        table.add_column(escape(column), justify="left" if column in ("metric", "b - a") else "right")
+    for s in statistics:
+        if s["metric"] not in metrics or s["n"] == 0:
+            continue
+        table.add_row(s["metric"], f"{s['b']} - {s['a']}", str(s["n"]), f"{s['mean_difference']:.4g}",
+                      escape(f"[{s['ci95'][0]:.4g}, {s['ci95'][1]:.4g}]"), f"{s['median_difference']:.4g}",
+                      f"{s['win_rate']:.2f}")
+    return table
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m service.sweep_cli")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    register(subparsers)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

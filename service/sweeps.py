@@ -1,0 +1,283 @@
+"""Sweeps, the application side: a spec becomes a plan, runs become stored rows, rows become
+statistics, tables and plots. The HTTP router and the ``stribeck sweep`` command both drive
+:func:`run_sweep` over a :class:`service.job_store.JobStore`.
+
+A spec is validated whole before anything runs: every grid point is translated into a simulator
+scenario (a bad combination is a 422 naming ``grid.FIELD`` or ``scenario.FIELD``), every variant's
+parameter block builds its resolver, and the sweep's size is held against the limits (runs, and
+control steps: the physics work) before a job exists.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import itertools
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from schemas.simulation import ScenarioOverrides
+from schemas.sweeps import SweepSpec
+from solvers.sweep import (
+    STATISTIC_METRICS,
+    RandomGoals,
+    SweepPlan,
+    Variant,
+    metric_values,
+    paired_statistics,
+)
+
+from .job_store import JobStore
+from .problems import ServiceError, field_name
+from .translate import resolver_for, scenario_for, solver_parameters
+
+KIND = "sweep"
+#: Runs per committed batch: one run, so a kill loses at most the runs in flight.
+BATCH_SIZE = 1
+#: Default limits (the server's settings override them): runs, and control steps over all runs.
+MAX_RUNS = 20_000
+MAX_CONTROL_STEPS = 20_000_000
+
+
+def spec_id(spec: SweepSpec) -> str:
+    """A stable id of what a spec runs (the engine does not change the rows, so it is left out)."""
+    canonical = json.dumps(spec.model_dump(mode="json", exclude={"engine"}), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+
+
+def _grid_points(spec: SweepSpec) -> list[dict[str, Any]]:
+    grid = spec.grid_items()
+    names = list(grid)
+    return [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
+
+
+def _grid_scenario(spec: SweepSpec, point: dict[str, Any]) -> ScenarioOverrides:
+    data = spec.scenario.model_dump(mode="json", exclude_none=True)
+    for name, value in point.items():
+        if name.startswith("friction."):
+            data.setdefault("friction", {})[name.removeprefix("friction.")] = value
+        else:
+            data[name] = value
+    try:
+        return ScenarioOverrides.model_validate_json(json.dumps(data))
+    except ValidationError as exc:
+        error = exc.errors(include_url=False)[0]
+        raise ServiceError(422, f"{error['msg']} (grid point {point})", field=_prefixed(field_name(error["loc"]), point),
+                           code="invalid_grid") from None
+
+
+def _prefixed(field: str, point: dict[str, Any]) -> str:
+    """``grid.FIELD`` when the grid set the field at fault, else ``scenario.FIELD``."""
+    for name in point:
+        if field == name or field.startswith(name + ".") or field.startswith(name + "["):
+            return f"grid.{name}"
+    return f"scenario.{field}"
+
+
+def check_size(spec: SweepSpec, max_runs: int, max_control_steps: int | None = None, plan: SweepPlan | None = None) -> int:
+    """The number of runs; 422 naming the limit when over ``max_runs`` (or, given the plan, when its
+    control steps exceed ``max_control_steps``)."""
+    points = 1
+    for values in spec.grid_items().values():
+        points *= len(values)
+    draws = spec.random.count if spec.random is not None else 1
+    runs = points * draws * len(spec.variants)
+    if runs > max_runs:
+        field = "random.count" if spec.random is not None else "grid"
+        raise ServiceError(422, f"{points} grid points x {draws} draws x {len(spec.variants)} variants = {runs} runs "
+                                f"exceeds this server's limit of {max_runs} runs per sweep (max_sweep_runs)",
+                           field=field, code="sweep_too_large")
+    if plan is not None and max_control_steps is not None and plan.control_steps() > max_control_steps:
+        raise ServiceError(422, f"the sweep's {plan.control_steps()} control steps (runs x duration / control_period) "
+                                f"exceed this server's limit of {max_control_steps} (max_sweep_control_steps)",
+                           field="scenario.control_period", code="sweep_too_large")
+    return runs
+
+
+def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MAX_RUNS,
+             max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
+    """The spec as a :class:`SweepPlan`, every part checked (422 naming the field)."""
+    check_size(spec, max_runs)
+    model = model_of(spec.scenario.robot)
+    scenarios, values = [], []
+    for point in _grid_points(spec):
+        overrides = _grid_scenario(spec, point)
+        try:
+            scenarios.append(scenario_for(model, overrides))
+        except ServiceError as exc:
+            exc.field = _prefixed(exc.field, point)
+            if point:
+                exc.detail = f"{exc.detail} (grid point {point})"
+            raise
+        values.append(point)
+    variants = []
+    for i, (entry, label) in enumerate(zip(spec.variants, spec.labels())):
+        resolver_for(entry, f"variants[{i}].")  # the parameter block builds, or 422 naming it
+        variants.append(Variant(label, entry.resolver, solver_parameters(entry)))
+    random = None
+    if spec.random is not None:
+        random = RandomGoals(spec.random.count, spec.random.seed, spec.random.goal_offset)
+    plan = SweepPlan(model.robot, tuple(scenarios), tuple(values), tuple(variants), random)
+    check_size(spec, max_runs, max_control_steps, plan)
+    return plan
+
+
+def wire_scenario(robot: str, scenario: dict[str, Any]) -> dict[str, Any]:
+    """A scenario in ``Scenario.to_dict`` layout as ``/v1/simulate`` takes it (every field set), so
+    posting it with the row's variant reruns that row."""
+    friction = {k: v for k, v in scenario["friction"].items() if v is not None}
+    return {
+        "robot": robot,
+        "duration": scenario["duration"],
+        "control_period": scenario["control_period"],
+        "window": list(scenario["window"]),
+        "q0": list(scenario["q0"]),
+        "base": {"position": list(scenario["base_position"]), "orientation": list(scenario["base_orientation"])},
+        "target_pose": list(scenario["target_pose"]),
+        "orientation_convention": scenario["orientation_convention"],
+        "task": scenario["task"],
+        "clik_gain": scenario["clik_gain"],
+        "stribeck_velocity": scenario["stribeck_velocity"],
+        "friction": friction,
+        "seed": scenario["seed"],
+    }
+
+
+def to_row(result: dict[str, Any], robot: str) -> dict[str, Any]:
+    """A worker's result as a stored row (the scenario in the wire layout)."""
+    return {**result, "scenario": wire_scenario(robot, result["scenario"])}
+
+
+def statistics_of(rows: Sequence[dict[str, Any]], labels: Sequence[str]) -> list[dict[str, Any]]:
+    return paired_statistics(rows, labels)
+
+
+def run_sweep(
+    store: JobStore,
+    job_id: str,
+    plan: SweepPlan,
+    engine,
+    *,
+    robot: str,
+    owner: str | None = None,
+    batch_size: int = BATCH_SIZE,
+    progress: Callable[[int, int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> str:
+    """Run the job's missing runs on ``engine``, committing each finished batch, then store the
+    statistics. Returns the final state: done, cancelled (asked through the store or by
+    ``should_stop``) or failed. A process killed meanwhile leaves the job resumable."""
+    missing = store.missing(job_id)
+    total = plan.runs_total
+    done = total - len(missing)
+    if progress is not None:
+        progress(done, total)
+    state = "done"
+    try:
+        for results in engine.run(plan, missing, batch_size):
+            done = store.add_rows(job_id, [(r["run_index"], to_row(r, robot)) for r in results], owner)
+            if progress is not None:
+                progress(done, total)
+            if store.cancel_requested(job_id) or (should_stop is not None and should_stop()):
+                state = "cancelled"
+                break
+    except Exception as exc:
+        store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
+        raise
+    rows = store.rows(job_id)
+    store.finish(job_id, state, result={"statistics": statistics_of(rows, plan.labels)})
+    return state
+
+
+# --- tables ---------------------------------------------------------------------------------------
+
+def _json(value) -> str:
+    return json.dumps(value, allow_nan=False, separators=(",", ":"))
+
+
+def rows_table(rows: Sequence[dict[str, Any]]):
+    """The rows as a pyarrow Table: run identity, the varied values, one column per statistic
+    metric plus statuses and timings, and the full scenario and summary as JSON text."""
+    import pyarrow as pa
+
+    varied_names = sorted({name for row in rows for name in row["varied"]})
+    columns: dict[str, list] = {name: [] for name in ("run_index", "scenario_index", "label", "resolver", "error")}
+    for name in varied_names:
+        columns[f"varied.{name}"] = []
+    metric_columns = [*STATISTIC_METRICS, "statuses_ok", "statuses_degraded", "statuses_failed",
+                      "solve_time_us_p50", "solve_time_us_p99", "wall_time_s"]
+    for name in metric_columns:
+        columns[name] = []
+    columns["scenario"], columns["summary"] = [], []
+    for row in rows:
+        for name in ("run_index", "scenario_index", "label", "resolver", "error"):
+            columns[name].append(row[name])
+        for name in varied_names:
+            value = row["varied"].get(name)
+            columns[f"varied.{name}"].append(value if isinstance(value, (int, float, str, type(None))) else _json(value))
+        summary = row["summary"]
+        values = {}
+        if summary is not None:
+            values = metric_values(summary)
+            values.update({f"statuses_{k}": summary["statuses"][k] for k in ("ok", "degraded", "failed")})
+            values.update({"solve_time_us_p50": summary["solve_time_us"]["p50"],
+                           "solve_time_us_p99": summary["solve_time_us"]["p99"], "wall_time_s": summary["wall_time_s"]})
+        for name in metric_columns:
+            columns[name].append(values.get(name))
+        columns["scenario"].append(_json(row["scenario"]))
+        columns["summary"].append(_json(summary) if summary is not None else None)
+    types = {name: pa.float64() for name in metric_columns}
+    types.update({"run_index": pa.int64(), "scenario_index": pa.int64(), "label": pa.string(), "resolver": pa.string(),
+                  "error": pa.string(), "scenario": pa.string(), "summary": pa.string()})
+    for name in ("statuses_ok", "statuses_degraded", "statuses_failed", "velocity_jumps", "sign_changes"):
+        types[name] = pa.int64()
+    arrays = {name: pa.array(values, type=types.get(name)) for name, values in columns.items()}
+    return pa.table(arrays)
+
+
+def rows_csv(rows: Sequence[dict[str, Any]]) -> bytes:
+    import pyarrow.csv as pacsv
+
+    out = io.BytesIO()
+    pacsv.write_csv(rows_table(rows), out)
+    return out.getvalue()
+
+
+def rows_parquet(rows: Sequence[dict[str, Any]]) -> bytes:
+    import pyarrow.parquet as pq
+
+    out = io.BytesIO()
+    pq.write_table(rows_table(rows), out)
+    return out.getvalue()
+
+
+def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: list[dict[str, Any]],
+                  labels: Sequence[str], plots: bool = True) -> list[Path]:
+    """``rows.csv``, ``rows.parquet``, ``statistics.json`` and one ``plot-METRIC.png`` per metric,
+    each written beside and renamed into place (never half-written)."""
+    written = []
+
+    def put(name: str, data: bytes) -> None:
+        path = out_dir / name
+        partial = out_dir / f".{name}.partial"
+        partial.write_bytes(data)
+        partial.replace(path)
+        written.append(path)
+
+    put("rows.csv", rows_csv(rows))
+    put("rows.parquet", rows_parquet(rows))
+    put("statistics.json", json.dumps({"labels": list(labels), "statistics": statistics}, indent=1,
+                                      allow_nan=False).encode())
+    if plots:
+        from .sweep_plots import plot_metric  # matplotlib only when drawing
+
+        for metric in STATISTIC_METRICS:
+            out = io.BytesIO()
+            plot_metric(rows, labels, metric, out)
+            put(f"plot-{metric}.png", out.getvalue())
+    return written
+

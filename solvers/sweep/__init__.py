@@ -1,0 +1,27 @@
+"""Sweeps: many scenarios x several resolver variants, with paired statistics.
+
+    from solvers.sweep import SweepPlan, Variant, RandomGoals, PlanWorker, paired_statistics
+
+    plan = SweepPlan(robot, grid=(Scenario(),), grid_values=({},),
+                     variants=(Variant("gpm", "gpm"), Variant("qp", "qp")), random=RandomGoals(50, seed=1))
+    rows = PlanWorker(plan).execute(range(plan.runs_total))
+    paired_statistics(rows, plan.labels)
+
+Modules: :mod:`.plan` (runs from their index, reproducibly), :mod:`.worker` (the model built once
+per process; run -> result), :mod:`.statistics` (paired differences, bootstrap CI, win rate).
+Where the runs execute (process pool, Ray) and where rows are kept is the service's business.
+"""
+
+from .plan import RandomGoals, Run, SweepPlan, Variant, reachable_pose
+from .statistics import (
+    STATISTIC_METRICS,
+    difference_statistics,
+    metric_values,
+    paired_statistics,
+)
+from .worker import PlanWorker
+
+__all__ = [
+    "PlanWorker", "RandomGoals", "Run", "STATISTIC_METRICS", "SweepPlan", "Variant", "difference_statistics",
+    "metric_values", "paired_statistics", "reachable_pose",
+]

@@ -1,0 +1,100 @@
+"""Sweep plans: every run rebuilt from its index alone, the product layout, reachable goals."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from solvers.simulation import Scenario
+from solvers.sweep import PlanWorker, RandomGoals, SweepPlan, Variant
+
+#: Summary entries that measure the machine, not the motion.
+TIMINGS = ("wall_time_s", "solve_time_us")
+
+
+def motion(summary):
+    return {k: v for k, v in summary.items() if k not in TIMINGS}
+
+
+def short_plan(paper_model, count=3, seed=7, grid=(0.0035, 0.007)):
+    base = Scenario(duration=2.0, control_period=0.1, window=(0.2, 1.8))
+    return SweepPlan(
+        paper_model.robot,
+        grid=tuple(base.with_changes(stribeck_velocity=v) for v in grid),
+        grid_values=tuple({"stribeck_velocity": v} for v in grid),
+        variants=(Variant("pinv", "pinv"), Variant("qp", "qp")),
+        random=RandomGoals(count, seed, 0.2),
+    )
+
+
+def test_index_layout_is_grid_then_draw_then_variant(paper_model):
+    plan = short_plan(paper_model)
+    assert plan.runs_total == 2 * 3 * 2 and plan.scenarios_total == 6
+    runs = [plan.run(i, paper_model) for i in range(plan.runs_total)]
+    assert [r.variant.label for r in runs] == ["pinv", "qp"] * 6
+    assert [r.scenario_index for r in runs] == [i // 2 for i in range(12)]
+    assert [(r.grid_index, r.draw) for r in runs[::2]] == [(g, d) for g in range(2) for d in range(3)]
+    # Paired: both variants of a scenario index run the very same scenario.
+    for a, b in zip(runs[::2], runs[1::2]):
+        assert a.scenario == b.scenario
+    assert runs[0].scenario.stribeck_velocity == 0.0035 and runs[-1].scenario.stribeck_velocity == 0.007
+    with pytest.raises(IndexError):
+        plan.run(plan.runs_total, paper_model)
+
+
+def test_a_draw_depends_on_seed_and_draw_only(paper_model):
+    small, large = short_plan(paper_model, count=3), short_plan(paper_model, count=10)
+    # Draw d of grid point 0 is scenario d in both plans, whatever the count.
+    for d in range(3):
+        assert small.run(2 * d, paper_model).scenario == large.run(2 * d, paper_model).scenario
+    # The same draw on the other grid point has the same goal (common random numbers across the grid).
+    assert small.run(0, paper_model).scenario.target_pose == small.run(6, paper_model).scenario.target_pose
+    other_seed = short_plan(paper_model, seed=8)
+    assert other_seed.run(0, paper_model).scenario.target_pose != small.run(0, paper_model).scenario.target_pose
+    offsets = np.array([small.run(2 * d, paper_model).varied["goal_joint_offset"] for d in range(3)])
+    assert np.all(np.abs(offsets) <= 0.2) and len(np.unique(offsets)) == offsets.size
+
+
+def test_random_goal_is_the_pose_at_the_offset_joints_and_is_reached(paper_model):
+    plan = short_plan(paper_model, count=2)
+    run = plan.run(0, paper_model)  # pinv
+    q = np.array(run.scenario.q0) + run.varied["goal_joint_offset"]
+    kin = paper_model.kinematics(paper_model.configuration(q))
+    assert np.allclose(run.scenario.target_pose[:3], kin.ee_position, atol=1e-12)
+    start = paper_model.kinematics(paper_model.configuration(run.scenario.q0)).ee_position
+    distance = np.linalg.norm(kin.ee_position - start)
+    # The free-floating arm reaches it: what is left at the end is the discrete tracking lag, which
+    # shrinks as the same manoeuvre is flown slower (2 s -> 10 s: ~T^-2), to under 1 % of the way.
+    errors = []
+    for duration in (2.0, 10.0):
+        base = Scenario(duration=duration, control_period=0.1, window=(0.1 * duration, 0.9 * duration))
+        slow = SweepPlan(plan.robot, (base,), ({},), (Variant("pinv", "pinv"),), plan.random)
+        errors.append(PlanWorker(slow).run_one(0)["summary"]["final_position_error"])
+    assert errors[1] < errors[0] / 5
+    assert errors[1] < 0.01 * distance
+
+
+def test_run_is_reproducible_from_plan_and_index_in_another_process(paper_model):
+    plan = short_plan(paper_model, count=2)
+    here = [PlanWorker(plan).run_one(i) for i in (0, 3, 7)]
+    # A different process order and a plan that went through pickling (as to a pool worker).
+    again = PlanWorker(pickle.loads(pickle.dumps(plan)))
+    there = [again.run_one(i) for i in (7, 3, 0)][::-1]
+    for a, b in zip(here, there):
+        assert a["scenario"] == b["scenario"] and a["varied"] == b["varied"]
+        assert motion(a["summary"]) == motion(b["summary"])
+
+
+def test_without_random_goals_the_grid_point_runs_as_given(paper_model):
+    base = Scenario(duration=2.0, control_period=0.1, window=(0.2, 1.8))
+    plan = SweepPlan(paper_model.robot, (base,), ({},), (Variant("gpm", "gpm"),))
+    assert plan.runs_total == 1 and plan.control_steps() == 20
+    run = plan.run(0, paper_model)
+    assert run.scenario == base and run.draw is None and run.varied == {}
+
+
+def test_failed_run_is_a_row_with_an_error_not_an_exception(paper_model):
+    bad = Scenario(duration=2.0, control_period=0.1, window=(0.2, 1.8), q0=(0.0, 0.0, 0.0))  # 3 of 7 joints
+    worker = PlanWorker(SweepPlan(paper_model.robot, (bad,), ({},), (Variant("pinv", "pinv"),)))
+    result = worker.run_one(0)
+    assert result["summary"] is None and "q0" in result["error"]
