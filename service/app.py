@@ -76,10 +76,15 @@ async def _lifespan(app: FastAPI):
     registry = app.state.robots
     check_resolvers(registry.get(registry.default))  # warm-up: backend set-up costs land here, not on a client
     restore = _cancel_jobs_on_sigterm(app.state.jobs)
+    sweeps = getattr(app.state, "sweeps", None)
+    if sweeps is not None:
+        sweeps.start()  # resumes sweeps a stopped server left unfinished
     try:
         yield
     finally:
         app.state.jobs.shutting_down.set()
+        if sweeps is not None:
+            sweeps.stop()  # a running sweep goes back to the queue with its finished runs
         restore()
         app.state.metrics.process_exit()
 
@@ -131,10 +136,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 def _include_simulation(app: FastAPI) -> None:
     try:
-        from .routers import simulation
+        from .routers import simulation, sweeps
+        from .sweeps import SweepManager
     except ImportError:  # the simulator is not part of this install
         return
     app.include_router(simulation.router)
+    app.state.sweeps = SweepManager(app.state.settings, app.state.robots)
+    app.include_router(sweeps.router)
 
 
 def _customise_openapi(app: FastAPI) -> None:

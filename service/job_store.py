@@ -212,6 +212,11 @@ class JobStore:
                 (state, time.time(), json.dumps(result, allow_nan=False) if result is not None else None, error, job_id),
             )
 
+    def release(self, job_id: str) -> None:
+        """Put a running job back in the queue (its runner stops; another may claim it)."""
+        with self._transaction() as db:
+            db.execute("UPDATE jobs SET state = 'queued', owner = NULL WHERE id = ? AND state = 'running'", (job_id,))
+
     def reopen(self, job_id: str) -> None:
         """Queue a stopped job again (the CLI's rerun of an interrupted or cancelled sweep)."""
         with self._transaction() as db:

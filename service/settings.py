@@ -7,6 +7,7 @@ processes read one configuration.
 
 from __future__ import annotations
 
+import os
 from typing import Annotated
 
 from pydantic import Field, SecretStr, field_validator
@@ -51,6 +52,20 @@ class Settings(BaseSettings):
         5e-4, gt=0, le=0.1,
         description="Python's GIL switch interval: how long a job thread may hold the GIL before a resolve gets it.",
     )
+    data_dir: str = Field(
+        "~/.local/share/stribeck",
+        description="Where sweeps keep their job table and finished rows (SQLite, jobs.sqlite); created on the first sweep.",
+    )
+    max_sweep_runs: int = Field(20_000, ge=1, description="Most runs (scenarios x variants) one sweep may have.")
+    max_sweep_control_steps: int = Field(
+        20_000_000, ge=1, description="Most control steps over all runs of one sweep (the physics work, e.g. 50,000 runs of 400 steps).",
+    )
+    max_running_sweeps: int = Field(1, ge=1, le=16, description="Sweeps run at once; more wait queued.")
+    sweep_workers: int | None = Field(
+        None, ge=1, le=256, description="Worker processes of one sweep; default one fewer than the cores (at least 1).",
+    )
+    sweep_worker_niceness: int = Field(5, ge=0, le=19, description="CPU niceness of sweep workers, so resolves go first.")
+    ray_address: str | None = Field(None, description="Ray cluster of the 'ray' engine; default RAY_ADDRESS, else a local Ray.")
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
 
     @field_validator("cors_origins", "robot_files", mode="before")
@@ -59,6 +74,11 @@ class Settings(BaseSettings):
         if isinstance(value, str):
             return [item.strip() for item in value.split(",") if item.strip()]
         return value
+
+    @field_validator("data_dir")
+    @classmethod
+    def _expand_home(cls, value: str) -> str:
+        return os.path.expanduser(value)
 
     def api_key_value(self) -> str | None:
         if self.api_key is None or not self.api_key.get_secret_value():

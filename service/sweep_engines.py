@@ -111,6 +111,9 @@ class RayEngine:
                 if self.address:
                     ray.init(address=self.address, log_to_driver=False)
                 else:
+                    # A loaded machine can take longer than Ray's default 10 s to register the raylet
+                    # (the knob its start-up error names); give a local instance a minute.
+                    os.environ.setdefault("RAY_raylet_start_wait_time_s", "60")
                     ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
             except Exception as exc:  # ConnectionError and Ray's own errors: the cluster is not usable
                 raise EngineUnavailable(f"cannot start or reach Ray ({self.address or 'local'}): {exc}") from None

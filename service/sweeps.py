@@ -10,10 +10,15 @@ control steps: the physics work) before a job exists.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import itertools
 import json
+import logging
+import os
+import sqlite3
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,9 +36,12 @@ from solvers.sweep import (
     paired_statistics,
 )
 
-from .job_store import JobStore
+from .job_store import Job, JobNotFound, JobStore
 from .problems import ServiceError, field_name
+from .sweep_engines import EngineUnavailable, default_workers, make_engine
 from .translate import resolver_for, scenario_for, solver_parameters
+
+log = logging.getLogger("stribeck.sweeps")
 
 KIND = "sweep"
 #: Runs per committed batch: one run, so a kill loses at most the runs in flight.
@@ -169,8 +177,10 @@ def run_sweep(
     should_stop: Callable[[], bool] | None = None,
 ) -> str:
     """Run the job's missing runs on ``engine``, committing each finished batch, then store the
-    statistics. Returns the final state: done, cancelled (asked through the store or by
-    ``should_stop``) or failed. A process killed meanwhile leaves the job resumable."""
+    statistics. Returns ``done``, ``cancelled`` (asked through the store; the statistics cover the
+    runs that finished) or ``interrupted`` (``should_stop``, e.g. a server shutting down: the job is
+    queued again with its finished runs). A failure marks the job failed and is re-raised. A process
+    killed meanwhile leaves the job resumable."""
     missing = store.missing(job_id)
     total = plan.runs_total
     done = total - len(missing)
@@ -178,13 +188,17 @@ def run_sweep(
         progress(done, total)
     state = "done"
     try:
-        for results in engine.run(plan, missing, batch_size):
-            done = store.add_rows(job_id, [(r["run_index"], to_row(r, robot)) for r in results], owner)
-            if progress is not None:
-                progress(done, total)
-            if store.cancel_requested(job_id) or (should_stop is not None and should_stop()):
-                state = "cancelled"
-                break
+        with contextlib.closing(engine.run(plan, missing, batch_size)) as finished:
+            for results in finished:
+                done = store.add_rows(job_id, [(r["run_index"], to_row(r, robot)) for r in results], owner)
+                if progress is not None:
+                    progress(done, total)
+                if store.cancel_requested(job_id):
+                    state = "cancelled"
+                    break
+                if should_stop is not None and should_stop():
+                    store.release(job_id)
+                    return "interrupted"
     except Exception as exc:
         store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
         raise
@@ -281,3 +295,197 @@ def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: lis
             put(f"plot-{metric}.png", out.getvalue())
     return written
 
+
+
+# --- the server's sweeps --------------------------------------------------------------------------
+
+class SweepManager:
+    """The server's sweeps: jobs in ``DATA_DIR/jobs.sqlite``, run by driver threads off the event loop.
+
+    ``create`` validates a spec and queues its job; driver threads (``max_running_sweeps``) take
+    queued jobs from the store, and jobs whose owner died (a killed or restarted server), so a
+    sweep survives a restart and resumes with its missing runs. A driver only waits on its engine's
+    worker processes, which run at lower CPU priority (``sweep_worker_niceness``) and, by default,
+    on one core fewer than the machine has: ``/v1/resolve`` keeps a core and the event loop.
+    The store is opened at start-up when it exists (to resume), else at the first sweep.
+    """
+
+    POLL_SECONDS = 1.0
+    HEARTBEAT_SECONDS = 5.0
+
+    def __init__(self, settings, robots):
+        import threading
+        import uuid
+
+        self.settings = settings
+        self.robots = robots
+        self.owner = f"server-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.path = Path(settings.data_dir) / "jobs.sqlite"
+        self._store: JobStore | None = None
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self.stopping = threading.Event()
+        self._threads: list = []
+        self._running: set[str] = set()
+
+    @property
+    def store(self) -> JobStore:
+        with self._lock:
+            if self._store is None:
+                try:
+                    self._store = JobStore(self.path)
+                except (OSError, sqlite3.Error) as exc:
+                    raise ServiceError(503, f"the sweep store {self.path} cannot be opened: {exc}; set STRIBECK_DATA_DIR "
+                                            "to a writable directory", code="store_unavailable") from None
+            return self._store
+
+    def start(self) -> None:
+        import threading
+
+        if self.path.exists():
+            try:
+                self.store  # noqa: B018  (open now: interrupted sweeps resume without waiting for a request)
+            except ServiceError as exc:
+                log.warning("%s", exc.detail)
+        for i in range(self.settings.max_running_sweeps):
+            thread = threading.Thread(target=self._drive, name=f"sweep-driver-{i}", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """Stop the drivers; a sweep in progress goes back to the queue with its finished runs."""
+        self.stopping.set()
+        self._wake.set()
+        for thread in self._threads:
+            thread.join(timeout)
+
+    def engine_for(self, name: str):
+        workers = self.settings.sweep_workers or default_workers(leave_free=1)
+        return make_engine(name, workers, niceness=self.settings.sweep_worker_niceness,
+                           ray_address=self.settings.ray_address)
+
+    def create(self, spec: SweepSpec) -> Job:
+        plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+        try:
+            self.engine_for(spec.engine)
+        except EngineUnavailable as exc:
+            raise ServiceError(422, str(exc), field="engine", code="engine_unavailable") from None
+        job = self.store.create(KIND, spec.model_dump(mode="json"), plan.runs_total)
+        self._wake.set()
+        return job
+
+    def get(self, job_id: str) -> Job:
+        if self._store is None and not self.path.exists():
+            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep")
+        try:
+            return self.store.get(job_id)
+        except JobNotFound:
+            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep") from None
+
+    def cancel(self, job_id: str) -> Job:
+        self.get(job_id)
+        return self.store.cancel(job_id)
+
+    def _claimable(self) -> str | None:
+        if self._store is None:
+            return None
+        for job in self._store.jobs(KIND, states=("queued", "running")):
+            if job.id in self._running or job.cancel_requested:
+                continue
+            if job.state == "queued" and self._store.claim(job.id, self.owner):
+                return job.id
+            if job.state == "running" and not _alive(job.owner) and self._store.claim(job.id, self.owner, stale_after=0.0):
+                return job.id
+            if job.state == "running" and self._store.claim(job.id, self.owner):  # silent owner (heartbeat stale)
+                return job.id
+        return None
+
+    def _drive(self) -> None:
+        while not self.stopping.is_set():
+            with self._lock:
+                job_id = self._claimable()
+                if job_id is not None:
+                    self._running.add(job_id)
+            if job_id is None:
+                self._wake.wait(self.POLL_SECONDS)
+                self._wake.clear()
+                continue
+            try:
+                self._run(job_id)
+            except Exception:  # recorded in the job (failed) by run_sweep; the driver goes on
+                log.exception("sweep %s failed", job_id)
+            finally:
+                with self._lock:
+                    self._running.discard(job_id)
+
+    def _run(self, job_id: str) -> None:
+        import threading
+
+        store = self.store
+        job = store.get(job_id)
+        try:
+            spec = SweepSpec.model_validate(job.spec)
+            plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+            engine = self.engine_for(spec.engine)
+        except (ServiceError, EngineUnavailable, ValidationError) as exc:
+            store.finish(job_id, "failed", error=str(getattr(exc, "detail", exc)))
+            return
+        done = threading.Event()
+
+        def beat():
+            while not done.wait(self.HEARTBEAT_SECONDS):
+                store.heartbeat(job_id)
+
+        heart = threading.Thread(target=beat, daemon=True)
+        heart.start()
+        try:
+            run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=self.owner,
+                      should_stop=self.stopping.is_set)
+        finally:
+            done.set()
+
+
+def _alive(owner: str | None) -> bool:
+    """Whether the process named in an owner token (``KIND-PID-...``) still runs on this host."""
+    try:
+        pid = int((owner or "").split("-")[1])
+    except (IndexError, ValueError):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def status_of(job: Job, base_url: str) -> dict[str, Any]:
+    """A job as the wire's SweepStatus (statistics once finished, links to rows and plots)."""
+    spec = job.spec
+    link = f"{base_url}/v1/sweeps/{job.id}"
+    eta = None
+    if job.state == "running" and job.started is not None and job.runs_done > 0:
+        elapsed = max(0.0, time.time() - job.started)
+        eta = elapsed / job.runs_done * (job.runs_total - job.runs_done)
+    statistics = job.result["statistics"] if job.result else None
+    return {
+        "id": job.id,
+        "state": job.state,
+        "engine": spec.get("engine", "local"),
+        "runs_done": job.runs_done,
+        "runs_total": job.runs_total,
+        "eta_seconds": eta,
+        "created": job.created,
+        "started": job.started,
+        "finished": job.finished,
+        "error": job.error,
+        "statistics": statistics,
+        "links": {
+            "self": link,
+            "rows": f"{link}/rows?format=json",
+            "rows_csv": f"{link}/rows?format=csv",
+            "rows_parquet": f"{link}/rows?format=parquet",
+            "plots": {m: f"{link}/plots/{m}.png" for m in STATISTIC_METRICS} if job.state == "done" else {},
+        },
+    }

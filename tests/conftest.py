@@ -1,3 +1,6 @@
+import os
+import tempfile
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -12,6 +15,10 @@ PAPER_Q0 = np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0])
 #: found by minimising sigma_min with Nelder-Mead.
 SINGULAR_Q = np.array([1.15175725, 1.03470624, 1.09064226, -0.67936037, -1.26853332, 1.5708113, 0.16581208])
 VS = PAPER_STRIBECK_VELOCITY
+
+# Sweeps keep their jobs in STRIBECK_DATA_DIR: every app and server the tests start (subprocesses
+# inherit this) uses a fresh directory, never the user's own, so no test resumes another's sweeps.
+os.environ["STRIBECK_DATA_DIR"] = tempfile.mkdtemp(prefix="stribeck-test-data-")
 
 _SHARED_MODEL = None
 

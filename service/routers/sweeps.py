@@ -1,0 +1,86 @@
+"""/v1/sweeps: create a sweep (202 + Location), follow it, read its rows and plots, cancel it.
+
+Thin: validation is the spec's schema plus :meth:`service.sweeps.SweepManager.create` (grid
+points, parameter blocks, limits); the work runs in the manager's driver threads and worker
+processes, never on the event loop. The endpoints are plain functions (FastAPI runs them in its
+thread pool), because they read SQLite and build tables.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Literal
+
+from fastapi import APIRouter, Query, Request
+from starlette.responses import Response
+
+from schemas.sweeps import SweepRow, SweepSpec, SweepStatus
+from solvers.sweep import STATISTIC_METRICS
+
+from ..problems import ServiceError, problem_responses
+from ..responses import json_response
+from ..sweeps import rows_csv, rows_parquet, status_of
+
+router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"], responses=problem_responses(400, 401, 404, 413, 422, 503))
+
+
+def _base_url(request: Request) -> str:
+    return str(request.base_url).rstrip("/")
+
+
+@router.post("", status_code=202, response_model=SweepStatus, summary="Start a sweep: variants x grid x random goals")
+def create_sweep(spec: SweepSpec, request: Request) -> Response:
+    job = request.app.state.sweeps.create(spec)
+    status = status_of(job, _base_url(request))
+    return json_response(status, status_code=202, headers={"Location": f"/v1/sweeps/{job.id}"})
+
+
+@router.get("/{sweep_id}", response_model=SweepStatus, summary="State, progress, ETA; statistics once done")
+def get_sweep(sweep_id: str, request: Request) -> Response:
+    return json_response(status_of(request.app.state.sweeps.get(sweep_id), _base_url(request)))
+
+
+@router.delete("/{sweep_id}", response_model=SweepStatus, summary="Cancel a sweep (finished runs are kept)")
+def cancel_sweep(sweep_id: str, request: Request) -> Response:
+    return json_response(status_of(request.app.state.sweeps.cancel(sweep_id), _base_url(request)))
+
+
+@router.get(
+    "/{sweep_id}/rows",
+    response_model=list[SweepRow],
+    summary="The finished rows, in run order: JSON (default), CSV or Parquet",
+    responses={200: {"content": {"text/csv": {}, "application/vnd.apache.parquet": {}}}},
+)
+def sweep_rows(
+    sweep_id: str,
+    request: Request,
+    format: Literal["json", "csv", "parquet"] = Query("json", description="json | csv | parquet"),
+) -> Response:
+    manager = request.app.state.sweeps
+    manager.get(sweep_id)
+    rows = manager.store.rows(sweep_id)
+    if format == "json":
+        return json_response(rows)
+    disposition = {"Content-Disposition": f'attachment; filename="sweep-{sweep_id}.{format}"'}
+    if format == "csv":
+        return Response(rows_csv(rows), media_type="text/csv", headers=disposition)
+    return Response(rows_parquet(rows), media_type="application/vnd.apache.parquet", headers=disposition)
+
+
+@router.get(
+    "/{sweep_id}/plots/{metric}.png",
+    summary="ECDF of one metric per variant over the finished runs",
+    responses={200: {"content": {"image/png": {}}}},
+)
+def sweep_plot(sweep_id: str, metric: str, request: Request) -> Response:
+    if metric not in STATISTIC_METRICS:
+        raise ServiceError(404, f"no plot {metric!r}; one of {', '.join(STATISTIC_METRICS)}", field="metric",
+                           code="unknown_metric")
+    manager = request.app.state.sweeps
+    job = manager.get(sweep_id)
+    from ..sweep_plots import plot_metric  # matplotlib only when drawing
+
+    out = io.BytesIO()
+    labels = SweepSpec.model_validate(job.spec).labels()
+    plot_metric(manager.store.rows(sweep_id), labels, metric, out)
+    return Response(out.getvalue(), media_type="image/png")

@@ -1,0 +1,136 @@
+"""/v1/sweeps: create, follow, rows in three formats, cancel, restart, bad specs."""
+
+import io
+import json
+import sqlite3
+import time
+
+import pyarrow.parquet as pq
+import pytest
+
+from tests.service.conftest import make_client
+
+TIMINGS = ("wall_time_s", "solve_time_us")
+
+
+def spec(count=2, duration=2.0, **changes):
+    body = {
+        "variants": [{"resolver": "pinv"}, {"resolver": "qp", "label": "slack-qp"}],
+        "scenario": {"duration": duration, "control_period": 0.1},
+        "random": {"count": count, "seed": 5, "goal_offset": 0.2},
+    }
+    body.update(changes)
+    return body
+
+
+def sweeps_client(tmp_path, **settings):
+    return make_client(data_dir=str(tmp_path / "data"), sweep_workers=1, **settings)
+
+
+def wait_for(client, location, states=("done", "failed", "cancelled"), timeout=240, runs_done=None):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = client.get(location).json()
+        if status["state"] in states or (runs_done is not None and status["runs_done"] >= runs_done):
+            return status
+        time.sleep(0.1)
+    raise AssertionError(f"sweep still {status['state']} after {timeout} s: {status}")
+
+
+def test_sweep_runs_to_done_with_statistics_rows_and_plots(tmp_path):
+    with sweeps_client(tmp_path) as client:
+        created = client.post("/v1/sweeps", json=spec())
+        assert created.status_code == 202, created.text
+        location = created.headers["location"]
+        assert location == f"/v1/sweeps/{created.json()['id']}"
+        assert created.json()["state"] in ("queued", "running") and created.json()["runs_total"] == 4
+        status = wait_for(client, location)
+        assert status["state"] == "done" and status["runs_done"] == 4, status
+        stats = {(s["metric"], s["a"], s["b"]): s for s in status["statistics"]}
+        low = stats[("low_speed_fraction", "pinv", "slack-qp")]
+
+        rows = client.get(f"{location}/rows").json()
+        assert [r["run_index"] for r in rows] == [0, 1, 2, 3]
+        assert [r["label"] for r in rows] == ["pinv", "slack-qp"] * 2
+        d = [b["summary"]["low_speed_fraction"] - a["summary"]["low_speed_fraction"] for a, b in zip(rows[::2], rows[1::2])]
+        assert low["mean_difference"] == pytest.approx(sum(d) / 2) and low["n"] == 2
+
+        # The row's scenario is a /v1/simulate body: with the variant it reruns the row exactly.
+        rerun = client.post("/v1/simulate", json={**rows[1]["scenario"], "resolver": "qp"})
+        assert rerun.status_code == 200, rerun.text
+        summary = rerun.json()["summary"]
+        assert {k: v for k, v in summary.items() if k not in TIMINGS} == \
+            {k: v for k, v in rows[1]["summary"].items() if k not in TIMINGS}
+
+        csv = client.get(status["links"]["rows_csv"].removeprefix("http://testserver"))
+        assert csv.headers["content-type"].startswith("text/csv") and len(csv.text.splitlines()) == 5
+        parquet = client.get(f"{location}/rows", params={"format": "parquet"})
+        table = pq.read_table(io.BytesIO(parquet.content)).to_pylist()
+        assert [json.loads(r["scenario"]) for r in table] == [r["scenario"] for r in rows]
+        plot = client.get(f"{location}/plots/velocity_jumps.png")
+        assert plot.status_code == 200 and plot.content[:4] == b"\x89PNG"
+        assert client.get(f"{location}/plots/nonsense.png").status_code == 404
+        assert client.get("/v1/sweeps/0123abcd").status_code == 404
+
+
+@pytest.mark.parametrize("body, field", [
+    (spec(grid={"stribeck_velocity": [0.003, -1.0]}), "grid.stribeck_velocity[1]"),
+    (spec(variants=[{"resolver": "gpm"}, {"resolver": "gpm"}]), "variants"),
+    (spec(random={"count": 0}), "random.count"),
+    (spec(grid={"duration": [2.0, 2.05]}), "scenario.control_period"),
+    (spec(variants=[{"resolver": "qp", "qp": {"backend": "nonsense"}}]), "variants[0]"),
+    (spec(engine="spark"), "engine"),
+])
+def test_bad_spec_is_422_naming_the_field(tmp_path, body, field):
+    with sweeps_client(tmp_path) as client:
+        response = client.post("/v1/sweeps", json=body)
+    assert response.status_code == 422, response.text
+    problem = response.json()
+    assert any(e["field"].startswith(field) for e in problem["errors"]) or problem["detail"].startswith(field) \
+        or field in problem["detail"], problem
+
+
+def test_limits_are_refused_up_front_naming_the_limit(tmp_path):
+    with sweeps_client(tmp_path, max_sweep_runs=10, max_sweep_control_steps=500) as client:
+        too_many = client.post("/v1/sweeps", json=spec(count=6))  # 12 runs
+        assert too_many.status_code == 422 and "max_sweep_runs" in too_many.json()["detail"]
+        assert too_many.json()["errors"][0]["field"] == "random.count"
+        too_long = client.post("/v1/sweeps", json=spec(count=4, duration=10.0))  # 8 x 100 steps
+        assert too_long.status_code == 422 and "max_sweep_control_steps" in too_long.json()["detail"]
+        assert not (tmp_path / "data" / "jobs.sqlite").exists() or client.get("/v1/sweeps/x").status_code == 404
+
+
+def test_cancel_stops_a_running_sweep_and_keeps_its_finished_runs(tmp_path):
+    with sweeps_client(tmp_path) as client:
+        location = client.post("/v1/sweeps", json=spec(count=40, duration=4.0)).headers["location"]
+        wait_for(client, location, runs_done=2)
+        cancelled = client.delete(location)
+        assert cancelled.status_code == 200
+        status = wait_for(client, location)
+        assert status["state"] == "cancelled" and 2 <= status["runs_done"] < 80
+        rows = client.get(f"{location}/rows").json()
+        assert len(rows) == status["runs_done"] == len({r["run_index"] for r in rows})
+        assert status["statistics"] is not None  # over the finished pairs
+        time.sleep(1.0)
+        assert client.get(location).json()["runs_done"] == status["runs_done"]  # nothing runs on
+
+
+def test_a_restarted_server_keeps_finished_sweeps_and_resumes_interrupted_ones(tmp_path):
+    with sweeps_client(tmp_path) as client:
+        finished = client.post("/v1/sweeps", json=spec()).headers["location"]
+        before = wait_for(client, finished)
+        interrupted = client.post("/v1/sweeps", json=spec(count=40, duration=6.0)).headers["location"]
+        wait_for(client, interrupted, runs_done=2)
+    # The first server stopped (lifespan shutdown) in the middle of the second sweep: it is queued
+    # again with the runs that finished.
+    with sqlite3.connect(tmp_path / "data" / "jobs.sqlite") as db:
+        state, kept = db.execute("SELECT state, runs_done FROM jobs WHERE id = ?", (interrupted.split("/")[-1],)).fetchone()
+    assert state == "queued" and 2 <= kept < 80
+    with sweeps_client(tmp_path) as client:
+        after = client.get(finished).json()
+        assert after["state"] == "done" and after["statistics"] == before["statistics"]
+        assert len(client.get(f"{finished}/rows").json()) == 4
+        status = wait_for(client, interrupted)
+        assert status["state"] == "done" and status["runs_done"] == 80
+        rows = client.get(f"{interrupted}/rows").json()
+        assert [r["run_index"] for r in rows] == list(range(80))
