@@ -65,10 +65,15 @@ class Settings(BaseSettings):
         None, ge=1, le=256, description="Worker processes of one sweep; default one fewer than the cores (at least 1).",
     )
     sweep_worker_niceness: int = Field(5, ge=0, le=19, description="CPU niceness of sweep workers, so resolves go first.")
+    sweep_engines: Annotated[list[str], NoDecode] = Field(
+        default_factory=lambda: ["local", "ray"],
+        description="Engines sweeps may use (comma-separated): 'local' and/or 'ray' (a local Ray instance is started "
+        "per sweep unless ray_address or RAY_ADDRESS names a cluster).",
+    )
     ray_address: str | None = Field(None, description="Ray cluster of the 'ray' engine; default RAY_ADDRESS, else a local Ray.")
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
 
-    @field_validator("cors_origins", "robot_files", mode="before")
+    @field_validator("cors_origins", "robot_files", "sweep_engines", mode="before")
     @classmethod
     def _comma_separated(cls, value):
         if isinstance(value, str):

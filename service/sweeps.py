@@ -366,6 +366,9 @@ class SweepManager:
 
     def create(self, spec: SweepSpec) -> Job:
         plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+        if spec.engine not in self.settings.sweep_engines:
+            raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
+                                    "(sweep_engines)", field="engine", code="engine_unavailable")
         try:
             self.engine_for(spec.engine)
         except EngineUnavailable as exc:

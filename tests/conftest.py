@@ -19,6 +19,11 @@ VS = PAPER_STRIBECK_VELOCITY
 # Sweeps keep their jobs in STRIBECK_DATA_DIR: every app and server the tests start (subprocesses
 # inherit this) uses a fresh directory, never the user's own, so no test resumes another's sweeps.
 os.environ["STRIBECK_DATA_DIR"] = tempfile.mkdtemp(prefix="stribeck-test-data-")
+# Sweeps a fuzzer or load test posts stay small (~50 paper runs at most) and local (no Ray
+# instance inside a test server); the sweep tests set their own limits.
+os.environ["STRIBECK_MAX_SWEEP_RUNS"] = "500"
+os.environ["STRIBECK_MAX_SWEEP_CONTROL_STEPS"] = "20000"
+os.environ["STRIBECK_SWEEP_ENGINES"] = "local"
 
 _SHARED_MODEL = None
 

@@ -3,6 +3,7 @@
 import io
 import json
 import sqlite3
+import sys
 import time
 
 import pyarrow.parquet as pq
@@ -134,3 +135,14 @@ def test_a_restarted_server_keeps_finished_sweeps_and_resumes_interrupted_ones(t
         assert status["state"] == "done" and status["runs_done"] == 80
         rows = client.get(f"{interrupted}/rows").json()
         assert [r["run_index"] for r in rows] == list(range(80))
+
+
+def test_engine_the_server_does_not_offer_is_422_naming_engine(tmp_path, monkeypatch):
+    with sweeps_client(tmp_path, sweep_engines=["local"]) as client:
+        response = client.post("/v1/sweeps", json=spec(engine="ray"))
+    assert response.status_code == 422 and response.json()["errors"][0]["field"] == "engine"
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError, as without the extra
+    with sweeps_client(tmp_path, sweep_engines=["local", "ray"]) as client:
+        response = client.post("/v1/sweeps", json=spec(engine="ray"))
+    assert response.status_code == 422 and "stribeck[ray]" in response.json()["detail"]
+    assert response.json()["errors"][0]["field"] == "engine"
