@@ -4,11 +4,12 @@ the overhead of each against calling ``simulate()`` directly in a loop over the 
     python bench/bench_sweep.py [--goals 12] [--repeats 3] [--control-period 0.1] [--no-ray]
 
 The sweep is ``--goals`` random reachable goals x (pinv, gpm, qp) on the paper's 40 s scenario.
-Each configuration runs ``--repeats`` times; the table shows the median wall time (whole call:
-pool or Ray start-up, every run, results back) and runs/s. "sweep" rows go through
+Each configuration runs ``--repeats`` times; the table shows medians of the wall time (whole call:
+pool or Ray start-up, every run, results back), of the time to the first finished run (start-up),
+and of the rate after it (the steady state a long sweep runs at). "sweep" rows go through
 ``service.sweeps.run_sweep`` with a job store (one SQLite commit per run, as the CLI and the
-server do); "engine" rows take the engine's results only. Overhead = wall / direct loop - 1 with
-the same number of workers (so 2 workers compare with half the loop's time). Load averages
+server do); "engine" rows take the engine's results only. Overhead = time / (direct loop's time /
+workers) - 1, overall and after the first run (so 2 workers compare with half the loop's time). Load averages
 before and after are printed: the machine may be shared.
 """
 
@@ -37,13 +38,21 @@ def spec(goals: int, control_period: float) -> SweepSpec:
     })
 
 
-def timed(function, repeats: int) -> float:
-    walls = []
+def timed(function, repeats: int) -> tuple[float, float, float]:
+    """Median over ``repeats`` of (wall time, time to the first finished run, runs/s after it).
+
+    ``function(done)`` calls ``done()`` once per finished run; the rate after the first run leaves
+    out start-up (pool or Ray workers importing and building their model), which a long sweep
+    amortises."""
+    walls, firsts, rates = [], [], []
     for _ in range(repeats):
+        stamps = []
         started = time.perf_counter()
-        function()
+        function(lambda: stamps.append(time.perf_counter() - started))
         walls.append(time.perf_counter() - started)
-    return statistics.median(walls)
+        firsts.append(stamps[0])
+        rates.append((len(stamps) - 1) / (stamps[-1] - stamps[0]))
+    return statistics.median(walls), statistics.median(firsts), statistics.median(rates)
 
 
 def main() -> None:
@@ -66,19 +75,26 @@ def main() -> None:
     runs = [plan.run(i, worker.model) for i in indices]
     resolvers = [worker.resolver(run.variant) for run in runs]
 
-    def direct():
+    def direct(done):
         for run, resolver in zip(runs, resolvers):
             simulate(worker.model, run.scenario, resolver)
+            done()
 
     def engine_only(engine):
-        return lambda: sum(len(batch) for batch in engine.run(plan, indices))
+        def go(done):
+            for batch in engine.run(plan, indices):
+                for _ in batch:
+                    done()
+        return go
 
     def through_store(engine):
-        def go():
+        def go(done):
             with tempfile.TemporaryDirectory() as directory:
                 store = JobStore(Path(directory) / "jobs.sqlite")
                 job = store.create(KIND, the_spec.model_dump(mode="json"), plan.runs_total)
-                run_sweep(store, job.id, plan, engine, robot="paper_arm")
+                # progress: once before the first run (0 done), then once per committed run
+                run_sweep(store, job.id, plan, engine, robot="paper_arm",
+                          progress=lambda finished, total: finished and done())
         return go
 
     results = [("direct simulate() loop", 1, timed(direct, args.repeats))]
@@ -98,15 +114,16 @@ def main() -> None:
         finally:
             ray.shutdown()
 
-    loop = results[0][2]
+    loop_wall, _, loop_rate = results[0][2]
+    one_worker_rate = results[1][2][2]
     print(f"load average after: {os.getloadavg()}")
-    print("| configuration | median wall (s) | runs/s | speed-up vs 1 local worker | overhead vs loop / workers |")
-    print("|---|---:|---:|---:|---:|")
-    one_worker = results[1][2]
-    for name, workers, wall in results:
-        speedup = one_worker / wall if "worker" in name or "workers" in name else float("nan")
-        overhead = wall / (loop / workers) - 1.0
-        print(f"| {name} | {wall:.2f} | {plan.runs_total / wall:.2f} | {speedup:.2f} | {overhead:+.1%} |")
+    print("| configuration | wall (s) | first run done (s) | runs/s overall | runs/s after the first | "
+          "vs 1 local worker | overhead vs loop / workers, overall | after the first |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name, workers, (wall, first, rate) in results:
+        print(f"| {name} | {wall:.2f} | {first:.2f} | {plan.runs_total / wall:.2f} | {rate:.2f} | "
+              f"{rate / one_worker_rate:.2f}x | {wall / (loop_wall / workers) - 1.0:+.1%} | "
+              f"{(loop_rate * workers) / rate - 1.0:+.1%} |")
 
 
 if __name__ == "__main__":

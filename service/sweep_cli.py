@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import fcntl
 import os
+import signal
+import threading
 import sys
 import uuid
 from pathlib import Path
@@ -32,7 +34,6 @@ from rich.progress import (
 from rich.table import Table
 
 from schemas.sweeps import SweepSpec
-from solvers.simulation.cli import _interrupt_on_sigterm, markdown_table
 
 from .job_store import JobStore
 from .problems import ServiceError, field_name
@@ -114,7 +115,11 @@ def sweep_command(args: argparse.Namespace) -> int:
     if resumed:
         console.print(f"resuming: {resumed} of {plan.runs_total} runs already in {args.out}")
 
-    restore = _interrupt_on_sigterm()
+    # SIGTERM interrupts like Ctrl-C (KeyboardInterrupt): the job is marked interrupted and the pool
+    # shut down, nothing half-written is left.
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
                       TextColumn("ETA"), TimeRemainingColumn(), console=console, disable=args.quiet) as bar:
@@ -132,33 +137,48 @@ def sweep_command(args: argparse.Namespace) -> int:
         err.print(f"failed: {exc}", markup=False, highlight=False)
         return EXIT_FAILED
     finally:
-        restore()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
     job = store.get(job_id)
     statistics = job.result["statistics"]
     write_outputs(args.out, store.rows(job_id), statistics, plan.labels, plots=not args.no_plots)
-    table = statistics_table(statistics, TABLE_METRICS)
     if args.markdown:
-        console.print(markdown_table(table), markup=False, highlight=False, soft_wrap=True)
+        console.print(statistics_markdown(statistics, TABLE_METRICS), markup=False, highlight=False, soft_wrap=True)
     else:
-        console.print(table)
+        console.print(statistics_table(statistics, TABLE_METRICS))
     failed = sum(1 for row in store.rows(job_id) if row["error"])
     console.print(f"{state}: {job.runs_done} runs ({failed} failed) -> {args.out}/rows.csv, rows.parquet, "
                   "statistics.json" + ("" if args.no_plots else ", plot-*.png"))
     return 0 if state == "done" else EXIT_FAILED
 
 
+COLUMNS = ("metric", "b - a", "n", "mean", "95 % CI", "median", "win rate of b")
+
+
+def statistics_cells(statistics: list[dict], metrics) -> list[list[str]]:
+    """One row of text cells (:data:`COLUMNS`) per statistic of ``metrics`` with paired runs."""
+    return [
+        [s["metric"], f"{s['b']} - {s['a']}", str(s["n"]), f"{s['mean_difference']:.4g}",
+         f"[{s['ci95'][0]:.4g}, {s['ci95'][1]:.4g}]", f"{s['median_difference']:.4g}", f"{s['win_rate']:.2f}"]
+        for s in statistics if s["metric"] in metrics and s["n"] > 0
+    ]
+
+
 def statistics_table(statistics: list[dict], metrics) -> Table:
     table = Table(title="paired differences b - a over the scenarios (lower is better: win = b lower)")
-    for column in ("metric", "b - a", "n", "mean", "95 % CI", "median", "win rate of b"):
-        table.add_column(escape(column), justify="left" if column in ("metric", "b - a") else "right")
-    for s in statistics:
-        if s["metric"] not in metrics or s["n"] == 0:
-            continue
-        table.add_row(s["metric"], f"{s['b']} - {s['a']}", str(s["n"]), f"{s['mean_difference']:.4g}",
-                      escape(f"[{s['ci95'][0]:.4g}, {s['ci95'][1]:.4g}]"), f"{s['median_difference']:.4g}",
-                      f"{s['win_rate']:.2f}")
+    for column in COLUMNS:
+        table.add_column(escape(column), justify="left" if column in ("metric", "b - a") else "right",
+                         no_wrap=column == "metric")
+    for cells in statistics_cells(statistics, metrics):
+        table.add_row(*(escape(cell) for cell in cells))
     return table
+
+
+def statistics_markdown(statistics: list[dict], metrics) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|---|---|" + "---:|" * (len(COLUMNS) - 2)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in statistics_cells(statistics, metrics)]
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
