@@ -2,6 +2,7 @@
 the overhead of each against calling ``simulate()`` directly in a loop over the same runs.
 
     python bench/bench_sweep.py [--goals 12] [--repeats 3] [--control-period 0.1] [--no-ray]
+    python bench/bench_sweep.py --resolve-latency [--requests 300]
 
 The sweep is ``--goals`` random reachable goals x (pinv, gpm, qp) on the paper's 40 s scenario.
 Each configuration runs ``--repeats`` times; the table shows medians of the wall time (whole call:
@@ -11,6 +12,10 @@ and of the rate after it (the steady state a long sweep runs at). "sweep" rows g
 server do); "engine" rows take the engine's results only. Overhead = time / (direct loop's time /
 workers) - 1, overall and after the first run (so 2 workers compare with half the loop's time). Load averages
 before and after are printed: the machine may be shared.
+
+``--resolve-latency`` instead starts ``stribeck serve`` on 127.0.0.1 (default settings, a fresh
+data directory) and times ``--requests`` sequential ``POST /v1/resolve`` (qp) idle, then while
+a sweep it was sent runs (its workers niced, one core left free), and prints p50/p95/p99.
 """
 
 from __future__ import annotations
@@ -55,13 +60,75 @@ def timed(function, repeats: int) -> tuple[float, float, float]:
     return statistics.median(walls), statistics.median(firsts), statistics.median(rates)
 
 
+def resolve_latency(requests: int) -> None:
+    import subprocess
+    import sys
+
+    import httpx
+    import numpy as np
+
+    import socket
+
+    with socket.socket() as sock:  # a free port on 127.0.0.1
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    with tempfile.TemporaryDirectory() as data:
+        env = {**os.environ, "STRIBECK_DATA_DIR": data}
+        server = subprocess.Popen([str(Path(sys.executable).with_name("stribeck")), "serve", "--port", str(port)],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            url = f"http://127.0.0.1:{port}"
+            with httpx.Client(base_url=url, timeout=60) as client:
+                for _ in range(600):
+                    try:
+                        if client.get("/readyz").status_code == 200:
+                            break
+                    except httpx.TransportError:
+                        pass
+                    time.sleep(0.2)
+                # The paper's initial pose, slow joints, a small twist (rad, rad/s, m/s and rad/s).
+                body = {"resolver": "qp", "q": [-0.8727, -2.9671, 2.618, -1.0472, 2.2689, 2.9671, 0.0],
+                        "dq": [0.002, -0.001, 0.0015, 0.0005, -0.002, 0.001, 0.0],
+                        "twist": [0.01, -0.005, 0.002, 0.001, 0.0, -0.002]}
+
+                def sample(label):
+                    times = []
+                    for _ in range(requests):
+                        started = time.perf_counter()
+                        assert client.post("/v1/resolve", json=body).status_code == 200
+                        times.append((time.perf_counter() - started) * 1e3)
+                    p50, p95, p99 = np.percentile(times, [50, 95, 99])
+                    print(f"| {label} | {p50:.2f} | {p95:.2f} | {p99:.2f} | {os.getloadavg()[0]:.1f} |")
+
+                print("| /v1/resolve (qp), sequential | p50 (ms) | p95 (ms) | p99 (ms) | load (1 min) |")
+                print("|---|---:|---:|---:|---:|")
+                sample("idle server")
+                created = client.post("/v1/sweeps", json=spec(200, 0.1).model_dump(mode="json"))
+                assert created.status_code == 202, created.text
+                location = created.headers["location"]
+                while client.get(location).json()["runs_done"] < 1:
+                    time.sleep(0.2)
+                sample("while a sweep runs")
+                status = client.get(location).json()
+                client.delete(location)
+                print(f"sweep: {status['state']}, {status['runs_done']} of {status['runs_total']} runs done meanwhile")
+        finally:
+            server.terminate()
+            server.wait(60)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--goals", type=int, default=12)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--control-period", type=float, default=0.1)
     parser.add_argument("--no-ray", action="store_true")
+    parser.add_argument("--resolve-latency", action="store_true", help="time /v1/resolve beside a running sweep")
+    parser.add_argument("--requests", type=int, default=300)
     args = parser.parse_args()
+    if args.resolve_latency:
+        resolve_latency(args.requests)
+        return
 
     the_spec = spec(args.goals, args.control_period)
     plan = plan_for(the_spec, RobotRegistry("paper_arm").get)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, create_model, model_validator
+from pydantic import ConfigDict, Field, create_model, model_validator
 
 from .common import WireModel
 from .simulation import MAX_COMPARE, CompareEntry, FrictionOverrides, ScenarioOverrides
@@ -32,9 +32,15 @@ _GRID_FIELDS = {name: _values_of(f) for name, f in ScenarioOverrides.model_field
 _GRID_FIELDS.update({f"friction_{name}": _values_of(f, alias=f"friction.{name}")
                      for name, f in FrictionOverrides.model_fields.items()})
 
+class _GridModel(WireModel):
+    # Friction parameters go by their wire names only ("friction.coulomb"), not the attribute
+    # names that hold them: an unlisted key is an error, as everywhere on the wire.
+    model_config = ConfigDict(populate_by_name=False, validate_by_name=False, validate_by_alias=True)
+
+
 SweepGrid = create_model(
     "SweepGrid",
-    __base__=WireModel,
+    __base__=_GridModel,
     __doc__="Listed values per scenario field; the grid is their product (omitted fields keep the base scenario's).",
     **_GRID_FIELDS,
 )
