@@ -12,6 +12,9 @@ import pytest
 from tests.service.conftest import make_client
 
 TIMINGS = ("wall_time_s", "solve_time_us")
+#: The /v1/sweeps routes; test_api_key_guards_every_sweep_route checks the key on each
+#: (tests/service/test_security.py counts them as covered).
+SWEEP_ROUTES = ("/v1/sweeps", "/v1/sweeps/{sweep_id}", "/v1/sweeps/{sweep_id}/rows", "/v1/sweeps/{sweep_id}/plots/{metric}.png")
 
 
 def spec(count=2, duration=2.0, **changes):
@@ -146,3 +149,18 @@ def test_engine_the_server_does_not_offer_is_422_naming_engine(tmp_path, monkeyp
         response = client.post("/v1/sweeps", json=spec(engine="ray"))
     assert response.status_code == 422 and "stribeck[ray]" in response.json()["detail"]
     assert response.json()["errors"][0]["field"] == "engine"
+
+
+def test_api_key_guards_every_sweep_route(tmp_path):
+    key = {"X-API-Key": "k3y-for-sweeps"}
+    with sweeps_client(tmp_path, api_key=key["X-API-Key"]) as client:
+        assert client.post("/v1/sweeps", json=spec(count=1)).status_code == 401
+        created = client.post("/v1/sweeps", json=spec(count=1), headers=key)
+        assert created.status_code == 202, created.text
+        location = created.headers["location"]
+        calls = [("GET", location), ("GET", f"{location}/rows"), ("GET", f"{location}/plots/velocity_jumps.png"),
+                 ("DELETE", location)]
+        for method, path in calls:
+            refused = client.request(method, path)
+            assert refused.status_code == 401 and refused.json()["errors"][0]["field"] == "Authorization"
+            assert client.request(method, path, headers=key).status_code == 200, (method, path)
