@@ -34,7 +34,7 @@ $(RUNTIME_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
 	touch $@
 
 $(FULL_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
-	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench]'
+	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench,ray]'
 	touch $@ $(RUNTIME_MARKER)
 
 venv: $(FULL_MARKER)

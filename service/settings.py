@@ -7,6 +7,7 @@ processes read one configuration.
 
 from __future__ import annotations
 
+import os
 from typing import Annotated
 
 from pydantic import Field, SecretStr, field_validator, model_validator
@@ -55,6 +56,25 @@ class Settings(BaseSettings):
         5e-4, gt=0, le=0.1,
         description="Python's GIL switch interval: how long a job thread may hold the GIL before a resolve gets it.",
     )
+    data_dir: str = Field(
+        "~/.local/share/stribeck",
+        description="Where sweeps keep their job table and finished rows (SQLite, jobs.sqlite); created on the first sweep.",
+    )
+    max_sweep_runs: int = Field(20_000, ge=1, description="Most runs (scenarios x variants) one sweep may have.")
+    max_sweep_control_steps: int = Field(
+        20_000_000, ge=1, description="Most control steps over all runs of one sweep (the physics work, e.g. 50,000 runs of 400 steps).",
+    )
+    max_running_sweeps: int = Field(1, ge=1, le=16, description="Sweeps run at once; more wait queued.")
+    sweep_workers: int | None = Field(
+        None, ge=1, le=256, description="Worker processes of one sweep; default one fewer than the cores (at least 1).",
+    )
+    sweep_worker_niceness: int = Field(5, ge=0, le=19, description="CPU niceness of sweep workers, so resolves go first.")
+    sweep_engines: Annotated[list[str], NoDecode] = Field(
+        default_factory=lambda: ["local", "ray"],
+        description="Engines sweeps may use (comma-separated): 'local' and/or 'ray' (a local Ray instance is started "
+        "per sweep unless ray_address or RAY_ADDRESS names a cluster).",
+    )
+    ray_address: str | None = Field(None, description="Ray cluster of the 'ray' engine; default RAY_ADDRESS, else a local Ray.")
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
 
     request_timeout_seconds: float = Field(
@@ -74,7 +94,7 @@ class Settings(BaseSettings):
     )
     rate_limit_burst: int = Field(20, ge=1, description="Per-API-key token bucket size (requests at once).")
 
-    @field_validator("api_keys", "cors_origins", "robot_files", mode="before")
+    @field_validator("api_keys", "cors_origins", "robot_files", "sweep_engines", mode="before")
     @classmethod
     def _comma_separated(cls, value):
         if isinstance(value, str):
@@ -91,3 +111,9 @@ class Settings(BaseSettings):
         """Every configured key, STRIBECK_API_KEY first; empty ones are no key."""
         keys = [self.api_key] if self.api_key is not None else []
         return [value for key in (*keys, *self.api_keys) if (value := key.get_secret_value())]
+
+    @field_validator("data_dir")
+    @classmethod
+    def _expand_home(cls, value: str) -> str:
+        return os.path.expanduser(value)
+

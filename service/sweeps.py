@@ -1,0 +1,494 @@
+"""Sweeps, the application side: a spec becomes a plan, runs become stored rows, rows become
+statistics, tables and plots. The HTTP router and the ``stribeck sweep`` command both drive
+:func:`run_sweep` over a :class:`service.job_store.JobStore`.
+
+A spec is validated whole before anything runs: every grid point is translated into a simulator
+scenario (a bad combination is a 422 naming ``grid.FIELD`` or ``scenario.FIELD``), every variant's
+parameter block builds its resolver, and the sweep's size is held against the limits (runs, and
+control steps: the physics work) before a job exists.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import itertools
+import json
+import logging
+import os
+import sqlite3
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from schemas.simulation import ScenarioOverrides
+from schemas.sweeps import SweepSpec
+from solvers.sweep import (
+    STATISTIC_METRICS,
+    RandomGoals,
+    SweepPlan,
+    Variant,
+    metric_values,
+    paired_statistics,
+)
+
+from .job_store import Job, JobNotFound, JobStore
+from .problems import ServiceError, field_name
+from .sweep_engines import EngineUnavailable, default_workers, make_engine
+from .translate import resolver_for, scenario_for, solver_parameters
+
+log = logging.getLogger("stribeck.sweeps")
+
+KIND = "sweep"
+#: Runs per committed batch: one run, so a kill loses at most the runs in flight.
+BATCH_SIZE = 1
+#: Default limits (the server's settings override them): runs, and control steps over all runs.
+MAX_RUNS = 20_000
+MAX_CONTROL_STEPS = 20_000_000
+
+
+def spec_id(spec: SweepSpec) -> str:
+    """A stable id of what a spec runs (the engine does not change the rows, so it is left out)."""
+    canonical = json.dumps(spec.model_dump(mode="json", exclude={"engine"}), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+
+
+def _grid_points(spec: SweepSpec) -> list[dict[str, Any]]:
+    grid = spec.grid_items()
+    names = list(grid)
+    return [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
+
+
+def _grid_scenario(spec: SweepSpec, point: dict[str, Any]) -> ScenarioOverrides:
+    data = spec.scenario.model_dump(mode="json", exclude_none=True)
+    for name, value in point.items():
+        if name.startswith("friction."):
+            data.setdefault("friction", {})[name.removeprefix("friction.")] = value
+        else:
+            data[name] = value
+    try:
+        return ScenarioOverrides.model_validate_json(json.dumps(data))
+    except ValidationError as exc:
+        error = exc.errors(include_url=False)[0]
+        raise ServiceError(422, f"{error['msg']} (grid point {point})", field=_prefixed(field_name(error["loc"]), point),
+                           code="invalid_grid") from None
+
+
+def _prefixed(field: str, point: dict[str, Any]) -> str:
+    """``grid.FIELD`` when the grid set the field at fault, else ``scenario.FIELD``."""
+    for name in point:
+        if field == name or field.startswith(name + ".") or field.startswith(name + "["):
+            return f"grid.{name}"
+    return f"scenario.{field}"
+
+
+def check_size(spec: SweepSpec, max_runs: int, max_control_steps: int | None = None, plan: SweepPlan | None = None) -> int:
+    """The number of runs; 422 naming the limit when over ``max_runs`` (or, given the plan, when its
+    control steps exceed ``max_control_steps``)."""
+    points = 1
+    for values in spec.grid_items().values():
+        points *= len(values)
+    draws = spec.random.count if spec.random is not None else 1
+    runs = points * draws * len(spec.variants)
+    if runs > max_runs:
+        field = "random.count" if spec.random is not None else "grid"
+        raise ServiceError(422, f"{points} grid points x {draws} draws x {len(spec.variants)} variants = {runs} runs "
+                                f"exceeds this server's limit of {max_runs} runs per sweep (max_sweep_runs)",
+                           field=field, code="sweep_too_large")
+    if plan is not None and max_control_steps is not None and plan.control_steps() > max_control_steps:
+        raise ServiceError(422, f"the sweep's {plan.control_steps()} control steps (runs x duration / control_period) "
+                                f"exceed this server's limit of {max_control_steps} (max_sweep_control_steps)",
+                           field="scenario.control_period", code="sweep_too_large")
+    return runs
+
+
+def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MAX_RUNS,
+             max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
+    """The spec as a :class:`SweepPlan`, every part checked (422 naming the field)."""
+    check_size(spec, max_runs)
+    model = model_of(spec.scenario.robot)
+    scenarios, values = [], []
+    for point in _grid_points(spec):
+        overrides = _grid_scenario(spec, point)
+        try:
+            scenarios.append(scenario_for(model, overrides))
+        except ServiceError as exc:
+            exc.field = _prefixed(exc.field, point)
+            if point:
+                exc.detail = f"{exc.detail} (grid point {point})"
+            raise
+        values.append(point)
+    variants = []
+    for i, (entry, label) in enumerate(zip(spec.variants, spec.labels())):
+        resolver_for(entry, f"variants[{i}].")  # the parameter block builds, or 422 naming it
+        variants.append(Variant(label, entry.resolver, solver_parameters(entry)))
+    random = None
+    if spec.random is not None:
+        random = RandomGoals(spec.random.count, spec.random.seed, spec.random.goal_offset)
+    plan = SweepPlan(model.robot, tuple(scenarios), tuple(values), tuple(variants), random)
+    check_size(spec, max_runs, max_control_steps, plan)
+    return plan
+
+
+def wire_scenario(robot: str, scenario: dict[str, Any]) -> dict[str, Any]:
+    """A scenario in ``Scenario.to_dict`` layout as ``/v1/simulate`` takes it (every field set), so
+    posting it with the row's variant reruns that row."""
+    friction = {k: v for k, v in scenario["friction"].items() if v is not None}
+    return {
+        "robot": robot,
+        "duration": scenario["duration"],
+        "control_period": scenario["control_period"],
+        "window": list(scenario["window"]),
+        "q0": list(scenario["q0"]),
+        "base": {"position": list(scenario["base_position"]), "orientation": list(scenario["base_orientation"])},
+        "target_pose": list(scenario["target_pose"]),
+        "orientation_convention": scenario["orientation_convention"],
+        "task": scenario["task"],
+        "clik_gain": scenario["clik_gain"],
+        "stribeck_velocity": scenario["stribeck_velocity"],
+        "friction": friction,
+        "seed": scenario["seed"],
+    }
+
+
+def to_row(result: dict[str, Any], robot: str) -> dict[str, Any]:
+    """A worker's result as a stored row (the scenario in the wire layout)."""
+    return {**result, "scenario": wire_scenario(robot, result["scenario"])}
+
+
+def statistics_of(rows: Sequence[dict[str, Any]], labels: Sequence[str]) -> list[dict[str, Any]]:
+    return paired_statistics(rows, labels)
+
+
+def run_sweep(
+    store: JobStore,
+    job_id: str,
+    plan: SweepPlan,
+    engine,
+    *,
+    robot: str,
+    owner: str | None = None,
+    batch_size: int = BATCH_SIZE,
+    progress: Callable[[int, int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> str:
+    """Run the job's missing runs on ``engine``, committing each finished batch, then store the
+    statistics. Returns ``done``, ``cancelled`` (asked through the store; the statistics cover the
+    runs that finished) or ``interrupted`` (``should_stop``, e.g. a server shutting down: the job is
+    queued again with its finished runs). A failure marks the job failed and is re-raised. A process
+    killed meanwhile leaves the job resumable."""
+    missing = store.missing(job_id)
+    total = plan.runs_total
+    done = total - len(missing)
+    if progress is not None:
+        progress(done, total)
+    state = "done"
+    try:
+        with contextlib.closing(engine.run(plan, missing, batch_size)) as finished:
+            for results in finished:
+                done = store.add_rows(job_id, [(r["run_index"], to_row(r, robot)) for r in results], owner)
+                if progress is not None:
+                    progress(done, total)
+                if store.cancel_requested(job_id):
+                    state = "cancelled"
+                    break
+                if should_stop is not None and should_stop():
+                    store.release(job_id)
+                    return "interrupted"
+    except Exception as exc:
+        store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
+        raise
+    rows = store.rows(job_id)
+    store.finish(job_id, state, result={"statistics": statistics_of(rows, plan.labels)})
+    return state
+
+
+# --- tables ---------------------------------------------------------------------------------------
+
+def _json(value) -> str:
+    return json.dumps(value, allow_nan=False, separators=(",", ":"))
+
+
+def rows_table(rows: Sequence[dict[str, Any]]):
+    """The rows as a pyarrow Table: run identity, the varied values, one column per statistic
+    metric plus statuses and timings, and the full scenario and summary as JSON text."""
+    import pyarrow as pa
+
+    varied_names = sorted({name for row in rows for name in row["varied"]})
+    columns: dict[str, list] = {name: [] for name in ("run_index", "scenario_index", "label", "resolver", "error")}
+    for name in varied_names:
+        columns[f"varied.{name}"] = []
+    metric_columns = [*STATISTIC_METRICS, "statuses_ok", "statuses_degraded", "statuses_failed",
+                      "solve_time_us_p50", "solve_time_us_p99", "wall_time_s"]
+    for name in metric_columns:
+        columns[name] = []
+    columns["scenario"], columns["summary"] = [], []
+    for row in rows:
+        for name in ("run_index", "scenario_index", "label", "resolver", "error"):
+            columns[name].append(row[name])
+        for name in varied_names:
+            value = row["varied"].get(name)
+            columns[f"varied.{name}"].append(value if isinstance(value, (int, float, str, type(None))) else _json(value))
+        summary = row["summary"]
+        values = {}
+        if summary is not None:
+            values = metric_values(summary)
+            values.update({f"statuses_{k}": summary["statuses"][k] for k in ("ok", "degraded", "failed")})
+            values.update({"solve_time_us_p50": summary["solve_time_us"]["p50"],
+                           "solve_time_us_p99": summary["solve_time_us"]["p99"], "wall_time_s": summary["wall_time_s"]})
+        for name in metric_columns:
+            columns[name].append(values.get(name))
+        columns["scenario"].append(_json(row["scenario"]))
+        columns["summary"].append(_json(summary) if summary is not None else None)
+    types = {name: pa.float64() for name in metric_columns}
+    types.update({"run_index": pa.int64(), "scenario_index": pa.int64(), "label": pa.string(), "resolver": pa.string(),
+                  "error": pa.string(), "scenario": pa.string(), "summary": pa.string()})
+    for name in ("statuses_ok", "statuses_degraded", "statuses_failed", "velocity_jumps", "sign_changes"):
+        types[name] = pa.int64()
+    arrays = {name: pa.array(values, type=types.get(name)) for name, values in columns.items()}
+    return pa.table(arrays)
+
+
+def rows_csv(rows: Sequence[dict[str, Any]]) -> bytes:
+    import pyarrow.csv as pacsv
+
+    out = io.BytesIO()
+    pacsv.write_csv(rows_table(rows), out)
+    return out.getvalue()
+
+
+def rows_parquet(rows: Sequence[dict[str, Any]]) -> bytes:
+    import pyarrow.parquet as pq
+
+    out = io.BytesIO()
+    pq.write_table(rows_table(rows), out)
+    return out.getvalue()
+
+
+def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: list[dict[str, Any]],
+                  labels: Sequence[str], plots: bool = True) -> list[Path]:
+    """``rows.csv``, ``rows.parquet``, ``statistics.json`` and one ``plot-METRIC.png`` per metric,
+    each written beside and renamed into place (never half-written)."""
+    written = []
+
+    def put(name: str, data: bytes) -> None:
+        path = out_dir / name
+        partial = out_dir / f".{name}.partial"
+        partial.write_bytes(data)
+        partial.replace(path)
+        written.append(path)
+
+    put("rows.csv", rows_csv(rows))
+    put("rows.parquet", rows_parquet(rows))
+    put("statistics.json", json.dumps({"labels": list(labels), "statistics": statistics}, indent=1,
+                                      allow_nan=False).encode())
+    if plots:
+        from .sweep_plots import plot_metric  # matplotlib only when drawing
+
+        for metric in STATISTIC_METRICS:
+            out = io.BytesIO()
+            plot_metric(rows, labels, metric, out)
+            put(f"plot-{metric}.png", out.getvalue())
+    return written
+
+
+
+# --- the server's sweeps --------------------------------------------------------------------------
+
+class SweepManager:
+    """The server's sweeps: jobs in ``DATA_DIR/jobs.sqlite``, run by driver threads off the event loop.
+
+    ``create`` validates a spec and queues its job; driver threads (``max_running_sweeps``) take
+    queued jobs from the store, and jobs whose owner died (a killed or restarted server), so a
+    sweep survives a restart and resumes with its missing runs. A driver only waits on its engine's
+    worker processes, which run at lower CPU priority (``sweep_worker_niceness``) and, by default,
+    on one core fewer than the machine has: ``/v1/resolve`` keeps a core and the event loop.
+    The store is opened at start-up when it exists (to resume), else at the first sweep.
+    """
+
+    POLL_SECONDS = 1.0
+    HEARTBEAT_SECONDS = 5.0
+
+    def __init__(self, settings, robots):
+        import threading
+        import uuid
+
+        self.settings = settings
+        self.robots = robots
+        self.owner = f"server-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.path = Path(settings.data_dir) / "jobs.sqlite"
+        self._store: JobStore | None = None
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self.stopping = threading.Event()
+        self._threads: list = []
+        self._running: set[str] = set()
+
+    @property
+    def store(self) -> JobStore:
+        with self._lock:
+            if self._store is None:
+                try:
+                    self._store = JobStore(self.path)
+                except (OSError, sqlite3.Error) as exc:
+                    raise ServiceError(503, f"the sweep store {self.path} cannot be opened: {exc}; set STRIBECK_DATA_DIR "
+                                            "to a writable directory", code="store_unavailable") from None
+            return self._store
+
+    def start(self) -> None:
+        import threading
+
+        if self.path.exists():
+            try:
+                self.store  # noqa: B018  (open now: interrupted sweeps resume without waiting for a request)
+            except ServiceError as exc:
+                log.warning("%s", exc.detail)
+        for i in range(self.settings.max_running_sweeps):
+            thread = threading.Thread(target=self._drive, name=f"sweep-driver-{i}", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """Stop the drivers; a sweep in progress goes back to the queue with its finished runs."""
+        self.stopping.set()
+        self._wake.set()
+        for thread in self._threads:
+            thread.join(timeout)
+
+    def engine_for(self, name: str):
+        workers = self.settings.sweep_workers or default_workers(leave_free=1)
+        return make_engine(name, workers, niceness=self.settings.sweep_worker_niceness,
+                           ray_address=self.settings.ray_address)
+
+    def create(self, spec: SweepSpec) -> Job:
+        plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+        if spec.engine not in self.settings.sweep_engines:
+            raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
+                                    "(sweep_engines)", field="engine", code="engine_unavailable")
+        try:
+            self.engine_for(spec.engine)
+        except EngineUnavailable as exc:
+            raise ServiceError(422, str(exc), field="engine", code="engine_unavailable") from None
+        job = self.store.create(KIND, spec.model_dump(mode="json"), plan.runs_total)
+        self._wake.set()
+        return job
+
+    def get(self, job_id: str) -> Job:
+        if self._store is None and not self.path.exists():
+            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep")
+        try:
+            return self.store.get(job_id)
+        except JobNotFound:
+            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep") from None
+
+    def cancel(self, job_id: str) -> Job:
+        self.get(job_id)
+        return self.store.cancel(job_id)
+
+    def _claimable(self) -> str | None:
+        if self._store is None:
+            return None
+        for job in self._store.jobs(KIND, states=("queued", "running")):
+            if job.id in self._running or job.cancel_requested:
+                continue
+            if job.state == "queued" and self._store.claim(job.id, self.owner):
+                return job.id
+            if job.state == "running" and not _alive(job.owner) and self._store.claim(job.id, self.owner, stale_after=0.0):
+                return job.id
+            if job.state == "running" and self._store.claim(job.id, self.owner):  # silent owner (heartbeat stale)
+                return job.id
+        return None
+
+    def _drive(self) -> None:
+        while not self.stopping.is_set():
+            with self._lock:
+                job_id = self._claimable()
+                if job_id is not None:
+                    self._running.add(job_id)
+            if job_id is None:
+                self._wake.wait(self.POLL_SECONDS)
+                self._wake.clear()
+                continue
+            try:
+                self._run(job_id)
+            except Exception:  # recorded in the job (failed) by run_sweep; the driver goes on
+                log.exception("sweep %s failed", job_id)
+            finally:
+                with self._lock:
+                    self._running.discard(job_id)
+
+    def _run(self, job_id: str) -> None:
+        import threading
+
+        store = self.store
+        job = store.get(job_id)
+        try:
+            spec = SweepSpec.model_validate(job.spec)
+            plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+            engine = self.engine_for(spec.engine)
+        except (ServiceError, EngineUnavailable, ValidationError) as exc:
+            store.finish(job_id, "failed", error=str(getattr(exc, "detail", exc)))
+            return
+        done = threading.Event()
+
+        def beat():
+            while not done.wait(self.HEARTBEAT_SECONDS):
+                store.heartbeat(job_id)
+
+        heart = threading.Thread(target=beat, daemon=True)
+        heart.start()
+        try:
+            run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=self.owner,
+                      should_stop=self.stopping.is_set)
+        finally:
+            done.set()
+
+
+def _alive(owner: str | None) -> bool:
+    """Whether the process named in an owner token (``KIND-PID-...``) still runs on this host."""
+    try:
+        pid = int((owner or "").split("-")[1])
+    except (IndexError, ValueError):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def status_of(job: Job, base_url: str) -> dict[str, Any]:
+    """A job as the wire's SweepStatus (statistics once finished, links to rows and plots)."""
+    spec = job.spec
+    link = f"{base_url}/v1/sweeps/{job.id}"
+    eta = None
+    if job.state == "running" and job.started is not None and job.runs_done > 0:
+        elapsed = max(0.0, time.time() - job.started)
+        eta = elapsed / job.runs_done * (job.runs_total - job.runs_done)
+    statistics = job.result["statistics"] if job.result else None
+    return {
+        "id": job.id,
+        "state": job.state,
+        "engine": spec.get("engine", "local"),
+        "runs_done": job.runs_done,
+        "runs_total": job.runs_total,
+        "eta_seconds": eta,
+        "created": job.created,
+        "started": job.started,
+        "finished": job.finished,
+        "error": job.error,
+        "statistics": statistics,
+        "links": {
+            "self": link,
+            "rows": f"{link}/rows?format=json",
+            "rows_csv": f"{link}/rows?format=csv",
+            "rows_parquet": f"{link}/rows?format=parquet",
+            "plots": {m: f"{link}/plots/{m}.png" for m in STATISTIC_METRICS} if job.state == "done" else {},
+        },
+    }
