@@ -168,7 +168,7 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
         from service.routers import resolve as resolve_router
 
         raw = resolve_body("pinv").encode()
-        answer = resolve_router.run_resolve(app.state.robots.get("paper_arm"), ResolveRequest.model_validate_json(raw))
+        answer = resolve_router.run_resolve(app.state.robots.get("paper_arm"), ResolveRequest.model_validate_json(raw).root)
         real, resolve_router.run_resolve = resolve_router.run_resolve, lambda *args, **kwargs: answer
         try:
             costs["POST /v1/resolve pinv, numerics stubbed"] = await cost("POST", "/v1/resolve", raw)

@@ -1,14 +1,15 @@
 """POST /v1/resolve and /v1/resolve/batch: one velocity-level redundancy resolution per state.
 
 Solves ``J* theta_dot = x_dot`` (paper eq. 4) for the joint velocities, with the chosen resolver
-deciding how the redundancy is used (eq. 8 for ``gpm``).
+deciding how the redundancy is used (eq. 8 for ``gpm``). The request is a discriminated union on
+``resolver`` (:func:`schemas.resolvers.choice_union`), built here from the registered resolvers.
 """
 
 from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, RootModel, create_model, field_validator
 
 from .catalog import DEFAULT_ROBOT
 from .common import (
@@ -22,13 +23,21 @@ from .common import (
     check_joint_vector,
     check_robot,
 )
-from .resolvers import ResolverChoice, ResolverName
+from .resolvers import choice_union, wire_resolvers
 
 #: Most states one batch request may carry.
 MAX_BATCH = 256
 
 
-class ResolveRequest(ResolverChoice):
+class _ChoiceOnly(WireModel):
+    """A resolver and, optionally, its parameter block (missing block: the resolver's defaults)."""
+
+
+#: A resolver choice alone: ``{"resolver": ..., "<resolver>": {...}}``, one variant per resolver.
+ResolverChoice = choice_union(_ChoiceOnly, "ResolverChoice")
+
+
+class ResolveFields(WireModel):
     """One state of the free-floating arm and the commanded end-effector twist."""
 
     robot: RobotName = DEFAULT_ROBOT
@@ -52,40 +61,27 @@ class ResolveRequest(ResolverChoice):
     _joint_lengths = field_validator("q", "dq")(check_joint_vector)
 
 
-class GpmDetails(WireModel):
-    """What the gradient projection did (eqs. 8-11). Values are null only if not finite."""
-
-    k_m: float | None = Field(description="Proportional factor used (0 when gated off by gamma).")
-    lambda_: float | None = Field(alias="lambda", description="Amplification factor used (0 when gamma >= 0).")
-    gamma: float | None = Field(description="Motion optimisation parameter: first-order change of H along the step.")
-    H: float | None = Field(description="Performance index of eq. 9 at theta_dot_now, (rad/s)^-4.")
-    null_space_gradient_norm: float | None = Field(description="||(I - J^+ J) grad H||.")
-    factor: str = Field(description="Proportional factor kind: balanced | sun | constant.")
+#: One resolve request: :class:`ResolveFields` and a resolver choice, one variant per resolver.
+ResolveChoice = choice_union(ResolveFields, "ResolveRequest")
 
 
-class QpFallback(WireModel):
-    backend: str = Field(description="Backend whose answer was rejected.")
-    reason: str = Field(description="Why (solver status, failed verification, time limit, ...).")
+class ResolveRequest(RootModel[ResolveChoice]):
+    """One state of the free-floating arm, the commanded end-effector twist and the resolver (with
+    its optional parameter block), discriminated on ``resolver``. ``.root`` is the variant."""
 
 
-class QpDetails(WireModel):
-    """What the slack QP did."""
-
-    backend: str = Field(description="Backend that produced the answer (after any fallback).")
-    solver_status: str = Field(description="The backend's own status string.")
-    iterations: int | None = Field(None, description="Backend iterations, when it reports them.")
-    slack: list[float | None] = Field(description="Floor slack per joint, rad/s (0: floor met).")
-    signs: list[int] = Field(description="Direction chosen per joint for the floor: -1 or +1.")
-    objective: float | None = Field(None, description="Objective value at the solution.")
-    stage: str = Field("", description="Which problem answered: hard floors, floors with slack, or task relaxed.")
-    floor: float | None = Field(None, description="Floor |theta_dot_i| >= v_s (1 + margin) in force, rad/s.")
-    task_slack_norm: float | None = Field(None, description="||J* theta_dot - x_dot|| allowed by a relaxed task (0: exact).")
-    fallbacks: list[QpFallback] = Field(default_factory=list, description="Backends tried and rejected before the answer, in order.")
-    verified: bool | None = Field(None, description="The returned theta_dot was checked against the constraints.")
+#: ``diagnostics.<resolver>``: the details block of each registered resolver that has one.
+_DetailBlocks = create_model(
+    "ResolverDetailBlocks",
+    __base__=WireModel,
+    **{name: (entry.details | None, None) for name, entry in wire_resolvers().items() if entry.details is not None},
+)
+#: Names a response may carry in ``resolver``.
+ResolverName = Literal[tuple(wire_resolvers())]
 
 
-class ResolveDiagnostics(WireModel):
-    """Common diagnostics of every resolver, plus the block of the resolver that ran."""
+class ResolveDiagnostics(_DetailBlocks):
+    """Common diagnostics of every resolver, plus the details block of the resolver that ran."""
 
     task_residual: float = Field(description="||J* theta_dot - x_dot|| (mixed m/s and rad/s, as the twist).")
     sigma_min: float = Field(description="Smallest singular value of J*.")
@@ -94,8 +90,6 @@ class ResolveDiagnostics(WireModel):
     joints_below_stribeck: list[int] = Field(description="Indices (0-based) of joints with |theta_dot_i| < v_s.")
     solve_time_us: float = Field(description="Resolver wall time, microseconds (J* excluded).")
     notes: list[str] = Field(description="Why the status is not 'ok', when it is not.")
-    gpm: GpmDetails | None = None
-    qp: QpDetails | None = None
 
 
 class ResolveResponse(WireModel):
@@ -110,7 +104,7 @@ class ResolveResponse(WireModel):
 
 
 class BatchRequest(WireModel):
-    requests: list[ResolveRequest] = Field(
+    requests: list[ResolveChoice] = Field(
         min_length=1, max_length=MAX_BATCH, description=f"States to resolve, at most {MAX_BATCH}."
     )
 

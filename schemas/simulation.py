@@ -1,19 +1,20 @@
 """POST /v1/simulate and /v1/compare: the embedded simulator (paper section 4) over HTTP.
 
-Every scenario field is optional and defaults to the paper's manoeuvre (section 4.2); defaults
-shown here are read from :class:`solvers.simulation.Scenario`. Cross-field rules (control period
+Every scenario field is optional and defaults to the paper's manoeuvre (section 4.2), the defaults
+of :class:`solvers.simulation.Scenario`; the values shown here are stated once more because this
+package imports no numerics (a test checks that they agree). Cross-field rules (control period
 dividing the duration, window inside it, CLIK stability, run size) are checked by the simulator's
-scenario and reported as 422 naming the field.
+scenario and reported as 422 naming the field. A simulate request and each compare entry are
+discriminated unions on ``resolver`` (:func:`schemas.resolvers.choice_union`).
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, RootModel, field_validator
 
 from solvers.friction import FRICTION_MODES
-from solvers.simulation.scenario import Scenario
 
 from .catalog import DEFAULT_ROBOT
 from .common import (
@@ -26,9 +27,20 @@ from .common import (
     check_joint_vector,
     check_robot,
 )
-from .resolvers import GpmParams, QpParams, ResolverChoice
+from .resolvers import GpmParams, QpParams, choice_union
 
-_PAPER = Scenario()
+
+class _PaperScenario:
+    """The defaults of :class:`solvers.simulation.Scenario` that the descriptions show."""
+
+    duration = 40.0
+    control_period = 0.1
+    window = (3.0, 37.0)
+    target_pose = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
+    friction_mode = "lugre"
+
+
+_PAPER = _PaperScenario
 #: Most resolvers one compare request may run.
 MAX_COMPARE = 8
 
@@ -39,7 +51,7 @@ class FrictionOverrides(WireModel):
     """LuGre parameters of eq. 6 (SI rotational units); omitted fields keep the paper defaults."""
 
     mode: Literal[FRICTION_MODES] | None = Field(
-        None, description=f"'lugre' (the ODE), 'paper' (random bristle state below v_s) or 'none'. Default {_PAPER.friction.mode!r}."
+        None, description=f"'lugre' (the ODE), 'paper' (random bristle state below v_s) or 'none'. Default {_PAPER.friction_mode!r}."
     )
     sigma0: float | None = Field(None, ge=1e-6, le=1e12, allow_inf_nan=False,
                                   description="Bristle stiffness, N m/rad (>= 1e-6 keeps g = T_c / sigma0 finite).")
@@ -90,12 +102,21 @@ class ScenarioOverrides(WireModel):
     _joint_lengths = field_validator("q0")(check_joint_vector)
 
 
-class SimulateRequest(ScenarioOverrides, ResolverChoice):
-    """One run: a resolver (with its parameter block) and scenario overrides."""
+#: One run: scenario overrides and a resolver choice, one variant per resolver.
+SimulateChoice = choice_union(ScenarioOverrides, "SimulateRequest")
 
 
-class CompareEntry(ResolverChoice):
+class SimulateRequest(RootModel[SimulateChoice]):
+    """One run: a resolver (with its parameter block) and scenario overrides, discriminated on
+    ``resolver``. ``.root`` is the variant."""
+
+
+class CompareFields(WireModel):
     label: str | None = Field(None, max_length=64, description="Name of this variant in the output; default the resolver.")
+
+
+#: One entry of a compare request: a label and a resolver choice.
+CompareEntry = choice_union(CompareFields, "CompareEntry")
 
 
 class CompareRequest(ScenarioOverrides):

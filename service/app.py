@@ -24,6 +24,7 @@ from .jobs import JobPool
 from .limits import BodyLimitMiddleware
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .readiness import check_resolvers
+from .resolvers import check_bindings
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
 from .body import BODY_MODELS
@@ -86,6 +87,7 @@ async def _lifespan(app: FastAPI):
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
+    check_bindings()  # every resolver has its numeric and its wire half
     app = FastAPI(
         title="stribeck",
         version="0.1.0",

@@ -12,7 +12,9 @@ from typing import Any, TypeVar
 
 from fastapi import Request
 from fastapi.exceptions import RequestValidationError
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, RootModel, ValidationError
+
+from schemas.resolvers import client_errors
 
 from .problems import ServiceError
 
@@ -53,15 +55,20 @@ async def _read(request: Request) -> bytes:
 
 
 async def parse_body(request: Request, model: type[Model]) -> Model:
+    """The validated body. A :class:`~pydantic.RootModel` body (a discriminated union on
+    ``resolver``) is returned as the variant it holds; errors are located as the client wrote the
+    body (:func:`schemas.resolvers.client_errors`)."""
     # A scan of the raw header list: cheaper than building request.headers on this hot path.
     content_type = next((v.decode("latin-1") for k, v in request.scope["headers"] if k == b"content-type"), None)
     if content_type is not None and not _is_json(content_type):
         raise ServiceError(415, "content type must be application/json", field="body", code="content_type")
     raw = await _read(request)
+    union = issubclass(model, RootModel)
     try:
-        return model.model_validate_json(raw)
+        body = model.model_validate_json(raw)
     except ValidationError as exc:
-        errors = exc.errors(include_url=False, include_input=False)
+        errors = client_errors(exc.errors(include_url=False, include_input=False), root_is_choice=union)
         for error in errors:
             error["loc"] = ("body", *error["loc"])
         raise RequestValidationError(errors) from None
+    return body.root if union else body

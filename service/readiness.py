@@ -1,7 +1,9 @@
-"""Readiness: every resolver, and every QP backend on its own, answers a tiny well-posed problem.
+"""Readiness: every registered resolver's variants (for the QP, each installed backend on its own)
+answer a tiny well-posed problem.
 
 Run once at start-up as a warm-up (the first solve of some backends pays for their set-up, e.g.
 ~0.2 s for ProxSuite here, which must not land on a client's request) and on every ``/readyz``.
+The variants come from the registry (:meth:`solvers.resolvers.ResolverSpec.readiness_variants`).
 """
 
 from __future__ import annotations
@@ -9,22 +11,24 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.model import FreeFloatingModel
-from solvers.resolvers import Status, make_resolver, resolve
-from solvers.resolvers.qp.parameters import BACKEND_NAMES, QpParameters
+from solvers.resolvers import Status, resolve, resolver_names, resolver_spec
+
+from .resolvers import fallback_count
 
 
 def _candidates() -> dict[str, object]:
-    resolvers = {"pinv": make_resolver("pinv"), "gpm": make_resolver("gpm")}
-    for backend in BACKEND_NAMES:
-        # No fallbacks: the named backend itself must answer.
-        resolvers[f"qp/{backend}"] = make_resolver("qp", QpParameters(backend=backend, fallbacks=()))
+    resolvers = {}
+    for name in resolver_names():
+        spec = resolver_spec(name)
+        for label, parameters in spec.readiness_variants().items():
+            resolvers[label] = spec.build(parameters)
     return resolvers
 
 
 _RESOLVERS = _candidates()
 
 
-def _status(model: FreeFloatingModel, name: str, resolver) -> str:
+def _status(model: FreeFloatingModel, resolver) -> str:
     try:
         q = np.full(model.dof, 0.3)
         jacobian = model.generalized_jacobian(model.configuration(q))
@@ -35,11 +39,11 @@ def _status(model: FreeFloatingModel, name: str, resolver) -> str:
         return f"error: {type(exc).__name__}"
     if result.status is Status.FAILED:
         return "failed: " + "; ".join(result.diagnostics.notes)
-    if name.startswith("qp/") and result.details.get("backend") != name[3:]:
+    if fallback_count(result.details):  # the variant itself did not answer
         return "fell back: " + "; ".join(result.diagnostics.notes)
     return "ok"
 
 
 def check_resolvers(model: FreeFloatingModel) -> dict[str, str]:
-    """'ok' or what went wrong, per resolver (``qp/<backend>`` for each QP backend)."""
-    return {name: _status(model, name, resolver) for name, resolver in _RESOLVERS.items()}
+    """'ok' or what went wrong, per resolver variant (``qp/<backend>`` for each QP backend)."""
+    return {name: _status(model, resolver) for name, resolver in _RESOLVERS.items()}

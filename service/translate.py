@@ -1,93 +1,27 @@
 """Wire models <-> solver objects: requests become solver calls, results become JSON-ready dicts.
 
 No numerics here beyond representation changes (lists <-> arrays, rotation matrix -> quaternion).
-Numbers leave as plain floats; a non-finite value in a resolver's detail block leaves as null (JSON
-has no NaN), the common diagnostics are guaranteed finite by :func:`solvers.resolvers.resolve`.
+Numbers leave as plain floats; a non-finite value in a resolver's details leaves as null (orjson
+writes NaN and infinities so; JSON has none), the common diagnostics are guaranteed finite by
+:func:`solvers.resolvers.resolve`. Resolver parameters and details go through the registry
+binding of :mod:`service.resolvers`, with no per-resolver code here.
 """
 
 from __future__ import annotations
 
-import math
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from schemas.kinematics import KinematicsRequest
-from schemas.resolve import ResolveRequest
-from schemas.resolvers import GpmParams, QpParams, ResolverChoice
 from solvers.model import FreeFloatingModel
-from solvers.resolvers.qp.parameters import QpParameters
-from solvers.resolvers import GpmParameters, ResolveResult, Resolver, make_resolver, resolve
+from solvers.resolvers import ResolveResult, resolve
 
 from .problems import ServiceError
+from .resolvers import detail_blocks, fallback_count, resolver_for
 
-
-def _finite(value: Any) -> float | None:
-    if type(value) is float:  # the common case, without float() and its try
-        return value if _isfinite(value) else None
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return None
-    return number if _isfinite(number) else None
-
-
-_isfinite = math.isfinite
-
-
-def solver_parameters(choice: ResolverChoice, qp_time_limit: float | None = None):
-    """The solver's parameter dataclass for the request's block (None: the resolver's defaults).
-
-    ``qp_time_limit`` (s) replaces an unset QP ``time_limit_s``: the resolve routes run on the event
-    loop, where one slow solve would stall every other client.
-    """
-    return solver_parameters_of(choice.resolver, choice.parameter_block(), qp_time_limit)
-
-
-def solver_parameters_of(name: str, block, qp_time_limit: float | None = None):
-    """:func:`solver_parameters` for a resolver ``name`` and its (possibly absent) wire block."""
-    if block is None and name == "qp" and qp_time_limit is not None:
-        block = QpParams()
-    if block is None:
-        return None
-    if isinstance(block, GpmParams):
-        return GpmParameters(**block.model_dump())
-    if isinstance(block, QpParams):
-        values = block.model_dump()
-        if values["fallbacks"] is not None:
-            values["fallbacks"] = tuple(values["fallbacks"])
-        if values["time_limit_s"] is None:
-            values["time_limit_s"] = qp_time_limit
-        return QpParameters(**values)
-    raise TypeError(type(block).__name__)
-
-
-@lru_cache(maxsize=256)
-def _cached_resolver(name: str, parameters) -> Resolver:
-    return make_resolver(name, parameters)
-
-
-@lru_cache(maxsize=16)
-def _default_resolver(name: str, qp_time_limit: float | None) -> Resolver:
-    """The resolver of a request with no parameter block: the hot path of /v1/resolve (~0.3 us to
-    look up, against ~7 us to build and hash a QpParameters just to find the cache entry)."""
-    return make_resolver(name, solver_parameters_of(name, None, qp_time_limit))
-
-
-def resolver_for(choice: ResolverChoice, field_prefix: str = "", qp_time_limit: float | None = None) -> Resolver:
-    """Build (or reuse: parameter dataclasses are frozen, hence hashable) the requested resolver."""
-    try:
-        if choice.parameter_block() is None:
-            return _default_resolver(choice.resolver, qp_time_limit if choice.resolver == "qp" else None)
-        return _cached_resolver(choice.resolver, solver_parameters(choice, qp_time_limit))
-    except ImportError as exc:
-        raise ServiceError(503, f"resolver {choice.resolver!r} is not available on this server ({exc.name})",
-                           field=f"{field_prefix}resolver", code="resolver_unavailable") from None
-    except ValueError as exc:  # UnknownBackendError and parameter checks of the solver dataclasses
-        block = f"{field_prefix}{choice.resolver}"
-        raise ServiceError(422, str(exc), field=block, code="invalid_parameters") from None
+__all__ = ["fallback_count", "resolver_for"]  # re-exported for the routers
 
 
 def configuration(model: FreeFloatingModel, q, base) -> np.ndarray:
@@ -96,49 +30,6 @@ def configuration(model: FreeFloatingModel, q, base) -> np.ndarray:
     if base is None:
         return model.configuration(q)
     return model.configuration(q, base.position, base.orientation)
-
-
-def _gpm_block(details: dict) -> dict:
-    return {
-        "k_m": _finite(details.get("k_m")),
-        "lambda": _finite(details.get("lambda")),
-        "gamma": _finite(details.get("gamma")),
-        "H": _finite(details.get("H")),
-        "null_space_gradient_norm": _finite(details.get("null_space_gradient_norm")),
-        "factor": str(details.get("factor", "")),
-    }
-
-
-def _flat(values) -> list:
-    """The values of a vector detail as a flat sequence. The QP's details are flat lists already
-    (solvers.resolvers.qp.resolver._details), which np.ravel would copy into an array for ~1.4 us."""
-    return values if type(values) is list else np.ravel(values).tolist()
-
-
-def _qp_block(details: dict) -> dict:
-    iterations = details.get("iterations")
-    verified = details.get("verified")
-    return {
-        "backend": str(details.get("backend", "")),
-        "solver_status": str(details.get("solver_status", "")),
-        "iterations": int(iterations) if isinstance(iterations, (int, np.integer)) else None,
-        "slack": [_finite(v) for v in _flat(details.get("slack", []))],
-        "signs": [int(v) for v in _flat(details.get("signs", []))],
-        "objective": _finite(details.get("objective")),
-        "stage": str(details.get("stage", "")),
-        "floor": _finite(details.get("floor")),
-        "task_slack_norm": _finite(details.get("task_slack_norm")),
-        "fallbacks": [
-            {"backend": str(f.get("backend", "")), "reason": str(f.get("reason", ""))} if isinstance(f, dict)
-            else {"backend": str(f), "reason": ""}
-            for f in details.get("fallbacks", []) or []
-        ],
-        "verified": bool(verified) if verified is not None else None,
-    }
-
-
-def fallback_count(result: ResolveResult) -> int:
-    return len(result.details.get("fallbacks", []) or []) if result.resolver == "qp" else 0
 
 
 def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
@@ -151,8 +42,7 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
         "joints_below_stribeck": list(d.joints_below_stribeck),
         "solve_time_us": d.solve_time_us,
         "notes": list(d.notes),
-        "gpm": _gpm_block(result.details) if result.resolver == "gpm" and result.details else None,
-        "qp": _qp_block(result.details) if result.resolver == "qp" and result.details else None,
+        **detail_blocks(result.resolver, result.details),
     }
     return {
         "dq": result.dq.tolist(),
@@ -163,11 +53,10 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
     }
 
 
-def run_resolve(
-    model: FreeFloatingModel, request: ResolveRequest, field_prefix: str = "", qp_time_limit: float | None = None
-) -> ResolveResult:
-    """One resolve: J* at the request's state, then the chosen resolver through ``resolve``."""
-    resolver = resolver_for(request, field_prefix, qp_time_limit)
+def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_limit: float | None = None) -> ResolveResult:
+    """One resolve (``request``: a variant of :data:`schemas.resolve.ResolveChoice`): J* at the
+    request's state, then the chosen resolver through ``resolve``."""
+    resolver = resolver_for(request, field_prefix, time_limit)
     jacobian = model.generalized_jacobian(configuration(model, request.q, request.base))
     return resolve(
         resolver,

@@ -23,7 +23,7 @@ def _resolve_one(app_state, body: ResolveRequest, field_prefix: str = "") -> dic
     model = app_state.robots.get(body.robot)
     result = run_resolve(model, body, field_prefix, app_state.settings.resolve_qp_time_limit_seconds)
     d = result.diagnostics
-    app_state.metrics.record_resolution(result.resolver, str(result.status), d.solve_time_us, fallback_count(result))
+    app_state.metrics.record_resolution(result.resolver, str(result.status), d.solve_time_us, fallback_count(result.details))
     return result_to_wire(result, stribeck_velocity_of(model, body.stribeck_velocity))
 
 

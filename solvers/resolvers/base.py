@@ -72,11 +72,15 @@ class VelocityTask:
 
 @dataclass
 class Resolution:
-    """What a resolver returns: joint velocities, its own status and its specific details."""
+    """What a resolver returns: joint velocities, its own status and its specific details.
+
+    ``details`` is an instance of the resolver's registered details dataclass
+    (:class:`~.registry.ResolverSpec`), or None when it has none (pinv, a failure before it ran).
+    """
 
     dq: np.ndarray
     status: Status = Status.OK
-    details: dict[str, Any] = field(default_factory=dict)
+    details: Any = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -117,7 +121,7 @@ class ResolveResult:
     dq: np.ndarray
     status: Status
     diagnostics: Diagnostics
-    details: dict[str, Any]
+    details: Any  # the resolver's details dataclass, or None
 
 
 def resolve(

@@ -72,6 +72,27 @@ class GpmParameters:
             raise ValueError(f"pole_guard must be in (0, 1), got {self.pole_guard}")
 
 
+@dataclass(slots=True)
+class GpmDetails:
+    """What the gradient projection did (eqs. 8-11), in ``Resolution.details``.
+
+    Attributes:
+        k_m: proportional factor used (0 when gated off by gamma).
+        lambda_: amplification factor used (0 when gamma >= 0); ``lambda`` on the wire.
+        gamma: motion optimisation parameter, the first-order change of H along the step.
+        H: performance index of eq. 9 at theta_dot_now, (rad/s)^-4.
+        null_space_gradient_norm: ||(I - J^+ J) grad H||.
+        factor: proportional factor kind (``balanced``, ``sun`` or ``constant``).
+    """
+
+    k_m: float
+    lambda_: float
+    gamma: float
+    H: float
+    null_space_gradient_norm: float
+    factor: str
+
+
 def performance_index(dq: np.ndarray, stribeck_velocity: float, pole_guard: float = 1e-6):
     """H (eq. 9) and dH/dtheta_dot (n,) at ``dq``, with the pole at |dq_i| = v_s guarded.
 
@@ -154,17 +175,7 @@ class GpmResolver:
                 lam_used, k_used, dq = p.lambda_, k_m, particular + k_m * projected
             else:
                 lam_used, k_used, dq = 0.0, 0.0, particular  # the task is fresh each call: no copy needed
-        return Resolution(
-            dq=dq,
-            details={
-                "k_m": k_used,
-                "lambda": lam_used,
-                "gamma": gamma,
-                "H": h_value,
-                "null_space_gradient_norm": projected_norm,
-                "factor": p.factor,
-            },
-        )
+        return Resolution(dq=dq, details=GpmDetails(k_used, lam_used, gamma, h_value, projected_norm, p.factor))
 
 
 _gpm_line = _native.gpm_line

@@ -21,7 +21,7 @@ class PinvResolver:
         self.parameters = parameters or PinvParameters()
 
     def resolve(self, task: VelocityTask) -> Resolution:
-        return Resolution(dq=task.particular)  # the task is fresh each call: no copy needed
+        return Resolution(dq=task.particular)  # the task is fresh each call: no copy needed; no details
 
 
 PINV = PinvResolver()

@@ -1,25 +1,27 @@
 """The wire models on their own: bounds, unit quaternions, robot-dependent lengths, parameter
-blocks that mirror the solver dataclasses."""
+blocks and details that mirror the solver dataclasses, the resolver union."""
 
 import dataclasses
 import math
 
 import pytest
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from schemas import catalog
 from schemas.common import BasePose
-from schemas.resolve import ResolveRequest
-from schemas.resolvers import GpmParams, QpParams, ResolverChoice
+from schemas.resolve import ResolveRequest, ResolverChoice
+from schemas.resolvers import QP_BACKENDS, QP_SIGN_POLICIES, GpmParams, QpParams, client_errors, wire_resolvers
 from schemas.simulation import CompareRequest, SimulateRequest
+from solvers.resolvers import resolver_names, resolver_spec
 from solvers.resolvers.gpm import GpmParameters
-from solvers.resolvers.qp.parameters import QpParameters
+from solvers.resolvers.qp import BACKEND_NAMES, SIGN_POLICIES, QpParameters
 
 BODY = {"resolver": "pinv", "q": [0.0] * 7, "dq": [0.0] * 7, "twist": [0.0] * 6}
 
 
-def _fields(error: ValidationError) -> list[tuple]:
-    return [e["loc"] for e in error.errors()]
+def _fields(error: ValidationError, root_is_choice: bool = True) -> list[tuple]:
+    """Error locations as a client sees them (the union's tag dropped)."""
+    return [e["loc"] for e in client_errors(error.errors(), root_is_choice)]
 
 
 def test_quaternion_is_normalised_and_checked():
@@ -62,7 +64,7 @@ def test_invalid_robot_does_not_check_joint_lengths_against_the_default_robot():
 
 def test_qp_signs_are_documented_as_the_two_directions_emitted():
     # The floor |theta_dot_i| >= v_s picks a side per joint; 0 is never emitted (finding 9).
-    from schemas.resolve import QpDetails
+    from schemas.resolvers import QpDetails
 
     description = QpDetails.model_fields["signs"].description
     assert "-1 or +1" in description and "0" not in description
@@ -76,32 +78,74 @@ def test_strings_and_booleans_are_not_numbers():
                 % ('"0.1"' if bad == "0.1" else "true"))
 
 
-def test_parameter_blocks_mirror_the_solver_dataclasses():
-    assert {f.name for f in dataclasses.fields(GpmParameters)} == set(GpmParams.model_fields)
-    assert {f.name for f in dataclasses.fields(QpParameters)} == set(QpParams.model_fields)
+def test_every_wire_resolver_mirrors_its_solver_entry():
+    """The wire states its own defaults (schemas import no numerics): they must be the solver's."""
+    assert tuple(wire_resolvers()) == resolver_names()
+    for name, wire in wire_resolvers().items():
+        spec = resolver_spec(name)
+        fields = {f.name for f in dataclasses.fields(spec.parameters)}
+        if wire.parameters is None:
+            assert not fields, name
+        else:
+            assert fields == set(wire.parameters.model_fields), name
+            assert wire.parameters().model_dump() == dataclasses.asdict(spec.parameters()), name
+        if wire.details is None:
+            assert spec.details is None, name
+        else:
+            assert {f.name for f in dataclasses.fields(spec.details)} == set(wire.details.model_fields), name
+
+
+def test_parameter_blocks_take_the_wire_names():
+    assert GpmParams.model_validate({"lambda": -2.0}).lambda_ == -2.0
+    assert QpParams().model_dump() == dataclasses.asdict(QpParameters())
     assert GpmParams().model_dump() == dataclasses.asdict(GpmParameters())
-    defaults = dataclasses.asdict(QpParameters())
-    assert QpParams().model_dump() == defaults
 
 
 def test_block_must_match_the_resolver():
-    ResolverChoice(resolver="gpm", gpm={"lambda": -2.0})
+    choice = TypeAdapter(ResolverChoice)
+    assert choice.validate_python({"resolver": "gpm", "gpm": {"lambda": -2.0}}).gpm.lambda_ == -2.0
     with pytest.raises(ValidationError) as error:
-        ResolverChoice(resolver="pinv", gpm={"lambda": -2.0})
-    assert _fields(error.value) == [("gpm",)]
-    assert GpmParams.model_validate({"lambda": -2.0}).lambda_ == -2.0
+        choice.validate_python({"resolver": "pinv", "gpm": {"lambda": -2.0}})
+    (located,) = client_errors(error.value.errors(), root_is_choice=True)
+    assert located["loc"] == ("gpm",) and "resolver is 'pinv'" in located["msg"]
 
 
-def test_qp_backend_choices_come_from_the_solver():
-    from solvers.resolvers.qp.parameters import BACKEND_NAMES
+def test_missing_or_unknown_resolver_is_reported_at_the_field():
+    for body, kind in (({}, "missing"), ({"resolver": "newton"}, "literal_error"), ({"resolver": 7}, "literal_error")):
+        with pytest.raises(ValidationError) as error:
+            ResolveRequest.model_validate({**BODY, **body} if body else {k: v for k, v in BODY.items() if k != "resolver"})
+        (located,) = client_errors(error.value.errors(), root_is_choice=True)
+        assert located["loc"] == ("resolver",) and located["type"] == kind
+    with pytest.raises(ValidationError) as error:
+        CompareRequest.model_validate({"resolvers": [{"resolver": "pinv"}, {"resolver": "x"}], "gpm": {}})
+    assert sorted(_fields(error.value, root_is_choice=False)) == [("gpm",), ("resolvers", 1, "resolver")]
 
+
+def test_the_openapi_schema_shows_the_discriminator():
+    schema = ResolveRequest.model_json_schema()
+    assert schema["discriminator"]["propertyName"] == "resolver"
+    assert set(schema["discriminator"]["mapping"]) == set(resolver_names())
+    assert len(schema["oneOf"]) == len(resolver_names())
+
+
+def test_qp_backend_and_sign_policy_choices_are_the_solvers():
     schema = QpParams.model_json_schema()
-    assert tuple(schema["properties"]["backend"]["enum"]) == BACKEND_NAMES
+    assert tuple(schema["properties"]["backend"]["enum"]) == QP_BACKENDS == BACKEND_NAMES
+    assert QP_SIGN_POLICIES == SIGN_POLICIES
+
+
+def test_the_paper_defaults_shown_are_the_scenarios():
+    from schemas.simulation import _PAPER
+    from solvers.simulation import Scenario
+
+    paper = Scenario()
+    assert (_PAPER.duration, _PAPER.control_period, _PAPER.window, _PAPER.target_pose, _PAPER.friction_mode) == (
+        paper.duration, paper.control_period, paper.window, paper.target_pose, paper.friction.mode)
 
 
 def test_simulation_requests_bound_their_size():
-    SimulateRequest(resolver="pinv", duration=10.0, control_period=0.01)
+    SimulateRequest.model_validate({"resolver": "pinv", "duration": 10.0, "control_period": 0.01})
     with pytest.raises(ValidationError):
-        SimulateRequest(resolver="pinv", control_period=1e-6)
+        SimulateRequest.model_validate({"resolver": "pinv", "control_period": 1e-6})
     with pytest.raises(ValidationError):
         CompareRequest(resolvers=[{"resolver": "pinv"}] * 9)

@@ -36,11 +36,12 @@ def generated(live_server, tmp_path_factory):
 
 def test_generated_client_resolves(generated, live_server):
     from stribeck_client.api.resolve import resolve_one
-    from stribeck_client.models import GpmParams, ResolveRequest, ResolveRequestResolver, ResolveResponse
+    # The body is a discriminated union on resolver: the generator makes one class per resolver.
+    from stribeck_client.models import GpmParams, ResolveRequestGpm, ResolveResponse
 
     client = generated.Client(base_url=live_server.url)
-    body = ResolveRequest(
-        resolver=ResolveRequestResolver.GPM,
+    body = ResolveRequestGpm(
+        resolver="gpm",
         q=PAPER_Q0.tolist(),
         dq=[0.002, -0.001, 0.0015, 0.0005, -0.002, 0.001, 0.0],
         twist=[0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -54,10 +55,10 @@ def test_generated_client_resolves(generated, live_server):
 
 def test_generated_client_simulates(generated, live_server):
     from stribeck_client.api.simulation import simulate_run
-    from stribeck_client.models import SimulateRequest, SimulateRequestResolver, SimulateResponse
+    from stribeck_client.models import SimulateRequestQp, SimulateResponse
 
     client = generated.Client(base_url=live_server.url, timeout=httpx.Timeout(120))
-    body = SimulateRequest(resolver=SimulateRequestResolver.QP, duration=4.0)
+    body = SimulateRequestQp(resolver="qp", duration=4.0)
     result = simulate_run.sync(client=client, body=body, max_points=50)
     assert isinstance(result, SimulateResponse), result
     t = result.series.t

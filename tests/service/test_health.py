@@ -15,8 +15,9 @@ def test_readyz_solves_a_tiny_problem_with_every_resolver(client):
     assert response.status_code == 200, response.text
     ready = Readiness.model_validate(response.json())
     assert ready.status == "ready" and "paper_arm" in ready.robots
-    from solvers.resolvers.qp.parameters import BACKEND_NAMES
+    from solvers.resolvers.qp import BACKEND_NAMES, BACKENDS
 
+    assert set(BACKENDS) == set(BACKEND_NAMES)  # every backend installed here
     assert ready.resolvers == {"pinv": "ok", "gpm": "ok", **{f"qp/{b}": "ok" for b in BACKEND_NAMES}}
 
 

@@ -9,7 +9,7 @@ import pytest
 from schemas.resolve import BatchResponse, ResolveRequest, ResolveResponse
 from service.app import create_app
 from service.settings import Settings
-from solvers.resolvers.qp.parameters import BACKEND_NAMES
+from solvers.resolvers.qp import DEFAULT_CHAIN
 from tests.service.conftest import finite_everywhere, make_client, resolve_body
 from tests.service.physics import (
     ee_twist_by_finite_difference,
@@ -150,9 +150,9 @@ def test_qp_fallbacks_are_reported_and_counted(client):
     ResolveResponse.model_validate(data)
     details = data["diagnostics"]["qp"]
     assert data["status"] == "degraded" and data["diagnostics"]["notes"]
-    assert [f["backend"] for f in details["fallbacks"]] == list(BACKEND_NAMES)  # the default chain, in order
+    assert [f["backend"] for f in details["fallbacks"]] == list(DEFAULT_CHAIN)  # the default chain, in order
     assert all(f["reason"] for f in details["fallbacks"])
-    assert fallbacks_total(client.get("/metrics").text) == before + 4
+    assert fallbacks_total(client.get("/metrics").text) == before + len(DEFAULT_CHAIN)
 
 
 def test_resolve_builds_no_model_opens_no_file_and_logs_nothing(client, monkeypatch, caplog):
@@ -197,21 +197,19 @@ def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monke
 def test_a_request_without_parameters_reuses_its_resolver_without_building_parameters(monkeypatch):
     # Review finding 3: the hot path built QpParams and QpParameters for every block-less qp
     # request only to form the cache key. Once built, the default resolver is a plain lookup.
-    from service import translate
+    from service import resolvers
 
-    request = ResolveRequest.model_validate(resolve_body("qp"))
-    first = translate.resolver_for(request, qp_time_limit=0.02)
+    request = ResolveRequest.model_validate(resolve_body("qp")).root
+    first = resolvers.resolver_for(request, time_limit=0.02)
 
     def forbidden(*args, **kwargs):
         raise AssertionError("parameters built for a request without a parameter block")
 
-    monkeypatch.setattr(translate, "QpParams", forbidden)
-    monkeypatch.setattr(translate, "QpParameters", forbidden)
-    monkeypatch.setattr(translate, "GpmParameters", forbidden)
-    assert translate.resolver_for(request, qp_time_limit=0.02) is first
+    monkeypatch.setattr(resolvers, "parameters_of", forbidden)
+    assert resolvers.resolver_for(request, time_limit=0.02) is first
     assert first.parameters.time_limit_s == 0.02
-    gpm = ResolveRequest.model_validate(resolve_body("gpm"))
-    assert translate.resolver_for(gpm, qp_time_limit=0.02) is translate.resolver_for(gpm)
+    gpm = ResolveRequest.model_validate(resolve_body("gpm")).root
+    assert resolvers.resolver_for(gpm, time_limit=0.02) is resolvers.resolver_for(gpm)
 
 
 def test_batch_past_its_deadline_answers_503_instead_of_finishing():

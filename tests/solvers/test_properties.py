@@ -15,6 +15,7 @@ of extreme scale; this file adds what it leaves out:
   /v1/kinematics' own J*.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -63,9 +64,9 @@ def test_rates_exactly_at_the_band_edges_give_finite_honest_answers(rates, name,
     if name == "pinv" and d.damping > 0.0:  # damped least squares never overshoots the task
         assert residual <= float(np.linalg.norm(twist)) * (1 + 1e-9)
     if name == "qp" and result.status is Status.OK:
-        assert result.details["stage"] == "hard" and not any(result.details["slack"])
+        assert result.details.stage == "hard" and not any(result.details.slack)
         assert np.all(np.abs(result.dq) >= VS * (1 + MARGIN) * (1 - 1e-6))
-        assert set(result.details["signs"]) <= {-1, 1}
+        assert set(result.details.signs) <= {-1, 1}
 
 
 @settings(max_examples=60, deadline=None)
@@ -78,7 +79,7 @@ def test_gpm_step_stays_on_the_task_at_the_pole(rates, seed):
     twist = rng.normal(size=6) * 0.01
     gpm = resolve(make_resolver("gpm"), jacobian, twist, np.array(rates), VS)
     pinv = resolve(make_resolver("pinv"), jacobian, twist, np.array(rates), VS)
-    assert all(math.isfinite(v) for v in gpm.details.values() if isinstance(v, float)), gpm.details
+    assert all(math.isfinite(v) for v in dataclasses.astuple(gpm.details) if isinstance(v, float)), gpm.details
     step = gpm.dq - pinv.dq
     assert np.linalg.norm(jacobian @ step) <= 1e-9 * max(1.0, np.linalg.norm(step))
 
@@ -167,5 +168,5 @@ def test_qp_answers_without_the_pinv_fallback_up_to_the_wire_weight_limit(seed, 
     parameters = QpParameters(backend=backend, slack_quadratic_weight=weights["slack_linear_weight"], **weights)
     result = resolve(make_resolver("qp", parameters), jacobian, rng.normal(size=6) * twist_scale,
                      rng.normal(size=7) * rate_scale, VS)
-    assert result.details["backend"] != "pinv", result.diagnostics.notes
-    assert result.details["verified"] is True
+    assert result.details.backend != "pinv", result.diagnostics.notes
+    assert result.details.verified is True

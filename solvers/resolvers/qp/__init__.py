@@ -10,8 +10,9 @@ module per solver behind :data:`~.backends.BACKENDS`, plus the null-space closed
 :mod:`.verify` and :mod:`.resolver`. docs/qp.md has the choices and measurements.
 """
 
-from .backends import BACKENDS, QpSolution, SolverSettings
-from .parameters import BACKEND_NAMES, QpParameters, UnknownBackendError
+from .backends import BACKEND_NAMES, BACKENDS, DEFAULT_CHAIN, UNAVAILABLE, QpSolution, SolverSettings
+from .details import QpDetails, QpFallback
+from .parameters import QpParameters, UnknownBackendError
 from .problem import SlackQp, Stage, StandardQp
 from .resolver import QpResolver
 from .signs import SIGN_POLICIES, choose_signs
@@ -19,6 +20,9 @@ from .signs import SIGN_POLICIES, choose_signs
 __all__ = [
     "BACKENDS",
     "BACKEND_NAMES",
+    "DEFAULT_CHAIN",
+    "QpDetails",
+    "QpFallback",
     "SIGN_POLICIES",
     "QpParameters",
     "QpResolver",
@@ -27,6 +31,7 @@ __all__ = [
     "SolverSettings",
     "Stage",
     "StandardQp",
+    "UNAVAILABLE",
     "UnknownBackendError",
     "choose_signs",
 ]

@@ -10,20 +10,42 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..registry import ParameterError
 from .signs import SIGN_POLICIES
 
-#: Every backend, in the default fallback order (fastest reliable first; docs/qp.md has the numbers).
-BACKEND_NAMES = ("nullspace", "daqp", "proxsuite", "osqp")
 
-
-class UnknownBackendError(ValueError):
-    """``QpParameters.backend`` (or a fallback) names no registered backend."""
+class UnknownBackendError(ParameterError):
+    """``QpParameters.backend`` (or a fallback, or the qpsolvers ``solver``) names nothing installed."""
 
 
 def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
     if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"QpParameters.{name} must be a finite number {bound}, got {value!r}")
+        raise ParameterError(name, f"must be a finite number {bound}, got {value!r}", "QpParameters")
+
+
+def _check_backend(field: str, name: str) -> None:
+    # Read here, not at import: the backends import the problem, which imports this module.
+    from .backends import BACKEND_NAMES, BACKENDS, UNAVAILABLE
+
+    if name not in BACKEND_NAMES:
+        raise UnknownBackendError(field, f"unknown backend {name!r}; choose one of {', '.join(BACKEND_NAMES)}",
+                                  "QpParameters")
+    if name in UNAVAILABLE:
+        raise UnknownBackendError(field, f"backend {name!r} is {UNAVAILABLE[name]}; installed: {', '.join(BACKENDS)}",
+                                  "QpParameters")
+
+
+def _check_solver(solver: str, chain: tuple[str, ...]) -> None:
+    if "qpsolvers" not in chain:
+        raise ParameterError("solver", "only the 'qpsolvers' backend calls a named solver; set backend (or a "
+                             "fallback) to 'qpsolvers'", "QpParameters")
+    from .backends.qpsolvers_ import available_solvers
+
+    installed = available_solvers()
+    if solver not in installed:
+        raise UnknownBackendError("solver", f"qpsolvers has no solver {solver!r} installed; installed: "
+                                  f"{', '.join(installed) or 'none'}", "QpParameters")
 
 
 @dataclass(frozen=True)
@@ -37,7 +59,8 @@ class QpParameters:
 
     Attributes:
         backend: solver that answers first: ``nullspace`` (closed form / tiny QP after eliminating
-            the equality through ker J), ``daqp``, ``proxsuite`` or ``osqp``.
+            the equality through ker J), ``daqp``, ``proxsuite``, ``osqp``, or ``qpsolvers`` (any
+            solver that package has installed, named by ``solver``).
         continuity_weight: w_c >= 0, weight of |theta_dot - theta_dot_now|^2 relative to the
             tracking term |theta_dot - J^+ x_dot|^2 (dimensionless).
         slack_linear_weight: w_1 > 0, per unit of slack (in v_s). Exactness does not depend on it:
@@ -50,10 +73,14 @@ class QpParameters:
             (singular J*, or the speed limit makes it infeasible). Equivalent damping
             sqrt((1 + w_c) / w_t).
         fallbacks: backends tried, in order, after ``backend`` fails; None means every other
-            backend in the default order. The chain always ends at pinv.
+            installed backend in the default order (``qpsolvers`` only when named). The chain
+            always ends at pinv.
         tolerance: solver accuracy in scaled units (1e-9 v_s by default).
         time_limit_s: an answer that took longer than this is rejected (and the next backend is
             tried); None for no limit. OSQP also gets it as its own time limit.
+        solver: the solver of the ``qpsolvers`` backend, one of ``qpsolvers.available_solvers``
+            (None: daqp, else proxqp, else osqp, else the first installed). Set it only with
+            ``qpsolvers`` in the chain.
     """
 
     backend: str = "nullspace"
@@ -67,23 +94,19 @@ class QpParameters:
     fallbacks: tuple[str, ...] | None = None
     tolerance: float = 1e-9
     time_limit_s: float | None = None
+    solver: str | None = None
 
     def __post_init__(self):
-        if self.backend not in BACKEND_NAMES:
-            raise UnknownBackendError(
-                f"QpParameters.backend: unknown backend {self.backend!r}; choose one of {', '.join(BACKEND_NAMES)}"
-            )
+        _check_backend("backend", self.backend)
         if self.fallbacks is not None:
             object.__setattr__(self, "fallbacks", tuple(self.fallbacks))
             for name in self.fallbacks:
-                if name not in BACKEND_NAMES:
-                    raise UnknownBackendError(
-                        f"QpParameters.fallbacks: unknown backend {name!r}; choose from {', '.join(BACKEND_NAMES)}"
-                    )
+                _check_backend("fallbacks", name)
+        if self.solver is not None:
+            _check_solver(self.solver, self.chain)
         if self.sign_policy not in SIGN_POLICIES:
-            raise ValueError(
-                f"QpParameters.sign_policy: unknown policy {self.sign_policy!r}; choose one of {', '.join(SIGN_POLICIES)}"
-            )
+            raise ParameterError("sign_policy", f"unknown policy {self.sign_policy!r}; choose one of "
+                                 f"{', '.join(SIGN_POLICIES)}", "QpParameters")
         _check_positive("continuity_weight", self.continuity_weight, allow_zero=True)
         _check_positive("slack_linear_weight", self.slack_linear_weight)
         _check_positive("slack_quadratic_weight", self.slack_quadratic_weight)
@@ -104,7 +127,9 @@ class QpParameters:
     @property
     def chain(self) -> tuple[str, ...]:
         """Backends in the order they are tried."""
-        rest = self.fallbacks if self.fallbacks is not None else BACKEND_NAMES
+        from .backends import DEFAULT_CHAIN
+
+        rest = self.fallbacks if self.fallbacks is not None else DEFAULT_CHAIN
         return (self.backend,) + tuple(name for name in rest if name != self.backend)
 
 

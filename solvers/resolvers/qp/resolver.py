@@ -34,6 +34,7 @@ from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
+from .details import QpDetails, QpFallback
 from .line import fast_lane
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
@@ -62,12 +63,12 @@ class QpResolver:
         if parameters is not None and not isinstance(parameters, QpParameters):
             raise TypeError(f"QpResolver expects QpParameters, got {type(parameters).__name__}")
         self.parameters = parameters or QpParameters()
-        self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s)
+        self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s, self.parameters.solver)
         self.chain = self.parameters.chain
         self._fast = self.chain[0] == "nullspace"
 
     def resolve(self, task: VelocityTask) -> Resolution:
-        fallbacks: list[dict[str, str]] = []
+        fallbacks: list[QpFallback] = []
         chain = self.chain
         if self._fast and backends.BACKENDS.get("nullspace") is solve_nullspace:
             limit = self.settings.time_limit_s
@@ -77,7 +78,7 @@ class QpResolver:
                 late = None if limit is None else self._over_time(_perf_counter() - start)
                 if late is None:
                     return answer
-                fallbacks.append({"backend": "nullspace", "reason": late})
+                fallbacks.append(QpFallback("nullspace", late))
                 chain = chain[1:]
         problem = SlackQp.from_task(task, self.parameters)
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
@@ -85,7 +86,7 @@ class QpResolver:
             outcome = self._attempt(name, problem, feasibility)
             if isinstance(outcome, _Accepted):
                 return self._answer(problem, outcome, fallbacks)
-            fallbacks.append({"backend": name, "reason": outcome})
+            fallbacks.append(QpFallback(name, outcome))
         return self._pinv_answer(problem, fallbacks)
 
     def _over_time(self, elapsed: float) -> str | None:
@@ -125,8 +126,8 @@ class QpResolver:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
                 notes.append(f"floor slack active at joints {active}")
-        details = _details("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
-                           (1.0 + parameters.margin) * vs, 0.0)
+        details = QpDetails("nullspace", "closed_form", 0, _STAGE_NAMES[stage], slack, signs, objective, [], True,
+                            (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
 
     # -- one backend, all its stages ------------------------------------------------------------
@@ -149,7 +150,7 @@ class QpResolver:
         """The verified answer of backend ``name``, or why it was rejected."""
         backend = backends.BACKENDS.get(name)
         if backend is None:
-            return "not registered"
+            return "not installed"
         # No generic solver gets NaN/inf data: it could poison a persistent solver object. (The
         # closed form just propagates NaN, and verification rejects it.)
         if name != "nullspace" and not problem.finite():
@@ -202,14 +203,14 @@ class QpResolver:
     def _answer(self, problem: SlackQp, accepted: _Accepted, fallbacks) -> Resolution:
         notes = []
         if fallbacks:
-            notes.append("fallback: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks))
+            notes.append("fallback: " + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks))
         slack = accepted.slack.tolist()
         active = [i for i, value in enumerate(slack) if value > 0.0]
         if active:
             notes.append(f"floor slack active at joints {active}")
         if accepted.stage is Stage.RELAXED:
             notes.append("task equality relaxed (near-singular J* or infeasible with dq_max)")
-        details = _details(
+        details = QpDetails(
             accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
             _sign_list(problem), accepted.objective, fallbacks, True, problem.floor * problem.scale,
             _norm(accepted.task_slack),
@@ -223,36 +224,18 @@ class QpResolver:
         finite = bool(np.all(np.isfinite(dq)))
         residual = float(np.linalg.norm(task.jacobian @ dq - task.twist)) if finite else float("inf")
         slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
-        notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f['backend']}: {f['reason']}" for f in fallbacks)]
+        notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks)]
         if task.pinv.damped:  # resolve() adds its damping note only to an ``ok`` answer
             notes.append(f"near-singular Jacobian: damped pseudo-inverse (mu={task.pinv.damping:.3g}), "
                          f"task residual {residual:.3g}")
         objective = problem.objective(dq / problem.scale, slack / problem.scale) if finite else 0.0
-        details = _details(
+        details = QpDetails(
             "pinv", "pinv", 0, "pinv", slack.tolist(), _sign_list(problem), objective, fallbacks,
             finite and residual <= RESIDUAL_TOLERANCE, problem.floor * problem.scale, 0.0,
         )
         if not finite:
             return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)
         return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)
-
-
-def _details(backend: str, status: str, iterations: int, stage: str, slack: list, signs: list, objective: float,
-             fallbacks: list, verified: bool, floor: float, task_slack_norm: float) -> dict:
-    """``Resolution.details`` of every path (the keys docs/qp.md lists), plain JSON values."""
-    return {
-        "backend": backend,
-        "solver_status": status,
-        "iterations": iterations,
-        "stage": stage,
-        "slack": slack,
-        "signs": signs,
-        "objective": objective,
-        "fallbacks": fallbacks,
-        "verified": verified,
-        "floor": floor,
-        "task_slack_norm": task_slack_norm,
-    }
 
 
 def _sign_list(problem: SlackQp) -> list[int]:

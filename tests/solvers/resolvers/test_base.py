@@ -200,7 +200,7 @@ def test_optimise_false_is_the_baseline():
     jac, twist, dq_now = random_arm_state(np.random.default_rng(7), 2.0)
     gpm = resolve(make_resolver("gpm"), jac, twist, dq_now, VS, optimise=False)
     pinv = resolve(make_resolver("pinv"), jac, twist, dq_now, VS)
-    assert gpm.resolver == "pinv" and np.array_equal(gpm.dq, pinv.dq) and gpm.details == {}
+    assert gpm.resolver == "pinv" and np.array_equal(gpm.dq, pinv.dq) and gpm.details is None
 
 
 def test_joints_at_the_floor_are_not_counted_as_crawling():

@@ -56,7 +56,7 @@ def test_step_matches_equations_8_to_11_and_stays_on_the_task(seed, speed, facto
     dq, gamma, _, particular = expected_step(jac, twist, dq_now, parameters)
     scale = np.linalg.norm(particular) + np.linalg.norm(dq)
     assert np.linalg.norm(result.dq - dq) <= 1e-9 * scale
-    assert result.details["gamma"] == pytest.approx(gamma, rel=1e-6, abs=1e-9 * abs(gamma) + 1e-300)
+    assert result.details.gamma == pytest.approx(gamma, rel=1e-6, abs=1e-9 * abs(gamma) + 1e-300)
     # theta_dot - J^+ x_dot lies in ker J*, so the task is met to round-off.
     homogeneous = result.dq - particular
     roundoff = 1e-12 * np.linalg.norm(jac, 2) * np.linalg.norm(particular)
@@ -74,11 +74,11 @@ def test_gate_closed_returns_exactly_the_particular_solution(seed, speed):
     jac, twist, dq_now = random_arm_state(np.random.default_rng(seed), speed)
     task = VelocityTask(jac, twist, dq_now, VS)
     resolution = GpmResolver().resolve(task)
-    if resolution.details["gamma"] >= 0.0:
+    if resolution.details.gamma >= 0.0:
         assert np.array_equal(resolution.dq, task.particular)
-        assert resolution.details["lambda"] == 0.0 and resolution.details["k_m"] == 0.0
+        assert resolution.details.lambda_ == 0.0 and resolution.details.k_m == 0.0
     else:
-        assert resolution.details["lambda"] == -1.0 and resolution.details["k_m"] < 0.0
+        assert resolution.details.lambda_ == -1.0 and resolution.details.k_m < 0.0
 
 
 def test_gate_opens_and_closes_on_the_sign_of_gamma():
@@ -90,7 +90,7 @@ def test_gate_opens_and_closes_on_the_sign_of_gamma():
         jac, twist, dq_now = random_arm_state(rng, 3.0)
         for lam in (-1.0, 1.0):
             details = GpmResolver(GpmParameters(lambda_=lam)).resolve(VelocityTask(jac, twist, dq_now, VS)).details
-            seen.add((lam, details["gamma"] < 0.0))
+            seen.add((lam, details.gamma < 0.0))
     assert seen == {(-1.0, True), (-1.0, False), (1.0, True), (1.0, False)}
 
 
@@ -122,7 +122,7 @@ def test_negative_lambda_descends_h_and_positive_lambda_ascends_it(seed, speed, 
         projected = task.pinv.null_projection(gradient)
         k = resolver.scale_factor(np.linalg.norm(task.particular), np.linalg.norm(projected))
         assert np.sign(k) == direction
-        assert details["null_space_gradient_norm"] == pytest.approx(np.linalg.norm(projected), rel=1e-9)
+        assert details.null_space_gradient_norm == pytest.approx(np.linalg.norm(projected), rel=1e-9)
         term = k * projected
         eps = 1e-6 * np.min(np.abs(np.abs(dq_now) - VS)) / max(np.abs(term).max(), 1e-300)
         change = (h_of(dq_now + eps * term) - h_of(dq_now - eps * term)) / (2 * eps)
@@ -147,7 +147,7 @@ def test_pole_guard_keeps_everything_finite_at_and_around_the_pole(factor, dq_no
     result = resolve(GpmResolver(GpmParameters(lambda_=lam, factor=factor)), jac, twist, dq_now, VS)
     assert result.status is not Status.FAILED
     assert np.all(np.isfinite(result.dq))
-    assert all(np.isfinite(result.details[key]) for key in ("k_m", "lambda", "gamma", "H", "null_space_gradient_norm"))
+    assert all(np.isfinite(getattr(result.details, key)) for key in ("k_m", "lambda_", "gamma", "H", "null_space_gradient_norm"))
     h_value, gradient = performance_index(dq_now, VS)
     assert np.isfinite(h_value) and np.all(np.isfinite(gradient))
 

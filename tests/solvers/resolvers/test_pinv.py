@@ -23,7 +23,7 @@ def test_pinv_tracks_the_twist_with_the_minimum_norm_solution(seed, speed):
     null = np.linalg.svd(jac)[2][-1]
     other = result.dq + 0.1 * speed * VS * null
     assert np.linalg.norm(other) > np.linalg.norm(result.dq)
-    assert result.resolver == "pinv" and result.details == {}
+    assert result.resolver == "pinv" and result.details is None
 
 
 def test_pinv_returns_a_copy_not_the_task_buffer():

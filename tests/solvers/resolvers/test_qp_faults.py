@@ -37,11 +37,11 @@ def _independently_valid(task, result) -> list[str]:
     if not np.all(np.isfinite(dq)):
         return ["non-finite dq"]
     residual = np.linalg.norm(task.jacobian @ dq - task.twist)
-    if details["stage"] != "relaxed" and residual > RESIDUAL_TOL:
+    if details.stage != "relaxed" and residual > RESIDUAL_TOL:
         problems.append(f"task residual {residual:.3g}")
-    if details["backend"] != "pinv":  # pinv is the declared last resort: floors are not promised
-        slack = np.asarray(details["slack"])
-        signs = np.asarray(details["signs"])
+    if details.backend != "pinv":  # pinv is the declared last resort: floors are not promised
+        slack = np.asarray(details.slack)
+        signs = np.asarray(details.signs)
         if np.any(slack < 0):
             problems.append("negative slack")
         shortfall = V_S * (1 + MARGIN) - (signs * dq + slack)
@@ -53,12 +53,12 @@ def _independently_valid(task, result) -> list[str]:
 def _honest(result) -> list[str]:
     d = result.details
     problems = []
-    relaxed_something = bool(d["fallbacks"]) or d["stage"] != "hard" or d["backend"] == "pinv"
+    relaxed_something = bool(d.fallbacks) or d.stage != "hard" or d.backend == "pinv"
     if relaxed_something and result.status is Status.OK:
-        problems.append(f"status ok although stage={d['stage']} fallbacks={d['fallbacks']}")
+        problems.append(f"status ok although stage={d.stage} fallbacks={d.fallbacks}")
     if result.status is Status.OK and result.diagnostics.notes:
         problems.append("ok with notes")
-    if d["fallbacks"] and not any("fallback" in n or "failed" in n for n in result.diagnostics.notes):
+    if d.fallbacks and not any("fallback" in n or "failed" in n for n in result.diagnostics.notes):
         problems.append("fallback not mentioned in the notes")
     return problems
 
@@ -113,9 +113,9 @@ def test_no_unverified_answer_whatever_the_backends_claim(monkeypatch, tasks, li
     result = _solve(task)
     assert _independently_valid(task, result) == []
     assert _honest(result) == []
-    if result.details["backend"] in liars and lie != "perturbed":
-        pytest.fail(f"a {lie} answer from {result.details['backend']} was accepted")
-    if result.details["backend"] in liars:  # a perturbation small enough to pass verification
+    if result.details.backend in liars and lie != "perturbed":
+        pytest.fail(f"a {lie} answer from {result.details.backend} was accepted")
+    if result.details.backend in liars:  # a perturbation small enough to pass verification
         assert 10.0**log_scale <= 1e-4
 
 
@@ -136,11 +136,11 @@ def test_fault_only_in_the_slack_stage_falls_back_with_the_slack_answer_of_the_n
     task_args = (jacobian, jacobian @ (rng.normal(size=7) * 1e-4), np.zeros(7), V_S)
     monkeypatch.setitem(BACKENDS, "nullspace", _fails_in(Stage.SLACK, "nullspace"))
     result = resolve(make_resolver("qp"), *task_args)
-    if result.details["stage"] == "hard":
+    if result.details.stage == "hard":
         pytest.fail("test premise: this state should need the slack stage")
-    assert result.details["backend"] == "daqp" and result.details["stage"] == "slack"
+    assert result.details.backend == "daqp" and result.details.stage == "slack"
     assert result.status is Status.DEGRADED
-    assert "slack stage raised RuntimeError" in result.details["fallbacks"][0]["reason"]
+    assert "slack stage raised RuntimeError" in result.details.fallbacks[0].reason
     assert result.diagnostics.task_residual <= RESIDUAL_TOL
 
 
@@ -152,8 +152,8 @@ def test_fault_only_in_the_relaxed_stage_of_a_singular_state(monkeypatch, paper_
     result = resolve(make_resolver("qp"), jacobian, twist, np.full(7, 0.01), V_S)
     assert result.status is Status.DEGRADED
     assert np.all(np.isfinite(result.dq))
-    assert result.details["fallbacks"][0]["backend"] == "nullspace"
-    assert result.details["backend"] in ("daqp", "proxsuite", "osqp", "pinv")
+    assert result.details.fallbacks[0].backend == "nullspace"
+    assert result.details.backend in ("daqp", "proxsuite", "osqp", "pinv")
 
 
 def test_intermittent_faults_over_a_sequence_keep_every_status_honest(monkeypatch, tasks):
@@ -169,7 +169,7 @@ def test_intermittent_faults_over_a_sequence_keep_every_status_honest(monkeypatc
     for task in tasks * 4:
         result = _solve(task)
         assert _independently_valid(task, result) == [] and _honest(result) == []
-        seen.add((result.details["backend"], result.status))
+        seen.add((result.details.backend, result.status))
     assert ("daqp", Status.DEGRADED) in seen  # the faults did happen, and were reported
 
 
@@ -180,8 +180,8 @@ def test_any_backend_exception_is_a_fallback_not_a_crash(monkeypatch, tasks, exc
 
     monkeypatch.setitem(BACKENDS, "nullspace", broken)
     result = _solve(tasks[1])
-    assert result.status is Status.DEGRADED and result.details["backend"] == "daqp"
-    assert exception.__name__ in result.details["fallbacks"][0]["reason"]
+    assert result.status is Status.DEGRADED and result.details.backend == "daqp"
+    assert exception.__name__ in result.details.fallbacks[0].reason
 
 
 def test_a_backend_over_its_time_limit_only_once_is_used_again_next_time(monkeypatch, tasks):
@@ -196,8 +196,8 @@ def test_a_backend_over_its_time_limit_only_once_is_used_again_next_time(monkeyp
     # 0.05 s: a generous limit for the real backends on a loaded 2-core machine (10 ms was flaky)
     first = _solve(tasks[1], time_limit_s=0.05)
     second = _solve(tasks[1], time_limit_s=0.05)
-    assert "time limit" in first.details["fallbacks"][0]["reason"] and first.status is Status.DEGRADED
-    assert second.details["backend"] == "nullspace" and not second.details["fallbacks"]
+    assert "time limit" in first.details.fallbacks[0].reason and first.status is Status.DEGRADED
+    assert second.details.backend == "nullspace" and not second.details.fallbacks
     np.testing.assert_allclose(first.dq, second.dq, atol=1e-7)  # the fallback answered the same problem
 
 
@@ -213,6 +213,6 @@ def test_wrong_status_flags_are_not_trusted(monkeypatch, tasks):
         monkeypatch.setitem(BACKENDS, "nullspace", broken)
         monkeypatch.setitem(BACKENDS, "daqp", broken)
         result = _solve(tasks[0])
-        assert result.details["backend"] in ("proxsuite", "osqp")
+        assert result.details.backend in ("proxsuite", "osqp")
         assert result.status is Status.DEGRADED
         assert _independently_valid(tasks[0], result) == []

@@ -1,12 +1,16 @@
 """QP backends behind one function signature and one result type (qpsolvers-style).
 
+:data:`BACKEND_MODULES` is the one list of backends: name -> module of this package that defines
+``solve_<name>``. Imports are optional, as in qpsolvers: a backend whose solver package is missing
+is left out of :data:`BACKENDS` (why is kept in :data:`UNAVAILABLE`) and the others still work.
 Every entry of :data:`BACKENDS` is a callable
 
     backend(problem: SlackQp, stage: Stage, settings: SolverSettings) -> QpSolution
 
 that solves one stage of the slack QP and returns x in that stage's layout ([u; s; t], scaled).
-The generic backends (``osqp``, ``proxsuite``, ``daqp``) solve ``problem.standard_form(stage)``;
-``nullspace`` eliminates the equality through ker J first.
+The generic backends (``osqp``, ``proxsuite``, ``daqp``, and ``qpsolvers`` with any solver that
+package has installed) solve ``problem.standard_form(stage)``; ``nullspace`` eliminates the
+equality through ker J first.
 
 The registry is a plain module-level dict on purpose: fault-injection tests replace an entry
 (``monkeypatch.setitem(BACKENDS, "osqp", broken)``) to make a backend raise, not converge,
@@ -15,14 +19,16 @@ report a wrong status or take too long, and the resolver must fall back.
 
 from __future__ import annotations
 
+import importlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..problem import SlackQp, Stage, StandardQp
+if TYPE_CHECKING:  # the backend modules import the problem, which imports the parameters, which read this package
+    from ..problem import SlackQp, Stage, StandardQp
 
 
 @dataclass(frozen=True)
@@ -32,10 +38,12 @@ class SolverSettings:
     Attributes:
         tolerance: absolute and relative accuracy, scaled units (units of v_s).
         time_limit_s: wall-time limit a backend may enforce itself (OSQP does), or None.
+        solver: the solver the ``qpsolvers`` backend calls (None: its default); others ignore it.
     """
 
     tolerance: float = 1e-9
     time_limit_s: float | None = None
+    solver: str | None = None
 
 
 @dataclass(slots=True)
@@ -65,7 +73,7 @@ class QpSolution:
     extras: dict[str, Any] = field(default_factory=dict)
 
 
-Backend = Callable[[SlackQp, Stage, SolverSettings], QpSolution]
+Backend = Callable[["SlackQp", "Stage", SolverSettings], QpSolution]
 
 
 def trivially_infeasible(qp: StandardQp) -> bool:
@@ -100,16 +108,44 @@ class PerThreadSolvers:
         getattr(self._local, "solvers", {}).pop(key, None)
 
 
-def _load() -> dict[str, Backend]:
-    from .daqp_ import solve_daqp
-    from .nullspace import solve_nullspace
-    from .osqp_ import solve_osqp
-    from .proxsuite_ import solve_proxsuite
+#: Every backend, in the default fallback order (fastest reliable first; docs/qp.md has the
+#: numbers): name -> module of this package. The modules of solver packages end in ``_`` so that
+#: they do not shadow the package they wrap.
+BACKEND_MODULES = {
+    "nullspace": "nullspace",
+    "daqp": "daqp_",
+    "proxsuite": "proxsuite_",
+    "osqp": "osqp_",
+    "qpsolvers": "qpsolvers_",
+}
+BACKEND_NAMES = tuple(BACKEND_MODULES)
+#: Backends tried when ``QpParameters.fallbacks`` is None: every installed one but ``qpsolvers``,
+#: which calls the same solvers again through a generic interface (it is there to be chosen).
+EXCLUDED_FROM_DEFAULT_CHAIN = ("qpsolvers",)
 
-    return {"nullspace": solve_nullspace, "daqp": solve_daqp, "proxsuite": solve_proxsuite, "osqp": solve_osqp}
+
+def _load() -> tuple[dict[str, Backend], dict[str, str]]:
+    """Import every backend; one whose solver package is missing is reported, not fatal."""
+    loaded, unavailable = {}, {}
+    for name, module_name in BACKEND_MODULES.items():
+        try:
+            module = importlib.import_module(f"{__name__}.{module_name}")
+        except ImportError as exc:
+            unavailable[name] = f"not installed ({exc})"
+            continue
+        loaded[name] = getattr(module, f"solve_{name}")
+    return loaded, unavailable
 
 
-#: name -> backend; monkeypatch entries to inject faults.
-BACKENDS: dict[str, Backend] = _load()
+#: name -> backend, for the installed backends; monkeypatch entries to inject faults.
+BACKENDS: dict[str, Backend]
+#: name -> why it is not installed, for the others.
+UNAVAILABLE: dict[str, str]
+BACKENDS, UNAVAILABLE = _load()
+#: The chain when ``QpParameters.fallbacks`` is None, in order.
+DEFAULT_CHAIN = tuple(name for name in BACKEND_NAMES if name in BACKENDS and name not in EXCLUDED_FROM_DEFAULT_CHAIN)
 
-__all__ = ["BACKENDS", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings", "trivially_infeasible"]
+__all__ = [
+    "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
+    "UNAVAILABLE", "trivially_infeasible",
+]

@@ -22,8 +22,12 @@ Tested against the generic QP (tests/solvers/resolvers/qp/backends/test_nullspac
 
 from __future__ import annotations
 
-import daqp
 import numpy as np
+
+try:
+    import daqp
+except ImportError:  # the paper's 1-D kernel needs no solver; larger kernels then go to the next backend
+    daqp = None
 
 from ..line import solve_line
 from ..problem import SlackQp, Stage
@@ -63,6 +67,8 @@ def _solve_line(problem: SlackQp, stage: Stage, normal: list) -> QpSolution:
 
 def _solve_small_qp(problem, stage, basis, a, c, settings) -> QpSolution:
     """k > 1: the reduced QP in z (hard) or [s; z] (slack) with DAQP."""
+    if daqp is None:
+        return QpSolution(found=False, x=None, status="unsupported: a kernel of dimension > 1 needs daqp (not installed)")
     n, k = basis.shape
     u_ref = problem.reference
     lower, upper = _joint_bounds(problem, stage)

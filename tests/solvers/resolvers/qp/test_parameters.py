@@ -1,21 +1,21 @@
 import pytest
 
 from solvers.resolvers import make_resolver
-from solvers.resolvers.qp import BACKEND_NAMES, QpParameters, QpResolver, UnknownBackendError
+from solvers.resolvers.qp import BACKEND_NAMES, DEFAULT_CHAIN, QpParameters, QpResolver, UnknownBackendError
 
 
 def test_defaults_are_valid_and_name_the_chain():
     p = QpParameters()
     assert p.backend == "nullspace" and p.sign_policy == "keep" and p.margin == 0.01 and p.dq_max is None
     assert p.continuity_weight > 0
-    assert p.chain == BACKEND_NAMES
+    assert p.chain == DEFAULT_CHAIN == tuple(name for name in BACKEND_NAMES if name != "qpsolvers")
     assert QpParameters(backend="osqp").chain[0] == "osqp"
-    assert set(QpParameters(backend="osqp").chain) == set(BACKEND_NAMES)
+    assert set(QpParameters(backend="osqp").chain) == set(DEFAULT_CHAIN)
     assert QpParameters(backend="osqp", fallbacks=("daqp",)).chain == ("osqp", "daqp")
 
 
 def test_unknown_backend_names_the_field_and_the_choices():
-    with pytest.raises(UnknownBackendError, match=r"QpParameters\.backend.*'gurobi'.*nullspace, daqp, proxsuite, osqp"):
+    with pytest.raises(UnknownBackendError, match=r"QpParameters\.backend.*'gurobi'.*nullspace, daqp, proxsuite, osqp, qpsolvers"):
         QpParameters(backend="gurobi")
     with pytest.raises(UnknownBackendError, match=r"QpParameters\.fallbacks"):
         QpParameters(fallbacks=("osqp", "cplex"))

@@ -3,6 +3,7 @@
 Checked against the maths (task equation, floors, KKT), not against the code: see cases.py.
 """
 
+import dataclasses
 import threading
 
 import numpy as np
@@ -27,8 +28,8 @@ def _run(task: VelocityTask, **parameters):
 
 
 def _assert_floors_where_slack_is_zero(result):
-    slack = np.array(result.details["slack"])
-    signs = np.array(result.details["signs"])
+    slack = np.array(result.details.slack)
+    signs = np.array(result.details.signs)
     zero = slack == 0.0
     assert np.all(signs[zero] * result.dq[zero] >= V_S), (result.dq / V_S, slack)
     assert np.all(np.abs(result.dq[zero]) >= V_S)
@@ -40,18 +41,18 @@ def _assert_floors_where_slack_is_zero(result):
 def test_random_states_track_the_task_and_hold_floors_where_slack_is_zero(paper_model, backend, seed, log_speed):
     task = random_task(paper_model, np.random.default_rng(seed), speed=10**log_speed)
     result = _run(task, backend=backend)
-    assert DETAIL_KEYS <= set(result.details)
+    assert DETAIL_KEYS <= {f.name for f in dataclasses.fields(result.details)}
     assert np.all(np.isfinite(result.dq))
     assert result.status is not Status.FAILED
-    assert result.details["verified"] is True
+    assert result.details.verified is True
     _assert_floors_where_slack_is_zero(result)
-    assert set(result.details["signs"]) <= {-1, 1}
+    assert set(result.details.signs) <= {-1, 1}
     if task.pinv.damped:  # near-singular J* (random poses find some): relaxed equality, degraded
-        assert result.details["stage"] == "relaxed" and result.status is Status.DEGRADED
+        assert result.details.stage == "relaxed" and result.status is Status.DEGRADED
         return
     assert result.diagnostics.task_residual <= 1e-8
-    slack_active = any(v > 0 for v in result.details["slack"])
-    assert (result.status is Status.DEGRADED) == (slack_active or bool(result.details["fallbacks"]))
+    slack_active = any(v > 0 for v in result.details.slack)
+    assert (result.status is Status.DEGRADED) == (slack_active or bool(result.details.fallbacks))
 
 
 #: tasks per (backend, speed) in the exact-penalty test, and how many the first backend must answer
@@ -72,22 +73,22 @@ def test_exact_penalty_zero_slack_whenever_a_zero_slack_solution_exists(paper_mo
     for _ in range(EXACT_CASES):
         task, dq_star, sigma = feasible_task(paper_model, rng, speed)
         result = _run(task, backend=backend)
-        assert result.details["signs"] == sigma.astype(int).tolist()
-        assert result.details["stage"] == "hard", result.details
-        assert result.details["slack"] == [0.0] * 7
+        assert result.details.signs == sigma.astype(int).tolist()
+        assert result.details.stage == "hard", result.details
+        assert result.details.slack == [0.0] * 7
         assert np.all(np.abs(result.dq) >= V_S)
         assert np.all(sigma * result.dq >= V_S * 1.01 * (1 - 1e-6))
         assert result.diagnostics.task_residual <= 1e-8
-        assert result.details["verified"]
-        if result.details["backend"] == backend:
+        assert result.details.verified
+        if result.details.backend == backend:
             own += 1
             assert result.status is Status.OK
         else:
-            assert result.status is Status.DEGRADED and result.details["fallbacks"][0]["backend"] == backend
-            reasons.append(result.details["fallbacks"][0]["reason"])
+            assert result.status is Status.DEGRADED and result.details.fallbacks[0].backend == backend
+            reasons.append(result.details.fallbacks[0].reason)
         # optimality: no worse than the known feasible point
         problem = SlackQp.from_task(task, QpParameters())
-        assert result.details["objective"] <= problem.objective(dq_star / V_S) + 1e-9
+        assert result.details.objective <= problem.objective(dq_star / V_S) + 1e-9
     assert own >= MIN_OWN_ANSWERS[backend], reasons
 
 
@@ -113,10 +114,10 @@ def test_kkt_conditions_hold_independently(paper_model, backend, speed):
     for i in range(12):
         task = feasible_task(paper_model, rng, speed)[0] if i % 2 else random_task(paper_model, rng, speed)
         result = _run(task, backend=backend)
-        stage = result.details["stage"]
+        stage = result.details.stage
         stages.add(stage)
-        slack = np.array(result.details["slack"])
-        problems = kkt_violations(task, parameters, np.array(result.details["signs"]), result.dq, slack, hard=stage == "hard")
+        slack = np.array(result.details.slack)
+        problems = kkt_violations(task, parameters, np.array(result.details.signs), result.dq, slack, hard=stage == "hard")
         assert not problems, (stage, problems)
     assert stages == {"hard", "slack"}
 
@@ -134,8 +135,8 @@ def test_speed_limit_is_respected(paper_model, rng, backend):
         dq_max = 1.2 * float(np.abs(task.particular).max())
         result = _run(task, backend=backend, dq_max=dq_max)
         assert np.all(np.abs(result.dq) <= dq_max * (1 + 1e-9))
-        assert result.details["verified"]
-        if result.details["stage"] != "relaxed":
+        assert result.details.verified
+        if result.details.stage != "relaxed":
             assert result.diagnostics.task_residual <= 1e-8
 
 
@@ -145,7 +146,7 @@ def test_speed_limit_the_task_cannot_meet_relaxes_the_equality(paper_model, rng,
     dq_max = 0.1 * float(np.abs(task.particular).max())
     result = _run(task, backend=backend, dq_max=dq_max)
     assert result.status is Status.DEGRADED
-    assert result.details["stage"] == "relaxed"
+    assert result.details.stage == "relaxed"
     assert np.all(np.abs(result.dq) <= dq_max * (1 + 1e-9))
     assert result.diagnostics.task_residual > 1e-6  # honestly not met
 
@@ -155,8 +156,8 @@ def test_speed_limit_below_the_floor_uses_slack(paper_model, rng, backend):
     task = random_task(paper_model, rng, speed=0.3)
     result = _run(task, backend=backend, dq_max=0.5 * V_S)
     assert result.status is Status.DEGRADED
-    assert result.details["stage"] in ("slack", "relaxed")
-    assert any(s > 0 for s in result.details["slack"])
+    assert result.details.stage in ("slack", "relaxed")
+    assert any(s > 0 for s in result.details.slack)
     assert np.all(np.abs(result.dq) <= 0.5 * V_S * (1 + 1e-9))
 
 
@@ -165,13 +166,13 @@ def test_singular_jacobian_relaxes_the_equality_and_reports_degraded(paper_model
     task = singular_task(paper_model, rng)
     result = _run(task, backend=backend)
     assert result.status is Status.DEGRADED
-    assert result.details["stage"] == "relaxed"
-    assert np.all(np.isfinite(result.dq)) and result.details["verified"]
-    assert result.details["task_slack_norm"] > 0.0
+    assert result.details.stage == "relaxed"
+    assert np.all(np.isfinite(result.dq)) and result.details.verified
+    assert result.details.task_slack_norm > 0.0
     assert np.linalg.norm(result.dq) < 10.0  # bounded by the task-slack weight, not blown up
     if backend == "nullspace":
-        assert result.details["fallbacks"][0]["backend"] == "nullspace"
-        assert result.details["backend"] != "nullspace"
+        assert result.details.fallbacks[0].backend == "nullspace"
+        assert result.details.backend != "nullspace"
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -184,7 +185,7 @@ def test_never_nan_or_inf(paper_model, backend, seed, scale, now):
     result = resolve(make_resolver("qp", QpParameters(backend=backend)), jacobian, twist, rng.normal(size=7) * now, V_S)
     assert np.all(np.isfinite(result.dq))
     assert result.status is not Status.FAILED
-    assert np.isfinite(result.details["objective"])
+    assert np.isfinite(result.details.objective)
 
 
 @pytest.mark.parametrize("backend", ["osqp", "proxsuite"])
@@ -222,20 +223,35 @@ def test_position_task_four_dimensional_null_space(paper_model, backend, speed):
     for _ in range(5):
         task, dq_star, sigma = feasible_task(paper_model, rng, speed, rows=POSITION)
         result = _run(task, backend=backend, dq_max=10 * float(np.abs(dq_star).max()))
-        assert result.details["stage"] == "hard" and result.details["slack"] == [0.0] * 7
+        assert result.details.stage == "hard" and result.details.slack == [0.0] * 7
         assert np.all(sigma * result.dq >= V_S * 1.01 * (1 - 1e-6))
         assert result.diagnostics.task_residual <= 1e-8
         problem = SlackQp.from_task(task, QpParameters())
-        assert result.details["objective"] <= problem.objective(dq_star / V_S) + 1e-9
+        assert result.details.objective <= problem.objective(dq_star / V_S) + 1e-9
+
+
+def _leaves(value):
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            yield from _leaves(getattr(value, f.name))
+    elif isinstance(value, list):
+        for item in value:
+            yield from _leaves(item)
+    else:
+        yield value
 
 
 def test_details_are_plain_json(paper_model, rng):
+    """The service writes the details dataclass with orjson as it is: plain Python values only."""
     import json
+
+    import orjson
 
     for backend in BACKENDS:
         result = _run(random_task(paper_model, rng, 3.0), backend=backend)
-        decoded = json.loads(json.dumps(result.details))
-        assert decoded == result.details
+        assert {type(v) for v in _leaves(result.details)} <= {int, float, str, bool}, backend
+        decoded = json.loads(orjson.dumps(result.details))
+        assert decoded == dataclasses.asdict(result.details)
         assert isinstance(decoded["iterations"], int) and isinstance(decoded["verified"], bool)
 
 
@@ -263,12 +279,12 @@ def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, 
     np.testing.assert_allclose(fast.dq, general.dq, rtol=0, atol=1e-12)
     assert fast.status == general.status and fast.notes == general.notes
     for key in ("backend", "stage", "signs", "fallbacks", "verified", "floor"):
-        assert fast.details[key] == general.details[key], key
+        assert getattr(fast.details, key) == getattr(general.details, key), key
     # the fast lane works in rad/s, the general path in units of v_s: equal up to rounding
-    np.testing.assert_allclose(fast.details["slack"], general.details["slack"], rtol=1e-12, atol=1e-15)
-    assert [s > 0 for s in fast.details["slack"]] == [s > 0 for s in general.details["slack"]]
-    assert all(type(s) is float for s in fast.details["slack"]) and type(fast.details["objective"]) is float
-    assert fast.details["objective"] == pytest.approx(general.details["objective"], rel=1e-12, abs=1e-12)
+    np.testing.assert_allclose(fast.details.slack, general.details.slack, rtol=1e-12, atol=1e-15)
+    assert [s > 0 for s in fast.details.slack] == [s > 0 for s in general.details.slack]
+    assert all(type(s) is float for s in fast.details.slack) and type(fast.details.objective) is float
+    assert fast.details.objective == pytest.approx(general.details.objective, rel=1e-12, abs=1e-12)
 
 
 def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rng):
@@ -276,11 +292,11 @@ def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rn
 
     resolver = QpResolver()
     answers = [resolver._fast_lane(feasible_task(paper_model, rng, 10.0)[0]) for _ in range(5)]
-    assert {a.details["stage"] for a in answers} == {"hard"}
-    assert {a.details["solver_status"] for a in answers} == {"closed_form"}
+    assert {a.details.stage for a in answers} == {"hard"}
+    assert {a.details.solver_status for a in answers} == {"closed_form"}
     position = random_task(paper_model, rng, 10.0, rows=slice(0, 3))  # 4-D kernel: general path
     assert resolver._fast_lane(position) is None
-    assert resolver.resolve(position).details["solver_status"] == "reduced_daqp"
+    assert resolver.resolve(position).details.solver_status == "reduced_daqp"
 
 
 @pytest.mark.parametrize("policy", ["keep", "reference", "current"])
@@ -298,9 +314,9 @@ def test_fast_lane_signs_are_the_policys(paper_model, policy, seed, log_speed):
     dq_now[:3] = [V_S, -V_S, 0.0]  # at the band's edges, and inside it
     twist = task.twist * (0.0 if seed % 3 == 0 else 1.0)  # J^+ x_dot = 0: the +1 default
     result = _run(VelocityTask(task.jacobian, twist, dq_now, V_S), sign_policy=policy)
-    assert result.details["backend"] == "nullspace" and result.details["solver_status"] == "closed_form"
+    assert result.details.backend == "nullspace" and result.details.solver_status == "closed_form"
     expected = choose_signs(policy, dq_now, np.linalg.pinv(task.jacobian) @ twist, V_S)
-    assert result.details["signs"] == expected.astype(int).tolist()
+    assert result.details.signs == expected.astype(int).tolist()
 
 
 def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng, monkeypatch):
@@ -325,8 +341,8 @@ def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng
         task = feasible_task(paper_model, rng, 10.0)[0]
         assert resolver.QpResolver()._fast_lane(task) is None
         result = _run(task)
-        assert result.details["backend"] == "nullspace" and result.details["stage"] == "hard"
-        assert result.details["slack"] == [0.0] * 7 and result.status is Status.OK
+        assert result.details.backend == "nullspace" and result.details.stage == "hard"
+        assert result.details.slack == [0.0] * 7 and result.status is Status.OK
         assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
     monkeypatch.undo()
     task = feasible_task(paper_model, rng, 10.0)[0]
@@ -339,14 +355,14 @@ def _fast_lane_against_generic(task, **common) -> str | None:
     stage compared, or None when not comparable (relaxed stage: not the fast lane's; DAQP missed)."""
     fast = _run(task, **common)
     generic = _run(task, backend="daqp", fallbacks=(), **common)
-    assert fast.details["verified"] and generic.details["verified"]
-    if generic.details["backend"] != "daqp" or fast.details["solver_status"] != "closed_form":
+    assert fast.details.verified and generic.details.verified
+    if generic.details.backend != "daqp" or fast.details.solver_status != "closed_form":
         return None
-    assert fast.details["stage"] == generic.details["stage"]
+    assert fast.details.stage == generic.details.stage
     np.testing.assert_allclose(fast.dq, generic.dq, rtol=0, atol=1e-7)
-    np.testing.assert_allclose(fast.details["slack"], generic.details["slack"], rtol=0, atol=1e-7)
-    assert fast.details["objective"] <= generic.details["objective"] + 1e-7 * (1 + abs(generic.details["objective"]))
-    return fast.details["stage"]
+    np.testing.assert_allclose(fast.details.slack, generic.details.slack, rtol=0, atol=1e-7)
+    assert fast.details.objective <= generic.details.objective + 1e-7 * (1 + abs(generic.details.objective))
+    return fast.details.stage
 
 
 @settings(max_examples=100, deadline=None)
