@@ -99,7 +99,7 @@ def resolver_for(choice, field_prefix: str = "", time_limit: float | None = None
 
 
 @lru_cache(maxsize=64)
-def _wire_renames(details_type: type, name: str) -> tuple[tuple[str, str], ...]:
+def _wire_renames(name: str) -> tuple[tuple[str, str], ...]:
     """(attribute, wire key) of the details fields whose wire name differs (``lambda_`` -> ``lambda``)."""
     model = wire_resolver(name).details
     return tuple((attribute, field.alias) for attribute, field in model.model_fields.items()
@@ -110,7 +110,7 @@ def details_to_wire(name: str, details):
     """A resolver's details dataclass as the JSON value of ``diagnostics.<name>`` (None: none)."""
     if details is None:
         return None
-    renames = _wire_renames(type(details), name)
+    renames = _wire_renames(name)
     if not renames:
         return details  # orjson writes the dataclass (nested ones included) under its field names
     values = {f.name: getattr(details, f.name) for f in dataclasses.fields(details)}
