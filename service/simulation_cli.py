@@ -24,12 +24,13 @@ import threading
 from pathlib import Path
 from typing import Any, Sequence
 
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from schemas.resolvers import client_errors
 from schemas.simulation import CompareEntry
 from solvers.model import FreeFloatingModel
 from solvers.resolvers import RESOLVER_NAMES
@@ -181,7 +182,7 @@ def model_from_args(args: argparse.Namespace) -> FreeFloatingModel:
 
 def _wire_error(exc: ValidationError, resolver: str) -> ScenarioError:
     """The first problem of a resolver's wire entry, named as the CLI spells it."""
-    error = exc.errors()[0]
+    error = client_errors(exc.errors(), root_is_choice=True)[0]
     location = [str(part) for part in error["loc"]]
     if location == ["resolver"]:
         return ScenarioError("resolver", f"{resolver!r}: {error['msg']}; choose one of {', '.join(RESOLVER_NAMES)}")
@@ -196,6 +197,11 @@ def _wire_error(exc: ValidationError, resolver: str) -> ScenarioError:
     return ScenarioError("param", f"{resolver} {key}: {error['msg']}")
 
 
+#: CompareEntry is a discriminated union on ``resolver`` (one variant per resolver): validated
+#: through an adapter.
+_COMPARE_ENTRY = TypeAdapter(CompareEntry)
+
+
 def compare_entry(resolver: str, params: dict[str, Any] | None = None, label: str | None = None) -> CompareEntry:
     """The ``POST /v1/compare`` entry for a resolver, its ``--param`` values and ``--label``."""
     wire: dict[str, Any] = {"resolver": resolver}
@@ -206,7 +212,7 @@ def compare_entry(resolver: str, params: dict[str, Any] | None = None, label: st
     if label is not None:
         wire["label"] = label
     try:
-        return CompareEntry.model_validate(wire)
+        return _COMPARE_ENTRY.validate_python(wire)
     except ValidationError as exc:
         raise _wire_error(exc, resolver) from None
 
