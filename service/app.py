@@ -27,6 +27,7 @@ from .jobs import JobPool
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .ratelimit import RateLimitMiddleware
 from .readiness import check_resolvers
+from .resolvers import check_bindings
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots
 from .security import OPENAPI_SECURITY, ApiKeyMiddleware
@@ -92,6 +93,7 @@ async def _lifespan(app: FastAPI):
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
+    check_bindings()  # every resolver has its numeric and its wire half
     app = FastAPI(
         title="stribeck",
         version="0.1.0",
