@@ -38,6 +38,7 @@ native = Pybind11Extension(
         "solvers/native/gpm.cpp",
         "solvers/native/qp_line.cpp",
         "solvers/native/diagnostics.cpp",
+        "solvers/native/servo.cpp",
     ],
     depends=["solvers/native/arrays.hpp"],
     include_dirs=[eigen_include()],

@@ -13,7 +13,9 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, field_validator
 
 from solvers.friction import FRICTION_MODES
-from solvers.simulation.scenario import Scenario
+from solvers.simulation.plants import PLANTS
+from solvers.simulation.plants.servo import BANDWIDTH_RANGE, COMMAND_PROFILES, DQ_NOW_SOURCES, TORQUE_LIMIT_RANGE
+from solvers.simulation.scenario import MAX_PHYSICS_STEPS, MIN_PHYSICS_STEP, Scenario
 
 from .catalog import DEFAULT_ROBOT
 from .common import (
@@ -54,6 +56,36 @@ class FrictionOverrides(WireModel):
     bristle_range: float | None = Field(None, ge=0.0, le=1.0, allow_inf_nan=False, description="'paper' mode: z in [-r g, r g].")
 
 
+TorqueLimit = Annotated[float, Field(ge=TORQUE_LIMIT_RANGE[0], le=TORQUE_LIMIT_RANGE[1], allow_inf_nan=False)]
+
+
+class ServoOverrides(WireModel):
+    """The servo plant's joint servo (a decoupled velocity PI on the base-eliminated inertia H*)."""
+
+    bandwidth: float | None = Field(
+        None, ge=BANDWIDTH_RANGE[0], le=BANDWIDTH_RANGE[1], allow_inf_nan=False,
+        description=f"Velocity-loop bandwidth K, rad/s (0: no feedback). Default {_PAPER.servo.bandwidth:g}.",
+    )
+    integral_time: float | None = Field(
+        None, gt=0.0, le=1e6, allow_inf_nan=False, description="PI integral time T_i, s. Default 4 / bandwidth (critically damped)."
+    )
+    torque_limit: TorqueLimit | list[TorqueLimit] | None = Field(
+        None, description=f"Motor torque limit, N m: one value or one per joint. Default {_PAPER.servo.torque_limit:g}."
+    )
+    command_profile: Literal[COMMAND_PROFILES] | None = Field(
+        None, description="'hold' the command over the control period or 'ramp' it from the previous one. Default 'hold'."
+    )
+    dq_now: Literal[DQ_NOW_SOURCES] | None = Field(
+        None, description="theta_dot_now given to the resolver: the 'measured' joint rate or the previous 'command'. Default 'measured'."
+    )
+    model_feedforward: bool | None = Field(None, description="Add H* theta_ddot_cmd + c* to the servo torque. Default true.")
+    friction_feedforward: bool | None = Field(None, description="Add the Stribeck curve T_ss(theta_dot_cmd). Default false.")
+    inertia_refresh: float | None = Field(
+        None, ge=1e-6, le=10.0, allow_inf_nan=False,
+        description=f"Period of the mass-matrix refresh from the plant's state, s. Default {_PAPER.servo.inertia_refresh:g}.",
+    )
+
+
 class ScenarioOverrides(WireModel):
     """Scenario fields (paper section 4.2 when omitted)."""
 
@@ -85,6 +117,19 @@ class ScenarioOverrides(WireModel):
     stribeck_velocity: StribeckVelocity | None = None
     friction: FrictionOverrides | None = None
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description="Seed of the 'paper' friction mode. Default 0.")
+    plant: Literal[PLANTS] | None = Field(
+        None, description="'kinematic' (the command is the motion; the paper's simulation) or 'servo' (rigid-body dynamics, "
+        "LuGre friction and a torque-limited joint servo in the loop). Default 'kinematic'."
+    )
+    physics_step: float | None = Field(
+        None, ge=MIN_PHYSICS_STEP, le=10.0, allow_inf_nan=False,
+        description=f"Servo plant's integration step, s (<= control_period; each period split evenly). Default "
+        f"{_PAPER.physics_step:g}. A servo run may take at most {MAX_PHYSICS_STEPS} physics steps.",
+    )
+    servo: ServoOverrides | None = None
+    friction_scale: list[bounded(1e6)] | None = Field(
+        None, description="Per-joint factor (>= 0) on the friction torque (all LuGre torques scaled together). Default 1 per joint."
+    )
 
     _known_robot = field_validator("robot")(check_robot)
     _joint_lengths = field_validator("q0")(check_joint_vector)
@@ -113,11 +158,15 @@ class SimulationSeries(WireModel):
 
     t: list[float] = Field(description="Time, s.")
     q: list[list[float]] = Field(description="Joint angles, rad.")
-    dq: list[list[float]] = Field(description="Joint velocities, rad/s.")
-    tau: list[list[float]] = Field(description="Joint torques (eq. 7), N m.")
+    dq: list[list[float]] = Field(description="Measured joint velocities, rad/s.")
+    dq_cmd: list[list[float]] = Field(description="The resolver's commanded joint velocities, rad/s.")
+    tau: list[list[float]] = Field(description="Motor torques (eq. 7), N m.")
     friction: list[list[float]] = Field(description="LuGre friction torques (eq. 6), N m.")
     ee_position: list[list[float]] = Field(description="End-effector position, inertial frame, m.")
+    ee_orientation: list[list[float]] = Field(description="End-effector attitude, inertial frame, quaternion [x, y, z, w].")
+    base_position: list[list[float]] = Field(description="Base position, inertial frame, m.")
     base_orientation: list[list[float]] = Field(description="Base attitude, quaternion [x, y, z, w].")
+    base_velocity: list[list[float]] = Field(description="Base twist [v; omega] in the base frame, m/s and rad/s.")
     status: list[str] = Field(description="Resolver status per sample: ok | degraded | failed.")
 
 
@@ -140,4 +189,4 @@ class CompareResponse(WireModel):
     results: list[CompareResult] = Field(description="One summary per requested resolver, in order.")
 
 
-__all__ = ["CompareRequest", "CompareResponse", "GpmParams", "QpParams", "SimulateRequest", "SimulateResponse"]
+__all__ = ["CompareRequest", "CompareResponse", "GpmParams", "QpParams", "ServoOverrides", "SimulateRequest", "SimulateResponse"]

@@ -54,6 +54,16 @@ TABLE_ROWS = (
     ("final_position_error", "final position error (m)", None, "{:.2e}"),
     ("final_orientation_error", "final orientation error (rad)", None, "{:.2e}"),
     ("base_rotation", "base rotation (rad)", None, "{:.4f}"),
+    ("ee_position_error_rms", "EE position error rms (m)", None, "{:.2e}"),
+    ("ee_position_error_max", "EE position error max (m)", None, "{:.2e}"),
+    ("ee_orientation_error_rms", "EE orientation error rms (rad)", None, "{:.2e}"),
+    ("ee_orientation_error_max", "EE orientation error max (rad)", None, "{:.2e}"),
+    ("joint_velocity_error_rms", "joint velocity error rms (rad/s)", None, "{:.2e}"),
+    ("stick_events", "stick events", None, "{:d}"),
+    ("stuck_time_s", "stuck time, sum over joints (s)", sum, "{:.1f}"),
+    ("peak_motor_torque", "peak motor torque (N m)", None, "{:.3g}"),
+    ("motor_torque_total_variation", "motor torque total variation (N m)", None, "{:.4g}"),
+    ("torque_saturation_time_s", "torque saturation time, sum (s)", sum, "{:.1f}"),
 )
 TABLE_TITLE = "metric (window [t1, t2] unless final/base)"
 
@@ -124,6 +134,11 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--seed", type=int, help="seed of the paper friction mode (default 0)")
     group.add_argument("--velocity-jump-threshold", type=float, help="rad/s (default 0.5 deg/s)")
     group.add_argument("--friction-substep", type=float, help="longest LuGre sub-step, s (default 1e-3)")
+    group.add_argument("--plant", choices=("kinematic", "servo"), help="kinematic (default) or servo (dynamics + friction + joint servo)")
+    group.add_argument("--physics-step", type=float, help="servo plant's integration step, s (default 1e-4)")
+    group.add_argument("--servo-param", action="append", metavar="KEY=VALUE",
+                       help="servo parameter, e.g. bandwidth=30, dq_now=command, command_profile=ramp (repeatable)")
+    group.add_argument("--friction-scale", type=float, nargs="+", help="per-joint factor on the friction torque (default 1 each)")
     out = parser.add_argument_group("output (checked before the run starts)")
     out.add_argument("--json", type=Path, help="write summary and series as JSON")
     out.add_argument("--csv", type=Path, help="write the series as CSV (compare: one file per variant, name suffixed with its label)")
@@ -135,7 +150,7 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
 
 SCENARIO_OPTIONS = (
     "duration", "control_period", "window", "q0", "target_pose", "orientation_convention", "task", "clik_gain",
-    "stribeck_velocity", "seed", "velocity_jump_threshold", "friction_substep",
+    "stribeck_velocity", "seed", "velocity_jump_threshold", "friction_substep", "plant", "physics_step", "friction_scale",
 )
 
 
@@ -159,6 +174,9 @@ def scenario_from_args(args: argparse.Namespace, robot_stribeck_velocity: float 
         friction["mode"] = args.friction
     if friction:
         changes["friction"] = friction
+    servo = _pairs(args.servo_param, "servo")
+    if servo:
+        changes["servo"] = servo
     return scenario.with_changes(**changes) if changes else scenario
 
 
@@ -269,7 +287,7 @@ def markdown_table(results: Sequence[SimulationResult], labels: Sequence[str]) -
 
 def _scenario_title(scenario: Scenario) -> str:
     return (f"{scenario.duration:g} s at {1 / scenario.control_period:g} Hz, window {scenario.window[0]:g}-{scenario.window[1]:g} s, "
-            f"task {scenario.task}, friction {scenario.friction.mode}")
+            f"task {scenario.task}, friction {scenario.friction.mode}, plant {scenario.plant}")
 
 
 def _csv_paths(path: Path, labels: Sequence[str]) -> list[Path]:

@@ -210,7 +210,7 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
     # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
     changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
-                 "task", "clik_gain", "stribeck_velocity", "seed"):
+                 "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale"):
         value = getattr(overrides, name)
         if value is not None:
             changes[name] = tuple(value) if isinstance(value, list) else value
@@ -221,6 +221,10 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
         friction = overrides.friction.model_dump(exclude_none=True)
         if friction:
             changes["friction"] = friction
+    if overrides.servo is not None:
+        servo = overrides.servo.model_dump(exclude_none=True)
+        if servo:
+            changes["servo"] = servo
     try:
         return Scenario().with_changes(**changes)
     except ScenarioError as exc:

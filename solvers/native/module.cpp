@@ -27,6 +27,7 @@ void register_linalg(pybind11::module_& m);
 void register_gpm(pybind11::module_& m);
 void register_qp_line(pybind11::module_& m);
 void register_diagnostics(pybind11::module_& m);
+void register_servo(pybind11::module_& m);
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "Compiled per-step arithmetic of stribeck's resolvers (solvers/native/module.cpp lists the files).";
@@ -43,4 +44,5 @@ PYBIND11_MODULE(_native, m) {
     register_gpm(m);
     register_qp_line(m);
     register_diagnostics(m);
+    register_servo(m);
 }

@@ -20,6 +20,25 @@ consecutive samples (k-1, k) with both in the window. Unless named otherwise, me
   this run's states: sum over window samples of ``forced_in_band`` (the fewest joints that must
   be in the band there), over (joints x samples).
 
+Tracking and servo metrics (both plants; in the window). Joint rates ``dq`` are the *measured*
+ones (on the kinematic plant, the command itself), ``dq_cmd`` the resolver's:
+
+* ``ee_position_error_rms``, ``ee_position_error_max`` (m) and ``ee_orientation_error_rms``,
+  ``ee_orientation_error_max`` (rad): the measured end-effector pose against the path, from the
+  ``tracking_error_position`` / ``tracking_error_orientation`` series.
+* ``joint_velocity_error_rms``: rms over (joint, sample) of dq - dq_cmd at the same sample (the
+  rate the servo measures against the command it is given), rad/s; 0 on the kinematic plant.
+* ``stick_events``: runs of consecutive window samples, lasting >= 50 ms (run length = samples x h),
+  in which a joint's measured |dq_i| < v_s / 10 while it is commanded |dq_cmd_i| >= v_s (1 - 1e-6)
+  both over the period ending at the sample (dq_cmd at k - 1, the command the servo was tracking)
+  and at the sample (so a command that only now leaves the band, which no servo follows at once,
+  does not count); ``stuck_time_s``: per joint, the total length of those runs, s. Sampling at the
+  control rate, a run of one sample lasts h.
+* ``peak_motor_torque``: max |tau_i| over joints and samples, N m; ``motor_torque_total_variation``:
+  sum over joints and steps of |delta tau_i|, N m; ``torque_saturation_time_s``: per joint, samples
+  with |tau_i| >= tau_max,i (1 - 1e-9) times h, s (on the kinematic plant: where the motion would
+  need more than the servo's limit).
+
 Over the whole run: ``final_position_error`` (m) and ``final_orientation_error`` (rad) of the last
 sample against the goal, ``base_rotation`` (max geodesic angle of the base from its initial
 attitude, rad), ``statuses`` (counts of ok/degraded/failed), ``solve_time_us`` (p50/p99 of the
@@ -41,7 +60,14 @@ METRIC_NAMES = (
     "peak_dq", "peak_tau", "torque_total_variation", "max_task_residual", "band_free_infeasible_fraction",
     "low_speed_fraction_floor", "final_position_error",
     "final_orientation_error", "base_rotation", "statuses", "solve_time_us", "wall_time_s",
+    "ee_position_error_rms", "ee_position_error_max", "ee_orientation_error_rms", "ee_orientation_error_max",
+    "joint_velocity_error_rms", "stick_events", "stuck_time_s", "peak_motor_torque", "motor_torque_total_variation",
+    "torque_saturation_time_s",
 )
+#: Shortest stick interval, s.
+STICK_MIN_DURATION = 0.05
+#: A joint counts as stuck below this fraction of v_s.
+STICK_SPEED_FRACTION = 0.1
 
 
 def window_mask(t: np.ndarray, window, period: float) -> np.ndarray:
@@ -91,4 +117,52 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
         "statuses": statuses,
         "solve_time_us": {"p50": float(np.percentile(solve, 50)), "p99": float(np.percentile(solve, 99))},
         "wall_time_s": float(wall_time_s),
+        **tracking_metrics(series, scenario, inside, steps),
     }
+
+
+def tracking_metrics(series: dict[str, np.ndarray], scenario, inside: np.ndarray, steps: np.ndarray) -> dict[str, Any]:
+    """The tracking, stick and motor-torque metrics (module docstring) over the window."""
+    h = scenario.control_period
+    dq, dq_cmd, tau = series["dq"][inside], series["dq_cmd"][inside], series["tau"]
+    joints = series["dq"].shape[1]
+    position, orientation = series["tracking_error_position"][inside], series["tracking_error_orientation"][inside]
+    v_s = scenario.stribeck_velocity
+    commanded = np.abs(series["dq_cmd"]) >= v_s * (1.0 - FLOOR_TOLERANCE)
+    held = np.zeros_like(commanded)
+    held[1:] = commanded[:-1]  # the command in force over the period that ends at sample k
+    stuck = (np.abs(dq) < STICK_SPEED_FRACTION * v_s) & (commanded & held)[inside]
+    events, stuck_time = 0, []
+    for joint in range(joints):
+        runs = _run_lengths(stuck[:, joint]) * h
+        long_runs = runs[runs >= STICK_MIN_DURATION * (1.0 - 1e-9)]
+        events += len(long_runs)
+        stuck_time.append(float(long_runs.sum()))
+    limit = scenario.servo.torque_limits(joints) * (1.0 - 1e-9)
+    window_tau = tau[inside]
+
+    def rms(values):
+        return float(np.sqrt(np.mean(np.square(values)))) if values.size else 0.0
+
+    def peak(values):
+        return float(np.abs(values).max()) if values.size else 0.0
+
+    return {
+        "ee_position_error_rms": rms(position),
+        "ee_position_error_max": peak(position),
+        "ee_orientation_error_rms": rms(orientation),
+        "ee_orientation_error_max": peak(orientation),
+        "joint_velocity_error_rms": rms(dq - dq_cmd),
+        "stick_events": int(events),
+        "stuck_time_s": stuck_time,
+        "peak_motor_torque": peak(window_tau),
+        "motor_torque_total_variation": float(np.abs(np.diff(tau, axis=0)[steps]).sum()),
+        "torque_saturation_time_s": [float(c * h) for c in (np.abs(window_tau) >= limit).sum(axis=0)],
+    }
+
+
+def _run_lengths(flags: np.ndarray) -> np.ndarray:
+    """Lengths (in samples) of the runs of consecutive true values in a 1-D boolean array."""
+    padded = np.concatenate([[False], flags, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return edges[1::2] - edges[::2]

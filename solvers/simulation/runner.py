@@ -1,18 +1,16 @@
-"""Run a scenario with a resolver: the control loop, then friction and torques along the motion.
+"""Run a scenario with a resolver: the control loop over a plant (:mod:`.plants`).
 
 Each control sample ``t_k = k h`` (k = 0..N):
 
-1. kinematics at ``q_k``: end-effector pose, J* (eq. 4) and J_bm;
-2. commanded twist from the path plus CLIK (:mod:`.trajectory`);
-3. ``theta_dot_k = resolve(resolver, J, x_dot_cmd, theta_dot_{k-1}, v_s, optimise=t_k in [t1, t2])``;
-4. the base follows by momentum conservation, ``v_k = [J_bm theta_dot_k; theta_dot_k]`` (eq. 4),
-   and ``q_{k+1} = integrate(q_k, v_k h)`` on the free-flyer configuration (Lie-group exponential).
+1. the plant's *measured* state: configuration q_k (base pose included) and joint rates;
+2. kinematics at q_k: end-effector pose, J* (eq. 4) and J_bm;
+3. commanded twist from the path plus CLIK on the measured pose (:mod:`.trajectory`);
+4. ``theta_dot_cmd,k = resolve(resolver, J, x_dot_cmd, theta_dot_now, v_s, optimise=t_k in [t1, t2])``
+   with theta_dot_now the measured rate (or, ``servo.dq_now = "command"``, the previous command);
+5. the plant records the sample and moves over [t_k, t_k+1] under the command: exactly at the
+   commanded rate (``kinematic``), or through its dynamics, friction and joint servo (``servo``).
 
-The motion is kinematically commanded, so friction and torques do not feed back into it and are
-computed after the loop over the whole series: the joint rate ramps linearly between samples
-(``theta_ddot_k = (theta_dot_k - theta_dot_{k-1}) / h``, 0 at k = 0), the LuGre state is advanced with
-sub-steps over each ramp (:mod:`solvers.friction`) and the drive torques come from the
-free-floating dynamics (:mod:`.dynamics`).
+Torques, friction and accelerations per sample come from the plant at the end (:meth:`Plant.series`).
 """
 
 from __future__ import annotations
@@ -28,11 +26,10 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from ..band import fewest_in_band_series
-from ..friction import friction_series
 from ..model import FreeFloatingModel
 from ..resolvers.base import FLOOR_TOLERANCE, resolve
-from .dynamics import orbital_dynamics
 from .metrics import summarize, window_mask
+from .plants import make_plant
 from .scenario import Scenario, ScenarioError
 from .trajectory import StraightLinePath, goal_rotation
 
@@ -54,7 +51,8 @@ class SimulationResult:
     """One run: the summary metrics (:mod:`.metrics`) and the sampled series.
 
     ``series`` maps names to numpy arrays with one row per sample: ``t`` (s), ``q``, ``dq``, ``ddq``
-    (rad, rad/s, rad/s^2), ``tau`` and ``friction`` (N m), ``bristle`` (LuGre z, rad),
+    (measured: rad, rad/s, rad/s^2), ``dq_cmd`` (the resolver's command, rad/s), ``tau`` (motor) and
+    ``friction`` (N m), ``bristle`` (LuGre z, rad),
     ``ee_position`` (m), ``ee_orientation`` and ``base_orientation`` (quaternions xyzw),
     ``base_position`` (m), ``base_velocity`` ([v; omega] in the base frame), ``base_acceleration``,
     ``status`` (str), ``optimised`` (bool: inside [t1, t2]), ``task_residual``,
@@ -128,6 +126,7 @@ CSV_COLUMNS = {
     "t": (None, "s"),
     "q": ("joints", "rad"),
     "dq": ("joints", "rad_s"),
+    "dq_cmd": ("joints", "rad_s"),
     "ddq": ("joints", "rad_s2"),
     "tau": ("joints", "N_m"),
     "friction": ("joints", "N_m"),
@@ -219,13 +218,19 @@ def simulate(
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
     flags = optimised.tolist()
+    command_series = np.empty((samples, n))
+    command_rows = list(command_series)
+    plant = make_plant(model, scenario)
+    plant.start(q_full)
+    measured_dq_now = scenario.servo.dq_now == "measured"
     dq = np.zeros(n)
     report_every = max(1, samples // PROGRESS_UPDATES)
-    pin_model, integrate, log3, step_kinematics = model.model, pin.integrate, pin.log3, model.step_kinematics
+    log3, step_kinematics = pin.log3, model.step_kinematics
 
     for k in range(samples):
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
+        q_full = plant.q_full
         if k == 0:
             position, rotation, jacobian, base_jacobian = (
                 start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian
@@ -242,30 +247,25 @@ def simulate(
             jacobian, twist = jacobian[:3], twist[:3]
         jacobians[k] = jacobian
         twists[k] = twist
-        result = resolve(resolver, jacobian, twist, dq, v_s, optimise=flags[k])
+        dq_now = plant.dq if measured_dq_now else dq
+        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=flags[k])
         dq = result.dq
         diagnostics = result.diagnostics
         residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
-        v = v_rows[k]
-        v[:6] = base_jacobian @ dq
-        v[6:] = dq
+        v_rows[k][:] = plant.sample(k, dq, base_jacobian)
+        command_rows[k][:] = dq
         q_rows[k][:] = q_full
         p_rows[k][:] = position
         r_rows[k][:] = rotation
         if k < steps:
-            q_full = integrate(pin_model, q_full, v * h)
+            plant.advance(k, dq, h)
         if progress is not None and (k % report_every == 0 or k == steps):
-            progress(0.9 * (k + 1) / samples)  # the last 10 % is friction and torques
+            progress(0.9 * (k + 1) / samples)  # the last 10 % is the plant's torques
 
     tracking_position = np.linalg.norm(desired_position - ee_position, axis=1)
     tracking_orientation = Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude()
     joint_dq = v_series[:, 6:]
-    ddq = np.zeros_like(joint_dq)
-    ddq[1:] = np.diff(joint_dq, axis=0) / h
-    friction, bristle = friction_series(
-        joint_dq, h, scenario.friction, v_s, substeps=scenario.friction_substeps, seed=scenario.seed
-    )
-    tau, base_acceleration = orbital_dynamics(model).joint_torques(q_series, v_series, ddq, friction)
+    dynamics = plant.series(q_series, v_series, command_series)
     forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE), band_speed_limit(model))
     forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
     if progress is not None:
@@ -275,16 +275,17 @@ def simulate(
         "t": t,
         "q": q_series[:, 7:].copy(),
         "dq": joint_dq.copy(),
-        "ddq": ddq,
-        "tau": tau,
-        "friction": friction,
-        "bristle": bristle,
+        "dq_cmd": command_series,
+        "ddq": dynamics["ddq"],
+        "tau": dynamics["tau"],
+        "friction": dynamics["friction"],
+        "bristle": dynamics["bristle"],
         "ee_position": ee_position,
         "ee_orientation": Rotation.from_matrix(ee_rotation).as_quat(),
         "base_position": q_series[:, :3].copy(),
         "base_orientation": q_series[:, 3:7].copy(),
         "base_velocity": v_series[:, :6].copy(),
-        "base_acceleration": base_acceleration,
+        "base_acceleration": dynamics["base_acceleration"],
         "status": np.array(status, dtype=str),
         "optimised": optimised,
         "task_residual": residual,

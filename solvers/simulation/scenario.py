@@ -20,6 +20,8 @@ import numpy as np
 
 from ..friction import PARAMETER_RANGES, FieldValueError, FrictionParameterError, FrictionParameters
 from ..robot import PAPER_STRIBECK_VELOCITY
+from .plants import PLANTS
+from .plants.servo import ServoParameterError, ServoParameters, physics_steps_per_period
 from .trajectory import ORIENTATION_CONVENTIONS
 
 #: Largest number of control steps one run may take (e.g. 200 s at 1 kHz): bounds memory
@@ -39,6 +41,11 @@ PAPER_WINDOW = (3.0, 37.0)
 #: Paper section 4.2: x_e = [9.5, 0, 3.0, 0, -0.5, -2.0] (m, then orientation in rad).
 PAPER_TARGET_POSE = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
 TASKS = ("pose", "position")
+#: Largest number of physics steps of a servo-plant run (control steps x physics steps per period):
+#: 4e6 is 40 s at 10 us, about 2 s of compiled stepping plus 4000 Pinocchio refreshes per 1e5 steps.
+MAX_PHYSICS_STEPS = 4_000_000
+#: Shortest physics step, s.
+MIN_PHYSICS_STEP = 1e-6
 #: Accepted v_s, rad/s: below ~1e-6 the resolvers' scaled problems (and g of the friction) overflow.
 STRIBECK_VELOCITY_RANGE = PARAMETER_RANGES["stribeck_velocity"]
 
@@ -68,7 +75,16 @@ class Scenario:
         friction: friction model parameters (eq. 6).
         seed: seed of the ``paper`` friction mode's random bristle state.
         velocity_jump_threshold: |delta theta_dot_i| per step that counts as a jump, rad/s.
-        friction_substep: longest LuGre sub-step, s (each control period is split evenly).
+        friction_substep: longest LuGre sub-step of the kinematic plant's friction, s (each control
+            period is split evenly).
+        plant: ``kinematic`` (the command is the motion) or ``servo`` (dynamics, friction and a
+            joint servo in the loop), :mod:`.plants`.
+        physics_step: longest step of the servo plant's integrator, s (each control period is
+            split evenly).
+        servo: the servo plant's joint servo (:class:`~.plants.servo.ServoParameters`).
+        friction_scale: per-joint factor on the friction torque (sigma0, sigma1, sigma2, T_c and
+            T_s scaled together, so g and the bristle dynamics are unchanged), both plants;
+            ``None`` means 1 for every joint (the paper's single parameter set).
     """
 
     duration: float = PAPER_DURATION
@@ -86,6 +102,10 @@ class Scenario:
     seed: int = 0
     velocity_jump_threshold: float = float(np.deg2rad(0.5))
     friction_substep: float = 1e-3
+    plant: Literal["kinematic", "servo"] = "kinematic"
+    physics_step: float = 1e-4
+    servo: ServoParameters = field(default_factory=ServoParameters)
+    friction_scale: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.window is None:
@@ -93,7 +113,8 @@ class Scenario:
             object.__setattr__(self, "window", _scaled_window(PAPER_WINDOW, PAPER_DURATION, self.duration))
         for name, length in (("window", 2), ("q0", None), ("base_position", 3), ("base_orientation", 4), ("target_pose", 6)):
             object.__setattr__(self, name, _vector(name, getattr(self, name), length))
-        for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold", "friction_substep"):
+        for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold",
+                     "friction_substep", "physics_step"):
             _number(name, getattr(self, name))
         if self.duration <= 0:
             raise ScenarioError("duration", f"must be > 0, got {self.duration!r}")
@@ -147,6 +168,48 @@ class Scenario:
             self.friction.check()
         except FrictionParameterError as exc:
             raise ScenarioError(f"friction.{exc.field}", exc.reason) from None
+        self._check_plant()
+
+    def _check_plant(self) -> None:
+        """The plant, its physics step and run size, the servo block and the friction scale."""
+        if self.plant not in PLANTS:
+            raise ScenarioError("plant", f"must be one of {', '.join(PLANTS)}, got {self.plant!r}")
+        if not MIN_PHYSICS_STEP <= self.physics_step <= self.control_period:
+            raise ScenarioError(
+                "physics_step", f"must be in [{MIN_PHYSICS_STEP:g} s, control_period = {self.control_period:g} s], got {self.physics_step!r}"
+            )
+        if self.plant == "servo" and self.physics_steps > MAX_PHYSICS_STEPS:
+            raise ScenarioError(
+                "physics_step",
+                f"{self.steps} control steps x {physics_steps_per_period(self.control_period, self.physics_step)} physics "
+                f"steps = {self.physics_steps} exceeds the limit of {MAX_PHYSICS_STEPS} physics steps per run",
+            )
+        if isinstance(self.servo, dict):
+            try:
+                object.__setattr__(self, "servo", ServoParameters(**self.servo))
+            except TypeError as exc:
+                raise ScenarioError("servo", str(exc)) from None
+        if not isinstance(self.servo, ServoParameters):
+            raise ScenarioError("servo", "must be a ServoParameters")
+        if isinstance(self.servo.torque_limit, list):
+            object.__setattr__(self, "servo", dataclasses.replace(self.servo, torque_limit=tuple(self.servo.torque_limit)))
+        try:
+            self.servo.check(len(self.q0))
+        except ServoParameterError as exc:
+            raise ScenarioError(f"servo.{exc.field}", exc.reason) from None
+        if self.friction_scale is not None:
+            object.__setattr__(self, "friction_scale", _vector("friction_scale", self.friction_scale, len(self.q0)))
+            if min(self.friction_scale) < 0 or max(self.friction_scale) > 1e6:
+                raise ScenarioError("friction_scale", f"must be in [0, 1e6] per joint, got {self.friction_scale}")
+
+    @property
+    def physics_steps(self) -> int:
+        """Physics steps of a servo-plant run: control steps x steps per control period."""
+        return self.steps * physics_steps_per_period(self.control_period, self.physics_step)
+
+    def joint_friction_scale(self, joints: int) -> np.ndarray:
+        """The per-joint friction factor (ones when ``friction_scale`` is None)."""
+        return np.ones(joints) if self.friction_scale is None else np.asarray(self.friction_scale, dtype=float)
 
     @property
     def steps(self) -> int:
@@ -159,19 +222,20 @@ class Scenario:
         return max(1, math.ceil(self.control_period / self.friction_substep - 1e-9))
 
     def with_changes(self, **changes: Any) -> "Scenario":
-        """A copy with some fields replaced (validated again); ``friction`` may be a dict of changes.
+        """A copy with some fields replaced (validated again); ``friction`` and ``servo`` may be dicts of changes.
 
         A new ``duration`` without a ``window`` scales the window with it (module docstring).
         """
         if "duration" in changes and "window" not in changes:
             _number("duration", changes["duration"])
             changes["window"] = _scaled_window(self.window, self.duration, changes["duration"])
-        friction = changes.get("friction")
-        if isinstance(friction, dict):
-            try:
-                changes["friction"] = dataclasses.replace(self.friction, **friction)
-            except TypeError as exc:
-                raise ScenarioError("friction", str(exc)) from None
+        for name in ("friction", "servo"):
+            block = changes.get(name)
+            if isinstance(block, dict):
+                try:
+                    changes[name] = dataclasses.replace(getattr(self, name), **block)
+                except TypeError as exc:
+                    raise ScenarioError(name, str(exc)) from None
         try:
             return dataclasses.replace(self, **changes)
         except TypeError as exc:

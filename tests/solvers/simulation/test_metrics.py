@@ -42,6 +42,42 @@ def recompute(result):
         "base_rotation": max(2 * np.arccos(min(1.0, abs(float(np.dot(base0, q))))) for q in s["base_orientation"]),
         "statuses": {st: int(sum(v == st for v in s["status"])) for st in ("ok", "degraded", "failed")},
         "solve_time_us": {"p50": float(np.median(s["solve_time_us"])), "p99": float(np.percentile(s["solve_time_us"], 99))},
+        **recompute_tracking(result, idx, steps),
+    }
+
+
+def recompute_tracking(result, idx, steps):
+    """The tracking, stick and motor-torque metrics, by their written definitions."""
+    s, sc = result.series, result.scenario
+    h, n, v_s = sc.control_period, s["dq"].shape[1], sc.stribeck_velocity
+    limit = sc.servo.torque_limits(n)
+    events, stuck_time = 0, [0.0] * n
+    for i in range(n):
+        run = 0
+        for k in idx + [None]:  # None closes the last run
+            stuck = k is not None and k > 0 and abs(s["dq"][k, i]) < v_s / 10 and all(
+                abs(s["dq_cmd"][j, i]) >= v_s * (1 - 1e-6) for j in (k - 1, k))
+            if stuck:
+                run += 1
+                continue
+            if run and run * h >= 0.05 - 1e-12:
+                events += 1
+                stuck_time[i] += run * h
+            run = 0
+    errors = [s["dq"][k, i] - s["dq_cmd"][k, i] for k in idx for i in range(n)]
+    position = [s["tracking_error_position"][k] for k in idx]
+    orientation = [s["tracking_error_orientation"][k] for k in idx]
+    return {
+        "ee_position_error_rms": float(np.sqrt(np.mean(np.square(position)))),
+        "ee_position_error_max": max(position),
+        "ee_orientation_error_rms": float(np.sqrt(np.mean(np.square(orientation)))),
+        "ee_orientation_error_max": max(orientation),
+        "joint_velocity_error_rms": float(np.sqrt(np.mean(np.square(errors)))),
+        "stick_events": events,
+        "stuck_time_s": stuck_time,
+        "peak_motor_torque": max(abs(s["tau"][k, i]) for k in idx for i in range(n)),
+        "motor_torque_total_variation": sum(abs(s["tau"][k, i] - s["tau"][k - 1, i]) for k in steps for i in range(n)),
+        "torque_saturation_time_s": [h * sum(abs(s["tau"][k, i]) >= limit[i] * (1 - 1e-9) for k in idx) for i in range(n)],
     }
 
 
@@ -50,6 +86,13 @@ def jittery_run(paper_model):
     """Paper friction (random bristles) and a window off the sample grid: non-trivial torques."""
     scenario = Scenario(duration=12.0, window=(1.05, 10.95), friction=FrictionParameters(mode="paper"), seed=11)
     return simulate(paper_model, scenario, make_resolver("gpm"))
+
+
+@pytest.fixture(scope="module")
+def servo_run(paper_model):
+    """The servo plant with stick events and saturation: qp, a low torque limit, a window off the grid."""
+    scenario = Scenario().with_changes(plant="servo", duration=12.0, window=(1.05, 10.95), servo={"torque_limit": 20.0})
+    return simulate(paper_model, scenario, make_resolver("qp"))
 
 
 def check_against_series(result):
@@ -77,6 +120,13 @@ def test_summary_matches_series_with_paper_friction(jittery_run):
     check_against_series(jittery_run)
     summary = jittery_run.summary
     assert summary["velocity_jumps"] > 0 and sum(summary["torque_total_variation"]) > 0
+
+
+def test_summary_matches_series_servo(servo_run):
+    check_against_series(servo_run)
+    summary = servo_run.summary
+    assert summary["stick_events"] > 0 and sum(summary["torque_saturation_time_s"]) > 0
+    assert summary["joint_velocity_error_rms"] > 0
 
 
 def test_floor_tolerance_counts_solutions_on_the_floor_as_not_crawling(default_runs):
