@@ -2,11 +2,13 @@
 
     .venv/bin/python bench/bench_simulation.py                 # qp against the pinv baseline
     .venv/bin/python bench/bench_simulation.py --resolvers pinv gpm qp --repeats 5 --json out.json
+    .venv/bin/python bench/bench_simulation.py --control-period 0.01 --resolvers qp --plants kinematic servo
 
-Target (issue 3): <= 2.0 s with the QP resolver on the project's 2-core machine. Every resolver is
-run ``--repeats`` times after a warm-up; the report gives the median, min and max wall time, the
-ratio to the first resolver (the baseline) measured in the same process, and where one run's time
-goes: resolve() calls (timed around each call in one extra run; the per-step solve time percentiles,
+Targets: <= 2.0 s with the QP resolver at 1 kHz on the kinematic plant; <= 3 s (stretch 1 s) with
+qp at 100 Hz on the servo plant (``--plants``), on the project's 2-core machine. Every (plant,
+resolver) pair is run ``--repeats`` times after a warm-up; the report gives the median, min and max
+wall time, the ratio to the first pair (the baseline) measured in the same process, and, on the
+kinematic plant, where one run's time goes: resolve() calls (timed around each call in one extra run; the per-step solve time percentiles,
 resolve's own timer, come from the run's series),
 kinematics (model.step_kinematics, what the loop calls, at every sample, re-timed), the rest of the control loop (path, CLIK,
 integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
@@ -34,7 +36,8 @@ from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
 
-TARGET_S = 2.0
+#: wall-time targets of qp per plant, s
+TARGETS_S = {"kinematic": 2.0, "servo": 3.0}
 
 
 def full_states(series):
@@ -102,48 +105,55 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--control-period", type=float, default=1e-3)
     parser.add_argument("--friction", default="lugre", choices=("lugre", "paper"))
+    parser.add_argument("--plants", nargs="+", default=["kinematic"], choices=("kinematic", "servo"),
+                        help="plants to run each resolver on (the first pair is the baseline)")
     parser.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = parser.parse_args(argv)
 
     model = FreeFloatingModel()
-    scenario = Scenario(control_period=args.control_period, friction=FrictionParameters(mode=args.friction))
-    warm_up = scenario.with_changes(duration=1.0, window=(0.1, 0.9))
-    print(f"40 s scenario, {scenario.steps} steps at {1 / scenario.control_period:g} Hz, {args.friction} friction, "
+    base = Scenario(control_period=args.control_period, friction=FrictionParameters(mode=args.friction))
+    print(f"40 s scenario, {base.steps} steps at {1 / base.control_period:g} Hz, {args.friction} friction, "
           f"torques on; {args.repeats} repeats; load average {os.getloadavg()[0]:.2f} (2 cores)")
-    report = {"scenario": scenario.to_dict(), "load_average_start": os.getloadavg(), "resolvers": {}}
+    report = {"scenario": base.to_dict(), "load_average_start": os.getloadavg(), "runs": {}}
     baseline = None
-    for name in args.resolvers:
-        resolver = make_resolver(name)
-        simulate(model, warm_up, resolver)
-        walls, cpus, last = [], [], None
-        for _ in range(args.repeats):
-            cpu_start = time.process_time()
-            last = simulate(model, scenario, resolver)
-            cpus.append(time.process_time() - cpu_start)
-            walls.append(last.summary["wall_time_s"])
-        profiled, resolve_s, total_s = timed_run(model, scenario, resolver)  # a separate run: the timer costs ~0.3 us/call
-        median = statistics.median(walls)
-        baseline = baseline or median
-        solve = last.series["solve_time_us"]
-        phases = breakdown(model, scenario, profiled, resolve_s, total_s)
-        entry = {
-            "wall_s": {"median": median, "min": min(walls), "max": max(walls), "runs": walls},
-            "cpu_s": {"median": statistics.median(cpus), "min": min(cpus), "runs": cpus},
-            "ratio_to_baseline": median / baseline,
-            "per_step_us": {"median": median / (scenario.steps + 1) * 1e6},
-            "solve_time_us": {p: float(np.percentile(solve, q)) for p, q in (("p50", 50), ("p95", 95), ("p99", 99))},
-            "phases_s": phases,
-            "statuses": last.summary["statuses"],
-        }
-        report["resolvers"][name] = entry
-        verdict = "" if name != "qp" else (" (target <= 2.0 s: met)" if median <= TARGET_S else " (target <= 2.0 s: NOT met)")
-        print(f"{name:>5}: wall median {median:.2f} s [min {min(walls):.2f}, max {max(walls):.2f}], "
-              f"x{median / baseline:.2f} vs {args.resolvers[0]}, {entry['per_step_us']['median']:.1f} us/step{verdict}")
-        print(f"       process CPU time median {entry['cpu_s']['median']:.2f} s [min {entry['cpu_s']['min']:.2f}] "
-              "(less sensitive than wall time to other load on the machine)")
-        print(f"       resolve() p50/p95/p99 {entry['solve_time_us']['p50']:.1f}/{entry['solve_time_us']['p95']:.1f}/"
-              f"{entry['solve_time_us']['p99']:.1f} us; statuses {last.summary['statuses']}")
-        print("       phases (CPU s, one extra run): " + ", ".join(f"{k} {v:.2f}" for k, v in phases.items()))
+    for plant in args.plants:
+        scenario = base.with_changes(plant=plant)
+        warm_up = scenario.with_changes(duration=1.0, window=(0.1, 0.9))
+        for name in args.resolvers:
+            resolver = make_resolver(name)
+            simulate(model, warm_up, resolver)
+            walls, cpus, last = [], [], None
+            for _ in range(args.repeats):
+                cpu_start = time.process_time()
+                last = simulate(model, scenario, resolver)
+                cpus.append(time.process_time() - cpu_start)
+                walls.append(last.summary["wall_time_s"])
+            median = statistics.median(walls)
+            baseline = baseline or median
+            solve = last.series["solve_time_us"]
+            entry = {
+                "wall_s": {"median": median, "min": min(walls), "max": max(walls), "runs": walls},
+                "cpu_s": {"median": statistics.median(cpus), "min": min(cpus), "runs": cpus},
+                "ratio_to_baseline": median / baseline,
+                "per_step_us": {"median": median / (scenario.steps + 1) * 1e6},
+                "solve_time_us": {p: float(np.percentile(solve, q)) for p, q in (("p50", 50), ("p95", 95), ("p99", 99))},
+                "statuses": last.summary["statuses"],
+            }
+            if plant == "kinematic":  # a separate run: the timer costs ~0.3 us/call
+                profiled, resolve_s, total_s = timed_run(model, scenario, resolver)
+                entry["phases_s"] = breakdown(model, scenario, profiled, resolve_s, total_s)
+            report["runs"][f"{plant}/{name}"] = entry
+            target = TARGETS_S[plant]
+            verdict = "" if name != "qp" else f" (target <= {target:g} s: {'met' if median <= target else 'NOT met'})"
+            print(f"{plant:>9} {name:>5}: wall median {median:.2f} s [min {min(walls):.2f}, max {max(walls):.2f}], "
+                  f"x{median / baseline:.2f} vs {args.plants[0]} {args.resolvers[0]}, "
+                  f"{entry['per_step_us']['median']:.1f} us/step{verdict}")
+            print(f"       process CPU time median {entry['cpu_s']['median']:.2f} s [min {entry['cpu_s']['min']:.2f}] "
+                  "(less sensitive than wall time to other load on the machine)")
+            print(f"       resolve() p50/p95/p99 {entry['solve_time_us']['p50']:.1f}/{entry['solve_time_us']['p95']:.1f}/"
+                  f"{entry['solve_time_us']['p99']:.1f} us; statuses {last.summary['statuses']}")
+            if "phases_s" in entry:
+                print("       phases (CPU s, one extra run): " + ", ".join(f"{k} {v:.2f}" for k, v in entry["phases_s"].items()))
     report["load_average_end"] = os.getloadavg()
     if args.json:
         args.json.write_text(json.dumps(report, indent=2))

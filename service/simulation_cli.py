@@ -135,7 +135,7 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--velocity-jump-threshold", type=float, help="rad/s (default 0.5 deg/s)")
     group.add_argument("--friction-substep", type=float, help="longest LuGre sub-step, s (default 1e-3)")
     group.add_argument("--plant", choices=("kinematic", "servo"), help="kinematic (default) or servo (dynamics + friction + joint servo)")
-    group.add_argument("--physics-step", type=float, help="servo plant's integration step, s (default 1e-4)")
+    group.add_argument("--physics-step", type=float, help="servo plant's integration step, s (default 2.5e-5)")
     group.add_argument("--servo-param", action="append", metavar="KEY=VALUE",
                        help="servo parameter, e.g. bandwidth=30, dq_now=command, command_profile=ramp (repeatable)")
     group.add_argument("--friction-scale", type=float, nargs="+", help="per-joint factor on the friction torque (default 1 each)")

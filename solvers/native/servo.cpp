@@ -106,14 +106,23 @@ public:
         Eigen::LLT<Matrix> solver(implicit);
         if (solver.info() != Eigen::Success) throw std::runtime_error("joint inertia is not positive definite");
 
-        Vector displacement = Vector::Zero(n_), error(n_), command(n_), demand(n_), rhs(n_), next(n_);
+        Vector displacement = Vector::Zero(n_), error(n_), command(n_), demand(n_), servo(n_), rhs(n_), next(n_);
+        // g(theta_dot) at the current rate: computed once per step, after the bristle update, and
+        // reused by the next step's friction torque (same rate).
+        Vector g(n_);
+        for (int i = 0; i < n_; ++i) g[i] = friction_ ? bristle_limit(i, dq[i]) : 1.0;
         for (int step = 0; step < steps; ++step) {
             command = cmd0 + (step * dt) * cmd_rate;
             error = command - dq;
-            for (int i = 0; i < n_; ++i) friction_torque[i] = friction_ ? lugre_torque(i, z[i], dq[i]) : 0.0;
+            if (friction_) {
+                for (int i = 0; i < n_; ++i) {
+                    const double derivative = dq[i] - std::abs(dq[i]) * z[i] / g[i];
+                    friction_torque[i] = sigma0_[i] * z[i] + sigma1_[i] * derivative + sigma2_[i] * dq[i];
+                }
+            }
             demand = gain_ * (error + xi / integral_time_);
             if (model_feedforward_) demand += cmd_rate;
-            Vector servo = inertia * demand;
+            servo.noalias() = inertia * demand;
             if (model_feedforward_) servo += coriolis;
             for (int i = 0; i < n_; ++i) {
                 if (friction_feedforward_ && friction_) servo[i] += steady_friction(i, command[i]);
@@ -127,15 +136,15 @@ public:
             next = solver.solve(rhs);
             ddq = (next - dq) / dt;
             motor_work += dt * tau.dot(next);
-            friction_work += dt * friction_torque.dot(next) + dt * (slope.cwiseProduct(next - dq)).dot(next);
+            friction_work += dt * (friction_torque + slope.cwiseProduct(next - dq)).dot(next);
             dq = next;
             displacement += dt * dq;
             if (friction_) {
                 for (int i = 0; i < n_; ++i) {
-                    const double limit = bristle_limit(i, dq[i]);
-                    const double decay = std::exp(-std::abs(dq[i]) * dt / limit);
+                    g[i] = bristle_limit(i, dq[i]);
+                    const double decay = std::exp(-std::abs(dq[i]) * dt / g[i]);
                     const double sign = (dq[i] > 0.0) - (dq[i] < 0.0);
-                    z[i] = decay * z[i] + sign * limit * (1.0 - decay);
+                    z[i] = decay * z[i] + sign * g[i] * (1.0 - decay);
                 }
             }
         }

@@ -42,7 +42,7 @@ PAPER_WINDOW = (3.0, 37.0)
 PAPER_TARGET_POSE = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
 TASKS = ("pose", "position")
 #: Largest number of physics steps of a servo-plant run (control steps x physics steps per period):
-#: 4e6 is 40 s at 10 us, about 2 s of compiled stepping plus 4000 Pinocchio refreshes per 1e5 steps.
+#: 4e6 is 40 s at 10 us (the default 25 us takes 1.6e6), a few seconds of compiled stepping.
 MAX_PHYSICS_STEPS = 4_000_000
 #: Shortest physics step, s.
 MIN_PHYSICS_STEP = 1e-6
@@ -103,7 +103,7 @@ class Scenario:
     velocity_jump_threshold: float = float(np.deg2rad(0.5))
     friction_substep: float = 1e-3
     plant: Literal["kinematic", "servo"] = "kinematic"
-    physics_step: float = 1e-4
+    physics_step: float = 2.5e-5
     servo: ServoParameters = field(default_factory=ServoParameters)
     friction_scale: tuple[float, ...] | None = None
 

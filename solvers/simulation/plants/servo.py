@@ -8,16 +8,20 @@ starts at rest, so its linear and angular momentum are zero and stay zero; the b
     H* theta_ddot + c* = tau - T_f,   H* = M_mm - M_mb M_bb^{-1} M_bm,   c* = c_m - M_mb M_bb^{-1} c_b,
 
 with ``M`` from Pinocchio's ``crba`` and ``c`` from ``nonLinearEffects`` (zero gravity). These are
-refreshed from the plant's state every ``servo.inertia_refresh`` seconds (default 1 ms) and held
-over the physics steps in between.
+refreshed from the plant's state every ``servo.inertia_refresh`` seconds (default 5 ms) and held
+over the physics steps in between (the arm moves < 1e-3 rad in that time; refreshing every 1 ms
+instead changes the metrics by < 0.2 %, docs/servo.md).
 
-**Integration** at ``physics_step`` (default 0.1 ms; each control period is split evenly):
+**Integration** at ``physics_step`` (default 25 us; each control period is split evenly):
 semi-implicit Euler, ``theta_dot+ = theta_dot + dt theta_ddot``, ``theta+ = theta + dt theta_dot+``,
 with the friction torque's dependence on the new rate taken implicitly (linearised with the slope
 ``sigma1 + sigma2 + sigma0 dt`` it has while the joint sticks, so the stiff bristles, sigma0 = 1e5
 N m/rad on a 0.75 kg m^2 wrist, cannot make the step unstable), and the LuGre bristle state advanced
 with its exact update for the new rate held over the step (:class:`solvers.friction.LuGre`). The base
-pose moves by ``J_bm delta_theta`` (Lie-group exponential) over each refresh interval.
+pose moves by ``J_bm delta_theta`` (Lie-group exponential) over each refresh interval. The
+scheme is first order: the default step is where halving it changes pinv's and gpm's metrics by
+< 1 % (docs/servo.md has the study; the wrist's presliding dynamics, sigma0 on 0.75 kg m^2 with a
+~2 ms time constant, are what needs the small step).
 
 **Servo.** Each joint tracks the resolver's command theta_dot_cmd, held over the control period
 (``command_profile = "hold"``) or ramped from the previous command (``"ramp"``), with a decoupled
@@ -29,9 +33,9 @@ velocity PI loop on the base-eliminated inertia plus model feed-forward:
 With H* in the loop each joint sees ``e'' + K e' + (K / T_i) e = 0`` whatever the arm's pose (fixed
 per-joint gains diverge when joints 1 and 3 line up and the q1 - q3 mode's inertia drops ~600x).
 Defaults: K = 30 rad/s (a harmonic-drive velocity loop's typical 20-50 rad/s) and T_i = 4 / K, the
-critically damped choice (double pole at -K/2). The torque limit defaults to 200 N m, above the
-largest torque the paper's manoeuvre needs on the kinematic plant, so saturation only shows up when
-a resolver asks for violent motion. The physics steps run compiled (``solvers._native.JointServo``,
+critically damped choice (double pole at -K/2). The torque limit defaults to 200 N m, six times
+the peak torque of pinv's motion on the kinematic plant (33 N m): smooth commands never saturate,
+velocity jumps do (gpm's need up to 2.2 kN m on the kinematic plant). The physics steps run compiled (``solvers._native.JointServo``,
 solvers/native/servo.cpp); Pinocchio is called once per refresh.
 
 **Paper friction mode.** At every control sample where the measured |theta_dot_i| < v_s the bristle
@@ -88,7 +92,7 @@ class ServoParameters:
     dq_now: Literal["measured", "command"] = "measured"
     model_feedforward: bool = True
     friction_feedforward: bool = False
-    inertia_refresh: float = 1e-3
+    inertia_refresh: float = 5e-3
 
     @property
     def resolved_integral_time(self) -> float:
@@ -196,8 +200,10 @@ class ServoPlant:
         records["tau"][k] = self.joints.tau
         records["ddq"][k] = self.joints.ddq
         records["bristle"][k] = z
-        if self.scenario.friction.mode != "none":
+        if self.draws is not None:  # the redrawn bristles change the torque
             records["friction"][k] = self.friction_scale * self.lugre.torque(z, dq)
+        else:
+            records["friction"][k] = self.joints.friction
         velocity = np.empty(self.model.model.nv)
         velocity[:6] = base_jacobian @ dq
         velocity[6:] = dq

@@ -57,8 +57,10 @@ def test_momentum_stays_zero_over_40_s(model, servo_run):
 def test_joint_accelerations_match_the_full_free_floating_aba(model):
     """With friction off, the plant's theta_ddot equals Pinocchio's ABA of the whole 13-DOF system
     with an unactuated base driven by [0; tau], to the first-order error of holding M and c over
-    the 1 ms refresh (dropping the base elimination, H* -> M_mm, is off by O(1))."""
-    scenario = Scenario().with_changes(plant="servo", duration=4.0, window=(0.0, 4.0), friction={"mode": "none"})
+    a 0.1 ms refresh (dropping the base elimination, H* -> M_mm, is off by O(1))."""
+    scenario = Scenario().with_changes(
+        plant="servo", duration=4.0, window=(0.0, 4.0), friction={"mode": "none"}, servo={"inertia_refresh": 1e-4}
+    )
     result = simulate(model, scenario, make_resolver("pinv"))
     q_full, v_full = _full_states(result)
     dynamics = orbital_dynamics(model)
@@ -215,3 +217,32 @@ def test_compiled_lugre_matches_the_python_model():
         for i in range(2):
             assert joint.torque(i, z, rate) == pytest.approx(scale[i] * lugre.torque(z, rate), rel=1e-12, abs=1e-12)
             assert joint.bristle_limit(i, rate) == pytest.approx(lugre.bristle_limit(rate), rel=1e-12)
+
+
+#: continuous metrics (on a 10 s run a count such as low_speed_fraction moves in steps of ~5 %)
+SENSITIVITY_METRICS = ("ee_position_error_rms", "ee_orientation_error_rms", "joint_velocity_error_rms", "motor_torque_total_variation")
+
+
+def _short_servo(model, **changes):
+    """pinv on a 10 s version of the paper's manoeuvre, servo plant."""
+    scenario = Scenario().with_changes(plant="servo", duration=10.0, window=(1.0, 9.0), **changes)
+    return simulate(model, scenario, make_resolver("pinv")).summary
+
+
+@pytest.fixture(scope="module")
+def short_default(model):
+    return _short_servo(model)
+
+
+def test_inertia_refresh_rate_barely_moves_the_metrics(model, short_default):
+    """Holding M and c for the default 5 ms against refreshing them every 10 physics steps (0.25 ms),
+    on a manoeuvre 4x faster than the paper's (on the paper's own the change is < 0.1 %, docs/servo.md)."""
+    fine = _short_servo(model, servo={"inertia_refresh": 2.5e-4})
+    for name in SENSITIVITY_METRICS:
+        assert short_default[name] == pytest.approx(fine[name], rel=2e-2), name
+
+
+def test_halving_the_physics_step_changes_the_metrics_by_under_one_percent(model, short_default):
+    halved = _short_servo(model, physics_step=Scenario().physics_step / 2)
+    for name in SENSITIVITY_METRICS:
+        assert short_default[name] == pytest.approx(halved[name], rel=1e-2), name
