@@ -36,8 +36,8 @@ from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
 
-#: wall-time targets of qp per plant, s
-TARGETS_S = {"kinematic": 2.0, "servo": 3.0}
+#: wall-time targets of qp, s, per (plant, control period)
+TARGETS_S = {("kinematic", 1e-3): 2.0, ("servo", 1e-2): 3.0}
 
 
 def full_states(series):
@@ -143,8 +143,8 @@ def main(argv=None) -> int:
                 profiled, resolve_s, total_s = timed_run(model, scenario, resolver)
                 entry["phases_s"] = breakdown(model, scenario, profiled, resolve_s, total_s)
             report["runs"][f"{plant}/{name}"] = entry
-            target = TARGETS_S[plant]
-            verdict = "" if name != "qp" else f" (target <= {target:g} s: {'met' if median <= target else 'NOT met'})"
+            target = TARGETS_S.get((plant, args.control_period))
+            verdict = "" if name != "qp" or target is None else f" (target <= {target:g} s: {'met' if median <= target else 'NOT met'})"
             print(f"{plant:>9} {name:>5}: wall median {median:.2f} s [min {min(walls):.2f}, max {max(walls):.2f}], "
                   f"x{median / baseline:.2f} vs {args.plants[0]} {args.resolvers[0]}, "
                   f"{entry['per_step_us']['median']:.1f} us/step{verdict}")
