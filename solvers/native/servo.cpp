@@ -73,43 +73,28 @@ public:
         return sign * sigma0_[i] * bristle_limit(i, rate) + sigma2_[i] * rate;
     }
 
-    // `steps` physics steps of length dt with M (b+n square) and c (b+n) frozen; the command is
-    // cmd0 + cmd_rate * s at s seconds into the call. Returns the generalized displacement
-    // [J_bm delta_theta; delta_theta] (b+n) to integrate the configuration with, and the base twist
-    // J_bm theta_dot at the end (b).
-    py::tuple advance(const Eigen::Ref<const Matrix>& mass, const Eigen::Ref<const Vector>& bias,
-                      const Eigen::Ref<const Vector>& cmd0, const Eigen::Ref<const Vector>& cmd_rate, int steps,
-                      double dt) {
-        const Eigen::Index size = mass.rows();
-        const Eigen::Index b = size - n_;
-        if (mass.cols() != size || b < 0 || bias.size() != size) {
-            throw py::value_error("mass must be (b+n, b+n) and bias (b+n,) with n = " + std::to_string(n_));
-        }
-        if (cmd0.size() != n_ || cmd_rate.size() != n_) throw py::value_error("commands must have n entries");
-        if (steps < 0 || !(dt > 0.0)) throw py::value_error("steps must be >= 0 and dt > 0");
-        Matrix inertia = mass.bottomRightCorner(n_, n_);
-        Vector coriolis = bias.tail(n_);
-        Matrix base_jacobian(b, n_);
-        if (b > 0) {
-            Eigen::LLT<Matrix> base(mass.topLeftCorner(b, b));
-            if (base.info() != Eigen::Success) throw std::runtime_error("base inertia is not positive definite");
-            const Matrix coupling = base.solve(mass.topRightCorner(b, n_));  // X = M_bb^{-1} M_bm
-            inertia.noalias() -= mass.bottomLeftCorner(n_, b) * coupling;
-            coriolis.noalias() -= coupling.transpose() * bias.head(b);  // M_mb M_bb^{-1} c_b, M symmetric
-            base_jacobian = -coupling;
-        }
-        inertia = 0.5 * (inertia + inertia.transpose()).eval();
-        Vector slope = Vector::Zero(n_);
+    // The physics steps of `advance` with H*, c* frozen; state copied in and out of stack-sized
+    // vectors (Max rows at most) around the loop.
+    template <int Max>
+    Vector run_steps(const Matrix& inertia_in, const Vector& coriolis_in, const Eigen::Ref<const Vector>& cmd0_in,
+                     const Eigen::Ref<const Vector>& cmd_rate_in, int steps, double dt) {
+        using M = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, Max, Max>;
+        using V = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, Max, 1>;
+        const M inertia = inertia_in;
+        const V coriolis = coriolis_in, cmd0 = cmd0_in, cmd_rate = cmd_rate_in;
+        V dq = this->dq, z = this->z, xi = this->xi, tau(n_), ddq = this->ddq;
+        V friction_torque = V::Zero(n_);  // stays zero without friction
+        V slope = V::Zero(n_);
         if (friction_) slope = sigma1_ + sigma2_ + dt * sigma0_;
-        Matrix implicit = inertia;
+        M implicit = inertia;
         implicit.diagonal() += dt * slope;
-        Eigen::LLT<Matrix> solver(implicit);
+        Eigen::LLT<M> solver(implicit);
         if (solver.info() != Eigen::Success) throw std::runtime_error("joint inertia is not positive definite");
 
-        Vector displacement = Vector::Zero(n_), error(n_), command(n_), demand(n_), servo(n_), rhs(n_), next(n_);
+        V displacement = V::Zero(n_), error(n_), command(n_), demand(n_), servo(n_), rhs(n_), next(n_);
         // g(theta_dot) at the current rate: computed once per step, after the bristle update, and
         // reused by the next step's friction torque (same rate).
-        Vector g(n_);
+        V g(n_);
         for (int i = 0; i < n_; ++i) g[i] = friction_ ? bristle_limit(i, dq[i]) : 1.0;
         for (int step = 0; step < steps; ++step) {
             command = cmd0 + (step * dt) * cmd_rate;
@@ -147,6 +132,49 @@ public:
                     z[i] = decay * z[i] + sign * g[i] * (1.0 - decay);
                 }
             }
+        }
+        this->dq = dq;
+        this->z = z;
+        this->xi = xi;
+        this->tau = tau;
+        this->ddq = ddq;
+        return Vector(displacement);
+    }
+
+    // `steps` physics steps of length dt with M (b+n square) and c (b+n) frozen; the command is
+    // cmd0 + cmd_rate * s at s seconds into the call. Returns the generalized displacement
+    // [J_bm delta_theta; delta_theta] (b+n) to integrate the configuration with, and the base twist
+    // J_bm theta_dot at the end (b).
+    py::tuple advance(const Eigen::Ref<const Matrix>& mass, const Eigen::Ref<const Vector>& bias,
+                      const Eigen::Ref<const Vector>& cmd0, const Eigen::Ref<const Vector>& cmd_rate, int steps,
+                      double dt) {
+        const Eigen::Index size = mass.rows();
+        const Eigen::Index b = size - n_;
+        if (mass.cols() != size || b < 0 || bias.size() != size) {
+            throw py::value_error("mass must be (b+n, b+n) and bias (b+n,) with n = " + std::to_string(n_));
+        }
+        if (cmd0.size() != n_ || cmd_rate.size() != n_) throw py::value_error("commands must have n entries");
+        if (steps < 0 || !(dt > 0.0)) throw py::value_error("steps must be >= 0 and dt > 0");
+        Matrix inertia = mass.bottomRightCorner(n_, n_);
+        Vector coriolis = bias.tail(n_);
+        Matrix base_jacobian(b, n_);
+        if (b > 0) {
+            Eigen::LLT<Matrix> base(mass.topLeftCorner(b, b));
+            if (base.info() != Eigen::Success) throw std::runtime_error("base inertia is not positive definite");
+            const Matrix coupling = base.solve(mass.topRightCorner(b, n_));  // X = M_bb^{-1} M_bm
+            inertia.noalias() -= mass.bottomLeftCorner(n_, b) * coupling;
+            coriolis.noalias() -= coupling.transpose() * bias.head(b);  // M_mb M_bb^{-1} c_b, M symmetric
+            base_jacobian = -coupling;
+        }
+        inertia = 0.5 * (inertia + inertia.transpose()).eval();
+        // Small arms run with stack-sized matrices (no heap, bounded loops); any size works.
+        Vector displacement;
+        if (n_ <= 8) {
+            displacement = run_steps<8>(inertia, coriolis, cmd0, cmd_rate, steps, dt);
+        } else if (n_ <= 16) {
+            displacement = run_steps<16>(inertia, coriolis, cmd0, cmd_rate, steps, dt);
+        } else {
+            displacement = run_steps<Eigen::Dynamic>(inertia, coriolis, cmd0, cmd_rate, steps, dt);
         }
         for (int i = 0; i < n_; ++i) friction_torque[i] = friction_ ? lugre_torque(i, z[i], dq[i]) : 0.0;
         Vector generalized(size);
