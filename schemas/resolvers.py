@@ -30,7 +30,7 @@ from .common import WireModel
 #: checks that the two agree.
 QP_BACKENDS = ("nullspace", "daqp", "proxsuite", "osqp", "qpsolvers")
 #: Sign policies of the QP floor (:mod:`solvers.resolvers.qp.signs`).
-QP_SIGN_POLICIES = ("keep", "reference", "current")
+QP_SIGN_POLICIES = ("keep", "reference", "current", "interval")
 
 
 class GpmParams(WireModel):
@@ -113,17 +113,17 @@ class QpParams(WireModel):
         "keep", description="Which side of the non-convex floor each joint takes."
     )
     hysteresis: float = Field(
-        _QP_DEFAULTS.hysteresis, ge=0.0, le=1e3, allow_inf_nan=False,
+        0.0, ge=0.0, le=1e3, allow_inf_nan=False,
         description="sign_policy 'interval': how much farther (rad/s along ker J*) theta_dot_now's own "
         "band-free interval may be than the nearest one and still be kept.",
     )
     max_acceleration: float | None = Field(
-        _QP_DEFAULTS.max_acceleration, gt=0.0, le=1e6, allow_inf_nan=False,
+        None, gt=0.0, le=1e6, allow_inf_nan=False,
         description="sign_policy 'interval': each joint changes by at most this times the call period "
         "per call, rad/s^2, where the task allows (the simulator gives the period); null for no bound.",
     )
     window_blend: float = Field(
-        _QP_DEFAULTS.window_blend, ge=0.0, le=1e3, allow_inf_nan=False,
+        0.0, ge=0.0, le=1e3, allow_inf_nan=False,
         description="simulate/compare: ramp the optimisation in over this many seconds before t1 and "
         "out after t2 (0: switch at t1 and t2, as the paper does), s.",
     )

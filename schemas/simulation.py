@@ -15,9 +15,6 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, RootModel, field_validator
 
 from solvers.friction import FRICTION_MODES
-from solvers.simulation.plants import PLANTS
-from solvers.simulation.plants.servo import BANDWIDTH_RANGE, COMMAND_PROFILES, DQ_NOW_SOURCES, TORQUE_LIMIT_RANGE
-from solvers.simulation.scenario import MAX_PHYSICS_STEPS, MIN_PHYSICS_STEP, Scenario
 
 from .catalog import DEFAULT_ROBOT
 from .common import (
@@ -41,9 +38,24 @@ class _PaperScenario:
     window = (3.0, 37.0)
     target_pose = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
     friction_mode = "lugre"
+    physics_step = 2.5e-5
+
+    class servo:
+        bandwidth = 30.0
+        torque_limit = 200.0
+        inertia_refresh = 0.005
 
 
 _PAPER = _PaperScenario
+# The simulator's names and bounds, stated here because this package imports no numerics
+# (tests/schemas/test_simulation_constants.py checks them against solvers.simulation).
+PLANTS = ("kinematic", "servo")
+COMMAND_PROFILES = ("hold", "ramp")
+DQ_NOW_SOURCES = ("measured", "command")
+BANDWIDTH_RANGE = (0.0, 1e4)
+TORQUE_LIMIT_RANGE = (1e-6, 1e9)
+MIN_PHYSICS_STEP = 1e-6
+MAX_PHYSICS_STEPS = 4_000_000
 #: Most resolvers one compare request may run.
 MAX_COMPARE = 8
 

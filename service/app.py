@@ -155,7 +155,9 @@ def _include_simulation(app: FastAPI, dependencies: list) -> None:
     try:
         from .routers import simulation, sweeps
         from .sweeps import SweepManager
-    except ImportError:  # the simulator is not part of this install
+    except ModuleNotFoundError as exc:  # the simulator's own dependencies are not part of this install
+        if (exc.name or "").split(".")[0] in ("solvers", "schemas", "service"):
+            raise  # a broken import of the project itself must not hide the routes
         return
     app.include_router(simulation.router, dependencies=dependencies)
     app.state.sweeps = SweepManager(app.state.settings, app.state.robots)

@@ -63,6 +63,17 @@ def parameters_of(name: str, block, time_limit: float | None = None):
     return spec.parameters(**values)
 
 
+def block_of(choice):
+    """The parameter block a resolver choice carries for its own resolver (None when absent)."""
+    name = choice.resolver
+    return getattr(choice, name, None) if wire_resolver(name).parameters is not None else None
+
+
+def parameters_for(choice, time_limit: float | None = None):
+    """:func:`parameters_of` for a resolver choice (a request, a compare entry, a sweep variant)."""
+    return parameters_of(choice.resolver, block_of(choice), time_limit)
+
+
 @lru_cache(maxsize=256)
 def _cached_resolver(name: str, parameters) -> Resolver:
     return resolver_spec(name).build(parameters)
@@ -82,7 +93,7 @@ def resolver_for(choice, field_prefix: str = "", time_limit: float | None = None
     missing a 503 naming ``resolver``.
     """
     name = choice.resolver
-    block = getattr(choice, name, None) if wire_resolver(name).parameters is not None else None
+    block = block_of(choice)
     try:
         if time_limit is not None and not _takes_time_limit(resolver_spec(name)):
             time_limit = None  # one cache entry for a resolver without a time limit, whatever the server's

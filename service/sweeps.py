@@ -39,7 +39,8 @@ from solvers.sweep import (
 from .job_store import Job, JobNotFound, JobStore
 from .problems import ServiceError, field_name
 from .sweep_engines import EngineUnavailable, default_workers, make_engine
-from .translate import resolver_for, scenario_for, solver_parameters
+from .resolvers import parameters_for, resolver_for
+from .translate import scenario_for
 
 log = logging.getLogger("stribeck.sweeps")
 
@@ -125,7 +126,7 @@ def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MA
     variants = []
     for i, (entry, label) in enumerate(zip(spec.variants, spec.labels())):
         resolver_for(entry, f"variants[{i}].")  # the parameter block builds, or 422 naming it
-        variants.append(Variant(label, entry.resolver, solver_parameters(entry)))
+        variants.append(Variant(label, entry.resolver, parameters_for(entry)))
     random = None
     if spec.random is not None:
         random = RandomGoals(spec.random.count, spec.random.seed, spec.random.goal_offset)

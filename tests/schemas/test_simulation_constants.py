@@ -1,0 +1,21 @@
+"""The simulation wire models state the simulator's names, bounds and defaults as literals (schemas
+imports no numerics): they must be the simulator's own."""
+
+from schemas import simulation as wire
+from solvers.simulation.plants import PLANTS
+from solvers.simulation.plants.servo import BANDWIDTH_RANGE, COMMAND_PROFILES, DQ_NOW_SOURCES, TORQUE_LIMIT_RANGE
+from solvers.simulation.scenario import MAX_PHYSICS_STEPS, MIN_PHYSICS_STEP, Scenario
+
+
+def test_plant_names_bounds_and_defaults_match_the_simulator():
+    assert wire.PLANTS == tuple(PLANTS)
+    assert wire.COMMAND_PROFILES == tuple(COMMAND_PROFILES)
+    assert wire.DQ_NOW_SOURCES == tuple(DQ_NOW_SOURCES)
+    assert wire.BANDWIDTH_RANGE == tuple(BANDWIDTH_RANGE)
+    assert wire.TORQUE_LIMIT_RANGE == tuple(TORQUE_LIMIT_RANGE)
+    assert (wire.MIN_PHYSICS_STEP, wire.MAX_PHYSICS_STEPS) == (MIN_PHYSICS_STEP, MAX_PHYSICS_STEPS)
+    scenario = Scenario()
+    assert wire._PAPER.physics_step == scenario.physics_step
+    assert wire._PAPER.servo.bandwidth == scenario.servo.bandwidth
+    assert wire._PAPER.servo.torque_limit == scenario.servo.torque_limit
+    assert wire._PAPER.servo.inertia_refresh == scenario.servo.inertia_refresh
