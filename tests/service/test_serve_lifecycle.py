@@ -140,14 +140,14 @@ def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_
 
     fresh = plan("serve")
     assert "-m venv" in fresh and "pip install -c docker/constraints.txt -e ." in fresh
-    assert "[test,bench]" not in fresh
+    assert "[test,bench" not in fresh
     # As `make serve` leaves it: the runtime marker only. make test must add the extras.
     (venv / "bin").mkdir(parents=True)
     (venv / "bin" / "python").symlink_to(sys.executable)
     (venv / "bin" / ".installed-runtime").touch()
     assert "pip install" not in plan("serve")
     served_then_tested = plan("test")
-    assert "-e '.[test,bench]'" in served_then_tested and "-m venv" not in served_then_tested
+    assert "-e '.[test,bench,ray]'" in served_then_tested and "-m venv" not in served_then_tested
     # As `make test` leaves it: both markers. Serving installs nothing more.
     (venv / "bin" / ".installed").touch()
     assert "pip install" not in plan("serve") and "pip install" not in plan("test")

@@ -36,7 +36,7 @@ def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
         band = line_intervals(pinv.null_vector, particular, V_S * (1 + parameters.margin), parameters.dq_max)
         choice = choose_interval(pinv.null_vector.tolist(), particular.tolist(), dq_now.tolist(), V_S, parameters, None)
         result = resolve(resolver, jacobian, twist, dq_now, V_S)
-        if result.details["stage"] != "relaxed":  # relaxed: dq_max cannot hold with the task (degraded)
+        if result.details.stage != "relaxed":  # relaxed: dq_max cannot hold with the task (degraded)
             assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
         else:
             assert result.status is Status.DEGRADED
@@ -49,7 +49,7 @@ def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
         assert choice.inside  # no period given: no slew, straight into the interval
         assert result.status is Status.OK, result.diagnostics.notes
         assert np.all(np.abs(result.dq) >= V_S * (1 + parameters.margin) * (1 - 1e-6))
-        assert result.details["verified"] is True
+        assert result.details.verified is True
     assert 0 < feasible < 60  # both kinds of state occur
 
 
@@ -84,12 +84,12 @@ def test_slew_is_bounded_by_max_acceleration_times_period():
         jacobian, twist, dq_now = _state(rng, 1e-2)
         pinv, particular = minimum_norm_solution(jacobian, twist)
         result = resolve(resolver, jacobian, twist, dq_now, V_S, period=0.1)
-        if result.details["stage"] == "relaxed":
+        if result.details.stage == "relaxed":
             continue
         assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
         step = float(pinv.null_vector @ (result.dq - dq_now))
         assert abs(step) <= 0.05 * 0.1 * (1 + 1e-9)
-        if result.details["stage"] == "slack" and result.details["solver_status"] == "interval":
+        if result.details.stage == "slack" and result.details.solver_status == "interval":
             slews += 1
             assert result.status is Status.DEGRADED  # in the band while moving: said so
     assert slews > 0
