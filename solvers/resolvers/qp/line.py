@@ -71,7 +71,7 @@ def solve_line(normal, particular, current, signs, stribeck_velocity: float, par
     """
     code, z, chosen = _native.solve_line(normal, particular, current, signs,
                                          line_parameters(stribeck_velocity, parameters), _line_stage(stage))
-    return Stage(code.name), z, chosen
+    return _STAGES[code], z, chosen
 
 
 def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: float, stribeck_velocity: float,
@@ -99,9 +99,15 @@ def fast_lane(jacobian, twist, normal, particular, current, signs, stribeck_velo
     if answer is None:
         return None
     code, dq, slack, chosen, objective = answer
-    return Stage(code.name), dq, slack, chosen, objective
+    return _STAGES[code], dq, slack, chosen, objective
 
 
 def _line_stage(stage: Stage | None):
     """The kernel's member for a :class:`.problem.Stage` (None: the first feasible stage)."""
-    return None if stage is None else _native.LineStage.__members__[stage.value]
+    return None if stage is None else _KERNEL_STAGES[stage]
+
+
+#: Stage -> _native.LineStage and back, matched by name once (the kernel names its members like
+#: Stage's values), so the fast lane looks a stage up instead of parsing its name on every call.
+_KERNEL_STAGES = {Stage(name): member for name, member in _native.LineStage.__members__.items()}
+_STAGES = {member: stage for stage, member in _KERNEL_STAGES.items()}
