@@ -30,6 +30,10 @@ struct LineParameters {
 // as _native.LineStage with the same member names as Stage's values.
 enum class LineStage { hard, slack };
 
+// A stage leaves as its name (a str): comparing and hashing pybind11 enum objects in Python
+// costs more than the closed-form solve itself, a str is looked up at dict speed.
+const char* stage_name(LineStage stage) { return stage == LineStage::hard ? "hard" : "slack"; }
+
 // The keep sign policy for one joint: the compiled twin of solvers.resolvers.qp.signs.keep_signs
 // (the reference; the tests compare the two). +1 / -1 is the side of the floor joint i takes.
 bool keep_positive(double now, double reference, double stribeck_velocity, double zero) {
@@ -241,7 +245,7 @@ py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, con
     const double* signs = optional_signs(signs_in, signs_array, n);
     const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters), stage);
     py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
-    return py::make_tuple(solution.stage, z, to_list(solution.signs));
+    return py::make_tuple(stage_name(solution.stage), z, to_list(solution.signs));
 }
 
 struct LaneVectors {
@@ -292,7 +296,7 @@ py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const In
     if (!answer.ok) return py::none();
     py::list sign_ints(static_cast<size_t>(n));
     for (size_t i = 0; i < static_cast<size_t>(n); ++i) sign_ints[i] = solution.signs[i] > 0.0 ? 1 : -1;
-    return py::make_tuple(solution.stage, answer.dq, to_list(answer.slack), sign_ints, answer.objective);
+    return py::make_tuple(stage_name(solution.stage), answer.dq, to_list(answer.slack), sign_ints, answer.objective);
 }
 
 // sigma (n,) of +-1.0 by the keep policy, for theta_dot_now and J^+ x_dot.
@@ -313,8 +317,8 @@ py::array_t<double> keep_signs(const InArray& dq_now_in, const InArray& particul
 
 void register_qp_line(pybind11::module_& m) {
     py::enum_<LineStage>(m, "LineStage", "The QP stages with a closed form on a 1-D kernel (qp.problem.Stage).")
-        .value("hard", LineStage::hard)
-        .value("slack", LineStage::slack);
+        .value(stage_name(LineStage::hard), LineStage::hard)
+        .value(stage_name(LineStage::slack), LineStage::slack);
     m.def("keep_signs", &keep_signs, py::arg("dq_now"), py::arg("particular"), py::arg("stribeck_velocity"),
           py::arg("zero_fraction"), "Compiled twin of solvers.resolvers.qp.signs.keep_signs.");
     m.def("solve_line", &solve_line, py::arg("normal"), py::arg("particular"), py::arg("current"),

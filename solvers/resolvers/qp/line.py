@@ -32,7 +32,7 @@ solve_line_core, line_answer_core; same maths, same tolerances), and the fast la
 single call for both (:func:`fast_lane`). The general path
 (:func:`.backends.nullspace.solve_nullspace`) uses :func:`solve_line` too; both are tested
 against the generic QP solvers. Stages cross as ``_native.LineStage``, whose members are named
-like :class:`.problem.Stage`'s values.
+like :class:`.problem.Stage`'s values; results name their stage by the same str.
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def _line_stage(stage: Stage | None):
     return None if stage is None else _KERNEL_STAGES[stage]
 
 
-#: Stage -> _native.LineStage and back, matched by name once (the kernel names its members like
-#: Stage's values), so the fast lane looks a stage up instead of parsing its name on every call.
+#: Stage -> _native.LineStage (an argument), matched by name: the kernel names its members like
+#: Stage's values. Results name their stage as a str, one of those names (_STAGES).
 _KERNEL_STAGES = {Stage(name): member for name, member in _native.LineStage.__members__.items()}
-_STAGES = {member: stage for stage, member in _KERNEL_STAGES.items()}
+_STAGES = {name: Stage(name) for name in _native.LineStage.__members__}
