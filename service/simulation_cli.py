@@ -400,6 +400,14 @@ PARAM_HELP = ("resolver parameter by its HTTP name, e.g. lambda=-2 or factor=sun
               "backend=osqp (qp); values are JSON where they parse (numbers, true, null, lists); repeatable")
 
 
+def _add_one_run_options(parser) -> None:
+    """The options of a subcommand that runs one scenario with one resolver."""
+    parser.add_argument("--resolver", default="pinv", help=f"one of {', '.join(RESOLVER_NAMES)} (default pinv)")
+    parser.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
+    _add_scenario_options(parser)
+    parser.set_defaults(func=run_command)
+
+
 def register(subparsers) -> None:
     """Add the ``simulate`` and ``compare`` subcommands to an argparse subparsers object.
 
@@ -407,10 +415,7 @@ def register(subparsers) -> None:
     """
     sim = subparsers.add_parser("simulate", help="run one scenario with one resolver",
                                 description="Run one scenario with one resolver and print its summary.")
-    sim.add_argument("--resolver", default="pinv", help=f"one of {', '.join(RESOLVER_NAMES)} (default pinv)")
-    sim.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
-    _add_scenario_options(sim)
-    sim.set_defaults(func=run_command)
+    _add_one_run_options(sim)
     band = subparsers.add_parser(
         "band", help="the band-free floor along one run",
         description="Run one scenario with one resolver and print its share of samples below v_s against the "
@@ -418,10 +423,7 @@ def register(subparsers) -> None:
         "<= theta_dot_max,i (the robot's velocity limits), and the least share below v_s any resolver could have "
         "had at the run's states. --csv writes the series, forced_in_band among them.",
     )
-    band.add_argument("--resolver", default="pinv", help=f"one of {', '.join(RESOLVER_NAMES)} (default pinv)")
-    band.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
-    _add_scenario_options(band)
-    band.set_defaults(func=run_command)
+    _add_one_run_options(band)
     cmp_ = subparsers.add_parser(
         "compare", help="run one scenario with several resolvers",
         description="Run the same scenario with several resolvers (or several parameter sets of one) and print a "
