@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, create_model, model_validator
 
 from .common import WireModel
+from .jobs import JobState
 from .simulation import MAX_COMPARE, CompareEntry, FrictionOverrides, ScenarioOverrides
 
 #: Most values one grid field may list (the run count has its own server limit).
@@ -87,7 +88,7 @@ class SweepSpec(WireModel):
         return self.grid.model_dump(by_alias=True, exclude_none=True)
 
 
-SweepState = Literal["queued", "running", "done", "failed", "cancelled"]
+SweepState = JobState
 
 
 class SweepStatistic(WireModel):

@@ -1,6 +1,7 @@
 """The ASGI application: ``service.app:app``, built by :func:`create_app`.
 
-Start-up builds every robot model once (Pinocchio), the metrics registry and the job pool; routes
+Start-up builds every robot model once (Pinocchio), the metrics registry, the request pool and the
+job queue (its drivers start with the lifespan and resume unfinished jobs); routes
 only read them from ``app.state``; the start-up also solves one tiny problem with every resolver
 and QP backend (their first-call set-up must not land on a client). Cross-cutting concerns live
 here, once, as pure ASGI middleware: metrics, admission (request deadline 408, body size limit
@@ -23,6 +24,7 @@ from . import docs, problems
 from .admission import AdmissionMiddleware
 from .body import add_body_schemas
 from .connections import ConnectionGuard, fit_descriptor_limit
+from .job_queue import JobQueue
 from .jobs import JobPool
 from .metrics import MetricsMiddleware, ServiceMetrics
 from .ratelimit import RateLimitMiddleware
@@ -78,15 +80,12 @@ async def _lifespan(app: FastAPI):
     registry = app.state.robots
     check_resolvers(registry.get(registry.default))  # warm-up: backend set-up costs land here, not on a client
     restore = _cancel_jobs_on_sigterm(app.state.jobs)
-    sweeps = getattr(app.state, "sweeps", None)
-    if sweeps is not None:
-        sweeps.start()  # resumes sweeps a stopped server left unfinished
+    app.state.job_queue.start()  # resumes jobs a stopped server left unfinished
     try:
         yield
     finally:
         app.state.jobs.shutting_down.set()
-        if sweeps is not None:
-            sweeps.stop()  # a running sweep goes back to the queue with its finished runs
+        app.state.job_queue.stop()  # running jobs go back to the queue (a sweep with its finished runs)
         restore()
         app.state.metrics.process_exit()
 
@@ -109,6 +108,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics
     app.state.robots = RobotRegistry("paper_arm", settings.robot_files)
     app.state.jobs = JobPool(settings.max_jobs, settings.retry_after_seconds, settings.job_timeout_seconds, metrics)
+    app.state.job_queue = JobQueue(settings, app.state.jobs)
     app.state.api_keys = tuple(key.encode("utf-8", "surrogateescape") for key in settings.api_key_values())
     # The served process's connections (service.connections) report to this app's metrics.
     guard = ConnectionGuard.active = ConnectionGuard(
@@ -153,14 +153,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 def _include_simulation(app: FastAPI, dependencies: list) -> None:
     try:
-        from .routers import simulation, sweeps
+        from .routers import jobs, simulation, sweeps
+        from .simulation_runs import SimulationJobs
         from .sweeps import SweepManager
     except ModuleNotFoundError as exc:  # the simulator's own dependencies are not part of this install
         if (exc.name or "").split(".")[0] in ("solvers", "schemas", "service"):
             raise  # a broken import of the project itself must not hide the routes
         return
     app.include_router(simulation.router, dependencies=dependencies)
-    app.state.sweeps = SweepManager(app.state.settings, app.state.robots)
+    app.state.simulation_jobs = SimulationJobs(app.state, app.state.job_queue)
+    app.include_router(jobs.router, dependencies=dependencies)
+    app.state.sweeps = SweepManager(app.state.settings, app.state.robots, app.state.job_queue)
     app.include_router(sweeps.router, dependencies=dependencies)
 
 

@@ -1,9 +1,10 @@
 """Durable jobs in one SQLite file: the job table, and the finished rows of each job.
 
-A job is a row of ``jobs``: its ``kind`` (``sweep`` here; any long-running work fits), the spec it
-was created from (JSON), ``state`` (queued | running | done | failed | cancelled), ``runs_done`` of
-``runs_total``, timestamps, a JSON ``result`` once done and the ``error`` once failed. Its finished
-pieces are rows of ``job_rows`` keyed by (job, run index): each batch of finished runs is one
+A job is a row of ``jobs``: its ``kind`` (``sweep``, ``simulate``, ``compare``; any long-running
+work fits), the spec it was created from (JSON), ``state`` (queued | running | done | failed |
+cancelled), ``runs_done`` of ``runs_total``, the ``progress`` fraction a single long run reports,
+timestamps, a JSON ``result`` once done and the ``error`` once failed. A sweep's finished pieces
+are rows of ``job_rows`` keyed by (job, run index): each batch of finished runs is one
 transaction, so a process killed at any moment leaves every committed run on disk and none twice,
 and a resumed job redoes only the indices that are missing (:meth:`JobStore.missing`).
 
@@ -48,7 +49,8 @@ CREATE TABLE IF NOT EXISTS jobs (
     owner TEXT,
     cancel_requested INTEGER NOT NULL DEFAULT 0,
     error TEXT,
-    result TEXT
+    result TEXT,
+    progress REAL
 );
 CREATE TABLE IF NOT EXISTS job_rows (
     job_id TEXT NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
@@ -75,14 +77,28 @@ class Job:
     cancel_requested: bool
     error: str | None
     result: dict[str, Any] | None
+    progress: float | None = None
 
     @property
     def final(self) -> bool:
         return self.state in FINAL_STATES
 
+    @property
+    def fraction_done(self) -> float:
+        """0-1: 1 once done; else the reported ``progress``, else ``runs_done / runs_total``."""
+        if self.state == "done":
+            return 1.0
+        if self.progress is not None:
+            return self.progress
+        return self.runs_done / self.runs_total if self.runs_total else 0.0
+
 
 class JobNotFound(KeyError):
     pass
+
+
+class QueueFull(RuntimeError):
+    """:meth:`JobStore.create` found ``queue_limit`` jobs of the same lane queued already."""
 
 
 class JobStore:
@@ -94,6 +110,9 @@ class JobStore:
         with self._connect() as db:
             db.execute("PRAGMA journal_mode=WAL")
             db.executescript(_SCHEMA)
+            columns = {row[1] for row in db.execute("PRAGMA table_info(jobs)")}
+            if "progress" not in columns:  # a store written before single runs reported progress
+                db.execute("ALTER TABLE jobs ADD COLUMN progress REAL")
 
     @contextlib.contextmanager
     def _connect(self) -> Iterator[sqlite3.Connection]:
@@ -116,9 +135,21 @@ class JobStore:
                 raise
             db.execute("COMMIT")
 
-    def create(self, kind: str, spec: dict[str, Any], runs_total: int, job_id: str | None = None) -> Job:
+    def create(self, kind: str, spec: dict[str, Any], runs_total: int, job_id: str | None = None, *,
+               queue_limit: int | None = None, lane: Iterable[str] | None = None) -> Job:
+        """Queue a new job. With ``queue_limit``, raises :class:`QueueFull` instead when that many jobs
+        of the kinds in ``lane`` (default: this kind) are queued already; the count and the insert
+        are one transaction, so concurrent callers cannot overshoot the bound."""
         job_id = job_id or uuid.uuid4().hex
         with self._transaction() as db:
+            if queue_limit is not None:
+                kinds = list(lane) if lane is not None else [kind]
+                queued = db.execute(
+                    f"SELECT COUNT(*) FROM jobs WHERE state = 'queued' AND kind IN ({', '.join('?' * len(kinds))})",
+                    kinds,
+                ).fetchone()[0]
+                if queued >= queue_limit:
+                    raise QueueFull(f"{queued} jobs queued (limit {queue_limit})")
             db.execute(
                 "INSERT INTO jobs (id, kind, spec, state, runs_total, created) VALUES (?, ?, ?, 'queued', ?, ?)",
                 (job_id, kind, json.dumps(spec, allow_nan=False), int(runs_total), time.time()),
@@ -170,6 +201,12 @@ class JobStore:
             db.execute("UPDATE jobs SET runs_done = ?, heartbeat = ? WHERE id = ?", (done, time.time(), job_id))
         return int(done)
 
+    def set_progress(self, job_id: str, fraction: float) -> None:
+        """Record a single run's progress (0-1) and refresh the heartbeat."""
+        with self._transaction() as db:
+            db.execute("UPDATE jobs SET progress = ?, heartbeat = ? WHERE id = ?",
+                       (min(1.0, max(0.0, float(fraction))), time.time(), job_id))
+
     def heartbeat(self, job_id: str) -> None:
         with self._transaction() as db:
             db.execute("UPDATE jobs SET heartbeat = ? WHERE id = ?", (time.time(), job_id))
@@ -215,7 +252,8 @@ class JobStore:
     def release(self, job_id: str) -> None:
         """Put a running job back in the queue (its runner stops; another may claim it)."""
         with self._transaction() as db:
-            db.execute("UPDATE jobs SET state = 'queued', owner = NULL WHERE id = ? AND state = 'running'", (job_id,))
+            db.execute("UPDATE jobs SET state = 'queued', owner = NULL, progress = NULL WHERE id = ? AND state = 'running'",
+                       (job_id,))
 
     def reopen(self, job_id: str) -> None:
         """Queue a stopped job again (the CLI's rerun of an interrupted or cancelled sweep)."""

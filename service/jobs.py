@@ -3,10 +3,14 @@
 At most ``max_jobs`` run at once, each in a worker thread. The threads share the GIL with the event
 loop, which still gets it at every switch interval (``STRIBECK_SWITCH_INTERVAL_SECONDS``, 0.5 ms by
 default, set in :mod:`service.app`), so resolves keep being answered while a simulation runs
-(tests/service/test_jobs.py checks it). A job arriving when all slots are busy is refused at once
+(tests/service/test_jobs.py checks it). A request arriving when all slots are busy is refused at once
 with 429 and ``Retry-After`` instead of queueing, so load never piles up. Long jobs get a ``should_stop`` callable
 that turns true on their deadline, when the client disconnects, or when the server is shutting down
 (SIGTERM), so they stop cleanly between steps.
+
+The slots are shared with the queued jobs of ``/v1/simulate/jobs`` and ``/v1/compare/jobs``
+(:mod:`service.job_queue`): their driver threads wait for a slot (:meth:`JobPool.acquire`) where a
+request is refused, so ``max_jobs`` bounds all CPU-heavy work at once.
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from .metrics import ServiceMetrics
 from .problems import ServiceError
 
 
+#: Request kinds that have a queued form (``POST /v1/KIND/jobs``), which the 429 points to.
+QUEUEABLE = ("simulate", "compare")
+
+
 class StopReason:
     def __init__(self) -> None:
         self.reason: str | None = None
@@ -35,25 +43,49 @@ class JobPool:
         self.timeout_seconds = timeout_seconds
         self.metrics = metrics
         self.shutting_down = threading.Event()
-        self._running = 0  # touched only on the event loop thread
+        self._running = 0  # slots taken, by requests and by queued jobs' drivers (under _slots)
+        self._slots = threading.Condition()
         self._threads = anyio.CapacityLimiter(max_jobs)
 
     @property
     def running(self) -> int:
         return self._running
 
+    def _take(self) -> None:
+        self._running += 1
+        self.metrics.jobs_running.inc()
+
+    def acquire(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for a free slot and take it (a queued job's driver thread)."""
+        with self._slots:
+            if not self._slots.wait_for(lambda: self._running < self.max_jobs, timeout):
+                return False
+            self._take()
+            return True
+
+    def release(self) -> None:
+        with self._slots:
+            self._running -= 1
+            self.metrics.jobs_running.dec()
+            self._slots.notify()
+
     def _admit(self, kind: str) -> None:
+        """Take a slot at once, or refuse (429 when all are busy, 503 when shutting down)."""
         if self.shutting_down.is_set():
             self.metrics.jobs_rejected.labels(kind).inc()
             raise ServiceError(503, "server is shutting down", code="shutting_down", headers={"Retry-After": self.retry_after})
-        if self._running >= self.max_jobs:
-            self.metrics.jobs_rejected.labels(kind).inc()
-            raise ServiceError(
-                429,
-                f"all {self.max_jobs} job slots are busy; retry later",
-                code="too_many_jobs",
-                headers={"Retry-After": self.retry_after},
-            )
+        with self._slots:
+            if self._running < self.max_jobs:
+                self._take()
+                return
+        self.metrics.jobs_rejected.labels(kind).inc()
+        queue_instead = f", or POST /v1/{kind}/jobs to queue the run" if kind in QUEUEABLE else ""
+        raise ServiceError(
+            429,
+            f"all {self.max_jobs} job slots are busy; retry later{queue_instead}",
+            code="too_many_jobs",
+            headers={"Retry-After": self.retry_after},
+        )
 
     async def run(
         self, kind: str, job: Callable[[Callable[[], bool]], Any], request: Request | None = None
@@ -65,8 +97,6 @@ class JobPool:
         ``SimulationCancelled``) is the consequence of being stopped.
         """
         self._admit(kind)
-        self._running += 1
-        self.metrics.jobs_running.inc()
         deadline = time.monotonic() + self.timeout_seconds
         stop = StopReason()
         disconnected = threading.Event()
@@ -94,8 +124,7 @@ class JobPool:
                 finally:
                     tasks.cancel_scope.cancel()
         finally:
-            self._running -= 1
-            self.metrics.jobs_running.dec()
+            self.release()
         if "error" in outcome:
             if stop.reason is not None:
                 raise self.stopped_error(stop.reason) from None

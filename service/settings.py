@@ -39,9 +39,14 @@ class Settings(BaseSettings):
     )
 
     max_body_bytes: int = Field(1 << 20, ge=1024, description="Request body limit; larger bodies get 413.")
-    max_jobs: int = Field(2, ge=1, le=256, description="CPU-heavy jobs (batch, simulate, compare) at once.")
+    max_jobs: int = Field(
+        2, ge=1, le=256,
+        description="CPU-heavy work (batch, simulate, compare; requests and queued jobs together) at once.",
+    )
     retry_after_seconds: int = Field(1, ge=1, description="Retry-After sent with 429/503.")
-    job_timeout_seconds: float = Field(120.0, gt=0, description="Wall-time limit of one simulate/compare.")
+    job_timeout_seconds: float = Field(
+        120.0, gt=0, description="Wall-time limit of one synchronous simulate/compare (queued jobs have none)."
+    )
     resolve_qp_time_limit_seconds: float | None = Field(
         0.02, gt=0, le=1.0,
         description="QP time limit on /v1/resolve and batch when a request sets none (resolve runs on the event loop).",
@@ -52,13 +57,18 @@ class Settings(BaseSettings):
         description="Largest ?max_points of /v1/simulate: 20,000 samples are ~30 MB of JSON, ~290 MB peak to build.",
     )
     max_compare_resolvers: int = Field(8, ge=1)
+    max_queued_jobs: int = Field(
+        16, ge=1, le=100_000,
+        description="Queued jobs waiting to run, per lane (simulate and compare jobs; sweeps); one more gets 429 + Retry-After.",
+    )
     switch_interval_seconds: float = Field(
         5e-4, gt=0, le=0.1,
         description="Python's GIL switch interval: how long a job thread may hold the GIL before a resolve gets it.",
     )
     data_dir: str = Field(
         "~/.local/share/stribeck",
-        description="Where sweeps keep their job table and finished rows (SQLite, jobs.sqlite); created on the first sweep.",
+        description="Where jobs (sweeps, queued simulations and compares) are kept with their results (SQLite, jobs.sqlite); "
+        "created on the first job.",
     )
     max_sweep_runs: int = Field(20_000, ge=1, description="Most runs (scenarios x variants) one sweep may have.")
     max_sweep_control_steps: int = Field(

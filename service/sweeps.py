@@ -15,9 +15,6 @@ import hashlib
 import io
 import itertools
 import json
-import logging
-import os
-import sqlite3
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -36,13 +33,13 @@ from solvers.sweep import (
     paired_statistics,
 )
 
-from .job_store import Job, JobNotFound, JobStore
+from .job_queue import JobContext, JobKind, JobQueue
+from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
 from .sweep_engines import EngineUnavailable, default_workers, make_engine
 from .resolvers import parameters_for, resolver_for
 from .translate import scenario_for
 
-log = logging.getLogger("stribeck.sweeps")
 
 KIND = "sweep"
 #: Runs per committed batch: one run, so a kill loses at most the runs in flight.
@@ -301,64 +298,25 @@ def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: lis
 # --- the server's sweeps --------------------------------------------------------------------------
 
 class SweepManager:
-    """The server's sweeps: jobs in ``DATA_DIR/jobs.sqlite``, run by driver threads off the event loop.
+    """The server's sweeps: ``sweep`` jobs of the server's :class:`service.job_queue.JobQueue`.
 
-    ``create`` validates a spec and queues its job; driver threads (``max_running_sweeps``) take
-    queued jobs from the store, and jobs whose owner died (a killed or restarted server), so a
-    sweep survives a restart and resumes with its missing runs. A driver only waits on its engine's
-    worker processes, which run at lower CPU priority (``sweep_worker_niceness``) and, by default,
-    on one core fewer than the machine has: ``/v1/resolve`` keeps a core and the event loop.
-    The store is opened at start-up when it exists (to resume), else at the first sweep.
+    ``create`` validates a spec and queues its job; the queue's sweep drivers
+    (``max_running_sweeps``) take queued jobs, and jobs whose owner died (a killed or restarted
+    server), so a sweep survives a restart and resumes with its missing runs. A driver only waits
+    on its engine's worker processes, which run at lower CPU priority (``sweep_worker_niceness``)
+    and, by default, on one core fewer than the machine has: ``/v1/resolve`` keeps a core and the
+    event loop.
     """
 
-    POLL_SECONDS = 1.0
-    HEARTBEAT_SECONDS = 5.0
-
-    def __init__(self, settings, robots):
-        import threading
-        import uuid
-
+    def __init__(self, settings, robots, queue: JobQueue):
         self.settings = settings
         self.robots = robots
-        self.owner = f"server-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-        self.path = Path(settings.data_dir) / "jobs.sqlite"
-        self._store: JobStore | None = None
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self.stopping = threading.Event()
-        self._threads: list = []
-        self._running: set[str] = set()
+        self.queue = queue
+        queue.register(JobKind(KIND, "sweep", self._run))
 
     @property
     def store(self) -> JobStore:
-        with self._lock:
-            if self._store is None:
-                try:
-                    self._store = JobStore(self.path)
-                except (OSError, sqlite3.Error) as exc:
-                    raise ServiceError(503, f"the sweep store {self.path} cannot be opened: {exc}; set STRIBECK_DATA_DIR "
-                                            "to a writable directory", code="store_unavailable") from None
-            return self._store
-
-    def start(self) -> None:
-        import threading
-
-        if self.path.exists():
-            try:
-                self.store  # noqa: B018  (open now: interrupted sweeps resume without waiting for a request)
-            except ServiceError as exc:
-                log.warning("%s", exc.detail)
-        for i in range(self.settings.max_running_sweeps):
-            thread = threading.Thread(target=self._drive, name=f"sweep-driver-{i}", daemon=True)
-            thread.start()
-            self._threads.append(thread)
-
-    def stop(self, timeout: float = 30.0) -> None:
-        """Stop the drivers; a sweep in progress goes back to the queue with its finished runs."""
-        self.stopping.set()
-        self._wake.set()
-        for thread in self._threads:
-            thread.join(timeout)
+        return self.queue.store
 
     def engine_for(self, name: str):
         workers = self.settings.sweep_workers or default_workers(leave_free=1)
@@ -374,94 +332,24 @@ class SweepManager:
             self.engine_for(spec.engine)
         except EngineUnavailable as exc:
             raise ServiceError(422, str(exc), field="engine", code="engine_unavailable") from None
-        job = self.store.create(KIND, spec.model_dump(mode="json"), plan.runs_total)
-        self._wake.set()
-        return job
+        return self.queue.submit(KIND, spec.model_dump(mode="json"), plan.runs_total)
 
     def get(self, job_id: str) -> Job:
-        if self._store is None and not self.path.exists():
-            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep")
-        try:
-            return self.store.get(job_id)
-        except JobNotFound:
-            raise ServiceError(404, f"no sweep {job_id!r}", field="id", code="unknown_sweep") from None
+        return self.queue.get(job_id, KIND, "sweep")
 
     def cancel(self, job_id: str) -> Job:
-        self.get(job_id)
-        return self.store.cancel(job_id)
+        return self.queue.cancel(job_id, KIND, "sweep")
 
-    def _claimable(self) -> str | None:
-        if self._store is None:
-            return None
-        for job in self._store.jobs(KIND, states=("queued", "running")):
-            if job.id in self._running or job.cancel_requested:
-                continue
-            if job.state == "queued" and self._store.claim(job.id, self.owner):
-                return job.id
-            if job.state == "running" and not _alive(job.owner) and self._store.claim(job.id, self.owner, stale_after=0.0):
-                return job.id
-            if job.state == "running" and self._store.claim(job.id, self.owner):  # silent owner (heartbeat stale)
-                return job.id
-        return None
-
-    def _drive(self) -> None:
-        while not self.stopping.is_set():
-            with self._lock:
-                job_id = self._claimable()
-                if job_id is not None:
-                    self._running.add(job_id)
-            if job_id is None:
-                self._wake.wait(self.POLL_SECONDS)
-                self._wake.clear()
-                continue
-            try:
-                self._run(job_id)
-            except Exception:  # recorded in the job (failed) by run_sweep; the driver goes on
-                log.exception("sweep %s failed", job_id)
-            finally:
-                with self._lock:
-                    self._running.discard(job_id)
-
-    def _run(self, job_id: str) -> None:
-        import threading
-
-        store = self.store
-        job = store.get(job_id)
+    def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
         try:
             spec = SweepSpec.model_validate(job.spec)
             plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
             engine = self.engine_for(spec.engine)
         except (ServiceError, EngineUnavailable, ValidationError) as exc:
-            store.finish(job_id, "failed", error=str(getattr(exc, "detail", exc)))
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
             return
-        done = threading.Event()
-
-        def beat():
-            while not done.wait(self.HEARTBEAT_SECONDS):
-                store.heartbeat(job_id)
-
-        heart = threading.Thread(target=beat, daemon=True)
-        heart.start()
-        try:
-            run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=self.owner,
-                      should_stop=self.stopping.is_set)
-        finally:
-            done.set()
-
-
-def _alive(owner: str | None) -> bool:
-    """Whether the process named in an owner token (``KIND-PID-...``) still runs on this host."""
-    try:
-        pid = int((owner or "").split("-")[1])
-    except (IndexError, ValueError):
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        run_sweep(store, job.id, plan, engine, robot=spec.scenario.robot, owner=context.owner,
+                  should_stop=context.stopping)
 
 
 def status_of(job: Job, base_url: str) -> dict[str, Any]:

@@ -6,6 +6,7 @@ import pytest
 
 from service.security import _matches
 from tests.service.conftest import make_client, resolve_body
+from tests.service.test_queued_jobs import JOB_ROUTES
 from tests.service.test_sweeps import SWEEP_ROUTES
 
 KEY = "s3cret-key-for-tests"
@@ -28,7 +29,7 @@ def keyed():
 
 def test_every_v1_route_is_covered_here(keyed):
     paths = {p for p in keyed.get("/openapi.json").json()["paths"] if p.startswith("/v1")}
-    covered = {path.split("?")[0] for _, path, _ in V1_CALLS} | {"/v1/robots/{name}"} | set(SWEEP_ROUTES)
+    covered = {path.split("?")[0] for _, path, _ in V1_CALLS} | {"/v1/robots/{name}"} | set(SWEEP_ROUTES) | set(JOB_ROUTES)
     assert paths <= covered
 
 

@@ -1,0 +1,73 @@
+"""Queued runs: POST /v1/simulate/jobs and /v1/compare/jobs (202 + Location), GET and DELETE
+/v1/jobs/{id}.
+
+Thin: the bodies are those of /v1/simulate and /v1/compare, checked by the same
+:mod:`service.simulation_runs` before a job exists (422 naming the field); the runs happen in the
+job queue's driver threads (:mod:`service.job_queue`). Store reads and writes run off the event
+loop (FastAPI's thread pool for the plain functions, a worker thread for the submits).
+"""
+
+from __future__ import annotations
+
+import anyio
+from fastapi import APIRouter, Query, Request
+from starlette.responses import Response
+
+from schemas.jobs import JobStatus
+from schemas.simulation import CompareRequest, SimulateRequest
+
+from ..body import json_body, parse_body
+from ..job_queue import job_status
+from ..problems import problem_responses
+from ..responses import json_response
+from ..simulation_runs import DEFAULT_MAX_POINTS
+
+router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
+
+
+def _accepted(request: Request, job) -> Response:
+    status = job_status(job, str(request.base_url).rstrip("/"))
+    return json_response(status, status_code=202, headers={"Location": f"/v1/jobs/{job.id}"})
+
+
+@router.post(
+    "/simulate/jobs",
+    status_code=202,
+    response_model=JobStatus,
+    summary="Queue a simulation (the body of /v1/simulate); its result is /v1/simulate's JSON answer",
+    openapi_extra=json_body(SimulateRequest),
+)
+async def submit_simulate_job(
+    request: Request,
+    max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description="As in /v1/simulate: series decimated to about this many samples."),
+) -> Response:
+    body = await parse_body(request, SimulateRequest)
+    raw = await request.body()
+    jobs = request.app.state.simulation_jobs
+    job = await anyio.to_thread.run_sync(jobs.submit_simulate, body, raw, max_points)
+    return _accepted(request, job)
+
+
+@router.post(
+    "/compare/jobs",
+    status_code=202,
+    response_model=JobStatus,
+    summary="Queue a compare (the body of /v1/compare); its result is /v1/compare's JSON answer",
+    openapi_extra=json_body(CompareRequest),
+)
+async def submit_compare_job(request: Request) -> Response:
+    body = await parse_body(request, CompareRequest)
+    raw = await request.body()
+    job = await anyio.to_thread.run_sync(request.app.state.simulation_jobs.submit_compare, body, raw)
+    return _accepted(request, job)
+
+
+@router.get("/jobs/{job_id}", response_model=JobStatus, summary="State, progress 0-1, and the result once done")
+def get_job(job_id: str, request: Request) -> Response:
+    return json_response(job_status(request.app.state.job_queue.get(job_id), str(request.base_url).rstrip("/")))
+
+
+@router.delete("/jobs/{job_id}", response_model=JobStatus, summary="Cancel a job (a finished job stays as it is)")
+def cancel_job(job_id: str, request: Request) -> Response:
+    job = request.app.state.job_queue.cancel(job_id)
+    return json_response(job_status(job, str(request.base_url).rstrip("/")))

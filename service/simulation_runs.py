@@ -1,0 +1,205 @@
+"""Runs of /v1/simulate and /v1/compare, the application side: a request becomes a checked run,
+and the run's result becomes the body of the answer.
+
+One checked run serves both forms of each route: the synchronous one runs it in the request pool
+(:class:`service.jobs.JobPool`) and answers at once; the queued one (``POST /v1/simulate/jobs``,
+``POST /v1/compare/jobs``) checks the same request up front (422 naming the field before any job
+exists), stores the request as a job of :class:`service.job_queue.JobQueue`, and runs it later in
+a driver thread: the job's ``result`` is the body the synchronous form would have answered.
+
+A queued run is not held to ``job_timeout_seconds`` (that limit keeps a request from being held
+open; nobody waits on a job's connection), only to the size limits every run has. It is
+cancelled through its job (checked between control steps) and goes back to the queue when the
+server shuts down, to start again after the restart.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import orjson
+
+from schemas.simulation import CompareRequest, SimulateRequest
+from solvers.simulation import ScenarioError, SimulationCancelled, compare, simulate
+
+from .job_queue import JobContext, JobKind, JobQueue
+from .job_store import Job, JobStore
+from .problems import ServiceError
+from .translate import compare_labels, resolver_for, scenario_for, scenario_problem
+
+#: Default ``max_points`` of a simulate answer (the synchronous route's query default).
+DEFAULT_MAX_POINTS = 2000
+#: How often a queued run reads its job's cancel flag, s (a store read per control step would cost
+#: more than a short step).
+CANCEL_POLL_SECONDS = 0.2
+
+Progress = Callable[[float], None]
+
+
+def _check_size(settings, scenario) -> None:
+    limit = settings.max_simulation_steps
+    if scenario.steps > limit:
+        raise ServiceError(
+            422, f"duration / control_period = {scenario.steps} steps exceeds this server's limit of {limit}",
+            field="control_period", code="run_too_large",
+        )
+
+
+def _check_points(settings, scenario, max_points: int) -> None:
+    """422 when the JSON/CSV series would keep more samples than ``max_series_points``.
+
+    The series is built in memory (~1.5 kB of JSON per sample, ~10x that at peak), so what is bounded
+    is the number of samples kept: min(max_points, steps + 1). A short run asked for a large
+    max_points keeps only its own samples and is not refused.
+    """
+    limit = settings.max_series_points
+    if min(max_points, scenario.steps + 1) > limit:
+        raise ServiceError(
+            422, f"max_points = {max_points} would keep {min(max_points, scenario.steps + 1)} samples of this run, "
+            f"above this server's limit of {limit}", field="max_points", code="too_many_points",
+        )
+
+
+@dataclass(frozen=True)
+class SimulateRun:
+    """One checked ``/v1/simulate`` request; calling it runs the simulation and builds the answer:
+    the JSON body (a dict), or CSV or PNG bytes."""
+
+    model: Any
+    scenario: Any
+    resolver: Any
+    resolver_name: str
+    format: str
+    max_points: int
+
+    def __call__(self, should_stop: Callable[[], bool], progress: Progress | None = None):
+        try:
+            result = simulate(self.model, self.scenario, self.resolver, should_stop=should_stop, progress=progress)
+        except ScenarioError as exc:
+            raise scenario_problem(exc) from None
+        if self.format == "png":
+            out = io.BytesIO()
+            from .plots import plot_run  # matplotlib costs ~0.4 s at start-up
+
+            plot_run(result, out)
+            return out.getvalue()
+        if self.format == "csv":
+            out = io.StringIO()
+            result.decimate(self.max_points).to_csv(out)
+            return out.getvalue().encode()
+        return result.to_json_dict(self.max_points)
+
+
+def prepare_simulate(app_state, body, format: str = "json", max_points: int = DEFAULT_MAX_POINTS) -> SimulateRun:
+    """``body`` (a validated :class:`SimulateRequest` variant) checked into a run (422 naming the field)."""
+    model = app_state.robots.get(body.robot)
+    scenario = scenario_for(model, body)
+    _check_size(app_state.settings, scenario)
+    if format != "png":  # a figure is drawn from the full series and ignores max_points
+        _check_points(app_state.settings, scenario, max_points)
+    return SimulateRun(model, scenario, resolver_for(body), body.resolver, format, max_points)
+
+
+@dataclass(frozen=True)
+class CompareRun:
+    """One checked ``/v1/compare`` request; calling it runs every resolver and builds the answer."""
+
+    model: Any
+    scenario: Any
+    resolvers: list
+    labels: list[str]
+    format: str
+
+    def __call__(self, should_stop: Callable[[], bool], progress: Progress | None = None):
+        results = compare(self.model, self.scenario, self.resolvers, should_stop=should_stop, progress=progress)
+        if self.format == "png":
+            out = io.BytesIO()
+            from .plots import plot_compare  # lazy, as above
+
+            plot_compare(results, out, labels=self.labels)
+            return out.getvalue()
+        return {
+            "scenario": self.scenario.to_dict(),
+            "results": [{"label": label, "resolver": r.resolver, "summary": r.summary}
+                        for label, r in zip(self.labels, results)],
+        }
+
+
+def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> CompareRun:
+    """``body`` checked into a run (422 naming the field)."""
+    limit = app_state.settings.max_compare_resolvers
+    if len(body.resolvers) > limit:
+        raise ServiceError(422, f"at most {limit} resolvers per compare on this server", field="resolvers",
+                           code="too_many_resolvers")
+    model = app_state.robots.get(body.robot)
+    scenario = scenario_for(model, body)
+    _check_size(app_state.settings, scenario)
+    resolvers = [resolver_for(entry, f"resolvers[{i}].") for i, entry in enumerate(body.resolvers)]
+    return CompareRun(model, scenario, resolvers, compare_labels(body.resolvers), format)
+
+
+class SimulationJobs:
+    """The ``simulate`` and ``compare`` kinds of the server's job queue.
+
+    A job's spec is the request body as the client sent it (and ``max_points``), validated and
+    checked again when the job runs, exactly as the synchronous route does."""
+
+    def __init__(self, app_state, queue: JobQueue):
+        self.app_state = app_state
+        self.queue = queue
+        queue.register(JobKind("simulate", "simulation", self._run))
+        queue.register(JobKind("compare", "simulation", self._run))
+
+    def submit_simulate(self, body, raw_body: bytes, max_points: int) -> Job:
+        """Queue ``body`` (validated from ``raw_body``) once every check of a run has passed."""
+        prepare_simulate(self.app_state, body, "json", max_points)
+        return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points})
+
+    def submit_compare(self, body: CompareRequest, raw_body: bytes) -> Job:
+        prepare_compare(self.app_state, body, "json")
+        return self.queue.submit("compare", {"body": json.loads(raw_body)}, runs_total=len(body.resolvers))
+
+    def _checked(self, job: Job):
+        raw = json.dumps(job.spec["body"])
+        if job.kind == "simulate":
+            body = SimulateRequest.model_validate_json(raw).root
+            return prepare_simulate(self.app_state, body, "json", job.spec.get("max_points", DEFAULT_MAX_POINTS))
+        return prepare_compare(self.app_state, CompareRequest.model_validate_json(raw), "json")
+
+    def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
+        try:
+            run = self._checked(job)
+        except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
+            return
+        last_poll = [0.0]
+        cancelled = [False]
+
+        def should_stop() -> bool:
+            if context.stopping():
+                return True
+            now = time.monotonic()
+            if now - last_poll[0] >= CANCEL_POLL_SECONDS:
+                last_poll[0] = now
+                cancelled[0] = store.cancel_requested(job.id)
+            return cancelled[0]
+
+        try:
+            result = run(should_stop, progress=lambda fraction: store.set_progress(job.id, fraction))
+        except SimulationCancelled:
+            if cancelled[0]:
+                store.finish(job.id, "cancelled")
+            else:  # the server is shutting down: the run starts again after the restart
+                store.release(job.id)
+            return
+        except ServiceError as exc:
+            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+            return
+        # Through orjson as the synchronous answer goes (a non-finite detail becomes null there too),
+        # so the stored result is that body exactly.
+        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)))
