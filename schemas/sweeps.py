@@ -3,7 +3,9 @@ a sweep's status with its paired statistics, and one row per (scenario, variant)
 
 Runs are the product grid points x random draws x variants (``solvers.sweep.plan``). A grid field
 lists values for one scenario field, validated exactly as that field is in ``/v1/simulate``;
-friction parameters are named ``friction.NAME`` (``"friction.coulomb": [0.5, 1.0]``).
+friction parameters are named ``friction.NAME`` (``"friction.coulomb": [0.5, 1.0]``). Random draws
+set a reachable goal and/or friction parameters within ranges
+(``"random": {"count": 50, "friction": {"coulomb": {"low": 0.5, "high": 1.5}}}``).
 """
 
 from __future__ import annotations
@@ -47,14 +49,57 @@ SweepGrid = create_model(
 )
 
 
-class SweepRandom(WireModel):
-    """Seeded random goals: joint offsets ~ U[-goal_offset, goal_offset] rad from q0 per draw,
-    mapped to target_pose by forward kinematics (base at its initial pose)."""
+class _FrictionRangeBase(WireModel):
+    scale: Literal["linear", "log"] = Field(
+        "linear", description="'linear': uniform in [low, high]; 'log': uniform in ln (needs low > 0).")
 
-    count: int = Field(ge=1, le=1_000_000, description="Number of random goals (paired scenarios per grid point).")
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.low > self.high:
+            raise ValueError(f"low: must be <= high, got [{self.low}, {self.high}]")
+        if self.scale == "log" and self.low <= 0.0:
+            raise ValueError(f"low: a log scale needs low > 0, got {self.low}")
+        return self
+
+
+def _range_of(name: str, field) -> Any:
+    """A ``{low, high, scale}`` model whose ends carry the friction field's own constraints."""
+    end = Annotated[(float, *field.metadata)] if field.metadata else float
+    model = create_model(
+        f"SweepFrictionRange_{name}",
+        __base__=_FrictionRangeBase,
+        __doc__=f"Range of friction.{name} ({field.description})",
+        low=(end, Field(description="Smallest value.")),
+        high=(end, Field(description="Largest value.")),
+    )
+    return (model | None, Field(None, description=f"Draw friction.{name} in this range: {field.description}"))
+
+
+SweepFrictionRanges = create_model(
+    "SweepFrictionRanges",
+    __base__=WireModel,
+    __doc__="Friction parameters (eq. 6) drawn per random draw, each in its range; the others keep the scenario's.",
+    **{name: _range_of(name, f) for name, f in FrictionOverrides.model_fields.items() if name != "mode"},
+)
+
+
+class SweepRandom(WireModel):
+    """Seeded random draws: per draw, a reachable goal (joint offsets ~ U[-goal_offset, goal_offset]
+    rad from q0, mapped to target_pose by forward kinematics, base at its initial pose) and the
+    friction parameters listed in ``friction``, each within its range."""
+
+    count: int = Field(ge=1, le=1_000_000, description="Number of random draws (paired scenarios per grid point).")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="Seed; draw d depends on (seed, d) only.")
-    goal_offset: float = Field(0.3, gt=0.0, le=3.1416, allow_inf_nan=False,
-                               description="Largest joint-space offset of a goal from q0, rad.")
+    goal_offset: float | None = Field(
+        0.3, gt=0.0, le=3.1416, allow_inf_nan=False,
+        description="Largest joint-space offset of a goal from q0, rad; null: no random goals (target_pose stays).")
+    friction: SweepFrictionRanges | None = Field(
+        None, description="Friction parameters to draw, as {NAME: {low, high, scale}}; a parameter's draw depends "
+                          "on (seed, d, NAME) only.")
+
+    def friction_ranges(self) -> dict[str, dict[str, Any]]:
+        """{friction parameter: {low, high, scale}} of the parameters drawn."""
+        return self.friction.model_dump(exclude_none=True) if self.friction is not None else {}
 
 
 class SweepSpec(WireModel):
@@ -138,4 +183,4 @@ class SweepRow(WireModel):
     error: str | None = None
 
 
-__all__ = ["SweepGrid", "SweepRandom", "SweepRow", "SweepSpec", "SweepStatistic", "SweepStatus"]
+__all__ = ["SweepFrictionRanges", "SweepGrid", "SweepRandom", "SweepRow", "SweepSpec", "SweepStatistic", "SweepStatus"]

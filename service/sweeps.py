@@ -24,9 +24,11 @@ from pydantic import ValidationError
 
 from schemas.simulation import ScenarioOverrides
 from schemas.sweeps import SweepSpec
+from solvers.friction import FrictionParameterError
 from solvers.sweep import (
     STATISTIC_METRICS,
-    RandomGoals,
+    FrictionRange,
+    RandomDraws,
     SweepPlan,
     Variant,
     metric_values,
@@ -104,6 +106,21 @@ def check_size(spec: SweepSpec, max_runs: int, max_control_steps: int | None = N
     return runs
 
 
+def random_draws(spec: SweepSpec) -> RandomDraws | None:
+    """The spec's random block as :class:`RandomDraws`; a friction parameter both drawn and on the
+    grid is a 422 (one of them would silently win)."""
+    if spec.random is None:
+        return None
+    ranges = spec.random.friction_ranges()
+    gridded = {name.removeprefix("friction.") for name in spec.grid_items() if name.startswith("friction.")}
+    for name in ranges:
+        if name in gridded:
+            raise ServiceError(422, f"friction.{name} is both on the grid and drawn at random; vary it one way",
+                               field=f"random.friction.{name}", code="invalid_random")
+    friction = tuple(FrictionRange(name, r["low"], r["high"], r["scale"]) for name, r in ranges.items())
+    return RandomDraws(spec.random.count, spec.random.seed, spec.random.goal_offset, friction)
+
+
 def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MAX_RUNS,
              max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
     """The spec as a :class:`SweepPlan`, every part checked (422 naming the field)."""
@@ -124,33 +141,30 @@ def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MA
     for i, (entry, label) in enumerate(zip(spec.variants, spec.labels())):
         resolver_for(entry, f"variants[{i}].")  # the parameter block builds, or 422 naming it
         variants.append(Variant(label, entry.resolver, parameters_for(entry)))
-    random = None
-    if spec.random is not None:
-        random = RandomGoals(spec.random.count, spec.random.seed, spec.random.goal_offset)
-    plan = SweepPlan(model.robot, tuple(scenarios), tuple(values), tuple(variants), random)
+    random = random_draws(spec)
+    try:
+        plan = SweepPlan(model.robot, tuple(scenarios), tuple(values), tuple(variants), random)
+    except FrictionParameterError as exc:  # a corner of the friction ranges the friction model refuses
+        drawn = random is not None and exc.field in {r.name for r in random.friction}
+        raise ServiceError(422, f"random.friction: {exc}", field="random.friction" + (f".{exc.field}" if drawn else ""),
+                           code="invalid_random") from None
     check_size(spec, max_runs, max_control_steps, plan)
     return plan
 
 
 def wire_scenario(robot: str, scenario: dict[str, Any]) -> dict[str, Any]:
-    """A scenario in ``Scenario.to_dict`` layout as ``/v1/simulate`` takes it (every field set), so
-    posting it with the row's variant reruns that row."""
-    friction = {k: v for k, v in scenario["friction"].items() if v is not None}
-    return {
-        "robot": robot,
-        "duration": scenario["duration"],
-        "control_period": scenario["control_period"],
-        "window": list(scenario["window"]),
-        "q0": list(scenario["q0"]),
-        "base": {"position": list(scenario["base_position"]), "orientation": list(scenario["base_orientation"])},
-        "target_pose": list(scenario["target_pose"]),
-        "orientation_convention": scenario["orientation_convention"],
-        "task": scenario["task"],
-        "clik_gain": scenario["clik_gain"],
-        "stribeck_velocity": scenario["stribeck_velocity"],
-        "friction": friction,
-        "seed": scenario["seed"],
-    }
+    """A scenario in ``Scenario.to_dict`` layout as ``/v1/simulate`` takes it, so posting it with
+    the row's variant reruns that row: every field the wire has, with its value (None inside a
+    block means the block's default, so it is left out); fields the wire cannot set keep their
+    defaults in every run."""
+    wire = set(ScenarioOverrides.model_fields)
+    out: dict[str, Any] = {"robot": robot}
+    for name, value in scenario.items():
+        if name not in wire or value is None:
+            continue
+        out[name] = {k: v for k, v in value.items() if v is not None} if isinstance(value, dict) else value
+    out["base"] = {"position": list(scenario["base_position"]), "orientation": list(scenario["base_orientation"])}
+    return out
 
 
 def to_row(result: dict[str, Any], robot: str) -> dict[str, Any]:

@@ -1,4 +1,13 @@
-"""The local and Ray engines run the same rows, run for run (a local Ray with 2 CPUs)."""
+"""The local and Ray engines run the same rows, run for run (a local Ray with 2 CPUs), directly and
+through ``POST /v1/sweeps``; a Ray sweep leaves no Ray process behind.
+
+Ray is in the ``ray`` extra, which ``make test`` installs: these tests import it plainly, so without
+it they fail (they are not skipped).
+"""
+
+import os
+import time
+from pathlib import Path
 
 import pytest
 
@@ -6,6 +15,7 @@ from schemas.sweeps import SweepSpec
 from service.robots import RobotRegistry
 from service.sweep_engines import LocalEngine, RayEngine, batches
 from service.sweeps import plan_for
+from tests.service.conftest import make_client
 
 TIMINGS = ("wall_time_s", "solve_time_us")
 
@@ -19,13 +29,58 @@ def motion(results):
     return out
 
 
+def descendants() -> dict[int, str]:
+    """pid -> command line of every live descendant of this process (from /proc)."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2:].split()
+            if fields[0] != "Z":  # a zombie has exited already
+                parents[int(entry.name)] = int(fields[1])
+    children: dict[int, list[int]] = {}
+    for pid, ppid in parents.items():
+        children.setdefault(ppid, []).append(pid)
+    out, todo = {}, list(children.get(os.getpid(), []))
+    while todo:
+        pid = todo.pop()
+        try:
+            out[pid] = (Path("/proc") / str(pid) / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        todo.extend(children.get(pid, []))
+    return out
+
+
+def ray_processes() -> dict[int, str]:
+    """Descendants that belong to Ray: its binaries and scripts (GCS, raylet, monitors, agents) run
+    from the ray package, its workers retitle themselves ``ray::...``. (Other processes may carry
+    Ray's directories in their arguments, e.g. a fork server's sys.path: only the program counts.)"""
+    def ray_program(cmd: str) -> bool:
+        parts = cmd.split() or [""]
+        script = next((part for part in parts[1:] if not part.startswith("-")), "")  # python [-u] SCRIPT
+        return cmd.startswith("ray::") or "/ray/" in parts[0] or "/ray/" in script
+    return {pid: cmd for pid, cmd in descendants().items() if ray_program(cmd)}
+
+
+def assert_no_ray_left(timeout: float = 30.0) -> None:
+    """Ray's shutdown kills its processes asynchronously: wait for them, bounded."""
+    deadline = time.monotonic() + timeout
+    while (left := ray_processes()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not left, f"Ray processes left behind: {left}"
+
+
 @pytest.fixture(scope="module")
 def plan():
     spec = SweepSpec.model_validate({
         "variants": [{"resolver": "pinv"}, {"resolver": "gpm"}, {"resolver": "qp"}],
         "scenario": {"duration": 2.0, "control_period": 0.1},
         "grid": {"stribeck_velocity": [0.0035, 0.01]},
-        "random": {"count": 2, "seed": 9, "goal_offset": 0.25},
+        "random": {"count": 2, "seed": 9, "goal_offset": 0.25, "friction": {"coulomb": {"low": 0.5, "high": 1.5}}},
     })
     return plan_for(spec, RobotRegistry("paper_arm").get)
 
@@ -36,8 +91,7 @@ def test_batches_cover_every_index_once():
 
 @pytest.mark.timeout(400)
 def test_local_and_ray_engines_give_identical_rows(plan):
-    pytest.importorskip("ray", reason="the ray extra is installed by make test")
-    import ray
+    import ray  # the ray extra (make test installs it)
 
     indices = list(range(plan.runs_total))
     local = [r for batch in LocalEngine(2).run(plan, indices, batch_size=2) for r in batch]
@@ -47,6 +101,40 @@ def test_local_and_ray_engines_give_identical_rows(plan):
         if ray.is_initialized():
             ray.shutdown()
     assert not ray.is_initialized()  # the engine shut down the instance it started
+    assert_no_ray_left()
     assert len(local) == len(remote) == plan.runs_total == 12
     assert motion(local) == motion(remote)
     assert all(r["error"] is None for r in local)
+
+
+@pytest.mark.timeout(600)
+def test_a_ray_sweep_over_http_gives_the_local_rows(tmp_path):
+    import ray  # the ray extra (make test installs it)
+
+    body = {
+        "variants": [{"resolver": "pinv"}, {"resolver": "qp"}],
+        "scenario": {"duration": 2.0, "control_period": 0.1},
+        "random": {"count": 2, "seed": 4, "goal_offset": 0.2, "friction": {"sigma2": {"low": 0.1, "high": 1.0}}},
+    }
+    statuses, rows = {}, {}
+    try:
+        with make_client(data_dir=str(tmp_path / "data"), sweep_workers=2, sweep_engines=["local", "ray"]) as client:
+            for engine in ("ray", "local"):
+                created = client.post("/v1/sweeps", json={**body, "engine": engine})
+                assert created.status_code == 202, created.text
+                location = created.headers["location"]
+                deadline = time.monotonic() + 400
+                while (status := client.get(location).json())["state"] not in ("done", "failed", "cancelled"):
+                    assert time.monotonic() < deadline, status
+                    time.sleep(0.2)
+                statuses[engine] = status
+                rows[engine] = client.get(f"{location}/rows").json()
+    finally:
+        if ray.is_initialized():  # only when the engine failed to: the assertion below says so
+            ray.shutdown()
+    assert statuses["ray"]["state"] == "done" and statuses["ray"]["engine"] == "ray", statuses["ray"]
+    assert statuses["ray"]["runs_done"] == statuses["ray"]["runs_total"] == 4
+    assert motion(rows["ray"]) == motion(rows["local"])
+    assert statuses["ray"]["statistics"] == statuses["local"]["statistics"]  # no timing among the metrics
+    assert not ray.is_initialized()  # the server's engine shut down the instance it started
+    assert_no_ray_left()

@@ -21,7 +21,8 @@ def spec(count=2, duration=2.0, **changes):
     body = {
         "variants": [{"resolver": "pinv"}, {"resolver": "qp", "label": "slack-qp"}],
         "scenario": {"duration": duration, "control_period": 0.1},
-        "random": {"count": count, "seed": 5, "goal_offset": 0.2},
+        "random": {"count": count, "seed": 5, "goal_offset": 0.2,
+                   "friction": {"coulomb": {"low": 0.5, "high": 1.5}, "sigma0": {"low": 1e4, "high": 1e5, "scale": "log"}}},
     }
     body.update(changes)
     return body
@@ -55,6 +56,10 @@ def test_sweep_runs_to_done_with_statistics_rows_and_plots(tmp_path):
 
         rows = client.get(f"{location}/rows").json()
         assert [r["run_index"] for r in rows] == [0, 1, 2, 3]
+        # The friction drawn for a scenario is in its rows' scenario and varied values, the same for both variants.
+        drawn = [r["varied"]["friction.coulomb"] for r in rows]
+        assert drawn[0] == drawn[1] != drawn[2] == drawn[3] and all(0.5 <= c <= 1.5 for c in drawn)
+        assert [r["scenario"]["friction"]["coulomb"] for r in rows] == drawn
         assert [r["label"] for r in rows] == ["pinv", "slack-qp"] * 2
         d = [b["summary"]["low_speed_fraction"] - a["summary"]["low_speed_fraction"] for a, b in zip(rows[::2], rows[1::2])]
         assert low["mean_difference"] == pytest.approx(sum(d) / 2) and low["n"] == 2
@@ -84,6 +89,12 @@ def test_sweep_runs_to_done_with_statistics_rows_and_plots(tmp_path):
     (spec(grid={"duration": [2.0, 2.05]}), "scenario.control_period"),
     (spec(variants=[{"resolver": "qp", "qp": {"backend": "nonsense"}}]), "variants[0]"),
     (spec(engine="spark"), "engine"),
+    (spec(random={"count": 2, "friction": {"coulomb": {"low": 1.5, "high": 0.5}}}), "random.friction.coulomb"),
+    (spec(random={"count": 2, "friction": {"coulomb": {"low": -1.0, "high": 0.5}}}), "random.friction.coulomb.low"),
+    (spec(random={"count": 2, "friction": {"sigma1": {"low": 0.0, "high": 1.0, "scale": "log"}}}), "random.friction.sigma1"),
+    (spec(random={"count": 2, "friction": {"mode": {"low": 0.0, "high": 1.0}}}), "random.friction.mode"),
+    (spec(random={"count": 2, "friction": {"coulomb": {"low": 0.5, "high": 2.0}}}), "random.friction"),  # T_c > T_s
+    (spec(grid={"friction.coulomb": [0.5, 1.0]}), "random.friction.coulomb"),  # drawn and gridded
 ])
 def test_bad_spec_is_422_naming_the_field(tmp_path, body, field):
     with sweeps_client(tmp_path) as client:
@@ -164,3 +175,45 @@ def test_api_key_guards_every_sweep_route(tmp_path):
             refused = client.request(method, path)
             assert refused.status_code == 401 and refused.json()["errors"][0]["field"] == "Authorization"
             assert client.request(method, path, headers=key).status_code == 200, (method, path)
+
+
+def test_a_rows_scenario_is_the_simulate_body_of_the_scenario_that_ran(paper_model):
+    """Every scenario field the wire has survives the row: posting the row's scenario builds the
+    very scenario that ran (here one far from the defaults, servo plant included)."""
+    from schemas.simulation import ScenarioOverrides
+    from service.sweeps import wire_scenario
+    from service.translate import scenario_for
+    from solvers.friction import FrictionParameters
+    from solvers.simulation import Scenario
+    from solvers.simulation.plants.servo import ServoParameters
+
+    ran = Scenario(
+        duration=2.0, control_period=0.05, window=(0.5, 1.5), q0=(0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7),
+        base_position=(0.1, 0.2, 0.3), base_orientation=(0.0, 0.0, 0.6, 0.8), target_pose=(9.0, 0.1, 2.9, 0.1, -0.4, -1.9),
+        orientation_convention="rotvec", task="position", clik_gain=2.0, stribeck_velocity=0.01,
+        friction=FrictionParameters(mode="paper", coulomb=0.7, stiction=1.1, stribeck_velocity=0.02, bristle_range=0.5),
+        seed=11, plant="servo", physics_step=1e-4, friction_scale=(1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 3.0),
+        servo=ServoParameters(bandwidth=20.0, integral_time=0.3, torque_limit=150.0, command_profile="ramp"),
+    )
+    body = json.loads(json.dumps(wire_scenario("paper_arm", ran.to_dict())))
+    assert scenario_for(paper_model, ScenarioOverrides.model_validate(body)) == ran
+
+
+def test_a_queued_sweep_cancels_at_once_and_a_sweep_the_server_cannot_run_fails(tmp_path):
+    """The five states: queued (one sweep runs at a time), running, cancelled, done, and failed
+    (here: resumed by a server whose limits it exceeds; its finished runs stay readable)."""
+    with sweeps_client(tmp_path) as client:
+        first = client.post("/v1/sweeps", json=spec(count=40, duration=4.0)).headers["location"]
+        wait_for(client, first, runs_done=1)
+        second = client.post("/v1/sweeps", json=spec(count=1))
+        assert second.status_code == 202 and second.json()["state"] == "queued"
+        assert client.get(first).json()["state"] == "running"
+        cancelled = client.delete(second.headers["location"]).json()
+        assert cancelled["state"] == "cancelled" and cancelled["runs_done"] == 0 and cancelled["finished"] is not None
+    # The first server stopped mid-sweep: the sweep is queued again with its finished runs.
+    with sweeps_client(tmp_path, max_sweep_runs=10) as client:
+        status = wait_for(client, first)
+        assert status["state"] == "failed" and "max_sweep_runs" in status["error"], status
+        kept = client.get(f"{first}/rows").json()
+        assert 1 <= len(kept) == status["runs_done"] < 80
+        assert client.get(second.headers["location"]).json()["state"] == "cancelled"

@@ -1,12 +1,13 @@
-"""Sweep plans: every run rebuilt from its index alone, the product layout, reachable goals."""
+"""Sweep plans: every run rebuilt from its index alone, the product layout, reachable goals, friction draws."""
 
 import pickle
 
 import numpy as np
 import pytest
 
+from solvers.friction import FrictionParameterError
 from solvers.simulation import Scenario
-from solvers.sweep import PlanWorker, RandomGoals, SweepPlan, Variant
+from solvers.sweep import FrictionRange, PlanWorker, RandomDraws, SweepPlan, Variant
 
 #: Summary entries that measure the machine, not the motion.
 TIMINGS = ("wall_time_s", "solve_time_us")
@@ -16,14 +17,14 @@ def motion(summary):
     return {k: v for k, v in summary.items() if k not in TIMINGS}
 
 
-def short_plan(paper_model, count=3, seed=7, grid=(0.0035, 0.007)):
+def short_plan(paper_model, count=3, seed=7, grid=(0.0035, 0.007), friction=(), goal_offset=0.2):
     base = Scenario(duration=2.0, control_period=0.1, window=(0.2, 1.8))
     return SweepPlan(
         paper_model.robot,
         grid=tuple(base.with_changes(stribeck_velocity=v) for v in grid),
         grid_values=tuple({"stribeck_velocity": v} for v in grid),
         variants=(Variant("pinv", "pinv"), Variant("qp", "qp")),
-        random=RandomGoals(count, seed, 0.2),
+        random=RandomDraws(count, seed, goal_offset, tuple(friction)),
     )
 
 
@@ -98,3 +99,73 @@ def test_failed_run_is_a_row_with_an_error_not_an_exception(paper_model):
     worker = PlanWorker(SweepPlan(paper_model.robot, (bad,), ({},), (Variant("pinv", "pinv"),)))
     result = worker.run_one(0)
     assert result["summary"] is None and "q0" in result["error"]
+
+
+COULOMB = FrictionRange("coulomb", 0.5, 1.5)
+SIGMA0 = FrictionRange("sigma0", 1e3, 1e5, "log")
+
+
+def test_friction_draws_fill_their_ranges_linearly_or_in_log(paper_model):
+    plan = short_plan(paper_model, count=400, grid=(0.0035,), friction=(COULOMB, SIGMA0))
+    runs = [plan.run(2 * d, paper_model) for d in range(400)]
+    coulomb = np.array([r.scenario.friction.coulomb for r in runs])
+    sigma0 = np.array([r.scenario.friction.sigma0 for r in runs])
+    assert np.all((0.5 <= coulomb) & (coulomb <= 1.5)) and np.all((1e3 <= sigma0) & (sigma0 <= 1e5))
+    # U[0.5, 1.5]: mean 1, sd 1/sqrt(12) = 0.29, so the mean of 400 is within 0.06 of 1 at 4 sigma.
+    assert abs(coulomb.mean() - 1.0) < 0.06 and 0.25 < coulomb.std() < 0.33
+    # Log-uniform over two decades: log10 is U[3, 5], half below 1e4 (a linear draw puts 9 % there).
+    assert abs(np.log10(sigma0).mean() - 4.0) < 0.12 and 0.4 < np.mean(sigma0 < 1e4) < 0.6
+    # Each run's scenario is the grid point's with the drawn parameters, and the row says what was drawn.
+    assert runs[0].varied["friction.coulomb"] == runs[0].scenario.friction.coulomb
+    assert runs[0].scenario.friction.stiction == 1.5 and runs[0].scenario.stribeck_velocity == 0.0035
+    assert plan.run(1, paper_model).scenario == runs[0].scenario  # paired: the other variant, same scenario
+
+
+def test_a_friction_draw_depends_on_seed_draw_and_parameter_only(paper_model):
+    both = short_plan(paper_model, count=10, friction=(COULOMB, SIGMA0))
+    alone = short_plan(paper_model, count=3, friction=(COULOMB,))
+    reordered = short_plan(paper_model, count=3, friction=(SIGMA0, COULOMB))
+    goals_only = short_plan(paper_model, count=3)
+    for d in range(3):
+        a, b, c = (p.run(2 * d, paper_model).scenario for p in (both, alone, reordered))
+        # Adding a range, reordering the ranges or changing count leaves a parameter's draw as it was ...
+        assert a.friction.coulomb == b.friction.coulomb == c.friction.coulomb
+        assert a.friction.sigma0 == c.friction.sigma0
+        # ... and the goals as they were without any friction range.
+        assert a.target_pose == goals_only.run(2 * d, paper_model).scenario.target_pose
+    # Common random numbers across the grid; another seed draws other values.
+    assert both.run(0, paper_model).scenario.friction == both.run(20, paper_model).scenario.friction
+    other = short_plan(paper_model, seed=8, friction=(COULOMB,))
+    assert other.run(0, paper_model).scenario.friction.coulomb != alone.run(0, paper_model).scenario.friction.coulomb
+
+
+def test_friction_only_draws_keep_the_target_and_rerun_identically_elsewhere(paper_model):
+    plan = short_plan(paper_model, count=2, grid=(0.0035,), friction=(COULOMB,), goal_offset=None)
+    run = plan.run(2, paper_model)
+    assert run.scenario.target_pose == plan.grid[0].target_pose and "goal_joint_offset" not in run.varied
+    here = PlanWorker(plan).run_one(2)
+    there = PlanWorker(pickle.loads(pickle.dumps(plan))).run_one(2)
+    assert here["scenario"] == there["scenario"] and motion(here["summary"]) == motion(there["summary"])
+    # The drawn friction acts on the motion: the same manoeuvre with the grid point's friction differs.
+    plain = SweepPlan(plan.robot, plan.grid, plan.grid_values, plan.variants)
+    assert motion(PlanWorker(plain).run_one(0)["summary"]) != motion(here["summary"])
+
+
+@pytest.mark.parametrize("ranges, field", [
+    ((FrictionRange("coulomb", 0.5, 2.0),), "stiction"),  # T_c = 2 > T_s = 1.5 at a corner
+    ((FrictionRange("stiction", 0.5, 2.0),), "stiction"),  # T_s = 0.5 < T_c = 1
+    ((FrictionRange("coulomb", 0.5, 1.2), FrictionRange("stiction", 1.1, 2.0)), "stiction"),  # (1.2, 1.1)
+])
+def test_friction_ranges_invalid_at_a_corner_are_refused_before_any_run(paper_model, ranges, field):
+    with pytest.raises(FrictionParameterError) as caught:
+        short_plan(paper_model, friction=ranges)
+    assert caught.value.field == field and "corner" in str(caught.value)
+
+
+def test_friction_range_checks_its_own_values():
+    for bad in (dict(name="mode", low=0.0, high=1.0), dict(name="coulomb", low=2.0, high=1.0),
+                dict(name="sigma1", low=0.0, high=1.0, scale="log"), dict(name="coulomb", low=0.5, high=float("nan"))):
+        with pytest.raises(FrictionParameterError):
+            FrictionRange(**bad)
+    assert FrictionRange("sigma0", 1e3, 1e5, "log").value(0.5) == pytest.approx(1e4)
+    assert FrictionRange("coulomb", 0.5, 1.5).value(0.25) == 0.75
