@@ -7,7 +7,11 @@ the overhead of each against calling ``simulate()`` directly in a loop over the 
 The sweep is ``--goals`` random reachable goals x (pinv, gpm, qp) on the paper's 40 s scenario.
 Each configuration runs ``--repeats`` times; the table shows medians of the wall time (whole call:
 pool or Ray start-up, every run, results back), of the time to the first finished run (start-up),
-and of the rate after it (the steady state a long sweep runs at). "sweep" rows go through
+and of the rate after it (the steady state a long sweep runs at). "cold" rows run each repeat in a
+fresh process (its imports done before the clock starts), where the pool's fork server starts
+with the sweep and imports the solver stack, as in a ``stribeck sweep`` command or a server's
+first sweep; "fork server up" rows run in a process whose fork server is already running (a
+server's later sweeps). "sweep" rows go through
 ``service.sweeps.run_sweep`` with a job store (one SQLite commit per run, as the CLI and the
 server do); "engine" rows take the engine's results only. Overhead = time / (direct loop's time /
 workers) - 1, overall and after the first run (so 2 workers compare with half the loop's time). Load averages
@@ -117,6 +121,35 @@ def resolve_latency(requests: int) -> None:
             server.wait(60)
 
 
+def cold_local(args) -> None:
+    """One local-engine sweep in this fresh process (``--cold-local W``): the fork server starts
+    with it, as in a ``stribeck sweep`` command or a server's first sweep. Prints its timings."""
+    import json
+
+    plan = plan_for(spec(args.goals, args.control_period), RobotRegistry("paper_arm").get)
+    indices = list(range(plan.runs_total))
+
+    def go(done):
+        for batch in LocalEngine(args.cold_local).run(plan, indices):
+            for _ in batch:
+                done()
+
+    print(json.dumps(timed(go, 1)))
+
+
+def cold_local_in_subprocesses(args, workers: int) -> tuple[float, float, float]:
+    """Median over ``--repeats`` fresh processes of :func:`cold_local` (imports done before timing)."""
+    import json
+    import subprocess
+    import sys
+
+    command = [sys.executable, __file__, "--cold-local", str(workers), "--goals", str(args.goals),
+               "--control-period", str(args.control_period)]
+    samples = [json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+               for _ in range(args.repeats)]
+    return tuple(statistics.median(sample[k] for sample in samples) for k in range(3))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--goals", type=int, default=12)
@@ -125,9 +158,13 @@ def main() -> None:
     parser.add_argument("--no-ray", action="store_true")
     parser.add_argument("--resolve-latency", action="store_true", help="time /v1/resolve beside a running sweep")
     parser.add_argument("--requests", type=int, default=300)
+    parser.add_argument("--cold-local", type=int, metavar="W", help=argparse.SUPPRESS)  # one cold sweep (internal)
     args = parser.parse_args()
     if args.resolve_latency:
         resolve_latency(args.requests)
+        return
+    if args.cold_local:
+        cold_local(args)
         return
 
     the_spec = spec(args.goals, args.control_period)
@@ -166,8 +203,14 @@ def main() -> None:
 
     results = [("direct simulate() loop", 1, timed(direct, args.repeats))]
     for workers in (1, 2):
-        results.append((f"local engine, {workers} worker(s)", workers, timed(engine_only(LocalEngine(workers)), args.repeats)))
-        results.append((f"local sweep (store), {workers} worker(s)", workers,
+        results.append((f"local engine, {workers} worker(s), cold (fresh process: the fork server starts)", workers,
+                        cold_local_in_subprocesses(args, workers)))
+    for _ in LocalEngine(1).run(plan, indices[:1]):  # start this process's fork server
+        pass
+    for workers in (1, 2):
+        results.append((f"local engine, {workers} worker(s), fork server up", workers,
+                        timed(engine_only(LocalEngine(workers)), args.repeats)))
+        results.append((f"local sweep (store), {workers} worker(s), fork server up", workers,
                         timed(through_store(LocalEngine(workers)), args.repeats)))
     if not args.no_ray:
         import ray
@@ -182,7 +225,7 @@ def main() -> None:
             ray.shutdown()
 
     loop_wall, _, loop_rate = results[0][2]
-    one_worker_rate = results[1][2][2]
+    one_worker_rate = results[3][2][2]  # local engine, 1 worker, fork server up
     print(f"load average after: {os.getloadavg()}")
     print("| configuration | wall (s) | first run done (s) | runs/s overall | runs/s after the first | "
           "vs 1 local worker | overhead vs loop / workers, overall | after the first |")

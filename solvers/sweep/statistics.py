@@ -22,7 +22,6 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.stats import bootstrap
 
 #: metric -> how a per-joint list reduces to one number (None: the summary holds a number).
 STATISTIC_METRICS: dict[str, Any] = {
@@ -75,6 +74,10 @@ def difference_statistics(
     if n < 2 or np.ptp(d) == 0.0:  # every resample has the same mean
         ci = [mean, mean]
     else:
+        # scipy.stats is imported here, not at the top: sweep worker processes import this package
+        # but never compute statistics, and scipy.stats is a third of their start-up imports.
+        from scipy.stats import bootstrap
+
         # A generator seeded afresh per statistic: one interval does not depend on which others
         # were computed before it.
         result = bootstrap((d,), np.mean, n_resamples=resamples, confidence_level=0.95, method="percentile",
