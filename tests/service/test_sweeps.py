@@ -118,7 +118,12 @@ def test_limits_are_refused_up_front_naming_the_limit(tmp_path):
 def test_cancel_stops_a_running_sweep_and_keeps_its_finished_runs(tmp_path):
     with sweeps_client(tmp_path) as client:
         location = client.post("/v1/sweeps", json=spec(count=40, duration=4.0)).headers["location"]
-        wait_for(client, location, runs_done=2)
+        running = wait_for(client, location, runs_done=2)
+        # While running: the ETA extrapolates the elapsed time per finished run over the runs to go.
+        assert running["state"] == "running" and running["eta_seconds"] > 0, running
+        elapsed = time.time() - running["started"]
+        remaining = running["runs_total"] - running["runs_done"]
+        assert running["eta_seconds"] == pytest.approx(elapsed / running["runs_done"] * remaining, rel=0.5)
         cancelled = client.delete(location)
         assert cancelled.status_code == 200
         status = wait_for(client, location)

@@ -169,3 +169,20 @@ def test_friction_range_checks_its_own_values():
             FrictionRange(**bad)
     assert FrictionRange("sigma0", 1e3, 1e5, "log").value(0.5) == pytest.approx(1e4)
     assert FrictionRange("coulomb", 0.5, 1.5).value(0.25) == 0.75
+
+
+def test_a_worker_builds_its_model_once_not_per_run(paper_model, monkeypatch):
+    import solvers.sweep.worker as worker_module
+
+    built = []
+
+    class CountedModel(worker_module.FreeFloatingModel):
+        def __init__(self, *args, **kwargs):
+            built.append(1)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(worker_module, "FreeFloatingModel", CountedModel)
+    worker = PlanWorker(short_plan(paper_model, count=2, grid=(0.0035,)))
+    results = worker.execute(range(4))
+    assert len(built) == 1 and [r["run_index"] for r in results] == [0, 1, 2, 3]
+    assert all(r["error"] is None for r in results)
