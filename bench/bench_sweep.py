@@ -31,15 +31,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from schemas.sweeps import SweepSpec
-from service.job_store import JobStore
-from service.robots import RobotRegistry
-from service.sweep_engines import LocalEngine, RayEngine
-from service.sweeps import KIND, plan_for, run_sweep
-from solvers.sweep import PlanWorker
+# The service and solver stack is imported inside the functions, not here: a pool worker
+# re-imports the main script (multiprocessing's rule for scripts), so a bench importing the stack at
+# its top would time seconds of imports per worker that `stribeck sweep` (whose script imports
+# service.cli only) does not pay.
 
 
-def spec(goals: int, control_period: float) -> SweepSpec:
+def spec(goals: int, control_period: float):
+    from schemas.sweeps import SweepSpec
+
     return SweepSpec.model_validate({
         "variants": [{"resolver": "pinv"}, {"resolver": "gpm"}, {"resolver": "qp"}],
         "scenario": {"control_period": control_period},
@@ -126,6 +126,10 @@ def cold_local(args) -> None:
     with it, as in a ``stribeck sweep`` command or a server's first sweep. Prints its timings."""
     import json
 
+    from service.robots import RobotRegistry
+    from service.sweep_engines import LocalEngine
+    from service.sweeps import plan_for
+
     plan = plan_for(spec(args.goals, args.control_period), RobotRegistry("paper_arm").get)
     indices = list(range(plan.runs_total))
 
@@ -166,6 +170,11 @@ def main() -> None:
     if args.cold_local:
         cold_local(args)
         return
+    from service.job_store import JobStore
+    from service.robots import RobotRegistry
+    from service.sweep_engines import LocalEngine, RayEngine
+    from service.sweeps import KIND, plan_for, run_sweep
+    from solvers.sweep import PlanWorker
 
     the_spec = spec(args.goals, args.control_period)
     plan = plan_for(the_spec, RobotRegistry("paper_arm").get)

@@ -204,6 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["sweep"]:
+        # The sweep's local pool forks its workers from a fork server that imports the solver
+        # stack; started before the parser imports that same stack here, the two overlap.
+        from .sweep_engines import fork_server_context
+
+        fork_server_context()
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
 

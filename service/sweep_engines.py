@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+from multiprocessing import forkserver
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from solvers.sweep import SweepPlan
-from solvers.sweep import worker as sweep_worker
+if TYPE_CHECKING:
+    from solvers.sweep import SweepPlan
 
 ENGINES = ("local", "ray")
 RAY_EXTRA_HINT = "the 'ray' engine needs Ray: pip install 'stribeck[ray]'"
@@ -43,7 +44,24 @@ def batches(indices: Sequence[int], size: int) -> list[list[int]]:
     return [list(indices[i:i + size]) for i in range(0, len(indices), size)]
 
 
+#: What the fork server imports once for every worker it forks (the plan's execution stack).
+FORK_SERVER_PRELOAD = ["solvers.sweep.worker"]
+
+
+def fork_server_context():
+    """The ``forkserver`` context, its fork server started (once per process; it imports
+    :data:`FORK_SERVER_PRELOAD` in the background and serves every later pool). Called early (the
+    ``stribeck sweep`` command does, before it imports the stack itself), its imports overlap the
+    caller's."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(FORK_SERVER_PRELOAD)
+    forkserver.ensure_running()
+    return context
+
+
 def _local_initialiser(plan: SweepPlan, niceness: int) -> None:
+    from solvers.sweep import worker as sweep_worker
+
     if niceness:
         os.nice(niceness)
     sweep_worker.install(plan)
@@ -60,10 +78,10 @@ class LocalEngine:
         self.niceness = niceness
 
     def run(self, plan: SweepPlan, indices: Sequence[int], batch_size: int = 1) -> Iterator[list[dict[str, Any]]]:
+        from solvers.sweep import worker as sweep_worker
+
         todo = iter(batches(indices, batch_size))
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["solvers.sweep.worker"])
-        pool = ProcessPoolExecutor(min(self.workers, max(1, len(indices))), mp_context=context,
+        pool = ProcessPoolExecutor(min(self.workers, max(1, len(indices))), mp_context=fork_server_context(),
                                    initializer=_local_initialiser, initargs=(plan, self.niceness))
         pending: set[Future] = set()
         try:
@@ -137,7 +155,9 @@ class _RaySweepWorker:
     """A Ray actor: the plan's :class:`solvers.sweep.PlanWorker`, built once in its process."""
 
     def __init__(self, plan: SweepPlan):
-        self.worker = sweep_worker.PlanWorker(plan)
+        from solvers.sweep import PlanWorker
+
+        self.worker = PlanWorker(plan)
 
     def execute(self, batch: list[int]) -> list[dict[str, Any]]:
         return self.worker.execute(batch)
