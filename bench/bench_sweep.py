@@ -3,6 +3,7 @@ the overhead of each against calling ``simulate()`` directly in a loop over the 
 
     python bench/bench_sweep.py [--goals 12] [--repeats 3] [--control-period 0.1] [--no-ray]
     python bench/bench_sweep.py --resolve-latency [--requests 300]
+    python bench/bench_sweep.py --per-run-costs
 
 The sweep is ``--goals`` random reachable goals x (pinv, gpm, qp) on the paper's 40 s scenario.
 Each configuration runs ``--repeats`` times; the table shows medians of the wall time (whole call:
@@ -154,6 +155,36 @@ def cold_local_in_subprocesses(args, workers: int) -> tuple[float, float, float]
     return tuple(statistics.median(sample[k] for sample in samples) for k in range(3))
 
 
+def per_run_costs(runs: int = 50) -> None:
+    """What a sweep adds per run besides the simulation: a result's pickle round trip (worker ->
+    driver) and the store's commit of one row (one transaction per batch of one run)."""
+    import pickle
+
+    from service.job_store import JobStore
+    from service.robots import RobotRegistry
+    from service.sweeps import KIND, plan_for, to_row
+    from solvers.sweep import PlanWorker
+
+    the_spec = spec(runs, 0.1)
+    plan = plan_for(the_spec, RobotRegistry("paper_arm").get)
+    result = PlanWorker(plan).run_one(0)
+    pickling, commits = [], []
+    with tempfile.TemporaryDirectory() as directory:
+        store = JobStore(Path(directory) / "jobs.sqlite")
+        job = store.create(KIND, the_spec.model_dump(mode="json"), plan.runs_total)
+        for i in range(runs):
+            started = time.perf_counter()
+            blob = pickle.dumps([{**result, "run_index": i}])
+            pickle.loads(blob)
+            pickling.append(time.perf_counter() - started)
+            started = time.perf_counter()
+            store.add_rows(job.id, [(i, to_row({**result, "run_index": i}, "paper_arm"))])
+            commits.append(time.perf_counter() - started)
+    print(f"per run: result pickle round trip {statistics.median(pickling) * 1e3:.2f} ms ({len(blob)} bytes), "
+          f"store commit of one row {statistics.median(commits) * 1e3:.2f} ms median, {max(commits) * 1e3:.2f} ms max "
+          f"(medians of {runs}); load {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--goals", type=int, default=12)
@@ -162,8 +193,12 @@ def main() -> None:
     parser.add_argument("--no-ray", action="store_true")
     parser.add_argument("--resolve-latency", action="store_true", help="time /v1/resolve beside a running sweep")
     parser.add_argument("--requests", type=int, default=300)
+    parser.add_argument("--per-run-costs", action="store_true", help="time a result's pickling and a row's commit")
     parser.add_argument("--cold-local", type=int, metavar="W", help=argparse.SUPPRESS)  # one cold sweep (internal)
     args = parser.parse_args()
+    if args.per_run_costs:
+        per_run_costs()
+        return
     if args.resolve_latency:
         resolve_latency(args.requests)
         return
