@@ -21,7 +21,7 @@ from ..problems import ServiceError, problem_responses
 from ..responses import json_response
 from ..sweeps import rows_csv, rows_parquet, status_of
 
-router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"], responses=problem_responses(400, 401, 404, 413, 422, 503))
+router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
 def _base_url(request: Request) -> str:
