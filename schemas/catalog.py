@@ -4,26 +4,38 @@ The request models check that ``q``, ``dq``, ... have one entry per joint of the
 schemas cannot build Pinocchio models, so they read the joint count from this small table: it is
 filled from the built-in DH descriptions on first use and extended by the service with every robot
 it loaded at start-up (:func:`register_robot`), URDF robots included.
+
+Where the solvers are not installed (a client-only install of :mod:`stribeck_client`), no robot is
+known here: the table is *open*, any robot name passes and vector lengths are left to the server,
+which knows its robots.
 """
 
 from __future__ import annotations
 
 import threading
 
-from solvers.robot import DEFAULT_ROBOT, builtin_robots
+#: The robot a request names by default (:data:`solvers.robot.DEFAULT_ROBOT`; a test checks it).
+DEFAULT_ROBOT = "paper_arm"
 
 _lock = threading.Lock()
 _dofs: dict[str, int] = {}
+_open = False
 
 #: Longest joint vector any request may carry, whatever the robot (bounds the work per request).
 MAX_DOF = 64
 
 
 def _ensure_builtins() -> None:
-    if _dofs:
+    global _open
+    if _dofs or _open:
         return
     with _lock:
         if not _dofs:
+            try:
+                from solvers.robot import builtin_robots
+            except ImportError:  # no solvers here: the server checks robots and lengths
+                _open = True
+                return
             for name, robot in builtin_robots().items():
                 if robot.source == "dh":
                     _dofs[name] = len(robot.links)
@@ -42,9 +54,15 @@ def robot_dof(name: str) -> int | None:
     return _dofs.get(name)
 
 
+def is_open() -> bool:
+    """True when no robot is known here (no solvers installed): any name is accepted."""
+    _ensure_builtins()
+    return _open and not _dofs
+
+
 def robot_names() -> tuple[str, ...]:
     _ensure_builtins()
     return tuple(sorted(_dofs))
 
 
-__all__ = ["DEFAULT_ROBOT", "MAX_DOF", "register_robot", "robot_dof", "robot_names"]
+__all__ = ["DEFAULT_ROBOT", "MAX_DOF", "is_open", "register_robot", "robot_dof", "robot_names"]

@@ -95,7 +95,7 @@ def check_unit_quaternion(value: list[float] | None) -> list[float] | None:
 
 
 def check_robot(value: str) -> str:
-    if catalog.robot_dof(value) is None:
+    if catalog.robot_dof(value) is None and not catalog.is_open():
         raise ValueError(f"unknown robot {value!r}; available: {', '.join(catalog.robot_names())}")
     return value
 

@@ -14,8 +14,6 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, RootModel, field_validator
 
-from solvers.friction import FRICTION_MODES
-
 from .catalog import DEFAULT_ROBOT
 from .common import (
     BasePose,
@@ -49,6 +47,7 @@ class _PaperScenario:
 _PAPER = _PaperScenario
 # The simulator's names and bounds, stated here because this package imports no numerics
 # (tests/schemas/test_simulation_constants.py checks them against solvers.simulation).
+FRICTION_MODES = ("lugre", "paper", "none")
 PLANTS = ("kinematic", "servo")
 COMMAND_PROFILES = ("hold", "ramp")
 DQ_NOW_SOURCES = ("measured", "command")
