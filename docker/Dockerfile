@@ -102,6 +102,7 @@ COPY README.md setup.py ./
 COPY solvers solvers
 COPY schemas schemas
 COPY service service
+COPY stribeck_client stribeck_client
 RUN pip wheel --no-deps --no-build-isolation --wheel-dir /wheels .
 
 # ---------------------------------------------------------------- runtime
