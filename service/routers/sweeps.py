@@ -28,7 +28,8 @@ def _base_url(request: Request) -> str:
     return str(request.base_url).rstrip("/")
 
 
-@router.post("", status_code=202, response_model=SweepStatus, summary="Start a sweep: variants x grid x random goals")
+@router.post("", status_code=202, response_model=SweepStatus, summary="Start a sweep: variants x grid x random goals",
+             responses=problem_responses(429))  # 429: max_queued_jobs sweeps wait already
 def create_sweep(spec: SweepSpec, request: Request) -> Response:
     job = request.app.state.sweeps.create(spec)
     status = status_of(job, _base_url(request))

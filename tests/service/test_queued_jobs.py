@@ -197,8 +197,9 @@ def test_api_key_guards_every_job_route(tmp_path):
             assert client.request(method, location, headers=key).status_code == 200
 
 
-@pytest.mark.parametrize("path", ["/v1/simulate/jobs", "/v1/compare/jobs"])
-def test_openapi_declares_the_202_and_the_queue_bound(client, path):
+@pytest.mark.parametrize("path,model", [("/v1/simulate/jobs", "JobStatus"), ("/v1/compare/jobs", "JobStatus"),
+                                        ("/v1/sweeps", "SweepStatus")])
+def test_openapi_declares_the_202_and_the_queue_bound(client, path, model):
     operation = client.get("/openapi.json").json()["paths"][path]["post"]
     assert {"202", "422", "429"} <= set(operation["responses"])
-    assert operation["responses"]["202"]["content"]["application/json"]["schema"]["$ref"].endswith("/JobStatus")
+    assert operation["responses"]["202"]["content"]["application/json"]["schema"]["$ref"].endswith(f"/{model}")
