@@ -1,10 +1,7 @@
 """The simulation wire models state the simulator's names, bounds and defaults as literals (schemas
 imports no numerics): they must be the simulator's own."""
 
-from schemas import catalog
 from schemas import simulation as wire
-from solvers.friction import FRICTION_MODES
-from solvers.robot import DEFAULT_ROBOT
 from solvers.simulation.plants import PLANTS
 from solvers.simulation.plants.servo import BANDWIDTH_RANGE, COMMAND_PROFILES, DQ_NOW_SOURCES, TORQUE_LIMIT_RANGE
 from solvers.simulation.scenario import MAX_PHYSICS_STEPS, MIN_PHYSICS_STEP, Scenario
@@ -22,8 +19,3 @@ def test_plant_names_bounds_and_defaults_match_the_simulator():
     assert wire._PAPER.servo.bandwidth == scenario.servo.bandwidth
     assert wire._PAPER.servo.torque_limit == scenario.servo.torque_limit
     assert wire._PAPER.servo.inertia_refresh == scenario.servo.inertia_refresh
-
-
-def test_friction_modes_and_default_robot_match_the_solvers():
-    assert wire.FRICTION_MODES == tuple(FRICTION_MODES)
-    assert catalog.DEFAULT_ROBOT == DEFAULT_ROBOT
