@@ -4,10 +4,6 @@ The request models check that ``q``, ``dq``, ... have one entry per joint of the
 schemas cannot build Pinocchio models, so they read the joint count from this small table: it is
 filled from the built-in DH descriptions on first use and extended by the service with every robot
 it loaded at start-up (:func:`register_robot`), URDF robots included.
-
-Where the solvers are not installed (a client-only install of :mod:`stribeck_client`), no robot is
-known here: the table is *open*, any robot name passes and vector lengths are left to the server,
-which knows its robots.
 """
 
 from __future__ import annotations
@@ -19,7 +15,19 @@ DEFAULT_ROBOT = "paper_arm"
 
 _lock = threading.Lock()
 _dofs: dict[str, int] = {}
+#: True where the solvers are not installed (a client-only use of :mod:`stribeck_client`): no robot
+#: is known here, so any robot name passes and vector lengths are left to the server.
 _open = False
+
+
+def _builtin_robots():
+    """``solvers.robot.builtin_robots``, imported on first use (importing the schemas pulls in no
+    numerics), or None without the solvers."""
+    try:
+        from solvers.robot import builtin_robots
+    except ImportError:
+        return None
+    return builtin_robots
 
 #: Longest joint vector any request may carry, whatever the robot (bounds the work per request).
 MAX_DOF = 64
@@ -29,13 +37,12 @@ def _ensure_builtins() -> None:
     global _open
     if _dofs or _open:
         return
+    builtin_robots = _builtin_robots()
+    if builtin_robots is None:
+        _open = True
+        return
     with _lock:
         if not _dofs:
-            try:
-                from solvers.robot import builtin_robots
-            except ImportError:  # no solvers here: the server checks robots and lengths
-                _open = True
-                return
             for name, robot in builtin_robots().items():
                 if robot.source == "dh":
                     _dofs[name] = len(robot.links)
