@@ -34,9 +34,10 @@ from .translate import compare_labels, resolver_for, scenario_for, scenario_prob
 
 #: Default ``max_points`` of a simulate answer (the synchronous route's query default).
 DEFAULT_MAX_POINTS = 2000
-#: How often a queued run reads its job's cancel flag, s (a store read per control step would cost
-#: more than a short step).
-CANCEL_POLL_SECONDS = 0.2
+#: How often a queued run reads its job's cancel flag and writes its progress, at most, s: each is
+#: a store transaction of a few ms on a busy disk, against ~10 us per control step (written at
+#: every progress report, 100 per run, they made a 0.3 s run take 2.5 s).
+STORE_PERIOD_SECONDS = 0.25
 
 Progress = Callable[[float], None]
 
@@ -177,20 +178,26 @@ class SimulationJobs:
         except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
             store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
             return
-        last_poll = [0.0]
+        last_poll, last_progress = [0.0], [time.monotonic()]
         cancelled = [False]
 
         def should_stop() -> bool:
             if context.stopping():
                 return True
             now = time.monotonic()
-            if now - last_poll[0] >= CANCEL_POLL_SECONDS:
+            if now - last_poll[0] >= STORE_PERIOD_SECONDS:
                 last_poll[0] = now
                 cancelled[0] = store.cancel_requested(job.id)
             return cancelled[0]
 
+        def progress(fraction: float) -> None:
+            now = time.monotonic()
+            if now - last_progress[0] >= STORE_PERIOD_SECONDS:
+                last_progress[0] = now
+                store.set_progress(job.id, fraction)
+
         try:
-            result = run(should_stop, progress=lambda fraction: store.set_progress(job.id, fraction))
+            result = run(should_stop, progress=progress)
         except SimulationCancelled:
             if cancelled[0]:
                 store.finish(job.id, "cancelled")
