@@ -10,17 +10,36 @@ from __future__ import annotations
 
 import threading
 
-from solvers.robot import DEFAULT_ROBOT, builtin_robots
+#: The robot a request names by default (:data:`solvers.robot.DEFAULT_ROBOT`; a test checks it).
+DEFAULT_ROBOT = "paper_arm"
 
 _lock = threading.Lock()
 _dofs: dict[str, int] = {}
+#: True where the solvers are not installed (a client-only use of :mod:`stribeck_client`): no robot
+#: is known here, so any robot name passes and vector lengths are left to the server.
+_open = False
+
+
+def _builtin_robots():
+    """``solvers.robot.builtin_robots``, imported on first use (importing the schemas pulls in no
+    numerics), or None without the solvers."""
+    try:
+        from solvers.robot import builtin_robots
+    except ImportError:
+        return None
+    return builtin_robots
 
 #: Longest joint vector any request may carry, whatever the robot (bounds the work per request).
 MAX_DOF = 64
 
 
 def _ensure_builtins() -> None:
-    if _dofs:
+    global _open
+    if _dofs or _open:
+        return
+    builtin_robots = _builtin_robots()
+    if builtin_robots is None:
+        _open = True
         return
     with _lock:
         if not _dofs:
@@ -42,9 +61,15 @@ def robot_dof(name: str) -> int | None:
     return _dofs.get(name)
 
 
+def is_open() -> bool:
+    """True when no robot is known here (no solvers installed): any name is accepted."""
+    _ensure_builtins()
+    return _open and not _dofs
+
+
 def robot_names() -> tuple[str, ...]:
     _ensure_builtins()
     return tuple(sorted(_dofs))
 
 
-__all__ = ["DEFAULT_ROBOT", "MAX_DOF", "register_robot", "robot_dof", "robot_names"]
+__all__ = ["DEFAULT_ROBOT", "MAX_DOF", "is_open", "register_robot", "robot_dof", "robot_names"]
