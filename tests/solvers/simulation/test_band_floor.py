@@ -10,6 +10,7 @@ from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import Scenario, simulate
 from solvers.simulation import runner
+from solvers.robot import JointLimits
 
 #: rad/s: above the paper path's peak pinv speed (0.088 rad/s), so the task fits within it.
 LIMIT = 0.1
@@ -47,9 +48,25 @@ def test_floor_samples_agree_with_the_single_state_check(limited_runs, paper_mod
         assert s["forced_in_band"][k] == expected, k
 
 
-def test_without_a_speed_limit_the_paper_path_is_band_free(default_runs):
+def test_without_a_speed_limit_the_paper_path_is_band_free(paper_model):
     """No limit: far enough along ker J every joint is fast, so a band-free answer always exists."""
-    summary = default_runs["pinv"].summary
+    result = simulate(paper_model, Scenario(), make_resolver("pinv"), limits=JointLimits.unlimited(paper_model.dof))
+    summary = result.summary
     assert summary["band_free_infeasible_fraction"] == 0.0
     assert summary["low_speed_fraction"] > 0.1  # pinv still crawls: the floor is not the resolver's result
-    assert np.all(default_runs["pinv"].series["forced_in_band"] == 0)
+    assert np.all(result.series["forced_in_band"] == 0)
+
+
+def test_the_paper_arms_speed_limits_raise_the_floor(default_runs):
+    """With the robot's 10 deg/s limits the floor is computed against them. Inside the window the
+    paper path stays band-free-feasible; in its first seconds, where the twist starts from rest,
+    a band-free theta_dot would need a joint beyond its limit, so the floor is 1 there (unlimited,
+    it is 0 everywhere: the test above)."""
+    for name, result in default_runs.items():
+        summary, series = result.summary, result.series
+        assert summary["band_free_infeasible_fraction"] == 0.0, name
+        assert summary["low_speed_fraction_floor"] <= summary["low_speed_fraction"], name
+        before_window = series["t"] < result.scenario.window[0]
+        assert np.any(series["forced_in_band"][before_window] > 0), name
+
+
