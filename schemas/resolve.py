@@ -23,6 +23,7 @@ from .common import (
     check_joint_vector,
     check_robot,
 )
+from .limits import DEFAULT_CONTROL_PERIOD, DEFAULT_POSITION_GAIN, ControlPeriod, LimitOverrides, PositionLimitGain
 from .resolvers import choice_union, wire_resolvers
 
 #: Most states one batch request may carry.
@@ -56,6 +57,11 @@ class ResolveFields(WireModel):
         description="False runs plain pinv whatever the resolver, as the paper does outside its "
         "optimisation window [t1, t2].",
     )
+    limits: LimitOverrides | None = Field(
+        None, description="Tighter joint limits for this request (never looser than the robot's)."
+    )
+    control_period: ControlPeriod = DEFAULT_CONTROL_PERIOD
+    position_limit_gain: PositionLimitGain = DEFAULT_POSITION_GAIN
 
     _known_robot = field_validator("robot")(check_robot)
     _joint_lengths = field_validator("q", "dq")(check_joint_vector)
@@ -90,13 +96,22 @@ class ResolveDiagnostics(_DetailBlocks):
     joints_below_stribeck: list[int] = Field(description="Indices (0-based) of joints with |theta_dot_i| < v_s.")
     solve_time_us: float = Field(description="Resolver wall time, microseconds (J* excluded).")
     notes: list[str] = Field(description="Why the status is not 'ok', when it is not.")
+    limited_joints: list[int] = Field(
+        description="Indices (0-based) of joints whose command a joint limit changed: scaled into the "
+        "limits, or held at a bound by the qp (empty: no limit acted)."
+    )
+    limit_scale: float = Field(
+        description="Uniform factor in [0, 1] applied to theta_dot to bring it within the joint limits "
+        "(1: none; the direction is kept and the twist followed this many times as fast)."
+    )
 
 
 class ResolveResponse(WireModel):
     dq: list[float] = Field(description="Joint velocities theta_dot to command, rad/s (all zeros when failed).")
     status: Literal["ok", "degraded", "failed"] = Field(
-        description="'ok'; 'degraded' when something was relaxed (damping, slack, a fallback); "
-        "'failed' when no trustworthy answer exists (dq is then all zeros, the safe command)."
+        description="'ok'; 'degraded' when something was relaxed (damping, slack, a fallback, a joint "
+        "limit); 'failed' when no trustworthy or safe answer exists, or q is outside the position "
+        "limits (dq is then all zeros, the safe command)."
     )
     resolver: ResolverName = Field(description="Resolver that ran ('pinv' when window_active was false).")
     stribeck_velocity: float = Field(description="v_s used, rad/s.")

@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import Field
 
 from .common import WireModel
+from .limits import JointLimitsOut
 
 
 class DHRowOut(WireModel):
@@ -28,6 +29,7 @@ class RobotInfo(WireModel):
     end_effector: str = Field(description="Frame whose twist is the task.")
     dh: list[DHRowOut] | None = Field(None, description="DH table (modified convention) when source is 'dh'.")
     urdf: str | None = Field(None, description="URDF file name when source is 'urdf'.")
+    limits: JointLimitsOut = Field(description="Joint limits every answer for this robot respects.")
 
 
 class RobotList(WireModel):

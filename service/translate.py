@@ -18,6 +18,7 @@ from schemas.kinematics import KinematicsRequest
 from solvers.model import FreeFloatingModel
 from solvers.resolvers import ResolveResult, resolve
 
+from .joint_limits import request_bounds
 from .problems import ServiceError
 from .resolvers import detail_blocks, fallback_count, resolver_for
 
@@ -42,6 +43,8 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
         "joints_below_stribeck": list(d.joints_below_stribeck),
         "solve_time_us": d.solve_time_us,
         "notes": list(d.notes),
+        "limited_joints": list(d.limited_joints),
+        "limit_scale": d.limit_scale,
         **detail_blocks(result.resolver, result.details),
     }
     return {
@@ -57,6 +60,7 @@ def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_
     """One resolve (``request``: a variant of :data:`schemas.resolve.ResolveChoice`): J* at the
     request's state, then the chosen resolver through ``resolve``."""
     resolver = resolver_for(request, field_prefix, time_limit)
+    bounds = request_bounds(model, request, request.q, field_prefix)
     jacobian = model.generalized_jacobian(configuration(model, request.q, request.base))
     return resolve(
         resolver,
@@ -65,6 +69,7 @@ def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_
         np.asarray(request.dq, dtype=float),
         stribeck_velocity_of(model, request.stribeck_velocity),
         optimise=request.window_active,
+        bounds=bounds,
     )
 
 

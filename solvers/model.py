@@ -152,6 +152,7 @@ class FreeFloatingModel:
         ee_frame_id: Pinocchio frame id of the end effector.
         dof: number of arm joints n.
         joint_names: arm joint names, in configuration order.
+        limits: the arm's joint limits (:class:`~solvers.robot.JointLimits`), read once.
     """
 
     def __init__(self, robot: RobotDescription | None = None):
@@ -159,6 +160,7 @@ class FreeFloatingModel:
         self.model, self.ee_frame_id = build_pinocchio_model(self.robot)
         self.dof = self.model.nv - 6
         self.joint_names = tuple(self.model.names[2:])
+        self.limits = self.robot.limits
         self._local = threading.local()
 
     @property

@@ -14,6 +14,7 @@ about its local z axis; link ``i``'s mass, CoM and inertia about the CoM are in 
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,13 +61,110 @@ class RigidBody:
             raise RobotDescriptionError("inertia must be positive definite")
 
 
+#: The kinds of joint limit, in the order and with the names of the wire's ``limits`` block.
+LIMIT_KINDS = ("position_lower", "position_upper", "velocity", "acceleration", "torque")
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits of an arm, SI: rad, rad/s, rad/s^2, N m; +-inf where a joint has none.
+
+    Attributes:
+        position_lower, position_upper: q_min <= q <= q_max, rad (-inf / +inf: no position limit,
+            e.g. a continuous joint).
+        velocity: |theta_dot_i| <= velocity_i, rad/s (> 0).
+        acceleration: |theta_ddot_i| <= acceleration_i, rad/s^2 (> 0); carried, not enforced by
+            the resolvers (a single resolve has no command history to bound it with).
+        torque: |tau_i| <= torque_i, N m (> 0); carried, not enforced (needs the dynamics).
+
+    Raises :class:`RobotDescriptionError` naming the kind and joint when a value is NaN, a lower
+    limit exceeds its upper one, or a rate/torque limit is not positive.
+    """
+
+    position_lower: tuple[float, ...]
+    position_upper: tuple[float, ...]
+    velocity: tuple[float, ...]
+    acceleration: tuple[float, ...]
+    torque: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.position_lower)
+        for kind in LIMIT_KINDS:
+            values = tuple(float(v) for v in getattr(self, kind))
+            object.__setattr__(self, kind, values)
+            if len(values) != n:
+                raise RobotDescriptionError(f"limits.{kind} must have {n} entries, got {len(values)}")
+            for i, value in enumerate(values):
+                if math.isnan(value):
+                    raise RobotDescriptionError(f"limits.{kind}[{i}] must be a number, got NaN")
+                if kind in ("velocity", "acceleration", "torque") and not value > 0.0:
+                    raise RobotDescriptionError(f"limits.{kind}[{i}] must be > 0, got {value!r}")
+        for i, (lower, upper) in enumerate(zip(self.position_lower, self.position_upper)):
+            if not lower <= upper or lower == math.inf or upper == -math.inf:
+                raise RobotDescriptionError(
+                    f"limits.position_lower[{i}] = {lower!r} must not exceed limits.position_upper[{i}] = {upper!r}"
+                )
+
+    @classmethod
+    def unlimited(cls, dof: int) -> "JointLimits":
+        """No limit of any kind on ``dof`` joints."""
+        return cls((-math.inf,) * dof, (math.inf,) * dof, (math.inf,) * dof, (math.inf,) * dof, (math.inf,) * dof)
+
+    @property
+    def dof(self) -> int:
+        return len(self.position_lower)
+
+    def tightened(self, changes: dict[str, list[float] | tuple[float, ...] | None]) -> "JointLimits":
+        """These limits with some kinds replaced by tighter per-joint values (never looser).
+
+        ``changes`` maps a kind of :data:`LIMIT_KINDS` to n values (None leaves the kind as it is).
+        Raises :class:`LimitLooseningError` naming the kind and joint when a value would loosen a
+        limit (a lower position limit below the robot's, any other above it), and
+        :class:`RobotDescriptionError` for a wrong length or an inconsistent result.
+        """
+        values = {kind: getattr(self, kind) for kind in LIMIT_KINDS}
+        for kind, new in changes.items():
+            if new is None:
+                continue
+            if kind not in values:
+                raise RobotDescriptionError(f"unknown limit kind {kind!r}; one of {', '.join(LIMIT_KINDS)}")
+            new = tuple(float(v) for v in new)
+            if len(new) != self.dof:
+                raise RobotDescriptionError(f"limits.{kind} must have {self.dof} entries, got {len(new)}")
+            for i, (old, value) in enumerate(zip(values[kind], new)):
+                looser = value < old if kind == "position_lower" else value > old
+                if looser:
+                    raise LimitLooseningError(kind, i, value, old)
+            values[kind] = new
+        return JointLimits(**values)
+
+
+class LimitLooseningError(RobotDescriptionError):
+    """A requested limit is looser than the robot's: a request may only tighten limits."""
+
+    def __init__(self, kind: str, joint: int, requested: float, robot_value: float):
+        bound = "below" if kind == "position_lower" else "above"
+        super().__init__(
+            f"{kind}[{joint}] = {requested!r} is {bound} the robot's limit {robot_value!r}: "
+            "a request may tighten the robot's limits, never loosen them"
+        )
+        self.kind, self.joint = kind, joint
+
+
 @dataclass(frozen=True)
 class DHLink:
-    """A revolute-z joint with its DH row and the link it moves."""
+    """A revolute-z joint with its DH row, the link it moves and its limits (+-inf: none).
+
+    ``position`` is (q_min, q_max), rad; ``velocity`` rad/s, ``acceleration`` rad/s^2, ``torque`` N m.
+    """
 
     name: str
     dh: DHRow
     body: RigidBody
+    position: tuple[float, float] = (-math.inf, math.inf)
+    velocity: float = math.inf
+    acceleration: float = math.inf
+    torque: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -96,13 +194,68 @@ class RobotDescription:
         """Number of arm joints: DH rows, or the URDF's revolute and prismatic joints."""
         if not self.urdf_path:
             return len(self.links)
-        from xml.etree import ElementTree  # only URDF descriptions need it
+        return len(_urdf_joints(self.urdf_path))
 
-        try:
-            root = ElementTree.parse(self.urdf_path).getroot()
-        except (OSError, ElementTree.ParseError) as exc:
-            raise RobotDescriptionError(f"cannot read URDF {self.urdf_path!r}: {exc}") from None
-        return sum(1 for joint in root.iter("joint") if joint.get("type") in ("revolute", "prismatic"))
+    @property
+    def limits(self) -> JointLimits:
+        """The joints' limits: each DH link's ``limits`` table, or the URDF's ``<limit>`` elements."""
+        if self.urdf_path:
+            return urdf_limits(self.urdf_path)
+        links = self.links
+        return JointLimits(
+            position_lower=tuple(link.position[0] for link in links),
+            position_upper=tuple(link.position[1] for link in links),
+            velocity=tuple(link.velocity for link in links),
+            acceleration=tuple(link.acceleration for link in links),
+            torque=tuple(link.torque for link in links),
+        )
+
+
+def _urdf_joints(urdf_path: str) -> list:
+    """The URDF's movable joints that become arm joints (revolute and prismatic), in file order."""
+    from xml.etree import ElementTree  # only URDF descriptions need it
+
+    try:
+        root = ElementTree.parse(urdf_path).getroot()
+    except (OSError, ElementTree.ParseError) as exc:
+        raise RobotDescriptionError(f"cannot read URDF {urdf_path!r}: {exc}") from None
+    return [joint for joint in root.iter("joint") if joint.get("type") in ("revolute", "prismatic")]
+
+
+def _urdf_number(element, attribute: str, what: str) -> float:
+    text = element.get(attribute)
+    if text is None:
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        raise RobotDescriptionError(f"{what}: {attribute}={text!r} is not a number") from None
+
+
+def urdf_limits(urdf_path: str) -> JointLimits:
+    """Limits from each arm joint's ``<limit lower upper velocity effort>`` (URDF units: rad, rad/s, N m).
+
+    A missing ``<limit>`` or attribute, and ``velocity``/``effort`` of 0 (URDF's "unspecified"),
+    mean no limit of that kind. URDF has no acceleration limit. ``continuous`` joints have no
+    position limit, but they are not arm joints here (Pinocchio models them with two coordinates).
+    """
+    kinds: dict[str, list[float]] = {kind: [] for kind in LIMIT_KINDS}
+    for joint in _urdf_joints(urdf_path):
+        what = f"URDF joint {joint.get('name')!r} <limit>"
+        limit = joint.find("limit")
+        lower = upper = velocity = effort = math.nan
+        if limit is not None:
+            lower, upper = _urdf_number(limit, "lower", what), _urdf_number(limit, "upper", what)
+            velocity, effort = _urdf_number(limit, "velocity", what), _urdf_number(limit, "effort", what)
+        kinds["position_lower"].append(-math.inf if math.isnan(lower) else lower)
+        kinds["position_upper"].append(math.inf if math.isnan(upper) else upper)
+        kinds["velocity"].append(velocity if velocity > 0.0 else math.inf)
+        kinds["torque"].append(effort if effort > 0.0 else math.inf)
+        kinds["acceleration"].append(math.inf)
+    try:
+        return JointLimits(**kinds)
+    except RobotDescriptionError as exc:
+        raise RobotDescriptionError(f"URDF {Path(urdf_path).name}: {exc}") from None
 
 
 def _vec3(value, what: str) -> tuple[float, float, float]:
@@ -154,6 +307,29 @@ def _stribeck_velocity(data: dict) -> float:
     return value
 
 
+def _link_limits(table, what: str) -> dict:
+    """A DH link's optional ``limits`` table: position_lower/upper (rad), velocity (rad/s),
+    acceleration (rad/s^2), torque (N m); an omitted key is no limit of that kind."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        raise RobotDescriptionError(f"{what} must be a table with position_lower, position_upper, velocity, "
+                                    "acceleration, torque")
+    unknown = sorted(set(table) - set(LIMIT_KINDS))
+    if unknown:
+        raise RobotDescriptionError(f"{what}: unknown key {unknown[0]!r}; one of {', '.join(LIMIT_KINDS)}")
+    values = {}
+    for kind in LIMIT_KINDS:
+        if kind in table:
+            try:
+                values[kind] = float(table[kind])
+            except (TypeError, ValueError):
+                raise RobotDescriptionError(f"{what}.{kind} must be a number") from None
+    # ranges and lower <= upper are checked by JointLimits, when robot_from_dict builds them
+    lower, upper = values.get("position_lower", -math.inf), values.get("position_upper", math.inf)
+    return {"position": (lower, upper), **{k: values[k] for k in ("velocity", "acceleration", "torque") if k in values}}
+
+
 def robot_from_dict(data: dict) -> RobotDescription:
     """Build a description from the TOML/JSON layout of ``robots/paper_arm.toml``.
 
@@ -189,6 +365,7 @@ def robot_from_dict(data: dict) -> RobotDescription:
                 name=str(link.get("name", f"joint{i + 1}")),
                 dh=_dh_row(link["dh"], f"{what}.dh"),
                 body=_body(link, what),
+                **_link_limits(link.get("limits"), f"{what}.limits"),
             )
         )
     names = [link.name for link in parsed]
@@ -199,7 +376,7 @@ def robot_from_dict(data: dict) -> RobotDescription:
     mount = data.get("mount", {})
     if not isinstance(mount, dict):
         raise RobotDescriptionError("mount must be a table with position and rpy")
-    return RobotDescription(
+    robot = RobotDescription(
         name=name,
         description=description,
         stribeck_velocity=_stribeck_velocity(data),
@@ -209,6 +386,8 @@ def robot_from_dict(data: dict) -> RobotDescription:
         links=tuple(parsed),
         end_effector=str(data.get("end_effector", "end_effector")),
     )
+    robot.limits  # noqa: B018 - checks the links' limits now (ranges, lower <= upper), not at first use
+    return robot
 
 
 def load_robot(path: str | Path) -> RobotDescription:
@@ -269,6 +448,10 @@ def dh_placement(row: DHRow) -> np.ndarray:
     return transform
 
 
+def _finite_or(value: float, default: float) -> float:
+    return float(value) if math.isfinite(value) else float(default)
+
+
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Rz(yaw) Ry(pitch) Rx(roll), the URDF / Pinocchio rpy convention."""
     cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
@@ -299,9 +482,11 @@ def dh_to_urdf(robot: RobotDescription, joint_limit: float = 2.0 * np.pi) -> str
 
     Joint ``i``'s origin is its DH placement (the mount pre-multiplies joint 1's), axis z; link
     ``i``'s inertial block is its CoM and inertia about the CoM in the joint frame; the end
-    effector is a massless link on a fixed joint at DH frame n. Revolute joints get limits of
-    +-``joint_limit`` (URDF requires limits; Pinocchio reads ``continuous`` joints as 2-coordinate
-    joints, which the free-floating model does not take).
+    effector is a massless link on a fixed joint at DH frame n. Each joint's ``<limit>`` carries
+    its DH link's limits (:func:`urdf_limits` reads them back); a joint without a position limit
+    gets +-``joint_limit`` (URDF requires one; Pinocchio reads ``continuous`` joints as
+    2-coordinate joints, which the free-floating model does not take), one without a velocity or
+    torque limit gets 0, URDF's "unspecified".
     """
     if robot.source != "dh" or robot.base is None:
         raise RobotDescriptionError(f"{robot.name!r} is not a DH robot")
@@ -340,7 +525,9 @@ def dh_to_urdf(robot: RobotDescription, joint_limit: float = 2.0 * np.pi) -> str
             f'    <parent link="{parent}"/>\n    <child link="{child}"/>',
             f'    <origin xyz="{fmt(placement[:3, 3])}" rpy="{fmt(matrix_rpy(placement[:3, :3]))}"/>',
             '    <axis xyz="0 0 1"/>',
-            f'    <limit lower="{-joint_limit!r}" upper="{joint_limit!r}" effort="1000.0" velocity="10.0"/>',
+            f'    <limit lower="{_finite_or(link.position[0], -joint_limit)!r}" '
+            f'upper="{_finite_or(link.position[1], joint_limit)!r}" effort="{_finite_or(link.torque, 0.0)!r}" '
+            f'velocity="{_finite_or(link.velocity, 0.0)!r}"/>',
             "  </joint>",
             f'  <link name="{child}">\n{inertial(link.body)}  </link>',
         ]

@@ -10,6 +10,7 @@ from starlette.responses import Response
 from schemas.robots import RobotInfo, RobotList
 from solvers.model import FreeFloatingModel
 
+from ..joint_limits import limits_to_wire
 from ..problems import problem_responses
 from ..responses import json_response
 
@@ -31,6 +32,7 @@ def robot_info(model: FreeFloatingModel) -> dict:
         ] if robot.source == "dh" else None,
         # The file name only: server paths stay private.
         "urdf": Path(robot.urdf_path).name if robot.urdf_path else None,
+        "limits": limits_to_wire(model.limits),
     }
 
 

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 from .. import _native
+from ..limits import VelocityBounds, scale_into
 from ..linalg import minimum_norm_solution
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
@@ -45,13 +46,23 @@ class VelocityTask:
         particular: the minimum-norm particular solution J^+ x_dot (eq. 8, first term).
         period: time since the previous call of this sequence, s, when the caller knows it (the
             simulator's control period); None otherwise.
+        bounds: the joint limits as a velocity box (:mod:`solvers.limits`), or None. A resolver
+            may take them into account (the QP does); :func:`resolve` enforces them on every answer.
 
     Raises ``ValueError`` naming the argument when shapes disagree or v_s is not positive.
     """
 
-    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular", "period")
+    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular", "period", "bounds")
 
-    def __init__(self, jacobian, twist, dq_now, stribeck_velocity: float, period: float | None = None):
+    def __init__(
+        self,
+        jacobian,
+        twist,
+        dq_now,
+        stribeck_velocity: float,
+        period: float | None = None,
+        bounds: VelocityBounds | None = None,
+    ):
         self.jacobian = jacobian = np.asarray(jacobian, dtype=float)
         self.twist = twist = np.asarray(twist, dtype=float)
         self.dq_now = dq_now = np.asarray(dq_now, dtype=float)
@@ -65,6 +76,9 @@ class VelocityTask:
             raise ValueError(f"dq_now must have {cols} entries (one per joint), got shape {dq_now.shape}")
         if not (stribeck_velocity > 0.0 and stribeck_velocity < math.inf):
             raise ValueError(f"stribeck_velocity must be positive and finite, got {stribeck_velocity}")
+        if bounds is not None and bounds.lower.shape != (cols,):
+            raise ValueError(f"bounds must have {cols} entries (one per joint), got shape {bounds.lower.shape}")
+        self.bounds = bounds
         self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
         self.period = period
 
@@ -85,6 +99,8 @@ class Resolution:
     status: Status = Status.OK
     details: Any = None
     notes: list[str] = field(default_factory=list)
+    #: joints a limit held back (a bounded resolver's active bounds); ``resolve`` adds its own
+    limited: tuple[int, ...] = ()
 
 
 class Resolver(Protocol):
@@ -107,6 +123,9 @@ class Diagnostics:
         joints_below_stribeck: indices i with |theta_dot_i| < v_s (1 - FLOOR_TOLERANCE).
         solve_time_us: wall time of the resolver call (pseudo-inverse included, J* excluded), us.
         notes: why the status is not ``ok``, if it is not.
+        limited_joints: joints whose command a joint limit changed: scaled into the limits by the
+            safety layer, or held at a bound by the QP (empty when no limit acted).
+        limit_scale: the uniform factor s in [0, 1] the safety layer applied (1: none).
     """
 
     task_residual: float
@@ -116,6 +135,8 @@ class Diagnostics:
     joints_below_stribeck: tuple[int, ...]
     solve_time_us: float
     notes: tuple[str, ...] = ()
+    limited_joints: tuple[int, ...] = ()
+    limit_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -136,8 +157,16 @@ def resolve(
     *,
     optimise: bool = True,
     period: float | None = None,
+    bounds: VelocityBounds | None = None,
 ) -> ResolveResult:
     """Run ``resolver`` (plain pinv when ``optimise`` is false) and add the common diagnostics.
+
+    ``bounds`` (:func:`solvers.limits.velocity_bounds`) are the joint limits at this state: the
+    resolver sees them in its task, and every answer then passes the safety layer
+    (:func:`solvers.limits.scale_into`): a command outside the box is scaled uniformly into it,
+    ``degraded``, with ``limited_joints`` and ``limit_scale`` saying what was done; one that
+    can only be made safe by stopping (scale 0) is ``failed``. A state outside the position limits
+    is ``failed`` with the zero command, not solved from.
 
     ``optimise=False`` is the paper's behaviour outside the window [t1, t2]. ``period`` (s), when
     the caller knows the time between its calls, lets a resolver bound how fast its answer moves. The pseudo-inverse
@@ -154,13 +183,19 @@ def resolve(
     start = time.perf_counter_ns()
     task = None
     try:
-        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period)
-        resolution = active.resolve(task)
+        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period, bounds)
+        if bounds is not None and bounds.outside:  # no safe box here: stop, do not solve
+            resolution = Resolution(dq=None, status=Status.FAILED, notes=[bounds.outside_note()],
+                                    limited=bounds.outside)
+        else:
+            resolution = active.resolve(task)
     except _NUMERIC_ERRORS as exc:
         resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])
     elapsed_us = (time.perf_counter_ns() - start) * 1e-3
 
     status, notes, dq = resolution.status, resolution.notes, resolution.dq
+    limited = resolution.limited
+    limit_scale = 0.0 if bounds is not None and bounds.outside else 1.0
     joints = task.dof if task is not None else _joint_count(dq_now)
     if dq is not None:
         dq = np.asarray(dq, dtype=float)
@@ -183,6 +218,26 @@ def resolve(
                 if status is not Status.FAILED:
                     notes = [*notes, "resolver produced non-finite joint velocities"]
                 dq = None
+            elif bounds is not None:
+                # rounding: a QP answer verified on a bound to FLOOR_TOLERANCE v_s is clipped, not scaled
+                scaling = scale_into(dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
+                dq = scaling.dq
+                if scaling.scale < 1.0:  # the safety layer acted: the command sent is the scaled one
+                    limit_scale = scaling.scale
+                    limited = tuple(sorted(set(limited).union(scaling.limited)))
+                    finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
+                    if limit_scale > 0.0:
+                        if status is Status.OK:
+                            status = Status.DEGRADED
+                        notes = [*notes, f"joint velocities scaled by {limit_scale:.3g} into the joint limits "
+                                 f"(direction kept, twist followed {limit_scale:.3g}x as fast): "
+                                 f"{bounds.describe(scaling.limited)}"]
+                    elif status is not Status.FAILED:
+                        notes = [*notes, "no motion along this command is within the joint limits: "
+                                 f"{bounds.describe(scaling.limited)} at its limit; zero command"]
+                        dq = None
+            if limited and status is Status.OK:  # a bounded resolver's limits acted
+                status = Status.DEGRADED
         if status is Status.OK and task.pinv.damping > 0.0:
             status = Status.DEGRADED
             notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
@@ -205,6 +260,8 @@ def resolve(
         joints_below_stribeck=below,
         solve_time_us=elapsed_us,
         notes=tuple(notes),
+        limited_joints=limited,
+        limit_scale=limit_scale,
     )
     return ResolveResult(
         resolver=active.name, dq=dq, status=status, diagnostics=diagnostics, details=resolution.details,

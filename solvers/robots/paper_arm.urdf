@@ -13,7 +13,7 @@
     <child link="link1"/>
     <origin xyz="-0.1 0.0 2.7" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link1">
     <inertial>
@@ -27,7 +27,7 @@
     <child link="link2"/>
     <origin xyz="0.0 -0.53 3.245314017740486e-17" rpy="1.5707963267948966 -1.5707963267948966 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link2">
     <inertial>
@@ -41,7 +41,7 @@
     <child link="link3"/>
     <origin xyz="0.0 1.58 9.674709713264091e-17" rpy="-1.5707963267948966 -0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link3">
     <inertial>
@@ -55,7 +55,7 @@
     <child link="link4"/>
     <origin xyz="5.8 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link4">
     <inertial>
@@ -69,7 +69,7 @@
     <child link="link5"/>
     <origin xyz="5.8 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link5">
     <inertial>
@@ -83,7 +83,7 @@
     <child link="link6"/>
     <origin xyz="0.0 -0.53 3.245314017740486e-17" rpy="1.5707963267948966 -1.5707963267948966 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link6">
     <inertial>
@@ -97,7 +97,7 @@
     <child link="link7"/>
     <origin xyz="0.0 -1.2 7.347880794884119e-17" rpy="1.5707963267948966 -0.0 0.0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="1000.0" velocity="10.0"/>
+    <limit lower="-5.235987755982989" upper="5.235987755982989" effort="0.0" velocity="0.17453292519943295"/>
   </joint>
   <link name="link7">
     <inertial>

@@ -19,3 +19,11 @@ def test_plant_names_bounds_and_defaults_match_the_simulator():
     assert wire._PAPER.servo.bandwidth == scenario.servo.bandwidth
     assert wire._PAPER.servo.torque_limit == scenario.servo.torque_limit
     assert wire._PAPER.servo.inertia_refresh == scenario.servo.inertia_refresh
+
+
+def test_limit_defaults_match_the_safety_layer():
+    from schemas import limits as wire_limits
+    from solvers import limits
+
+    assert wire_limits.DEFAULT_CONTROL_PERIOD == limits.DEFAULT_CONTROL_PERIOD
+    assert wire_limits.DEFAULT_POSITION_GAIN == limits.DEFAULT_POSITION_GAIN

@@ -1,5 +1,6 @@
 """Robot descriptions (solvers/robot.py): the paper's tables as data, other DH tables, URDF robots."""
 
+import math
 import textwrap
 
 import numpy as np
@@ -304,3 +305,64 @@ def test_urdf_export_of_any_dh_table_gives_the_same_model(tmp_path_factory, rows
     assert np.allclose(urdf.ee_rotation, dh.ee_rotation, atol=1e-9)
     assert np.allclose(urdf.generalized_jacobian, dh.generalized_jacobian, atol=1e-9)
     assert np.allclose(urdf.mass_matrix, dh.mass_matrix, atol=1e-8 * np.abs(dh.mass_matrix).max())
+
+
+def test_urdf_limits_are_read_from_each_joint_limit_element(tmp_path):
+    robot = load_robot(write_urdf(tmp_path))
+    limits = robot.limits
+    assert limits.position_lower == (-3.0, -0.5) and limits.position_upper == (3.0, 0.5)
+    assert limits.velocity == (1.0, 1.0) and limits.torque == (10.0, 10.0)
+    assert limits.acceleration == (math.inf, math.inf)  # URDF has no acceleration limit
+
+
+def test_urdf_without_limit_attributes_means_no_limit_of_that_kind(tmp_path):
+    body = TWO_LINK_URDF.replace('<limit lower="-3" upper="3" effort="10" velocity="1"/>', '<limit effort="0" velocity="0"/>')
+    body = body.replace('<limit lower="-0.5" upper="0.5" effort="10" velocity="1"/>', "")
+    limits = load_robot(write_urdf(tmp_path, body=body)).limits
+    assert limits.position_lower == (-math.inf, -math.inf) and limits.position_upper == (math.inf, math.inf)
+    assert limits.velocity == (math.inf, math.inf) and limits.torque == (math.inf, math.inf)
+
+
+def test_urdf_limit_with_lower_above_upper_is_rejected(tmp_path):
+    body = TWO_LINK_URDF.replace('lower="-3" upper="3"', 'lower="3" upper="-3"')
+    with pytest.raises(RobotDescriptionError, match="two_link.urdf.*position_lower"):
+        load_robot(write_urdf(tmp_path, body=body)).limits
+
+
+def test_paper_arm_limits_are_the_documented_defaults_and_survive_the_urdf_export():
+    limits = paper_arm().limits
+    assert limits.position_lower == pytest.approx([-np.deg2rad(300.0)] * 7)
+    assert limits.position_upper == pytest.approx([np.deg2rad(300.0)] * 7)
+    assert limits.velocity == pytest.approx([np.deg2rad(10.0)] * 7)
+    assert builtin_robot("paper_arm_urdf").limits == limits
+
+
+def _dh_with_limits(table: str) -> dict:
+    data = {
+        "name": "one", "base": {"mass": 10.0, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+        "links": [{"dh": {"alpha": 0, "a": 0, "theta_offset": 0, "d": 1}, "mass": 1.0,
+                   "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}],
+    }
+    import tomllib
+
+    data["links"][0]["limits"] = tomllib.loads(f"limits = {table}")["limits"]
+    return data
+
+
+def test_dh_link_limits_table_with_every_kind():
+    robot = robot_from_dict(_dh_with_limits(
+        "{ position_lower = -1.0, position_upper = 2.0, velocity = 0.1, acceleration = 0.5, torque = 40.0 }"))
+    limits = robot.limits
+    assert (limits.position_lower, limits.position_upper, limits.velocity, limits.acceleration, limits.torque) == (
+        (-1.0,), (2.0,), (0.1,), (0.5,), (40.0,))
+
+
+@pytest.mark.parametrize(("table", "words"), [
+    ("{ velocity = 0.0 }", "velocity.*> 0"),
+    ("{ position_lower = 1.0, position_upper = -1.0 }", "must not exceed"),
+    ("{ speed = 1.0 }", "unknown key 'speed'"),
+    ('{ torque = "much" }', "torque must be a number"),
+])
+def test_bad_dh_limits_are_rejected_naming_the_key(table, words):
+    with pytest.raises(RobotDescriptionError, match=words):
+        robot_from_dict(_dh_with_limits(table))

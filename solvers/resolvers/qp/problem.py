@@ -147,6 +147,8 @@ class SlackQp:
         current: u_now = theta_dot_now / v_s (n,).
         floor: 1 + margin.
         bound: dq_max / v_s, or None.
+        joint_lower, joint_upper: the joint limits' velocity box (task.bounds, :mod:`solvers.limits`)
+            / v_s, (n,) each, or None when the task carries no limits.
         cache: per-problem memo (standard forms per stage, a backend's precomputations), so that
             the stages and the fallbacks of one resolve share the work.
     """
@@ -161,6 +163,8 @@ class SlackQp:
     current: np.ndarray
     floor: float
     bound: float | None
+    joint_lower: np.ndarray | None = None
+    joint_upper: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -174,6 +178,7 @@ class SlackQp:
                                      scale, parameters, None)
             if choice is not None:
                 signs = np.array(choice.signs)
+        box = task.bounds
         return cls(
             task=task,
             parameters=parameters,
@@ -185,7 +190,17 @@ class SlackQp:
             current=task.dq_now / scale,
             floor=1.0 + parameters.margin,
             bound=None if parameters.dq_max is None else parameters.dq_max / scale,
+            joint_lower=None if box is None else box.lower / scale,
+            joint_upper=None if box is None else box.upper / scale,
         )
+
+    def velocity_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds lb <= u <= ub (n,) of every stage: dq_max and the joint limits together, scaled."""
+        bound = np.inf if self.bound is None else self.bound
+        lower, upper = np.full(self.n, -bound), np.full(self.n, bound)
+        if self.joint_lower is not None:
+            lower, upper = np.maximum(lower, self.joint_lower), np.minimum(upper, self.joint_upper)
+        return lower, upper
 
     @property
     def n(self) -> int:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...limits import at_bounds
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
@@ -127,14 +128,20 @@ class QpResolver:
         if answer is None:
             return None
         stage, dq, slack, signs, objective = answer
+        if _outside_box(task, dq, vs):
+            # The closed form knows one speed limit for all joints. Its answer, when within the
+            # joint limits, is also the optimum with them (a subset holding the optimum); outside
+            # them, the general path solves with the limits as bounds.
+            return None
         notes = []
         if stage is Stage.SLACK:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
                 notes.append(f"floor slack active at joints {active}")
+        limited = _held_by_limits(task, dq, signs, (1.0 + parameters.margin) * vs, notes)
         details = QpDetails("nullspace", "closed_form", 0, stage.value, slack, signs, objective, [], True,
                             (1.0 + parameters.margin) * vs, 0.0)
-        return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
+        return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     def _interval_lane(self, task: VelocityTask, normal: np.ndarray, vs: float) -> Resolution | None:
         """The ``interval`` policy's answer (:mod:`.intervals`), checked by :func:`.line.line_answer`.
@@ -159,14 +166,17 @@ class QpResolver:
         if answer is None:
             return None
         dq, slack, objective = answer
+        if _outside_box(task, dq, vs):  # the interval sweep knows one speed limit for all joints
+            return None
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]
         if active:
             notes.append(f"moving between band-free intervals: floor slack at joints {active}")
         signs = [1 if v > 0 else -1 for v in choice.signs]
+        limited = _held_by_limits(task, dq, signs, (1.0 + parameters.margin) * vs, notes)
         details = QpDetails("nullspace", "interval", 0, stage.value, slack, signs, objective, [], True,
                             (1.0 + parameters.margin) * vs, 0.0)
-        return Resolution(dq, _DEGRADED if notes else _OK, details, notes)
+        return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     # -- one backend, all its stages ------------------------------------------------------------
     @staticmethod
@@ -247,13 +257,16 @@ class QpResolver:
         if active:
             notes.append(f"floor slack active at joints {active}")
         if accepted.stage is Stage.RELAXED:
-            notes.append("task equality relaxed (near-singular J* or infeasible with dq_max)")
+            notes.append("task equality relaxed (near-singular J*, or infeasible within dq_max and the joint limits)")
+        signs = _sign_list(problem)
+        limited = _held_by_limits(problem.task, accepted.dq, signs, problem.floor * problem.scale, notes)
         details = QpDetails(
             accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
-            _sign_list(problem), accepted.objective, fallbacks, True, problem.floor * problem.scale,
+            signs, accepted.objective, fallbacks, True, problem.floor * problem.scale,
             _norm(accepted.task_slack),
         )
-        return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes)
+        return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes,
+                          limited=limited)
 
     def _pinv_answer(self, problem: SlackQp, fallbacks) -> Resolution:
         """Last resort: J^+ x_dot; floors are not enforced, their shortfall is reported as slack."""
@@ -274,6 +287,33 @@ class QpResolver:
         if not finite:
             return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)
         return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)
+
+
+def _outside_box(task: VelocityTask, dq: np.ndarray, vs: float) -> bool:
+    """The answer leaves the joint limits' box (beyond the verification tolerance)."""
+    bounds = task.bounds
+    return bounds is not None and bool((dq > bounds.upper + FLOOR_TOLERANCE * vs).any()
+                                       or (dq < bounds.lower - FLOOR_TOLERANCE * vs).any())
+
+
+def _held_by_limits(task: VelocityTask, dq: np.ndarray, signs, floor: float, notes: list[str]) -> tuple[int, ...]:
+    """Joints the joint limits held at a bound in this answer, with notes saying so (appended).
+
+    Where a joint's floor side lies beyond its limits (sigma_i = +1 and upper_i < floor, or
+    sigma_i = -1 and lower_i > -floor) no answer can keep both: the limits win and the floor
+    takes slack; the note names those joints too.
+    """
+    bounds = task.bounds
+    if bounds is None:
+        return ()
+    held = at_bounds(dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
+    if held:
+        notes.append(f"joint limits hold the answer at a bound: {bounds.describe(held)}")
+    beyond = [i for i, sign in enumerate(signs)
+              if (sign > 0 and bounds.upper[i] < floor) or (sign < 0 and bounds.lower[i] > -floor)]
+    if beyond:
+        notes.append(f"Stribeck floor beyond the joint limits at joints {beyond}: the limits win (floor slack)")
+    return held
 
 
 def _sign_list(problem: SlackQp) -> list[int]:

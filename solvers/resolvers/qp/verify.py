@@ -1,7 +1,8 @@
 """Independent check of a candidate answer against the constraints, before it is returned.
 
 A backend's "solved" is not trusted: the joint velocities are checked in physical units against
-the task equality (unless relaxed), the floors (with the reported slack) and the speed limit. A
+the task equality (unless relaxed), the floors (with the reported slack), the speed limit and the
+joint limits. A
 failed check rejects the answer and the resolver falls back.
 """
 
@@ -56,4 +57,16 @@ def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray
         reasons.append(f"floor violated beyond the reported slack (or non-finite slack) at joints {short}")
     if fast:
         reasons.append(f"|dq| exceeds dq_max at joints {fast}")
+    outside = outside_joint_limits(problem, dq, tolerance)
+    if outside:
+        reasons.append(f"dq outside the joint limits at joints {outside}")
     return reasons
+
+
+def outside_joint_limits(problem: SlackQp, dq: np.ndarray, tolerance: float) -> list[int]:
+    """Joints whose dq_i (rad/s) is outside the joint limits' box by more than ``tolerance``."""
+    if problem.joint_lower is None:
+        return []
+    v_s = problem.scale
+    return [i for i, (d, lo, hi) in enumerate(zip(dq.tolist(), problem.joint_lower.tolist(), problem.joint_upper.tolist()))
+            if not lo * v_s - tolerance <= d <= hi * v_s + tolerance]

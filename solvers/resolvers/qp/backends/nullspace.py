@@ -9,12 +9,13 @@ and since u_ref is orthogonal to ker J the objective becomes, up to a constant,
     1/2 a |z|^2 - c^T z  (+ w_1 sum(s) + 1/2 w_2 |s|^2),   a = 1 + w_c,   c = w_c N^T (u_now - u_ref),
 
 subject to, per joint i, the floor sigma_i (u_ref,i + N_i z) + s_i >= 1 + margin and the speed
-limit |u_ref,i + N_i z| <= dq_max / v_s. For the paper's 7-joint arm and a 6-D twist k = 1 and
-both stages have closed forms in Python floats (:mod:`..line`: intervals for the hard stage, a
+limit |u_ref,i + N_i z| <= dq_max / v_s, and the joint limits' box lb_i <= u_ref,i + N_i z <= ub_i.
+For the paper's 7-joint arm and a 6-D twist k = 1 and, with one speed limit for all joints, both
+stages have closed forms in Python floats (:mod:`..line`: intervals for the hard stage, a
 breakpoint sweep of a convex piecewise quadratic for the slack stage).
 
-For k > 1 (e.g. a 3-D position task: k = 4) the reduced QP (k, or k + n with slack, variables)
-goes to DAQP. The relaxed stage keeps the equality out, so it is not reducible: this backend
+For k > 1 (e.g. a 3-D position task: k = 4), or per-joint limits, the reduced QP (k, or k + n
+with slack, variables) goes to DAQP. The relaxed stage keeps the equality out, so it is not reducible: this backend
 reports it unsupported and the resolver hands it to the next backend.
 
 Tested against the generic QP (tests/solvers/resolvers/qp/backends/test_nullspace.py).
@@ -37,10 +38,8 @@ _INFINITY = 1e30
 
 
 def _joint_bounds(problem: SlackQp, stage: Stage) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds lb <= u <= ub per joint: speed limit, plus the floor in the hard stage."""
-    bound = np.inf if problem.bound is None else problem.bound
-    lower = np.full(problem.n, -bound)
-    upper = np.full(problem.n, bound)
+    """Bounds lb <= u <= ub per joint: speed and joint limits, plus the floor in the hard stage."""
+    lower, upper = problem.velocity_box()
     if stage is Stage.HARD:
         positive = problem.signs > 0
         lower = np.where(positive, np.maximum(lower, problem.floor), lower)
@@ -112,11 +111,19 @@ def solve_nullspace(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
     if task.pinv.damped:
         return QpSolution(found=False, x=None, status="unsupported: J is near-singular (damped pseudo-inverse)")
     vector = task.pinv.null_vector
-    if vector is not None:  # k = 1, the paper's 6-D task
+    limited = problem.joint_lower is not None
+    if vector is not None and not limited:  # k = 1, the paper's 6-D task
         return _solve_line(problem, stage, vector.tolist())
     basis = task.pinv.null_basis
     if basis.shape[1] == 0:  # square J: u_ref is the only solution (a line that does not move)
+        if limited:
+            lower, upper = problem.velocity_box()
+            if not np.all((lower <= problem.reference) & (problem.reference <= upper)):
+                return QpSolution(found=False, x=None, status="infeasible: J^+ x_dot outside the joint limits",
+                                  infeasible=True)
         return _solve_line(problem, stage, [0.0] * problem.n)
+    # k > 1, or per-joint limits (the closed form of .line takes one speed limit for all joints):
+    # the reduced QP in z
     weight = problem.parameters.continuity_weight
     a = 1.0 + weight
     c = weight * (basis.T @ (problem.current - problem.reference))

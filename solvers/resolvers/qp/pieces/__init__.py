@@ -12,6 +12,7 @@ from typing import Protocol
 from ..problem import SlackQp, Stage, StandardQp
 from .continuity import ContinuityTerm
 from .floor import StribeckFloor
+from .joint_limits import JointLimitBounds
 from .task import TaskEquality
 from .tracking import ReferenceTracking
 from .velocity_limit import VelocityLimit
@@ -32,7 +33,9 @@ def pieces_for(problem: SlackQp, stage: Stage) -> list[Piece]:
     ]
     if problem.bound is not None:
         pieces.append(VelocityLimit(problem.bound))
+    if problem.joint_lower is not None:
+        pieces.append(JointLimitBounds(problem.joint_lower, problem.joint_upper))
     return pieces
 
 
-__all__ = ["ContinuityTerm", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "VelocityLimit", "pieces_for"]
+__all__ = ["ContinuityTerm", "JointLimitBounds", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "VelocityLimit", "pieces_for"]
