@@ -27,6 +27,7 @@ from .common import (
     check_joint_vector,
     check_robot,
 )
+from .limits import PositionLimitGain
 from .resolvers import GpmParams, QpParams, choice_union
 
 
@@ -39,6 +40,8 @@ class _PaperScenario:
     target_pose = (9.5, 0.0, 3.0, 0.0, -0.5, -2.0)
     friction_mode = "lugre"
     physics_step = 2.5e-5
+    goal_position_tolerance = 0.01
+    goal_orientation_tolerance = 0.01
 
     class servo:
         bandwidth = 30.0
@@ -154,6 +157,16 @@ class ScenarioOverrides(WireModel):
     servo: ServoOverrides | None = None
     friction_scale: list[bounded(1e6)] | None = Field(
         None, description="Per-joint factor (>= 0) on the friction torque (all LuGre torques scaled together). Default 1 per joint."
+    )
+    position_limit_gain: PositionLimitGain | None = None
+    goal_position_tolerance: float | None = Field(
+        None, gt=0.0, le=1e6, allow_inf_nan=False,
+        description=f"Final position error counted as reaching the goal (summary goal_reached), m. "
+        f"Default {_PAPER.goal_position_tolerance:g}.",
+    )
+    goal_orientation_tolerance: float | None = Field(
+        None, gt=0.0, le=10.0, allow_inf_nan=False,
+        description=f"Final orientation error counted as reaching the goal, rad. Default {_PAPER.goal_orientation_tolerance:g}.",
     )
 
     _known_robot = field_validator("robot")(check_robot)

@@ -4,7 +4,9 @@
 point in :mod:`service.cli` calls it); ``python -m service.simulation_cli simulate ...`` works
 standalone. Scenario options are SI (s, rad, rad/s); every one overrides ``--scenario FILE.json``,
 which overrides the paper defaults. Exit status: 0 done, 2 invalid input (the message names the
-field or the flag), 1 the run failed or was interrupted.
+field or the flag), 1 the run failed or was interrupted, 3 the run finished but a run did not
+reach its goal (final error above ``--goal-position-tolerance`` / ``--goal-orientation-tolerance``;
+stderr says by how much; the outputs are written all the same).
 
 Resolvers and their parameters are read exactly as the HTTP API reads them: ``--param KEY=VALUE``
 uses the wire names (``lambda``, not the Python attribute ``lambda_``) and is checked by the same
@@ -74,6 +76,7 @@ BAND_KEYS = ("low_speed_fraction", "low_speed_fraction_floor", "band_free_infeas
 
 EXIT_INVALID = 2
 EXIT_FAILED = 1
+EXIT_GOAL_NOT_REACHED = 3
 
 
 def _value(text: str) -> Any:
@@ -144,6 +147,11 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--servo-param", action="append", metavar="KEY=VALUE",
                        help="servo parameter, e.g. bandwidth=30, dq_now=command, command_profile=ramp (repeatable)")
     group.add_argument("--friction-scale", type=float, nargs="+", help="per-joint factor on the friction torque (default 1 each)")
+    group.add_argument("--position-limit-gain", type=float,
+                       help="share of the gap to a position limit a joint may close per period (default 0.5)")
+    group.add_argument("--goal-position-tolerance", type=float, help="final position error counted as reached, m (default 0.01)")
+    group.add_argument("--goal-orientation-tolerance", type=float,
+                       help="final orientation error counted as reached, rad (default 0.01)")
     out = parser.add_argument_group("output (checked before the run starts)")
     out.add_argument("--json", type=Path, help="write summary and series as JSON")
     out.add_argument("--csv", type=Path, help="write the series as CSV (compare: one file per variant, name suffixed with its label)")
@@ -156,6 +164,7 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
 SCENARIO_OPTIONS = (
     "duration", "control_period", "window", "q0", "target_pose", "orientation_convention", "task", "clik_gain",
     "stribeck_velocity", "seed", "velocity_jump_threshold", "friction_substep", "plant", "physics_step", "friction_scale",
+    "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance",
 )
 
 
@@ -276,8 +285,25 @@ def summary_rows(results: Sequence[SimulationResult], keys: Sequence[str] | None
         "/".join(str(r.summary["statuses"][s]) for s in ("ok", "degraded", "failed")) for r in results)])
     rows.append(["solve time p50/p99 (us)", *(
         f"{r.summary['solve_time_us']['p50']:.0f}/{r.summary['solve_time_us']['p99']:.0f}" for r in results)])
+    rows.append(["time at a joint limit, sum over joints (s)", *(f"{sum(r.summary['limit_time_s']):.1f}" for r in results)])
+    rows.append(["goal reached", *("yes" if r.summary["goal_reached"] else "NO" for r in results)])
     rows.append(["wall time (s)", *(f"{r.summary['wall_time_s']:.2f}" for r in results)])
     return rows
+
+
+def goal_misses(results: Sequence[SimulationResult], labels: Sequence[str]) -> list[str]:
+    """One line per run that did not reach its goal, saying by how much."""
+    lines = []
+    for result, label in zip(results, labels):
+        summary, scenario = result.summary, result.scenario
+        if not summary["goal_reached"]:
+            lines.append(
+                f"goal not reached: {label} ends {summary['final_position_error']:.3g} m and "
+                f"{summary['final_orientation_error']:.3g} rad from the goal (tolerances "
+                f"{scenario.goal_position_tolerance:g} m, {scenario.goal_orientation_tolerance:g} rad; time at a "
+                f"joint limit {sum(summary['limit_time_s']):.3g} s)"
+            )
+    return lines
 
 
 def summary_table(results: Sequence[SimulationResult], labels: Sequence[str], title: str,
@@ -338,7 +364,8 @@ def check_outputs(args: argparse.Namespace, labels: Sequence[str]) -> None:
             raise ScenarioError(flag, f"cannot write {path}: the file is not writable")
 
 
-def _run(args: argparse.Namespace, console: Console) -> list[SimulationResult]:
+def _run(args: argparse.Namespace, console: Console) -> list[str]:
+    """Run, print and write; returns the goal misses (:func:`goal_misses`)."""
     entries = _entries(args)
     labels = compare_labels(entries)
     check_outputs(args, labels)
@@ -355,7 +382,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[SimulationResult]:
     else:
         console.print(summary_table(results, labels, _scenario_title(scenario), keys))
     _write_outputs(args, results, labels, console)
-    return results
+    return goal_misses(results, labels)
 
 
 def _write_outputs(args: argparse.Namespace, results: list[SimulationResult], labels: list[str],
@@ -449,7 +476,7 @@ def run_command(args: argparse.Namespace, console: Console | None = None) -> int
     err = Console(stderr=True)
     restore = _interrupt_on_sigterm()
     try:
-        _run(args, console)
+        misses = _run(args, console)
     except ScenarioError as exc:
         err.print(f"invalid input: {exc}", markup=False, highlight=False, soft_wrap=True)
         return EXIT_INVALID
@@ -461,7 +488,9 @@ def run_command(args: argparse.Namespace, console: Console | None = None) -> int
         return EXIT_FAILED
     finally:
         restore()
-    return 0
+    for line in misses:
+        err.print(line, markup=False, highlight=False, soft_wrap=True)
+    return EXIT_GOAL_NOT_REACHED if misses else 0
 
 
 def _interrupt_on_sigterm():

@@ -104,7 +104,8 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
     # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
     changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
-                 "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale"):
+                 "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale",
+                 "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
         value = getattr(overrides, name)
         if value is not None:
             changes[name] = tuple(value) if isinstance(value, list) else value

@@ -49,21 +49,19 @@ class VelocityBounds:
 
     Attributes:
         lower, upper: bounds (n,), rad/s; +-inf where a joint has neither limit.
-        lower_from_position, upper_from_position: (n,) bool: True where the position limit, not
-            the velocity limit, gives that side of the box.
         outside: joints whose q is outside its position limits (then the box is not safe and no
             answer should be computed from this state).
         q: the joint angles the box was computed at, rad.
         limits: the limits in force (the robot's, possibly tightened by the request).
+        rate: gain / control period, 1/s (position bound = rate (q_limit - q)).
     """
 
     lower: np.ndarray
     upper: np.ndarray
-    lower_from_position: np.ndarray
-    upper_from_position: np.ndarray
     outside: tuple[int, ...]
     q: np.ndarray
     limits: JointLimits
+    rate: float
 
     def describe(self, joints) -> str:
         """``"joint 2 (velocity limit 0.0524 rad/s), joint 5 (upper position limit)"`` for ``joints``,
@@ -71,14 +69,16 @@ class VelocityBounds:
         return ", ".join(f"joint {i} ({self._which(i)})" for i in joints)
 
     def _which(self, joint: int) -> str:
-        lower_position, upper_position = bool(self.lower_from_position[joint]), bool(self.upper_from_position[joint])
+        limits, q, speed = self.limits, float(self.q[joint]), self.limits.velocity[joint]
+        lower_position = self.rate * (limits.position_lower[joint] - q) > -speed
+        upper_position = self.rate * (limits.position_upper[joint] - q) < speed
         if lower_position and upper_position:
             return "position limits"
         if lower_position:
             return "lower position limit"
         if upper_position:
             return "upper position limit"
-        return f"velocity limit {self.limits.velocity[joint]:.3g} rad/s"
+        return f"velocity limit {speed:.3g} rad/s"
 
     def outside_note(self) -> str:
         """Why a state outside the position limits is not solved from, naming the joints."""
@@ -99,25 +99,27 @@ def velocity_bounds(
     Raises ``ValueError`` naming the argument when ``q`` has the wrong length or is not finite,
     ``control_period`` is not positive and finite, or ``gain`` is outside (0, 1].
     """
-    q = np.asarray(q, dtype=float)
+    q = np.array(q, dtype=float)  # a copy: the box must not change with the caller's q
     if q.shape != (limits.dof,):
         raise ValueError(f"q must have {limits.dof} entries (one per joint), got shape {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError("q must be finite")
     if not (control_period > 0.0 and math.isfinite(control_period)):
         raise ValueError(f"control_period must be positive and finite, got {control_period!r}")
     if not 0.0 < gain <= 1.0:
         raise ValueError(f"gain must be in (0, 1], got {gain!r}")
-    q_min, q_max = np.array(limits.position_lower), np.array(limits.position_upper)
-    speed = np.array(limits.velocity)
-    outside = tuple(int(i) for i in np.flatnonzero((q < q_min) | (q > q_max)))
     rate = gain / control_period
-    position_lower, position_upper = rate * (q_min - q), rate * (q_max - q)  # -inf / +inf: no position limit
-    lower_from_position = position_lower > -speed
-    upper_from_position = position_upper < speed
-    lower = np.where(lower_from_position, position_lower, -speed)
-    upper = np.where(upper_from_position, position_upper, speed)
-    return VelocityBounds(lower, upper, lower_from_position, upper_from_position, outside, q, limits)
+    # Seven joints: one pass in plain floats costs less than the numpy calls it replaces (each
+    # ~1 us of overhead on a 7-vector). +-inf position limits give +-inf bounds (no position limit).
+    lower, upper, outside = [], [], []
+    for i, (angle, q_min, q_max, speed) in enumerate(zip(q.tolist(), limits.position_lower, limits.position_upper,
+                                                        limits.velocity)):
+        if not q_min <= angle <= q_max:  # also NaN
+            if not math.isfinite(angle):
+                raise ValueError("q must be finite")
+            outside.append(i)
+        lower.append(max(rate * (q_min - angle), -speed))
+        upper.append(min(rate * (q_max - angle), speed))
+    lower, upper, outside = np.array(lower), np.array(upper), tuple(outside)
+    return VelocityBounds(lower, upper, outside, q, limits, rate)
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,18 +146,22 @@ def scale_into(dq: np.ndarray, bounds: VelocityBounds, rounding: float = 0.0) ->
     the box removes the rounding of s * dq_i (a relative 1e-16): the command is within the limits
     exactly.
     """
-    lower, upper = bounds.lower, bounds.upper
-    above, below = dq > upper, dq < lower
-    if not (above.any() or below.any()):
+    scale, limited, clipped = 1.0, [], False
+    for i, (rate, low, high) in enumerate(zip(dq.tolist(), bounds.lower.tolist(), bounds.upper.tolist())):
+        if rate > high:
+            if rate > high + rounding:
+                limited.append(i)
+                scale = min(scale, high / rate)
+            clipped = True
+        elif rate < low:
+            if rate < low - rounding:
+                limited.append(i)
+                scale = min(scale, low / rate)
+            clipped = True
+    if not clipped:
         return Scaling(dq, 1.0, ())
-    above &= dq > upper + rounding
-    below &= dq < lower - rounding
-    if not (above.any() or below.any()):
-        return Scaling(np.clip(dq, lower, upper), 1.0, ())
-    limited = tuple(int(i) for i in np.flatnonzero(above | below))
-    ratios = np.concatenate([upper[above] / dq[above], lower[below] / dq[below]])
-    scale = float(min(1.0, max(0.0, ratios.min())))
-    return Scaling(np.clip(scale * dq, lower, upper), scale, limited)
+    scale = max(0.0, scale)
+    return Scaling(np.clip(scale * dq, bounds.lower, bounds.upper), scale, tuple(limited))
 
 
 def at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple[int, ...]:
@@ -163,3 +169,57 @@ def at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple
     bounded answer (the QP's) was held back by a limit."""
     held = (np.abs(dq - bounds.upper) <= tolerance) | (np.abs(dq - bounds.lower) <= tolerance)
     return tuple(int(i) for i in np.flatnonzero(held))
+
+
+def feasible_task_scale(particular: np.ndarray, null_basis: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """The largest s in [0, 1] for which J theta_dot = s x_dot has a solution in [lower, upper] (rad/s).
+
+    Every solution of the scaled task is ``s p + N z`` (p = J^+ x_dot, N a basis of ker J, J full
+    row rank), so s is the linear programme
+
+        maximise s   subject to   lower <= s p + N z <= upper,   0 <= s <= 1,   z free,
+
+    feasible at s = 0 (the box holds 0). For a kernel of dimension k <= 1 (the paper's 6-D task
+    on 7 joints) the feasible set is a polygon in (s, z) and the maximum sits at one of its
+    vertices: every pair of constraint lines is intersected and the feasible intersection with
+    the largest s taken (about 120 pairs for 7 joints, one vectorised pass). Larger kernels go
+    to HiGHS (scipy.optimize.linprog). 1.0 when the programme cannot be solved (the caller then
+    proceeds unscaled).
+    """
+    k = null_basis.shape[1]
+    finite_upper, finite_lower = np.isfinite(upper), np.isfinite(lower)
+    rows = np.hstack([particular[:, None], null_basis])
+    # a x <= b with x = [s, z]: the box's finite sides, then s <= 1 and -s <= 0
+    a = np.vstack([rows[finite_upper], -rows[finite_lower], np.eye(1, k + 1), -np.eye(1, k + 1)])
+    b = np.concatenate([upper[finite_upper], -lower[finite_lower], [1.0, 0.0]])
+    if k == 0:  # s alone: s p_i <= b_i
+        with np.errstate(divide="ignore", invalid="ignore"):
+            caps = np.where(a[:, 0] > 0.0, b / a[:, 0], np.inf)
+        return float(min(1.0, max(0.0, caps.min())))
+    if k == 1:
+        return _polygon_top(a, b)
+    from scipy.optimize import linprog  # only for a task meeting its limits with a larger kernel
+
+    cost = np.zeros(k + 1)
+    cost[0] = -1.0
+    solution = linprog(cost, A_ub=a, b_ub=b, bounds=[(None, None)] * (k + 1), method="highs")
+    if solution.status != 0:
+        return 1.0
+    return float(min(1.0, max(0.0, solution.x[0])))
+
+
+def _polygon_top(a: np.ndarray, b: np.ndarray) -> float:
+    """max s over the polygon a [s, z] <= b (bounded in s by 0 <= s <= 1, holding s = 0)."""
+    first, second = np.triu_indices(a.shape[0], 1)
+    a1, a2 = a[first], a[second]
+    determinant = a1[:, 0] * a2[:, 1] - a1[:, 1] * a2[:, 0]
+    regular = np.abs(determinant) > 1e-300
+    a1, a2, det = a1[regular], a2[regular], determinant[regular]
+    b1, b2 = b[first][regular], b[second][regular]
+    s = (b1 * a2[:, 1] - b2 * a1[:, 1]) / det  # Cramer's rule for the 2 x 2 systems
+    z = (a1[:, 0] * b2 - a2[:, 0] * b1) / det
+    slack = np.abs(b)[None, :] * 1e-12 + 1e-15
+    feasible = np.all(a[None, :, 0] * s[:, None] + a[None, :, 1] * z[:, None] <= b[None, :] + slack, axis=1)
+    if not feasible.any():
+        return 1.0
+    return float(min(1.0, max(0.0, s[feasible].max())))

@@ -14,6 +14,7 @@ about its local z axis; link ``i``'s mass, CoM and inertia about the CoM are in 
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -113,6 +114,14 @@ class JointLimits:
     @property
     def dof(self) -> int:
         return len(self.position_lower)
+
+    @functools.cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(position_lower, position_upper, velocity)`` as arrays, made once (read-only)."""
+        arrays = tuple(np.array(getattr(self, kind)) for kind in ("position_lower", "position_upper", "velocity"))
+        for array in arrays:
+            array.flags.writeable = False
+        return arrays
 
     def tightened(self, changes: dict[str, list[float] | tuple[float, ...] | None]) -> "JointLimits":
         """These limits with some kinds replaced by tighter per-joint values (never looser).

@@ -101,6 +101,8 @@ class Resolution:
     notes: list[str] = field(default_factory=list)
     #: joints a limit held back (a bounded resolver's active bounds); ``resolve`` adds its own
     limited: tuple[int, ...] = ()
+    #: factor a bounded resolver applied to the twist to make it feasible within the limits
+    limit_scale: float = 1.0
 
 
 class Resolver(Protocol):
@@ -195,7 +197,7 @@ def resolve(
 
     status, notes, dq = resolution.status, resolution.notes, resolution.dq
     limited = resolution.limited
-    limit_scale = 0.0 if bounds is not None and bounds.outside else 1.0
+    limit_scale = 0.0 if bounds is not None and bounds.outside else resolution.limit_scale
     joints = task.dof if task is not None else _joint_count(dq_now)
     if dq is not None:
         dq = np.asarray(dq, dtype=float)
@@ -223,20 +225,20 @@ def resolve(
                 scaling = scale_into(dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
                 dq = scaling.dq
                 if scaling.scale < 1.0:  # the safety layer acted: the command sent is the scaled one
-                    limit_scale = scaling.scale
+                    limit_scale *= scaling.scale
                     limited = tuple(sorted(set(limited).union(scaling.limited)))
                     finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
-                    if limit_scale > 0.0:
+                    if scaling.scale > 0.0:
                         if status is Status.OK:
                             status = Status.DEGRADED
-                        notes = [*notes, f"joint velocities scaled by {limit_scale:.3g} into the joint limits "
-                                 f"(direction kept, twist followed {limit_scale:.3g}x as fast): "
+                        notes = [*notes, f"joint velocities scaled by {scaling.scale:.3g} into the joint limits "
+                                 f"(direction kept, twist followed {scaling.scale:.3g}x as fast): "
                                  f"{bounds.describe(scaling.limited)}"]
                     elif status is not Status.FAILED:
                         notes = [*notes, "no motion along this command is within the joint limits: "
                                  f"{bounds.describe(scaling.limited)} at its limit; zero command"]
                         dq = None
-            if limited and status is Status.OK:  # a bounded resolver's limits acted
+            if (limited or limit_scale < 1.0) and status is Status.OK:  # a bounded resolver's limits acted
                 status = Status.DEGRADED
         if status is Status.OK and task.pinv.damping > 0.0:
             status = Status.DEGRADED

@@ -42,7 +42,10 @@ ones (on the kinematic plant, the command itself), ``dq_cmd`` the resolver's:
 Over the whole run: ``final_position_error`` (m) and ``final_orientation_error`` (rad) of the last
 sample against the goal, ``base_rotation`` (max geodesic angle of the base from its initial
 attitude, rad), ``statuses`` (counts of ok/degraded/failed), ``solve_time_us`` (p50/p99 of the
-resolve calls) and ``wall_time_s`` (the whole simulate call).
+resolve calls), ``wall_time_s`` (the whole simulate call), ``limit_time_s`` (per joint, the
+number of samples at which a joint limit changed that joint's command, times h, s) and
+``goal_reached`` (final position error <= ``goal_position_tolerance`` and, for the pose task,
+final orientation error <= ``goal_orientation_tolerance``).
 """
 
 from __future__ import annotations
@@ -62,7 +65,8 @@ METRIC_NAMES = (
     "final_orientation_error", "base_rotation", "statuses", "solve_time_us", "wall_time_s",
     "ee_position_error_rms", "ee_position_error_max", "ee_orientation_error_rms", "ee_orientation_error_max",
     "joint_velocity_error_rms", "stick_events", "stuck_time_s", "peak_motor_torque", "motor_torque_total_variation",
-    "torque_saturation_time_s",
+    "torque_saturation_time_s", "limit_time_s",
+    "goal_reached",
 )
 #: Shortest stick interval, s.
 STICK_MIN_DURATION = 0.05
@@ -99,6 +103,8 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
     def per_joint_max(values):
         return [float(v) for v in (np.abs(values).max(axis=0) if len(values) else np.zeros(joints))]
 
+    final_position_error = float(np.linalg.norm(series["ee_position"][-1] - goal_position))
+    final_orientation_error = orientation_distance(goal_rotation, ee_final)
     return {
         "low_speed_fraction": float(slow.mean()) if slow.size else 0.0,
         "low_speed_time_s": [float(c * h) for c in slow.sum(axis=0)] if slow.size else [0.0] * joints,
@@ -111,12 +117,16 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
         "max_task_residual": float(series["task_residual"][inside].max()) if inside.any() else 0.0,
         "band_free_infeasible_fraction": float(np.mean(forced > 0)) if forced.size else 0.0,
         "low_speed_fraction_floor": float(forced.sum() / (forced.size * joints)) if forced.size else 0.0,
-        "final_position_error": float(np.linalg.norm(series["ee_position"][-1] - goal_position)),
-        "final_orientation_error": orientation_distance(goal_rotation, ee_final),
+        "final_position_error": final_position_error,
+        "final_orientation_error": final_orientation_error,
         "base_rotation": float(base_angle),
         "statuses": statuses,
         "solve_time_us": {"p50": float(np.percentile(solve, 50)), "p99": float(np.percentile(solve, 99))},
         "wall_time_s": float(wall_time_s),
+        "limit_time_s": [float(c * h) for c in series["limited"].sum(axis=0)],
+        "goal_reached": bool(final_position_error <= scenario.goal_position_tolerance
+                             and (scenario.task == "position"  # the orientation is left free
+                                  or final_orientation_error <= scenario.goal_orientation_tolerance)),
         **tracking_metrics(series, scenario, inside, steps),
     }
 

@@ -5,8 +5,10 @@ Each control sample ``t_k = k h`` (k = 0..N):
 1. the plant's *measured* state: configuration q_k (base pose included) and joint rates;
 2. kinematics at q_k: end-effector pose, J* (eq. 4) and J_bm;
 3. commanded twist from the path plus CLIK on the measured pose (:mod:`.trajectory`);
-4. ``theta_dot_cmd,k = resolve(resolver, J, x_dot_cmd, theta_dot_now, v_s, optimise=t_k in [t1, t2])``
-   with theta_dot_now the measured rate (or, ``servo.dq_now = "command"``, the previous command);
+4. ``theta_dot_cmd,k = resolve(resolver, J, x_dot_cmd, theta_dot_now, v_s, optimise=t_k in [t1, t2],
+   bounds=...)`` with theta_dot_now the measured rate (or, ``servo.dq_now = "command"``, the previous
+   command) and the bounds the robot's joint limits at the measured ``q_k`` over one period
+   (:mod:`solvers.limits`): every command passes the same safety layer as a /v1/resolve answer;
 5. the plant records the sample and moves over [t_k, t_k+1] under the command: exactly at the
    commanded rate (``kinematic``), or through its dynamics, friction and joint servo (``servo``).
 
@@ -26,6 +28,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from ..band import fewest_in_band_series
+from ..limits import velocity_bounds
 from ..model import FreeFloatingModel
 from ..resolvers.base import FLOOR_TOLERANCE, resolve
 from .metrics import summarize, window_mask
@@ -56,7 +59,9 @@ class SimulationResult:
     ``ee_position`` (m), ``ee_orientation`` and ``base_orientation`` (quaternions xyzw),
     ``base_position`` (m), ``base_velocity`` ([v; omega] in the base frame), ``base_acceleration``,
     ``status`` (str), ``optimised`` (bool: inside [t1, t2]), ``task_residual``,
-    ``tracking_error_position`` (m), ``tracking_error_orientation`` (rad), ``solve_time_us``.
+    ``tracking_error_position`` (m), ``tracking_error_orientation`` (rad), ``solve_time_us``,
+    ``limited`` (bool per joint: a joint limit changed that joint's command) and ``limit_scale``
+    (the safety layer's factor, 1 when it did not act).
     """
 
     resolver: str
@@ -245,6 +250,9 @@ def simulate(
     jacobians = np.empty((samples, task_rows, n))  # each step's task, for the band-free floor
     twists = np.empty((samples, task_rows))
     status = [""] * samples
+    limited = np.zeros((samples, n), dtype=bool)
+    limit_scale = np.ones(samples)
+    limits, position_gain = model.limits, scenario.position_limit_gain
     # Lists of row views: indexing them in the hot loop creates no new view object per access.
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
@@ -282,11 +290,19 @@ def simulate(
         twists[k] = twist
         dq_now = plant.dq if measured_dq_now else dq
         weight = weights[k]
-        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=weight > 0.0, period=h)
+        bounds = velocity_bounds(limits, q_full[7:], h, position_gain)  # q_full: [base (7), theta (n)]
+        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=weight > 0.0, period=h, bounds=bounds)
         diagnostics = result.diagnostics
         residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
+        if diagnostics.limited_joints:
+            limited[k, list(diagnostics.limited_joints)] = True
+            limit_scale[k] = diagnostics.limit_scale
         if 0.0 < weight < 1.0:  # ramping in or out: blend with the plain pinv answer
-            plain = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=False)
+            # both answers are within the joint limits' box, and so is any blend of them (a box is convex)
+            plain = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=False, bounds=bounds)
+            if plain.diagnostics.limited_joints:
+                limited[k, list(plain.diagnostics.limited_joints)] = True
+                limit_scale[k] = min(limit_scale[k], plain.diagnostics.limit_scale)
             dq = weight * result.dq + (1.0 - weight) * plain.dq
             residual[k] = float(np.linalg.norm(jacobian @ dq - twist))
             solve_us[k] += plain.diagnostics.solve_time_us
@@ -334,6 +350,8 @@ def simulate(
         "tracking_error_orientation": tracking_orientation,
         "solve_time_us": solve_us,
         "forced_in_band": forced,
+        "limited": limited,
+        "limit_scale": limit_scale,
     }
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
     return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names)

@@ -19,6 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..friction import PARAMETER_RANGES, FieldValueError, FrictionParameterError, FrictionParameters
+from ..limits import DEFAULT_POSITION_GAIN
 from ..robot import PAPER_STRIBECK_VELOCITY
 from .plants import PLANTS
 from .plants.servo import ServoParameterError, ServoParameters, physics_steps_per_period
@@ -85,6 +86,10 @@ class Scenario:
         friction_scale: per-joint factor on the friction torque (sigma0, sigma1, sigma2, T_c and
             T_s scaled together, so g and the bristle dynamics are unchanged), both plants;
             ``None`` means 1 for every joint (the paper's single parameter set).
+        position_limit_gain: fraction of the gap to a position limit a joint may close per control
+            period, (0, 1] (:mod:`solvers.limits`; the robot's limits apply to every command).
+        goal_position_tolerance: final position error (m) up to which the goal counts as reached.
+        goal_orientation_tolerance: final orientation error (rad) up to which it counts as reached.
     """
 
     duration: float = PAPER_DURATION
@@ -106,6 +111,9 @@ class Scenario:
     physics_step: float = 2.5e-5
     servo: ServoParameters = field(default_factory=ServoParameters)
     friction_scale: tuple[float, ...] | None = None
+    position_limit_gain: float = DEFAULT_POSITION_GAIN
+    goal_position_tolerance: float = 1e-2
+    goal_orientation_tolerance: float = 1e-2
 
     def __post_init__(self) -> None:
         if self.window is None:
@@ -114,7 +122,8 @@ class Scenario:
         for name, length in (("window", 2), ("q0", None), ("base_position", 3), ("base_orientation", 4), ("target_pose", 6)):
             object.__setattr__(self, name, _vector(name, getattr(self, name), length))
         for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold",
-                     "friction_substep", "physics_step"):
+                     "friction_substep", "physics_step",
+                     "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
             _number(name, getattr(self, name))
         if self.duration <= 0:
             raise ScenarioError("duration", f"must be > 0, got {self.duration!r}")
@@ -152,7 +161,9 @@ class Scenario:
         low, high = STRIBECK_VELOCITY_RANGE
         if not low <= self.stribeck_velocity <= high:
             raise ScenarioError("stribeck_velocity", f"must be in [{low:g}, {high:g}] rad/s, got {self.stribeck_velocity!r}")
-        for name in ("velocity_jump_threshold", "friction_substep"):
+        if not 0.0 < self.position_limit_gain <= 1.0:
+            raise ScenarioError("position_limit_gain", f"must be in (0, 1], got {self.position_limit_gain!r}")
+        for name in ("velocity_jump_threshold", "friction_substep", "goal_position_tolerance", "goal_orientation_tolerance"):
             if getattr(self, name) <= 0:
                 raise ScenarioError(name, f"must be > 0, got {getattr(self, name)!r}")
         if self.steps * self.friction_substeps > MAX_FRICTION_SUBSTEPS:

@@ -27,3 +27,9 @@ def test_limit_defaults_match_the_safety_layer():
 
     assert wire_limits.DEFAULT_CONTROL_PERIOD == limits.DEFAULT_CONTROL_PERIOD
     assert wire_limits.DEFAULT_POSITION_GAIN == limits.DEFAULT_POSITION_GAIN
+
+
+def test_goal_tolerance_defaults_match_the_simulator():
+    scenario = Scenario()
+    assert wire._PAPER.goal_position_tolerance == scenario.goal_position_tolerance
+    assert wire._PAPER.goal_orientation_tolerance == scenario.goal_orientation_tolerance

@@ -8,10 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-from service.simulation_cli import EXIT_INVALID, main, register
+from service.simulation_cli import EXIT_GOAL_NOT_REACHED, EXIT_INVALID, main, register
 from tests.service.conftest import REPO, STRIBECK
 
-SHORT = ["--duration", "4", "--window", "1", "3", "--quiet"]
+#: 4 s to a goal 0.4 m from the start pose: within the paper arm's joint limits (the paper's goal
+#: in 4 s would need ~10x its 10 deg/s speed limit, and end metres short: exit 3).
+SHORT = ["--duration", "4", "--window", "1", "3", "--target-pose", "7.5", "5.0", "7.2", "2.4", "0.3", "2.1", "--quiet"]
 
 
 def test_simulate_writes_json_csv_and_png(tmp_path, capsys):
@@ -57,7 +59,8 @@ def test_bad_input_exits_2_naming_the_field(argv, field, capsys):
 
 def test_scenario_file_then_options(tmp_path, capsys):
     path = tmp_path / "s.json"
-    path.write_text(json.dumps({"duration": 2.0, "window": [0.5, 1.5], "task": "position"}))
+    path.write_text(json.dumps({"duration": 2.0, "window": [0.5, 1.5], "task": "position",
+                                "target_pose": [7.6, 5.2, 7.3, 0.0, 0.0, 0.0]}))
     out = tmp_path / "r.json"
     assert main(["simulate", "--scenario", str(path), "--clik-gain", "2", "--quiet", "--json", str(out)]) == 0
     scenario = json.loads(out.read_text())["scenario"]
@@ -79,6 +82,18 @@ def test_robot_option_builtin_name_or_bad_path(tmp_path, capsys):
     assert json.loads(out.read_text())["summary"]["final_position_error"] < 0.1
     assert main(["simulate", "--robot", str(tmp_path / "missing.toml"), "--quiet"]) == EXIT_INVALID
     assert "invalid input: robot:" in capsys.readouterr().err
+
+
+def test_a_run_that_ends_short_of_its_goal_exits_3_and_says_by_how_much(tmp_path, capsys):
+    """The paper's goal in 4 s: the joints' 10 deg/s limit holds the arm back, metres short."""
+    out = tmp_path / "r.json"
+    code = main(["simulate", "--duration", "4", "--window", "1", "3", "--quiet", "--json", str(out)])
+    assert code == EXIT_GOAL_NOT_REACHED
+    err = capsys.readouterr().err
+    summary = json.loads(out.read_text())["summary"]  # the outputs are written all the same
+    assert summary["goal_reached"] is False and summary["final_position_error"] > 1.0
+    assert "goal not reached: pinv ends" in err and f"{summary['final_position_error']:.3g} m" in err
+    assert sum(summary["limit_time_s"]) > 0.0
 
 
 # -- parity with the HTTP API -------------------------------------------------------------------

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from schemas.common import JOINT_ANGLE_LIMIT, JOINT_RATE_LIMIT, TWIST_LIMIT
-from solvers.limits import scale_into, velocity_bounds
+from solvers.limits import feasible_task_scale, scale_into, velocity_bounds
 from solvers.resolvers import Status, make_resolver, resolve
 from solvers.resolvers.qp import QpParameters
 from solvers.resolvers.qp.parameters import BACKEND_NAMES
@@ -40,8 +40,8 @@ def test_bounds_are_the_velocity_form_of_the_position_limits():
     # joint 0: upper 0.5 (1 - 0.9) / 0.1 = 0.5 ... equal to v_max; lower 0.5 (-1.9) / 0.1 = -9.5 -> -0.5
     assert bounds.upper[0] == pytest.approx(0.5) and bounds.lower[0] == -0.5
     # joint 1: lower 0.5 (-2 + 1.5) / 0.1 = -2.5 (position), upper min(10, 0.5 * 3.5 / 0.1 = 17.5) = 10
-    assert bounds.lower[1] == pytest.approx(-2.5) and bounds.lower_from_position[1]
-    assert bounds.upper[1] == 10.0 and not bounds.upper_from_position[1]
+    assert bounds.lower[1] == pytest.approx(-2.5) and bounds.upper[1] == 10.0
+    assert bounds.describe([1, 2]) == "joint 1 (lower position limit), joint 2 (velocity limit 0.3 rad/s)"
     assert (bounds.lower[2], bounds.upper[2]) == (-0.3, 0.3)  # no position limit: the speed limit only
     assert bounds.outside == ()
 
@@ -126,7 +126,8 @@ def test_no_answer_leaves_the_limits_and_ok_means_no_limit_acted(seed, index, lo
         assert result.status is not Status.OK and d.limited_joints and d.notes
     if result.status is Status.FAILED:
         assert np.all(result.dq == 0.0)
-    if 0.0 < d.limit_scale < 1.0 and name != "qp":  # the path is kept: J dq = s x_dot
+    exact_task = d.damping == 0.0 and (name != "qp" or result.details.get("stage") in ("hard", "slack"))
+    if 0.0 < d.limit_scale < 1.0 and exact_task:  # the path is kept: J dq = s x_dot
         assert np.linalg.norm(jacobian @ result.dq - d.limit_scale * twist) <= 1e-8 * max(1.0, d.limit_scale * np.linalg.norm(twist))
 
 
@@ -243,3 +244,26 @@ def test_requests_may_tighten_but_never_loosen():
         limits.tightened({"velocity": [0.0] * 7})
     with pytest.raises(RobotDescriptionError, match="must not exceed"):
         limits.tightened({"position_lower": [1.0] * 7, "position_upper": [0.5] * 7})
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), kernel=st.sampled_from([0, 1, 2]), log_speed=st.floats(-3, 3))
+def test_feasible_task_scale_is_the_linear_programme_optimum(seed, kernel, log_speed):
+    """The vertex enumeration (kernel <= 1) against HiGHS on the same LP, and feasibility of s."""
+    from scipy.optimize import linprog
+
+    rng = np.random.default_rng(seed)
+    n = 7
+    particular = rng.normal(size=n) * 10.0**log_speed
+    basis = np.linalg.qr(rng.normal(size=(n, kernel)))[0] if kernel else np.zeros((n, 0))
+    lower, upper = -rng.uniform(0.0, 1.0, n), rng.uniform(0.0, 1.0, n)
+    lower[rng.random(n) < 0.2] = -np.inf
+    upper[rng.random(n) < 0.1] = 0.0
+    scale = feasible_task_scale(particular, basis, lower, upper)
+    rows = np.hstack([particular[:, None], basis])
+    fu, fl = np.isfinite(upper), np.isfinite(lower)
+    reference = linprog(np.eye(1, kernel + 1)[0] * -1.0, A_ub=np.vstack([rows[fu], -rows[fl]]),
+                        b_ub=np.concatenate([upper[fu], -lower[fl]]), bounds=[(0, 1)] + [(None, None)] * kernel,
+                        method="highs")
+    assert reference.status == 0
+    assert scale == pytest.approx(reference.x[0], rel=1e-9, abs=1e-12)

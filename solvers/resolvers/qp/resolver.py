@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...limits import at_bounds
+from ...limits import at_bounds, feasible_task_scale
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
@@ -71,6 +71,26 @@ class QpResolver:
         self._fast = self.chain[0] == "nullspace"
 
     def resolve(self, task: VelocityTask) -> Resolution:
+        answer = self._resolve(task)
+        if answer is not None:
+            return answer
+        # The task is infeasible within the joint limits: follow the same twist more slowly, at
+        # the largest speed the limits allow (solvers.limits.feasible_task_scale), rather than
+        # relax the equality (a least-squares miss of a twist that is far out of reach is a badly
+        # scaled problem the generic backends spend their whole time limit on).
+        lower, upper = SlackQp.from_task(task, self.parameters).velocity_box()
+        v_s = task.stribeck_velocity
+        scale = feasible_task_scale(task.particular, task.pinv.null_basis, lower * v_s, upper * v_s) * _SCALE_BACKOFF
+        slower = VelocityTask(task.jacobian, scale * task.twist, task.dq_now, task.stribeck_velocity, task.period,
+                              task.bounds)
+        resolution = self._resolve(slower, scaled=True)
+        resolution.limit_scale = scale
+        resolution.notes.append(f"twist infeasible within the joint limits: followed {scale:.3g}x as fast (same direction)")
+        return resolution
+
+    def _resolve(self, task: VelocityTask, scaled: bool = False) -> Resolution | None:
+        """The answer for ``task``; None when the task is infeasible within its joint limits (J
+        not damped) and ``scaled`` is false: the caller then scales the twist down first."""
         fallbacks: list[QpFallback] = []
         chain = self.chain
         if self._fast and backends.BACKENDS.get("nullspace") is solve_nullspace:
@@ -85,6 +105,13 @@ class QpResolver:
                 chain = chain[1:]
         problem = SlackQp.from_task(task, self.parameters)
         feasibility: list[bool | None] = []  # computed on first need, shared by the backends
+        if not scaled and task.bounds is not None and not task.pinv.damped:
+            try:
+                feasibility.append(first_feasible_stage(problem))
+            except Exception:  # noqa: BLE001 - undecided: the backends' own detection decides
+                feasibility.append(None)
+            if feasibility[0] is Stage.RELAXED:
+                return None
         for name in chain:
             outcome = self._attempt(name, problem, feasibility)
             if isinstance(outcome, _Accepted):
@@ -324,4 +351,7 @@ def _norm(vector: np.ndarray | None) -> float:
     return 0.0 if vector is None else float(np.linalg.norm(vector))
 
 
+#: the twist is scaled to this fraction of the largest feasible one, so that the scaled task's
+#: feasible set within the limits is not a single point (rounding would then call it infeasible)
+_SCALE_BACKOFF = 1.0 - 1e-6
 _OK, _DEGRADED = Status.OK, Status.DEGRADED
