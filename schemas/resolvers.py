@@ -129,7 +129,8 @@ class QpParams(WireModel):
     )
     dq_max: float | None = Field(
         None, gt=0.0, le=1e3, allow_inf_nan=False,
-        description="Joint speed limit |theta_dot_i| <= dq_max, rad/s; null for none.",
+        description="Extra uniform speed cap |theta_dot_i| <= dq_max, rad/s, on top of the robot's "
+        "joint limits (which always apply); null for none.",
     )
     task_slack_weight: float = Field(
         1e4, gt=0.0, le=QP_WEIGHT_LIMIT, allow_inf_nan=False,

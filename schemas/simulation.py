@@ -27,7 +27,7 @@ from .common import (
     check_joint_vector,
     check_robot,
 )
-from .limits import PositionLimitGain
+from .limits import LimitOverrides, PositionLimitGain
 from .resolvers import GpmParams, QpParams, choice_union
 
 
@@ -157,6 +157,9 @@ class ScenarioOverrides(WireModel):
     servo: ServoOverrides | None = None
     friction_scale: list[bounded(1e6)] | None = Field(
         None, description="Per-joint factor (>= 0) on the friction torque (all LuGre torques scaled together). Default 1 per joint."
+    )
+    limits: LimitOverrides | None = Field(
+        None, description="Tighter joint limits for this run (never looser than the robot's; 422 naming the field)."
     )
     position_limit_gain: PositionLimitGain | None = None
     goal_position_tolerance: float | None = Field(

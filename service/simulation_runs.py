@@ -29,6 +29,7 @@ from solvers.simulation import ScenarioError, SimulationCancelled, compare, simu
 
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
+from .joint_limits import request_limits
 from .problems import ServiceError
 from .translate import compare_labels, resolver_for, scenario_for, scenario_problem
 
@@ -76,10 +77,12 @@ class SimulateRun:
     resolver_name: str
     format: str
     max_points: int
+    limits: Any = None  # the robot's joint limits, tightened by the request's (None: the robot's)
 
     def __call__(self, should_stop: Callable[[], bool], progress: Progress | None = None):
         try:
-            result = simulate(self.model, self.scenario, self.resolver, should_stop=should_stop, progress=progress)
+            result = simulate(self.model, self.scenario, self.resolver, should_stop=should_stop, progress=progress,
+                              limits=self.limits)
         except ScenarioError as exc:
             raise scenario_problem(exc) from None
         if self.format == "png":
@@ -102,7 +105,8 @@ def prepare_simulate(app_state, body, format: str = "json", max_points: int = DE
     _check_size(app_state.settings, scenario)
     if format != "png":  # a figure is drawn from the full series and ignores max_points
         _check_points(app_state.settings, scenario, max_points)
-    return SimulateRun(model, scenario, resolver_for(body), body.resolver, format, max_points)
+    limits = request_limits(model, body.limits)
+    return SimulateRun(model, scenario, resolver_for(body), body.resolver, format, max_points, limits)
 
 
 @dataclass(frozen=True)
@@ -114,9 +118,11 @@ class CompareRun:
     resolvers: list
     labels: list[str]
     format: str
+    limits: Any = None  # as SimulateRun's
 
     def __call__(self, should_stop: Callable[[], bool], progress: Progress | None = None):
-        results = compare(self.model, self.scenario, self.resolvers, should_stop=should_stop, progress=progress)
+        results = compare(self.model, self.scenario, self.resolvers, should_stop=should_stop, progress=progress,
+                          limits=self.limits)
         if self.format == "png":
             out = io.BytesIO()
             from .plots import plot_compare  # lazy, as above
@@ -140,7 +146,8 @@ def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> Co
     scenario = scenario_for(model, body)
     _check_size(app_state.settings, scenario)
     resolvers = [resolver_for(entry, f"resolvers[{i}].") for i, entry in enumerate(body.resolvers)]
-    return CompareRun(model, scenario, resolvers, compare_labels(body.resolvers), format)
+    limits = request_limits(model, body.limits)
+    return CompareRun(model, scenario, resolvers, compare_labels(body.resolvers), format, limits)
 
 
 class SimulationJobs:

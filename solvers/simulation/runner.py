@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 from ..band import fewest_in_band_series
 from ..limits import velocity_bounds
 from ..model import FreeFloatingModel
+from ..robot import JointLimits
 from ..resolvers.base import FLOOR_TOLERANCE, resolve
 from .metrics import summarize, window_mask
 from .plants import make_plant
@@ -171,18 +172,14 @@ def _write_csv(fh, header, rows) -> None:
     writer.writerows(rows.tolist())
 
 
-def band_speed_limit(model: FreeFloatingModel):
+def band_speed_limit(limits: JointLimits):
     """The joint speed limits the band-free floor is computed with (rad/s, per joint), or None.
 
-    The robot's velocity limits when its description has them; without any, a band-free
+    The run's velocity limits (the robot's, or a request's tighter ones); without any, a band-free
     theta_dot almost always exists (far enough along ker J every joint is fast), so the floor is
     then only what the kinematics alone force.
     """
-    limits = getattr(model.robot, "limits", None)
-    velocity = getattr(limits, "velocity", None)
-    if velocity is None:
-        return None
-    velocity = np.asarray(velocity, dtype=float)
+    velocity = np.asarray(limits.velocity, dtype=float)
     return None if np.all(np.isinf(velocity)) else velocity
 
 
@@ -215,11 +212,13 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     band_limit=None,
+    limits: JointLimits | None = None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here).
 
+    ``limits``: the joint limits every command is kept within (default the robot's, ``model.limits``).
     ``band_limit``: the joint speed limits (rad/s, one or per joint) of the band-free floor; None
-    for the robot's (:func:`band_speed_limit`).
+    for the velocity limits of ``limits`` (:func:`band_speed_limit`).
     """
     started = time.perf_counter()
     n = model.dof
@@ -252,7 +251,7 @@ def simulate(
     status = [""] * samples
     limited = np.zeros((samples, n), dtype=bool)
     limit_scale = np.ones(samples)
-    limits, position_gain = model.limits, scenario.position_limit_gain
+    limits, position_gain = (model.limits if limits is None else limits), scenario.position_limit_gain
     # Lists of row views: indexing them in the hot loop creates no new view object per access.
     desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
@@ -323,7 +322,7 @@ def simulate(
     joint_dq = v_series[:, 6:]
     dynamics = plant.series(q_series, v_series, command_series)
     forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE),
-                                   band_speed_limit(model) if band_limit is None else band_limit)
+                                   band_speed_limit(limits) if band_limit is None else band_limit)
     forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
     if progress is not None:
         progress(1.0)
@@ -364,6 +363,7 @@ def compare(
     *,
     progress: Callable[[float], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    limits: JointLimits | None = None,
 ) -> list[SimulationResult]:
     """The same scenario with each resolver, in order; ``progress`` spans all the runs."""
     resolvers = list(resolvers)
@@ -373,5 +373,5 @@ def compare(
             if progress is not None:
                 progress((i + fraction) / len(resolvers))
 
-        results.append(simulate(model, scenario, resolver, progress=scaled, should_stop=should_stop))
+        results.append(simulate(model, scenario, resolver, progress=scaled, should_stop=should_stop, limits=limits))
     return results

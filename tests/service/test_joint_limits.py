@@ -99,3 +99,23 @@ def test_malformed_limits_are_a_422_naming_the_field(client, limits, field):
     response = client.post("/v1/resolve", json=resolve_body("pinv", limits=limits))
     assert response.status_code == 422
     assert field in [e["field"] for e in response.json()["errors"]], response.json()
+
+
+def test_simulate_keeps_every_command_within_tightened_limits(client):
+    slow = math.radians(2.0)
+    response = client.post("/v1/simulate?max_points=500", json={
+        "resolver": "pinv", "duration": 8.0, "window": [1.0, 7.0], "limits": {"velocity": [slow] * 7}})
+    assert response.status_code == 200
+    body = response.json()
+    dq = np.array(body["series"]["dq"])
+    assert np.abs(dq).max() <= slow * (1 + 1e-12)
+    summary = body["summary"]
+    assert sum(summary["limit_time_s"]) > 0.0 and summary["goal_reached"] is False
+    assert summary["statuses"]["degraded"] > 0
+
+
+def test_simulate_and_compare_refuse_looser_limits(client):
+    for path, body in (("/v1/simulate", {"resolver": "pinv"}), ("/v1/compare", {"resolvers": [{"resolver": "pinv"}]})):
+        response = client.post(path, json={**body, "limits": {"position_upper": [10.0] * 7}})
+        assert response.status_code == 422
+        assert "limits.position_upper" in [e["field"] for e in response.json()["errors"]]
