@@ -21,6 +21,8 @@ from .common import WireModel, bounded
 DEFAULT_CONTROL_PERIOD = 0.1
 #: Default position-limit gain (the same value as ``solvers.limits.DEFAULT_POSITION_GAIN``, checked by a test).
 DEFAULT_POSITION_GAIN = 0.5
+#: Shortest control period, s (``solvers.limits.MIN_CONTROL_PERIOD``, checked by a test).
+MIN_CONTROL_PERIOD = 1e-5
 
 #: |limit| bound on the wire, in each kind's unit (far beyond any real arm's).
 LIMIT_VALUE_BOUND = 1e6
@@ -55,7 +57,7 @@ class LimitOverrides(WireModel):
 ControlPeriod = Annotated[
     float,
     Field(
-        gt=0.0,
+        ge=MIN_CONTROL_PERIOD,
         le=10.0,
         allow_inf_nan=False,
         description="How long the answer is applied, s: position limits become the velocity bounds "

@@ -41,6 +41,9 @@ DEFAULT_POSITION_GAIN = 0.5
 #: Control period over which a resolve's answer is assumed to be applied when the caller gives
 #: none, s: the paper's sampling period t_0 = 0.1 s (section 4.2).
 DEFAULT_CONTROL_PERIOD = 0.1
+#: Shortest control period, s (100 kHz, the simulator's too): gain / h must stay finite, or a
+#: joint exactly at its limit would get the bound inf * 0 = NaN.
+MIN_CONTROL_PERIOD = 1e-5
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,8 +105,8 @@ def velocity_bounds(
     q = np.array(q, dtype=float)  # a copy: the box must not change with the caller's q
     if q.shape != (limits.dof,):
         raise ValueError(f"q must have {limits.dof} entries (one per joint), got shape {q.shape}")
-    if not (control_period > 0.0 and math.isfinite(control_period)):
-        raise ValueError(f"control_period must be positive and finite, got {control_period!r}")
+    if not (MIN_CONTROL_PERIOD <= control_period < math.inf):
+        raise ValueError(f"control_period must be >= {MIN_CONTROL_PERIOD:g} s and finite, got {control_period!r}")
     if not 0.0 < gain <= 1.0:
         raise ValueError(f"gain must be in (0, 1], got {gain!r}")
     rate = gain / control_period
@@ -164,11 +167,17 @@ def scale_into(dq: np.ndarray, bounds: VelocityBounds, rounding: float = 0.0) ->
     return Scaling(np.clip(scale * dq, bounds.lower, bounds.upper), scale, tuple(limited))
 
 
-def at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple[int, ...]:
-    """Joints whose ``dq_i`` is within ``tolerance`` (rad/s) of a finite side of the box: where a
-    bounded answer (the QP's) was held back by a limit."""
-    held = (np.abs(dq - bounds.upper) <= tolerance) | (np.abs(dq - bounds.lower) <= tolerance)
-    return tuple(int(i) for i in np.flatnonzero(held))
+def at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple[tuple[int, ...], bool]:
+    """``(held, outside)`` for an answer of a bounded solver (the QP's): the joints whose ``dq_i``
+    is within ``tolerance`` (rad/s) of a finite side of the box (held back by a limit), and
+    whether any ``dq_i`` lies outside the box by more than ``tolerance``. One pass in plain floats."""
+    held, outside = [], False
+    for i, (rate, low, high) in enumerate(zip(dq.tolist(), bounds.lower.tolist(), bounds.upper.tolist())):
+        if rate > high + tolerance or rate < low - tolerance:
+            outside = True
+        elif rate >= high - tolerance or rate <= low + tolerance:
+            held.append(i)
+    return tuple(held), outside
 
 
 def feasible_task_scale(particular: np.ndarray, null_basis: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:

@@ -19,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..friction import PARAMETER_RANGES, FieldValueError, FrictionParameterError, FrictionParameters
-from ..limits import DEFAULT_POSITION_GAIN
+from ..limits import DEFAULT_POSITION_GAIN, MIN_CONTROL_PERIOD  # 1e-5 s: also keeps theta_ddot = delta theta_dot / h finite
 from ..robot import PAPER_STRIBECK_VELOCITY
 from .plants import PLANTS
 from .plants.servo import ServoParameterError, ServoParameters, physics_steps_per_period
@@ -28,8 +28,6 @@ from .trajectory import ORIENTATION_CONVENTIONS
 #: Largest number of control steps one run may take (e.g. 200 s at 1 kHz): bounds memory
 #: (~1 kB per step of series) and time, so a client cannot ask for 1e9 steps.
 MAX_STEPS = 200_000
-#: Shortest control period, s (100 kHz): theta_ddot = delta theta_dot / h must stay finite.
-MIN_CONTROL_PERIOD = 1e-5
 #: Largest |coordinate| of the base and goal positions, m: keeps the path's twist and torques finite.
 MAX_POSITION = 1e4
 #: Largest number of friction sub-steps over a run (control steps x sub-steps per step).

@@ -27,6 +27,7 @@ def test_limit_defaults_match_the_safety_layer():
 
     assert wire_limits.DEFAULT_CONTROL_PERIOD == limits.DEFAULT_CONTROL_PERIOD
     assert wire_limits.DEFAULT_POSITION_GAIN == limits.DEFAULT_POSITION_GAIN
+    assert wire_limits.MIN_CONTROL_PERIOD == limits.MIN_CONTROL_PERIOD
 
 
 def test_goal_tolerance_defaults_match_the_simulator():

@@ -119,3 +119,10 @@ def test_simulate_and_compare_refuse_looser_limits(client):
         response = client.post(path, json={**body, "limits": {"position_upper": [10.0] * 7}})
         assert response.status_code == 422
         assert "limits.position_upper" in [e["field"] for e in response.json()["errors"]]
+
+
+def test_a_control_period_too_short_to_bound_is_a_422(client):
+    """gain / h must stay finite: at h = 1e-320 s a joint exactly at its limit would get inf * 0."""
+    response = client.post("/v1/resolve", json=resolve_body("pinv", control_period=1e-320))
+    assert response.status_code == 422
+    assert "control_period" in [e["field"] for e in response.json()["errors"]]

@@ -267,3 +267,14 @@ def test_feasible_task_scale_is_the_linear_programme_optimum(seed, kernel, log_s
                         method="highs")
     assert reference.status == 0
     assert scale == pytest.approx(reference.x[0], rel=1e-9, abs=1e-12)
+
+
+def test_a_joint_exactly_at_its_limit_gets_finite_bounds_at_the_shortest_period():
+    from solvers.limits import MIN_CONTROL_PERIOD
+
+    limits = _paper_limits()
+    q = np.array(limits.position_upper)
+    bounds = velocity_bounds(limits, q, MIN_CONTROL_PERIOD, 1.0)
+    assert np.all(np.isfinite(bounds.lower)) and np.all(bounds.upper == 0.0)
+    with pytest.raises(ValueError, match="control_period"):
+        velocity_bounds(limits, q, 1e-320)

@@ -155,17 +155,20 @@ class QpResolver:
         if answer is None:
             return None
         stage, dq, slack, signs, objective = answer
-        if _outside_box(task, dq, vs):
-            # The closed form knows one speed limit for all joints. Its answer, when within the
-            # joint limits, is also the optimum with them (a subset holding the optimum); outside
-            # them, the general path solves with the limits as bounds.
-            return None
+        held = ()
+        if task.bounds is not None:
+            held, outside = at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
+            if outside:
+                # The closed form knows one speed limit for all joints. Its answer, when within
+                # the joint limits, is also the optimum with them (a subset holding the optimum);
+                # outside them, the general path solves with the limits as bounds.
+                return None
         notes = []
         if stage is Stage.SLACK:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
                 notes.append(f"floor slack active at joints {active}")
-        limited = _held_by_limits(task, dq, signs, (1.0 + parameters.margin) * vs, notes)
+        limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
         details = QpDetails("nullspace", "closed_form", 0, stage.value, slack, signs, objective, [], True,
                             (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
@@ -193,14 +196,17 @@ class QpResolver:
         if answer is None:
             return None
         dq, slack, objective = answer
-        if _outside_box(task, dq, vs):  # the interval sweep knows one speed limit for all joints
-            return None
+        held = ()
+        if task.bounds is not None:
+            held, outside = at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
+            if outside:  # the interval sweep knows one speed limit for all joints
+                return None
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]
         if active:
             notes.append(f"moving between band-free intervals: floor slack at joints {active}")
         signs = [1 if v > 0 else -1 for v in choice.signs]
-        limited = _held_by_limits(task, dq, signs, (1.0 + parameters.margin) * vs, notes)
+        limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
         details = QpDetails("nullspace", "interval", 0, stage.value, slack, signs, objective, [], True,
                             (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
@@ -286,7 +292,9 @@ class QpResolver:
         if accepted.stage is Stage.RELAXED:
             notes.append("task equality relaxed (near-singular J*, or infeasible within dq_max and the joint limits)")
         signs = _sign_list(problem)
-        limited = _held_by_limits(problem.task, accepted.dq, signs, problem.floor * problem.scale, notes)
+        task = problem.task
+        held = () if task.bounds is None else at_bounds(accepted.dq, task.bounds, FLOOR_TOLERANCE * problem.scale)[0]
+        limited = _limit_notes(task, held, signs, problem.floor * problem.scale, notes)
         details = QpDetails(
             accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
             signs, accepted.objective, fallbacks, True, problem.floor * problem.scale,
@@ -316,15 +324,8 @@ class QpResolver:
         return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)
 
 
-def _outside_box(task: VelocityTask, dq: np.ndarray, vs: float) -> bool:
-    """The answer leaves the joint limits' box (beyond the verification tolerance)."""
-    bounds = task.bounds
-    return bounds is not None and bool((dq > bounds.upper + FLOOR_TOLERANCE * vs).any()
-                                       or (dq < bounds.lower - FLOOR_TOLERANCE * vs).any())
-
-
-def _held_by_limits(task: VelocityTask, dq: np.ndarray, signs, floor: float, notes: list[str]) -> tuple[int, ...]:
-    """Joints the joint limits held at a bound in this answer, with notes saying so (appended).
+def _limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, notes: list[str]) -> tuple[int, ...]:
+    """The joints the limits held at a bound (``held``), with notes saying so (appended to ``notes``).
 
     Where a joint's floor side lies beyond its limits (sigma_i = +1 and upper_i < floor, or
     sigma_i = -1 and lower_i > -floor) no answer can keep both: the limits win and the floor
@@ -333,11 +334,10 @@ def _held_by_limits(task: VelocityTask, dq: np.ndarray, signs, floor: float, not
     bounds = task.bounds
     if bounds is None:
         return ()
-    held = at_bounds(dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
     if held:
         notes.append(f"joint limits hold the answer at a bound: {bounds.describe(held)}")
-    beyond = [i for i, sign in enumerate(signs)
-              if (sign > 0 and bounds.upper[i] < floor) or (sign < 0 and bounds.lower[i] > -floor)]
+    beyond = [i for i, (sign, low, high) in enumerate(zip(signs, bounds.lower.tolist(), bounds.upper.tolist()))
+              if (sign > 0 and high < floor) or (sign < 0 and low > -floor)]
     if beyond:
         notes.append(f"Stribeck floor beyond the joint limits at joints {beyond}: the limits win (floor slack)")
     return held
