@@ -19,7 +19,9 @@ from schemas.common import JOINT_ANGLE_LIMIT, JOINT_RATE_LIMIT, TWIST_LIMIT
 from solvers.limits import feasible_task_scale, scale_into, velocity_bounds
 from solvers.resolvers import Status, make_resolver, resolve
 from solvers.resolvers.qp import QpParameters
-from solvers.resolvers.qp.parameters import BACKEND_NAMES
+from solvers.resolvers.qp.backends import BACKENDS
+
+BACKEND_NAMES = tuple(BACKENDS)  # the installed ones
 from solvers.robot import JointLimits, LimitLooseningError, RobotDescriptionError
 from tests.conftest import PAPER_Q0, VS, shared_paper_model
 
@@ -126,7 +128,7 @@ def test_no_answer_leaves_the_limits_and_ok_means_no_limit_acted(seed, index, lo
         assert result.status is not Status.OK and d.limited_joints and d.notes
     if result.status is Status.FAILED:
         assert np.all(result.dq == 0.0)
-    exact_task = d.damping == 0.0 and (name != "qp" or result.details.get("stage") in ("hard", "slack"))
+    exact_task = d.damping == 0.0 and (name != "qp" or result.details.stage in ("hard", "slack"))
     if 0.0 < d.limit_scale < 1.0 and exact_task:  # the path is kept: J dq = s x_dot
         assert np.linalg.norm(jacobian @ result.dq - d.limit_scale * twist) <= 1e-8 * max(1.0, d.limit_scale * np.linalg.norm(twist))
 
@@ -170,7 +172,7 @@ def test_qp_keeps_the_task_exact_when_it_is_feasible_within_the_limits(seed, bac
     assert result.status is not Status.FAILED
     assert _within(result.dq, bounds)
     assert result.diagnostics.task_residual <= 1e-8 * max(1.0, float(np.linalg.norm(twist))), result.diagnostics.notes
-    assert result.details["stage"] != "relaxed"
+    assert result.details.stage != "relaxed"
 
 
 def test_the_paper_state_with_a_1000_m_per_s_twist_is_degraded_within_limits():
