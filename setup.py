@@ -39,6 +39,7 @@ native = Pybind11Extension(
         "solvers/native/qp_line.cpp",
         "solvers/native/diagnostics.cpp",
         "solvers/native/servo.cpp",
+        "solvers/native/limits.cpp",
     ],
     depends=["solvers/native/arrays.hpp"],
     include_dirs=[eigen_include()],

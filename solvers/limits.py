@@ -22,6 +22,10 @@ the end effector follows the same path, s times slower. The slack QP takes the b
 instead (:mod:`solvers.resolvers.qp.pieces.joint_limits`), which keeps the task exact whenever it
 is feasible within the limits.
 
+The per-joint passes (:func:`velocity_box`, :func:`scale_factor`, :func:`at_bounds`) are written
+here in plain Python, the reference, and run compiled: ``solvers._native`` has a twin of each with
+the same name, arguments and answers (solvers/native/limits.cpp, tests/solvers/test_twins.py).
+
 Acceleration and torque limits are carried with the robot but not turned into bounds here: one
 resolve has no command history and no dynamics to bound them with.
 """
@@ -33,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _native
 from .robot import JointLimits
 
 #: Fraction of the gap to a position limit a joint may close per control period (pink's
@@ -110,19 +115,27 @@ def velocity_bounds(
     if not 0.0 < gain <= 1.0:
         raise ValueError(f"gain must be in (0, 1], got {gain!r}")
     rate = gain / control_period
-    # Seven joints: one pass in plain floats costs less than the numpy calls it replaces (each
-    # ~1 us of overhead on a 7-vector). +-inf position limits give +-inf bounds (no position limit).
+    lower, upper, outside = _native.velocity_box(q, limits.kinematic_rows, rate)
+    return VelocityBounds(lower, upper, outside, q, limits, rate)
+
+
+def velocity_box(q, limits: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """``(lower, upper, outside)``: the box of the module docstring at joint angles ``q`` (rad),
+    ``limits`` the (3, n) rows q_min, q_max, v_max (:attr:`JointLimits.kinematic_rows`) and
+    ``rate`` = gain / h (1/s); ``outside`` the joints whose q is outside its position limits.
+    +-inf position limits give +-inf bounds. Raises ``ValueError`` for a non-finite q.
+
+    The reference of ``solvers._native.velocity_box``.
+    """
     lower, upper, outside = [], [], []
-    for i, (angle, q_min, q_max, speed) in enumerate(zip(q.tolist(), limits.position_lower, limits.position_upper,
-                                                        limits.velocity)):
+    for i, (angle, q_min, q_max, speed) in enumerate(zip(np.asarray(q, dtype=float).tolist(), *limits.tolist())):
         if not q_min <= angle <= q_max:  # also NaN
             if not math.isfinite(angle):
                 raise ValueError("q must be finite")
             outside.append(i)
         lower.append(max(rate * (q_min - angle), -speed))
         upper.append(min(rate * (q_max - angle), speed))
-    lower, upper, outside = np.array(lower), np.array(upper), tuple(outside)
-    return VelocityBounds(lower, upper, outside, q, limits, rate)
+    return np.array(lower), np.array(upper), tuple(outside)
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,8 +162,21 @@ def scale_into(dq: np.ndarray, bounds: VelocityBounds, rounding: float = 0.0) ->
     the box removes the rounding of s * dq_i (a relative 1e-16): the command is within the limits
     exactly.
     """
+    scale, limited, clipped = _native.scale_factor(dq, bounds.lower, bounds.upper, rounding)
+    if not clipped:
+        return Scaling(dq, 1.0, ())
+    scale = max(0.0, scale)
+    return Scaling(np.clip(scale * dq, bounds.lower, bounds.upper), scale, limited)
+
+
+def scale_factor(dq, lower, upper, rounding: float) -> tuple[float, tuple[int, ...], bool]:
+    """``(scale, limited, clipped)`` of :func:`scale_into`: the smallest ratio bound / dq_i over the
+    joints outside ``[lower, upper]`` by more than ``rounding`` (1 when none), those joints, and
+    whether any joint was outside the box at all. The reference of ``solvers._native.scale_factor``.
+    """
     scale, limited, clipped = 1.0, [], False
-    for i, (rate, low, high) in enumerate(zip(dq.tolist(), bounds.lower.tolist(), bounds.upper.tolist())):
+    for i, (rate, low, high) in enumerate(zip(np.asarray(dq, dtype=float).tolist(), np.asarray(lower).tolist(),
+                                              np.asarray(upper).tolist())):
         if rate > high:
             if rate > high + rounding:
                 limited.append(i)
@@ -161,18 +187,22 @@ def scale_into(dq: np.ndarray, bounds: VelocityBounds, rounding: float = 0.0) ->
                 limited.append(i)
                 scale = min(scale, low / rate)
             clipped = True
-    if not clipped:
-        return Scaling(dq, 1.0, ())
-    scale = max(0.0, scale)
-    return Scaling(np.clip(scale * dq, bounds.lower, bounds.upper), scale, tuple(limited))
+    return scale, tuple(limited), clipped
 
 
-def at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple[tuple[int, ...], bool]:
-    """``(held, outside)`` for an answer of a bounded solver (the QP's): the joints whose ``dq_i``
-    is within ``tolerance`` (rad/s) of a finite side of the box (held back by a limit), and
-    whether any ``dq_i`` lies outside the box by more than ``tolerance``. One pass in plain floats."""
+def held_at_bounds(dq: np.ndarray, bounds: VelocityBounds, tolerance: float) -> tuple[tuple[int, ...], bool]:
+    """``(held, outside)`` for an answer of a bounded solver (the QP's): :func:`at_bounds` on the
+    box of ``bounds``, compiled."""
+    return _native.at_bounds(dq, bounds.lower, bounds.upper, tolerance)
+
+
+def at_bounds(dq, lower, upper, tolerance: float) -> tuple[tuple[int, ...], bool]:
+    """``(held, outside)``: the joints whose ``dq_i`` is within ``tolerance`` (rad/s) of a finite
+    side of the box ``[lower, upper]`` (held back by a limit), and whether any ``dq_i`` lies
+    outside the box by more than ``tolerance``. The reference of ``solvers._native.at_bounds``."""
     held, outside = [], False
-    for i, (rate, low, high) in enumerate(zip(dq.tolist(), bounds.lower.tolist(), bounds.upper.tolist())):
+    for i, (rate, low, high) in enumerate(zip(np.asarray(dq, dtype=float).tolist(), np.asarray(lower).tolist(),
+                                              np.asarray(upper).tolist())):
         if rate > high + tolerance or rate < low - tolerance:
             outside = True
         elif rate >= high - tolerance or rate <= low + tolerance:

@@ -116,12 +116,12 @@ class JointLimits:
         return len(self.position_lower)
 
     @functools.cached_property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(position_lower, position_upper, velocity)`` as arrays, made once (read-only)."""
-        arrays = tuple(np.array(getattr(self, kind)) for kind in ("position_lower", "position_upper", "velocity"))
-        for array in arrays:
-            array.flags.writeable = False
-        return arrays
+    def kinematic_rows(self) -> np.ndarray:
+        """``[position_lower; position_upper; velocity]`` as one (3, n) array, made once (read-only):
+        the limits the velocity box is built from (:func:`solvers.limits.velocity_bounds`)."""
+        rows = np.array([self.position_lower, self.position_upper, self.velocity])
+        rows.flags.writeable = False
+        return rows
 
     def tightened(self, changes: dict[str, list[float] | tuple[float, ...] | None]) -> "JointLimits":
         """These limits with some kinds replaced by tighter per-joint values (never looser).

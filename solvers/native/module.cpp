@@ -13,8 +13,10 @@
 //   qp_line.cpp      solve_line, line_answer, qp_lane, keep_signs, LineStage
 //                                           the slack QP on a 1-D kernel          (solvers/resolvers/qp/line.py)
 //   diagnostics.cpp  diagnose               resolve()'s common diagnostics        (solvers/resolvers/base.py)
+//   limits.cpp       velocity_box, scale_factor, at_bounds
+//                                           the joint limits' box, safety layer   (solvers/limits.py)
 //
-// A function with a Python reference (gpm_step, damping_for, keep_signs) is its compiled twin:
+// A function with a Python reference (gpm_step, damping_for, keep_signs, and limits.cpp's) is its compiled twin:
 // same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
 // here with the member names the Python side uses, so no integer code is copied by hand.
 //
@@ -32,6 +34,7 @@ void register_gpm(pybind11::module_& m);
 void register_qp_line(pybind11::module_& m);
 void register_diagnostics(pybind11::module_& m);
 void register_servo(pybind11::module_& m);
+void register_limits(pybind11::module_& m);
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "Compiled per-step arithmetic of stribeck's resolvers (solvers/native/module.cpp lists the files).";
@@ -49,4 +52,5 @@ PYBIND11_MODULE(_native, m) {
     register_qp_line(m);
     register_diagnostics(m);
     register_servo(m);
+    register_limits(m);
 }

@@ -4,6 +4,9 @@ carries its name and gives the reference's answers on the same inputs.
     solvers.resolvers.gpm.gpm_step        _native.gpm_step      eqs. 8-11, any kernel dimension
     solvers.linalg.damping_for            _native.damping_for   the damping schedule
     solvers.resolvers.qp.signs.keep_signs _native.keep_signs    the keep sign policy
+    solvers.limits.velocity_box           _native.velocity_box  the joint limits' velocity box
+    solvers.limits.scale_factor           _native.scale_factor  the safety layer's uniform scaling
+    solvers.limits.at_bounds              _native.at_bounds     a bounded answer's held joints
 
 The enums cross by name: _native.GpmFactor's members are the factors GpmParameters accepts, and
 _native.LineStage's are the values of the QP stages it solves in closed form.
@@ -15,6 +18,7 @@ import numpy as np
 import pytest
 
 from solvers import _native
+from solvers.limits import at_bounds, scale_factor, velocity_box
 from solvers.linalg import MAX_DAMPING, SINGULAR_THRESHOLD, damping_for, pseudoinverse
 from solvers.resolvers.gpm import FACTORS, gpm_step
 from solvers.resolvers.qp.problem import Stage
@@ -94,3 +98,47 @@ def test_the_fast_lane_applies_the_keep_policy():
         particular = np.linalg.pinv(jac) @ twist
         _, _, chosen = solve_line(task_null, particular, dq_now, None, VS, QpParameters())
         assert chosen == keep_signs(dq_now, particular, VS).tolist()
+
+
+def _random_limits(rng, n=7):
+    """(3, n) rows q_min, q_max, v_max with some joints unlimited (+-inf)."""
+    lower = -rng.uniform(0.1, 3.0, n)
+    upper = rng.uniform(0.1, 3.0, n)
+    speed = rng.uniform(0.01, 1.0, n)
+    free = rng.random(n) < 0.2
+    lower[free], upper[free] = -np.inf, np.inf
+    return np.array([lower, upper, speed])
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_velocity_box_twin_equals_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    limits = _random_limits(rng)
+    q = rng.uniform(-3.5, 3.5, 7)  # some joints outside their position limits
+    q[rng.integers(7)] = limits[1][0] if np.isfinite(limits[1][0]) else 0.0  # one exactly at a limit
+    rate = rng.uniform(0.5, 1e5)
+    expected, compiled = velocity_box(q, limits, rate), _native.velocity_box(q, limits, rate)
+    np.testing.assert_array_equal(compiled[0], expected[0])
+    np.testing.assert_array_equal(compiled[1], expected[1])
+    assert compiled[2] == expected[2]
+
+
+def test_velocity_box_twins_refuse_a_non_finite_q():
+    limits = _random_limits(np.random.default_rng(0))
+    q = np.zeros(7)
+    q[3] = np.nan
+    for function in (velocity_box, _native.velocity_box):
+        with pytest.raises(ValueError, match="finite"):
+            function(q, limits, 5.0)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_scale_factor_and_at_bounds_twins_equal_the_references(seed):
+    rng = np.random.default_rng(seed)
+    limits = _random_limits(rng)
+    lower, upper, _ = velocity_box(np.zeros(7), limits, 5.0)
+    dq = rng.normal(0.0, 1.0, 7) * rng.choice([0.01, 0.5, 3.0])
+    dq[rng.integers(7)] = upper[0] if np.isfinite(upper[0]) else 0.0  # one exactly on a bound
+    for tolerance in (0.0, 1e-9, 1e-3):
+        assert _native.scale_factor(dq, lower, upper, tolerance) == scale_factor(dq, lower, upper, tolerance)
+        assert _native.at_bounds(dq, lower, upper, tolerance) == at_bounds(dq, lower, upper, tolerance)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...limits import at_bounds, feasible_task_scale
+from ...limits import feasible_task_scale, held_at_bounds
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
@@ -157,7 +157,7 @@ class QpResolver:
         stage, dq, slack, signs, objective = answer
         held = ()
         if task.bounds is not None:
-            held, outside = at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
+            held, outside = held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
             if outside:
                 # The closed form knows one speed limit for all joints. Its answer, when within
                 # the joint limits, is also the optimum with them (a subset holding the optimum);
@@ -198,7 +198,7 @@ class QpResolver:
         dq, slack, objective = answer
         held = ()
         if task.bounds is not None:
-            held, outside = at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
+            held, outside = held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
             if outside:  # the interval sweep knows one speed limit for all joints
                 return None
         notes = []
@@ -293,7 +293,7 @@ class QpResolver:
             notes.append("task equality relaxed (near-singular J*, or infeasible within dq_max and the joint limits)")
         signs = _sign_list(problem)
         task = problem.task
-        held = () if task.bounds is None else at_bounds(accepted.dq, task.bounds, FLOOR_TOLERANCE * problem.scale)[0]
+        held = () if task.bounds is None else held_at_bounds(accepted.dq, task.bounds, FLOOR_TOLERANCE * problem.scale)[0]
         limited = _limit_notes(task, held, signs, problem.floor * problem.scale, notes)
         details = QpDetails(
             accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
