@@ -1,12 +1,13 @@
 """The README's band table: pinv, gpm, the old qp, the band-free qp and the floor, at two periods.
 
-    python bench/band_table.py [--periods 0.1 0.001] [--figure docs/img/qp_band_velocities.png]
+    python bench/band_table.py [--periods 0.1 0.001] [--plant kinematic|servo] [--figure docs/img/qp_band_velocities.png]
 
-Runs the paper scenario (kinematic plant) with each configuration at each control period and
-prints one Markdown table per period; the floor columns are the summary's
-``band_free_infeasible_fraction`` and ``low_speed_fraction_floor`` of each run, with the joint
-speed limit ``--speed-limit`` (default 10 deg/s), which is also the band-free qp's ``dq_max``. ``--figure`` also draws the band-free qp's joint velocities at the first
-period with the band |theta_dot| < v_s shaded.
+Runs the paper scenario with each configuration at each control period and prints one Markdown
+table per period; the floor columns are the summary's ``band_free_infeasible_fraction`` and
+``low_speed_fraction_floor`` of each run, computed with the robot's joint velocity limits (the
+same limits every command is kept within). On the servo plant the stick events and stuck time
+are added. ``--figure`` also draws the band-free qp's joint velocities at the first period with
+the band |theta_dot| < v_s shaded.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -27,23 +27,26 @@ from solvers.simulation import Scenario, simulate  # noqa: E402
 
 #: The band-free configuration: interval signs, bounded joint acceleration, 1 s window ramps.
 BAND_FREE = {"sign_policy": "interval", "max_acceleration": 0.05, "window_blend": 1.0}
+#: The qp before the band-free work: keep signs, no slew bound, a switch at t1 and t2.
+OLD_QP = {"sign_policy": "keep", "margin": 0.01, "max_acceleration": None, "window_blend": 0.0}
 
 
-def configurations(dq_max: float):
+def configurations():
     return {
         "pinv": make_resolver("pinv"),
         "gpm (paper)": make_resolver("gpm"),
-        "qp, keep signs (old default)": make_resolver("qp"),
-        "qp, band-free (interval)": make_resolver("qp", QpParameters(**BAND_FREE, dq_max=dq_max)),
+        "qp, keep signs (old default)": make_resolver("qp", QpParameters(**OLD_QP)),
+        "qp, band-free (interval)": make_resolver("qp", QpParameters(**BAND_FREE)),
     }
 
 
-def row(label, s, wall):
+def row(label, s, wall, servo: bool):
+    stick = f" {s['stick_events']} | {sum(s['stuck_time_s']):.1f} |" if servo else ""
     return (f"| {label} | {s['low_speed_fraction']:.2%} | {s['band_free_infeasible_fraction']:.2%} | "
             f"{s['low_speed_fraction_floor']:.2%} | {s['velocity_jumps']} | {max(s['peak_dq']):.3f} | "
             f"{max(s['peak_tau']):.3g} | {sum(s['torque_total_variation']):.4g} | {s['max_task_residual']:.1e} | "
             f"{s['final_position_error']:.1e} | {s['final_orientation_error']:.1e} | "
-            f"{s['statuses']['ok']}/{s['statuses']['degraded']}/{s['statuses']['failed']} | {wall:.1f} |")
+            f"{s['statuses']['ok']}/{s['statuses']['degraded']}/{s['statuses']['failed']} |{stick} {wall:.1f} |")
 
 
 def figure(result, path: Path) -> None:
@@ -75,21 +78,22 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=float, nargs="+", default=[0.1, 0.001])
     parser.add_argument("--figure", type=Path)
-    parser.add_argument("--speed-limit", type=float, default=float(np.deg2rad(10.0)),
-                        help="joint speed limit of the band-free floor, rad/s (default 10 deg/s)")
+    parser.add_argument("--plant", choices=("kinematic", "servo"), default="kinematic")
     args = parser.parse_args(argv)
     model = FreeFloatingModel()
+    servo = args.plant == "servo"
     for index, period in enumerate(args.periods):
-        scenario = Scenario(control_period=period)
-        print(f"\nControl period {period:g} s:\n")
+        scenario = Scenario(control_period=period, plant=args.plant)
+        print(f"\nControl period {period:g} s, {args.plant} plant:\n")
         print("| resolver | below v_s | band-free infeasible | floor (pairs) | jumps | peak abs(θ̇) (rad/s) | "
               "peak abs(τ) (N m) | Σ torque variation (N m) | max task residual | final position error (m) | "
-              "final orientation error (rad) | ok/degraded/failed | wall (s) |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for label, resolver in configurations(args.speed_limit).items():
+              "final orientation error (rad) | ok/degraded/failed |" + (" stick events | stuck time (s) |" if servo else "")
+              + " wall (s) |")
+        print("|---" * (15 if servo else 13) + "|")
+        for label, resolver in configurations().items():
             start = time.perf_counter()
-            result = simulate(model, scenario, resolver, band_limit=args.speed_limit)
-            print(row(label, result.summary, time.perf_counter() - start), flush=True)
+            result = simulate(model, scenario, resolver)
+            print(row(label, result.summary, time.perf_counter() - start, servo), flush=True)
             if args.figure is not None and index == 0 and label.startswith("qp, band-free"):
                 figure(result, args.figure)
     return 0

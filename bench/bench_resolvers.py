@@ -10,6 +10,8 @@ J* at a state (``model.generalized_jacobian``) and then ``resolve()`` with one r
 * ``J* + pinv``, ``J* + gpm`` (eq. 11; ``gpm-sun`` / ``gpm-constant`` for the A/B factors);
 * ``J* + qp[<backend>]`` for every backend of :mod:`solvers.resolvers.qp` (when that package is
   importable), each with its fallbacks disabled so that the row times that backend alone;
+* ``J* + qp[nullspace, interval signs]``: the ``interval`` sign policy (the band-free intervals of
+  ker J swept at every call) on the null-space backend;
 * ``pink+<solver>``: the peer baseline, one differential-IK step of pink on the same 7 joints
   (fixed base at the paper's mount, pink cannot express the free-floating momentum constraint):
   ``Configuration.update(q)`` (forward kinematics and Jacobians) then ``solve_ik`` with one
@@ -113,6 +115,8 @@ def resolvers() -> dict[str, object]:
         return rows
     for backend in BACKEND_NAMES:
         rows[f"J* + qp[{backend}]"] = make_resolver("qp", QpParameters(backend=backend, fallbacks=()))
+    rows["J* + qp[nullspace, interval signs]"] = make_resolver(
+        "qp", QpParameters(sign_policy="interval", fallbacks=()))
     return rows
 
 

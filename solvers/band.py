@@ -81,46 +81,59 @@ def _limits(limit, joints: int) -> np.ndarray:
     return values
 
 
-def joint_intervals(normal_i: float, particular_i: float, floor: float, limit_i: float):
+def joint_intervals(normal_i: float, particular_i: float, floor: float, limit_i: float, lower_i: float | None = None):
     """Where joint i is clear of the band: a list of closed z intervals, or None for every z.
 
-    ``theta_dot_i = particular_i + normal_i z``; clear means floor <= |theta_dot_i| <= limit_i.
-    A joint the null space does not move (|normal_i| <= STILL_JOINT) is clear everywhere (None)
-    or nowhere ([]).
+    ``theta_dot_i = particular_i + normal_i z``; clear means floor <= theta_dot_i <= limit_i
+    (positive side) or lower_i <= theta_dot_i <= -floor (negative side), ``lower_i`` -limit_i
+    when not given (position limits make the box asymmetric, even one-sided). A joint the null
+    space does not move (|normal_i| <= STILL_JOINT) is clear everywhere (None) or nowhere ([]).
     """
-    if floor > limit_i:
-        return []
+    lower_i = -limit_i if lower_i is None else lower_i
+    sides = [(low, high) for low, high in ((max(floor, lower_i), limit_i), (lower_i, min(-floor, limit_i)))
+             if low <= high]
     if abs(normal_i) <= STILL_JOINT:
-        return None if floor <= abs(particular_i) <= limit_i else []
+        return None if any(low <= particular_i <= high for low, high in sides) else []
     out = []
-    for low, high in ((floor, limit_i), (-limit_i, -floor)):  # positive side, negative side
+    for low, high in sides:
         a, b = (low - particular_i) / normal_i, (high - particular_i) / normal_i
         out.append((a, b) if a <= b else (b, a))
     out.sort()
     return out
 
 
-def limit_box(normal, particular, limits) -> tuple[float, float]:
-    """The z interval where every joint of ``p + z n`` is within its speed limit (lo > hi: none).
+def limit_box(normal, particular, limits, lowers=None) -> tuple[float, float]:
+    """The z interval where every joint of ``p + z n`` is within its speed limits (lo > hi: none).
 
-    Arguments are sequences of floats (n, p, one limit per joint)."""
+    Arguments are sequences of floats (n, p, one upper limit per joint, and one lower limit per
+    joint, default -limit)."""
+    lowers = [-l_i for l_i in limits] if lowers is None else lowers
     lo, hi = -math.inf, math.inf
-    for n_i, p_i, l_i in zip(normal, particular, limits):
+    for n_i, p_i, l_i, m_i in zip(normal, particular, limits, lowers):
         if abs(n_i) <= STILL_JOINT:
-            if abs(p_i) > l_i:
+            if not m_i <= p_i <= l_i:
                 return math.inf, -math.inf
             continue
-        a, b = (-l_i - p_i) / n_i, (l_i - p_i) / n_i
+        a, b = (m_i - p_i) / n_i, (l_i - p_i) / n_i
         lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
     return lo, hi
 
 
-def line_intervals(normal, particular, floor: float, limit=None) -> LineBand:
+def _floats(values, joints: int) -> list[float]:
+    if isinstance(values, np.ndarray):
+        return np.broadcast_to(values.astype(float, copy=False), (joints,)).tolist()
+    if isinstance(values, (int, float)):
+        return [float(values)] * joints
+    return [float(v) for v in values]
+
+
+def line_intervals(normal, particular, floor: float, limit=None, lower=None) -> LineBand:
     """The band-free set of ``p + z n`` (exact; sort the interval endpoints, sweep a counter).
 
     ``normal`` the unit vector spanning ker J (all zeros for a square J), ``particular`` p,
-    ``floor`` the band edge (rad/s), ``limit`` None, a number or one per joint (rad/s).
-    ``most_clear`` is taken over the z that keep every joint within its limit; only when no z
+    ``floor`` the band edge (rad/s), ``limit`` None, a number or one per joint (rad/s): the upper
+    speed bounds; ``lower`` the lower ones (None: -limit; e.g. a joint limits' velocity box).
+    ``most_clear`` is taken over the z that keep every joint within its limits; only when no z
     does (the task itself needs more than the limits allow) it is taken over every z, a joint
     beyond its limit counting as not clear.
     """
@@ -133,14 +146,17 @@ def line_intervals(normal, particular, floor: float, limit=None) -> LineBand:
         limits = [math.inf if limit is None else float(limit)] * joints
         if not limits[0] > 0:
             raise ValueError(f"limit must be positive (rad/s), got {limit!r}")
-    else:
+    elif lower is None:
         limits = _limits(limit, joints).tolist()
-    box_lo, box_hi = limit_box(normal, particular, limits)
+    else:
+        limits = _floats(limit, joints)
+    lowers = [-l_i for l_i in limits] if lower is None else _floats(lower, joints)
+    box_lo, box_hi = limit_box(normal, particular, limits, lowers)
     within = box_lo <= box_hi
     events = []  # (z, 0 = opens, 1 = closes): at a tie, opening first keeps touching intervals closed
     always = 0  # joints clear for every z
-    for n_i, p_i, l_i in zip(normal, particular, limits):
-        pieces = joint_intervals(n_i, p_i, floor, l_i)
+    for n_i, p_i, l_i, m_i in zip(normal, particular, limits, lowers):
+        pieces = joint_intervals(n_i, p_i, floor, l_i, m_i)
         if pieces is None:
             always += 1
             continue
@@ -335,20 +351,4 @@ def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndar
             out[state] = band_free(jacobians[state], twists[state], stribeck_velocity, limits).fewest_in_band
     if line:
         out[line] = joints - line_most_clear_batch(np.array(normals), np.array(particulars), stribeck_velocity, limits)
-    return out
-    u, sigma, vt = np.linalg.svd(jacobians[todo], full_matrices=True)
-    ratio = sigma[:, -1] / np.maximum(sigma[:, 0], np.finfo(float).tiny)
-    line = (joints == rows + 1) & (ratio > 1e-9)
-    if np.any(line):
-        index = np.flatnonzero(line)
-        normals = vt[index, -1, :]
-        inverse = np.zeros_like(sigma[index])
-        np.divide(1.0, sigma[index], out=inverse)
-        # p = V_r diag(1/sigma) U^T x_dot
-        coefficients = np.einsum("kij,ki->kj", u[index], twists[todo[index]]) * inverse
-        particulars = np.einsum("kri,kr->ki", vt[index, :rows, :], coefficients)
-        out[todo[index]] = joints - line_most_clear_batch(normals, particulars, stribeck_velocity, limits)
-    for i in np.flatnonzero(~line):
-        state = todo[i]
-        out[state] = band_free(jacobians[state], twists[state], stribeck_velocity, limits).fewest_in_band
     return out

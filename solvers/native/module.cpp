@@ -10,13 +10,14 @@
 //   linalg.cpp       minimum_norm, pseudoinverse, damping_for
 //                                           J^+ x_dot, ker J, singular values     (solvers/linalg.py)
 //   gpm.cpp          gpm_step, GpmFactor    eqs. 8-11, any kernel dimension       (solvers/resolvers/gpm.py)
-//   qp_line.cpp      solve_line, line_answer, qp_lane, keep_signs, LineStage
+//   qp_line.cpp      solve_line, line_answer, qp_lane, keep_signs, LineStage, choose_interval
 //                                           the slack QP on a 1-D kernel          (solvers/resolvers/qp/line.py)
 //   diagnostics.cpp  diagnose               resolve()'s common diagnostics        (solvers/resolvers/base.py)
 //   limits.cpp       velocity_box, scale_factor, at_bounds
 //                                           the joint limits' box, safety layer   (solvers/limits.py)
 //
-// A function with a Python reference (gpm_step, damping_for, keep_signs, and limits.cpp's) is its compiled twin:
+// A function with a Python reference (gpm_step, damping_for, keep_signs, choose_interval, and limits.cpp's)
+// is its compiled twin:
 // same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
 // here with the member names the Python side uses, so no integer code is copied by hand.
 //

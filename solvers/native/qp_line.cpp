@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -313,6 +314,168 @@ py::array_t<double> keep_signs(const InArray& dq_now_in, const InArray& particul
     return out;
 }
 
+// -- the interval sign policy (solvers/resolvers/qp/intervals.py has the maths) -----------------
+
+struct Interval {
+    double lo, hi;
+};
+
+// Where every joint of p + z n is within lower_i <= theta_dot_i <= upper_i (lo > hi: nowhere).
+Interval speed_box(const ConstVectorMap& normal, const ConstVectorMap& particular, const ConstVectorMap& lower,
+                   const ConstVectorMap& upper, double still_joint, bool with_still_joints) {
+    Interval box{-kInf, kInf};
+    for (Eigen::Index i = 0; i < normal.size(); ++i) {
+        const double n_i = normal(i), p_i = particular(i);
+        if (std::abs(n_i) <= still_joint) {
+            if (with_still_joints && !(lower(i) <= p_i && p_i <= upper(i))) return Interval{kInf, -kInf};
+            continue;
+        }
+        const double a = (lower(i) - p_i) / n_i, b = (upper(i) - p_i) / n_i;
+        box.lo = std::max(box.lo, std::min(a, b));
+        box.hi = std::min(box.hi, std::max(a, b));
+    }
+    return box;
+}
+
+// The band-free intervals of p + z n: solvers.band.line_intervals' sweep (each joint's clear
+// sides as z intervals, clipped to the speed box; sort the endpoints, openings first at a tie;
+// where the counter covers every joint, the set is band-free).
+std::vector<Interval> band_intervals(const ConstVectorMap& normal, const ConstVectorMap& particular,
+                                     const ConstVectorMap& lower, const ConstVectorMap& upper, double floor,
+                                     double still_joint) {
+    std::vector<Interval> out;
+    const Interval box = speed_box(normal, particular, lower, upper, still_joint, true);
+    if (!(box.lo <= box.hi)) return out;  // some joint is beyond its limits wherever z is
+    std::vector<std::pair<double, int>> events;  // (z, 0 opens / 1 closes)
+    const auto n = normal.size();
+    events.reserve(static_cast<size_t>(4 * n));
+    Eigen::Index needed = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double n_i = normal(i), p_i = particular(i);
+        const Interval sides[2] = {{std::max(floor, lower(i)), upper(i)}, {lower(i), std::min(-floor, upper(i))}};
+        if (std::abs(n_i) <= still_joint) {  // clear for every z or for none
+            bool clear = false;
+            for (const Interval& side : sides) clear = clear || (side.lo <= p_i && p_i <= side.hi);
+            if (!clear) return out;
+            continue;
+        }
+        ++needed;
+        for (const Interval& side : sides) {
+            if (!(side.lo <= side.hi)) continue;
+            const double a = (side.lo - p_i) / n_i, b = (side.hi - p_i) / n_i;
+            const double lo = std::max(std::min(a, b), box.lo), hi = std::min(std::max(a, b), box.hi);
+            if (lo > hi) continue;
+            events.emplace_back(lo, 0);
+            events.emplace_back(hi, 1);
+        }
+    }
+    if (needed == 0) {
+        out.push_back(box);
+        return out;
+    }
+    std::sort(events.begin(), events.end());
+    Eigen::Index count = 0;
+    double start = kNaN;
+    for (const auto& [z, kind] : events) {
+        if (kind == 0) {
+            if (++count == needed) start = z;
+        } else {
+            if (count == needed && !std::isnan(start)) {
+                out.push_back({start, z});
+                start = kNaN;
+            }
+            --count;
+        }
+    }
+    return out;
+}
+
+double point_in(const Interval& interval) {
+    const bool lo = std::isfinite(interval.lo), hi = std::isfinite(interval.hi);
+    if (lo && hi) return 0.5 * (interval.lo + interval.hi);
+    if (lo) return interval.lo + 1.0;
+    if (hi) return interval.hi - 1.0;
+    return 0.0;
+}
+
+double distance_to(double z, const Interval& interval) {
+    return z < interval.lo ? interval.lo - z : (z > interval.hi ? z - interval.hi : 0.0);
+}
+
+// intervals.slew: z held to |p_i + n_i z - theta_dot_now,i| <= reach for every moving joint.
+double slew_core(double z, double z_now, const ConstVectorMap& normal, const ConstVectorMap& particular,
+                 const ConstVectorMap& current, double reach, double still_joint) {
+    if (std::isinf(reach)) return z;
+    double lo = -kInf, hi = kInf;
+    for (Eigen::Index i = 0; i < normal.size(); ++i) {
+        const double n_i = normal(i);
+        if (std::abs(n_i) <= still_joint) continue;
+        const double a = (current(i) - reach - particular(i)) / n_i, b = (current(i) + reach - particular(i)) / n_i;
+        lo = std::max(lo, std::min(a, b));
+        hi = std::min(hi, std::max(a, b));
+    }
+    if (lo > hi) {
+        lo = z_now - reach;
+        hi = z_now + reach;
+    }
+    return std::min(std::max(z, lo), hi);
+}
+
+// Compiled twin of solvers.resolvers.qp.intervals.choose_interval (same arguments): None, or
+// (lo, hi, signs list, z_now, z, inside, count).
+py::object choose_interval(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                           const InArray& lower_in, const InArray& upper_in, double stribeck_velocity, double floor,
+                           double continuity_weight, double hysteresis, double reach) {
+    constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const auto particular = vector_arg(particular_in, "particular", n);
+    const auto current = vector_arg(current_in, "current", n);
+    const auto lower = vector_arg(lower_in, "lower", n);
+    const auto upper = vector_arg(upper_in, "upper", n);
+    const std::vector<Interval> intervals = band_intervals(normal, particular, lower, upper, floor, still_joint);
+    if (intervals.empty()) return py::none();
+    double z_now = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) z_now += normal(i) * (current(i) - particular(i));
+    // the pattern of theta_dot_now's sides (keep's reading): its interval is kept within hysteresis
+    auto own_pattern = [&](const Interval& interval) {
+        const double middle = point_in(interval);
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const double now = current(i);
+            const bool own = now >= stribeck_velocity || (now > -stribeck_velocity && particular(i) >= 0.0);
+            if ((particular(i) + normal(i) * middle >= 0.0) != own) return false;
+        }
+        return true;
+    };
+    const Interval* nearest = nullptr;
+    const Interval* kept = nullptr;
+    double nearest_distance = kInf, kept_distance = kInf;
+    for (const Interval& interval : intervals) {
+        const double distance = distance_to(z_now, interval);
+        if (distance < nearest_distance) {
+            nearest = &interval;
+            nearest_distance = distance;
+        }
+        if (own_pattern(interval)) {
+            kept = &interval;
+            kept_distance = distance;
+        }
+    }
+    const Interval chosen = (kept != nullptr && kept_distance <= nearest_distance + hysteresis) ? *kept : *nearest;
+    const double middle = point_in(chosen);
+    py::list signs(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+        signs[static_cast<size_t>(i)] = particular(i) + normal(i) * middle >= 0.0 ? 1.0 : -1.0;
+    }
+    const double target = continuity_weight * z_now / (1.0 + continuity_weight);
+    double z = slew_core(std::min(std::max(target, chosen.lo), chosen.hi), z_now, normal, particular, current, reach,
+                         still_joint);
+    const Interval box = speed_box(normal, particular, lower, upper, still_joint, false);
+    z = std::min(std::max(z, box.lo), box.hi);  // the limits win
+    const bool inside = chosen.lo <= z && z <= chosen.hi;
+    return py::make_tuple(chosen.lo, chosen.hi, signs, z_now, z, inside, static_cast<py::ssize_t>(intervals.size()));
+}
+
 }  // namespace
 
 void register_qp_line(pybind11::module_& m) {
@@ -329,4 +492,8 @@ void register_qp_line(pybind11::module_& m) {
     m.def("qp_lane", &qp_lane, py::arg("jacobian"), py::arg("twist"), py::arg("normal"), py::arg("particular"),
           py::arg("current"), py::arg("signs"), py::arg("parameters"), py::arg("floor_tolerance"),
           py::arg("residual_tolerance"));
+    m.def("choose_interval", &choose_interval, py::arg("normal"), py::arg("particular"), py::arg("current"),
+          py::arg("lower"), py::arg("upper"), py::arg("stribeck_velocity"), py::arg("floor"),
+          py::arg("continuity_weight"), py::arg("hysteresis"), py::arg("reach"),
+          "Compiled twin of solvers.resolvers.qp.intervals.choose_interval.");
 }

@@ -18,8 +18,19 @@ intervals that exist:
    between intervals is then a slew at bounded joint acceleration (the joints passing through
    the band meanwhile report their slack), not a velocity step.
 
+5. the joint limits win over the slew: z is finally clipped into the limits' box (the interval
+   lies within it; the slew may start outside after the box moved).
+
+The joint limits are per joint and may be asymmetric (position limits near a stop): the clear
+set of joint i is v_s (1 + margin) <= theta_dot_i <= upper_i or lower_i <= theta_dot_i <=
+-v_s (1 + margin), with dq_max folded into both bounds.
+
 When no band-free interval exists at all, the ``keep`` signs and the slack stage's minimiser
 (the smallest floor violations for that pattern) are used, under the same slew bound.
+
+:func:`choose_interval` is the reference, in plain Python floats; the resolver calls its compiled
+twin ``solvers._native.choose_interval`` (solvers/native/qp_line.cpp, same arguments, tested
+against it) through :func:`interval_for_task`.
 """
 
 from __future__ import annotations
@@ -27,6 +38,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from ... import _native
 from ...band import STILL_JOINT, line_intervals
 
 
@@ -35,6 +49,7 @@ class IntervalChoice:
     """The chosen interval ``(lo, hi)`` of z, the signs of its pattern, z_now and the answer z.
 
     ``inside``: z lies in the interval (every floor holds); false while slewing towards it.
+    ``count``: the number of band-free intervals there were to choose from.
     """
 
     lo: float
@@ -61,17 +76,16 @@ def _distance(z: float, lo: float, hi: float) -> float:
     return lo - z if z < lo else (z - hi if z > hi else 0.0)
 
 
-def slew(z: float, z_now: float, normal, particular, current, parameters, period: float | None) -> float:
-    """``z`` held to what max_acceleration x period allows (unchanged without either).
+def slew(z: float, z_now: float, normal, particular, current, reach: float) -> float:
+    """``z`` held to what one call may change (unchanged for reach = inf).
 
     Every joint may change by at most ``reach = a_max h``: |p_i + n_i z - theta_dot_now,i| <= reach,
     an interval of z per moving joint. When the task's own change leaves no such z (the
     particular solution moved by more than reach), the null-space coordinate alone is bounded,
     |z - z_now| <= reach.
     """
-    if parameters.max_acceleration is None or period is None:
+    if math.isinf(reach):
         return z
-    reach = parameters.max_acceleration * period
     lo, hi = -math.inf, math.inf
     for n_i, p_i, now in zip(normal, particular, current):
         if abs(n_i) <= STILL_JOINT:
@@ -83,19 +97,28 @@ def slew(z: float, z_now: float, normal, particular, current, parameters, period
     return min(max(z, lo), hi)
 
 
+def slew_reach(parameters, period: float | None) -> float:
+    """max_acceleration x period, rad/s (inf when either is not known)."""
+    if parameters.max_acceleration is None or period is None:
+        return math.inf
+    return parameters.max_acceleration * period
+
+
 def null_coordinate(normal, current, particular) -> float:
     """z_now = n . (theta_dot_now - p)."""
     return math.fsum(n_i * (now - p_i) for n_i, now, p_i in zip(normal, current, particular))
 
 
-def choose_interval(normal, particular, current, stribeck_velocity: float, parameters, period: float | None):
+def choose_interval(normal, particular, current, lower, upper, stribeck_velocity: float, floor: float,
+                    continuity_weight: float, hysteresis: float, reach: float):
     """The :class:`IntervalChoice` of the module docstring, or None when no interval exists.
 
-    ``normal``, ``particular``, ``current`` are lists of floats (n, p, theta_dot_now);
-    ``parameters`` a :class:`.QpParameters`; ``period`` the time since the previous call, s.
+    ``normal``, ``particular``, ``current`` are lists of floats (n, p, theta_dot_now, rad/s);
+    ``lower``, ``upper`` the per-joint speed bounds (rad/s, -inf / inf where none); ``floor``
+    v_s (1 + margin); ``continuity_weight`` w_c, ``hysteresis`` (rad/s along ker J) and
+    ``reach`` = max_acceleration x period (inf: no slew bound) as in :class:`.QpParameters`.
     """
-    floor = stribeck_velocity * (1.0 + parameters.margin)
-    band = line_intervals(normal, particular, floor, parameters.dq_max)
+    band = line_intervals(normal, particular, floor, upper, lower)
     if not band.feasible:
         return None
     z_now = null_coordinate(normal, current, particular)
@@ -110,12 +133,48 @@ def choose_interval(normal, particular, current, stribeck_velocity: float, param
         if [p_i + n_i * middle >= 0.0 for n_i, p_i in zip(normal, particular)] == own:
             kept = (lo, hi, distance)
     lo, hi = nearest
-    if kept is not None and kept[2] <= nearest_distance + parameters.hysteresis:
+    if kept is not None and kept[2] <= nearest_distance + hysteresis:
         lo, hi = kept[0], kept[1]
     middle = _point_in(lo, hi)
     signs = [1.0 if p_i + n_i * middle >= 0.0 else -1.0 for n_i, p_i in zip(normal, particular)]
-    weight = parameters.continuity_weight
-    target = weight * z_now / (1.0 + weight)  # c / a of the closed form (n . (now - p) = z_now)
-    z = slew(min(max(target, lo), hi), z_now, normal, particular, current, parameters, period)
+    target = continuity_weight * z_now / (1.0 + continuity_weight)  # c / a of the closed form
+    z = slew(min(max(target, lo), hi), z_now, normal, particular, current, reach)
+    box_lo, box_hi = _box(normal, particular, lower, upper)
+    z = min(max(z, box_lo), box_hi)  # the limits win (the chosen interval lies within the box)
     inside = lo <= z <= hi
     return IntervalChoice(lo, hi, signs, z_now, z, inside, len(band.intervals))
+
+
+def _box(normal, particular, lower, upper) -> tuple[float, float]:
+    """The z interval of the speed bounds (the moving joints only; the interval exists, so the
+    still joints are within theirs)."""
+    lo, hi = -math.inf, math.inf
+    for n_i, p_i, m_i, l_i in zip(normal, particular, lower, upper):
+        if abs(n_i) <= STILL_JOINT:
+            continue
+        a, b = (m_i - p_i) / n_i, (l_i - p_i) / n_i
+        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
+    return lo, hi
+
+
+def speed_bounds(task, parameters):
+    """Per-joint (lower, upper) speed bounds (n,) arrays, rad/s: the task's joint-limit box and
+    dq_max together (-inf / inf where neither)."""
+    n = task.dq_now.shape[0]
+    if task.bounds is None:
+        cap = math.inf if parameters.dq_max is None else parameters.dq_max
+        return np.full(n, -cap), np.full(n, cap)
+    if parameters.dq_max is None:
+        return task.bounds.lower, task.bounds.upper
+    return np.maximum(task.bounds.lower, -parameters.dq_max), np.minimum(task.bounds.upper, parameters.dq_max)
+
+
+def interval_for_task(task, parameters, period: float | None) -> IntervalChoice | None:
+    """:func:`choose_interval` for a :class:`~solvers.resolvers.base.VelocityTask` with a 1-D
+    kernel, by the compiled twin (the same arguments; arrays are taken as they are)."""
+    lower, upper = speed_bounds(task, parameters)
+    vs = task.stribeck_velocity
+    answer = _native.choose_interval(task.pinv.null_vector, task.particular, task.dq_now, lower, upper, vs,
+                                     vs * (1.0 + parameters.margin), parameters.continuity_weight,
+                                     parameters.hysteresis, slew_reach(parameters, period))
+    return None if answer is None else IntervalChoice(*answer)

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..base import VelocityTask
 from .parameters import QpParameters
-from .intervals import choose_interval
+from .intervals import interval_for_task
 from .signs import choose_signs
 
 
@@ -174,8 +174,7 @@ class SlackQp:
             raise ValueError(f"stribeck_velocity must be > 0, got {scale!r}")
         signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, scale)
         if parameters.sign_policy == "interval" and task.pinv.null_vector is not None and not task.pinv.damped:
-            choice = choose_interval(task.pinv.null_vector.tolist(), task.particular.tolist(), task.dq_now.tolist(),
-                                     scale, parameters, None)
+            choice = interval_for_task(task, parameters, None)
             if choice is not None:
                 signs = np.array(choice.signs)
         box = task.bounds

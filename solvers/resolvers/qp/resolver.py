@@ -37,7 +37,7 @@ from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
 from .details import QpDetails, QpFallback
-from .intervals import IntervalChoice, choose_interval, null_coordinate, slew
+from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_reach
 from .line import fast_lane, line_answer, solve_line
 from .parameters import QpParameters
 from .problem import SlackQp, Stage
@@ -181,14 +181,14 @@ class QpResolver:
         general path answers.
         """
         parameters = self.parameters
-        normal_list, particular, current = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
-        choice = choose_interval(normal_list, particular, current, vs, parameters, task.period)
+        choice = interval_for_task(task, parameters, task.period)
         if choice is None:  # nowhere band-free: keep's signs, the slack stage's minimiser, slewed
+            normal_list, particular, current = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
             stage, z, signs = solve_line(normal_list, particular, current, None, vs, parameters, Stage.SLACK)
             if z is None:
                 return None
             z = slew(z, null_coordinate(normal_list, current, particular), normal_list, particular, current,
-                     parameters, task.period)
+                     slew_reach(parameters, task.period))
             choice = IntervalChoice(math.nan, math.nan, signs, math.nan, z, False, 0)
         stage = Stage.HARD if choice.inside else Stage.SLACK
         answer = line_answer(task.jacobian, task.twist, normal, task.particular, task.dq_now, choice.signs, stage,
@@ -199,7 +199,7 @@ class QpResolver:
         held = ()
         if task.bounds is not None:
             held, outside = held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)
-            if outside:  # the interval sweep knows one speed limit for all joints
+            if outside:  # only the slewed slack answer can be: the general path solves with the bounds
                 return None
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]

@@ -1,12 +1,17 @@
 """The ``interval`` sign policy: never an empty interval when a non-empty one exists, continuity,
-bounded slew, and every answer verified against the task and the floors."""
+bounded slew, per-joint (asymmetric) bounds, every answer verified against the task and the
+floors, and the compiled twin ``_native.choose_interval`` equal to the reference."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+import math
+
+from solvers import _native
 from solvers.band import line_intervals
+from solvers.limits import JointLimits, velocity_bounds
 from solvers.linalg import minimum_norm_solution
 from solvers.resolvers import Status, resolve
 from solvers.resolvers.qp import QpParameters, QpResolver
@@ -22,6 +27,15 @@ def _state(rng, speed):
     return jacobian, twist, dq_now
 
 
+def _reference(normal, particular, dq_now, parameters, lower, upper, reach=math.inf):
+    n = len(normal)
+    lower = [lower] * n if np.isscalar(lower) else list(lower)
+    upper = [upper] * n if np.isscalar(upper) else list(upper)
+    return choose_interval(list(map(float, normal)), list(map(float, particular)), list(map(float, dq_now)),
+                           lower, upper, V_S, V_S * (1 + parameters.margin), parameters.continuity_weight,
+                           parameters.hysteresis, reach)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
     """Over random states: whenever a band-free interval exists the choice is one of them, its
@@ -34,7 +48,7 @@ def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
         jacobian, twist, dq_now = _state(rng, rng.choice([1e-3, 5e-3, 2e-2]))
         pinv, particular = minimum_norm_solution(jacobian, twist)
         band = line_intervals(pinv.null_vector, particular, V_S * (1 + parameters.margin), parameters.dq_max)
-        choice = choose_interval(pinv.null_vector.tolist(), particular.tolist(), dq_now.tolist(), V_S, parameters, None)
+        choice = _reference(pinv.null_vector, particular, dq_now, parameters, -0.05, 0.05)
         result = resolve(resolver, jacobian, twist, dq_now, V_S)
         if result.details.stage != "relaxed":  # relaxed: dq_max cannot hold with the task (degraded)
             assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
@@ -69,7 +83,7 @@ def test_stays_in_the_interval_holding_theta_dot_now():
         lo, hi = band.intervals[-1]
         z = 0.5 * (lo + hi)
         dq_now = particular + z * normal
-        choice = choose_interval(normal.tolist(), particular.tolist(), dq_now.tolist(), V_S, parameters, None)
+        choice = _reference(normal, particular, dq_now, parameters, -0.1, 0.1)
         assert (choice.lo, choice.hi) == (lo, hi)
         checked += 1
     assert checked > 20
@@ -93,3 +107,61 @@ def test_slew_is_bounded_by_max_acceleration_times_period():
             slews += 1
             assert result.status is Status.DEGRADED  # in the band while moving: said so
     assert slews > 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_twin_equals_the_reference(seed):
+    """_native.choose_interval gives the reference's choice on random states, asymmetric bounds
+    (some one-sided: a joint near a position limit), hysteresis and slew bounds."""
+    rng = np.random.default_rng(100 + seed)
+    parameters = QpParameters(sign_policy="interval", hysteresis=float(rng.choice([0.0, 1e-3])))
+    compared = infeasible = 0
+    for _ in range(150):
+        jacobian, twist, dq_now = _state(rng, rng.choice([1e-3, 5e-3, 2e-2]))
+        pinv, particular = minimum_norm_solution(jacobian, twist)
+        upper = rng.uniform(0.01, 0.08, 7)
+        lower = -rng.uniform(0.01, 0.08, 7)
+        near_stop = rng.random(7) < 0.2  # a joint near a stop: its box is one-sided
+        upper = np.where(near_stop & (rng.random(7) < 0.5), rng.uniform(-0.02, 0.0, 7), upper)
+        lower = np.where(near_stop & (upper > 0), rng.uniform(0.0, 0.005, 7), lower)
+        reach = float(rng.choice([math.inf, 1e-3, 5e-3]))
+        reference = _reference(pinv.null_vector, particular, dq_now, parameters, lower, upper, reach)
+        twin = _native.choose_interval(pinv.null_vector, particular, dq_now, lower, upper, V_S,
+                                       V_S * (1 + parameters.margin), parameters.continuity_weight,
+                                       parameters.hysteresis, reach)
+        if reference is None:
+            assert twin is None
+            infeasible += 1
+            continue
+        lo, hi, signs, z_now, z, inside, count = twin
+        assert (lo, hi, signs, inside, count) == (reference.lo, reference.hi, reference.signs, reference.inside,
+                                                  reference.count)
+        assert z_now == pytest.approx(reference.z_now, rel=1e-12, abs=1e-15)
+        assert z == pytest.approx(reference.z, rel=1e-12, abs=1e-15)
+        compared += 1
+    assert compared > 20 and infeasible > 5
+
+
+def test_per_joint_bounds_are_respected():
+    """With a joint-limit box (joint 2 close to its upper position stop, so its upper bound is
+    small), every answer of the interval policy is within the box, and every ok one clear of the
+    band."""
+    rng = np.random.default_rng(7)
+    resolver = QpResolver(QpParameters(sign_policy="interval"))
+    inf = (math.inf,) * 7
+    limits = JointLimits((-1.0,) * 7, (1.0,) * 7, (0.05,) * 7, inf, inf)
+    q = np.zeros(7)
+    q[2] = 1.0 - 0.002  # upper bound = gain (q_max - q) / h = 0.01 rad/s at h = 0.1 s, gain 0.5
+    bounds = velocity_bounds(limits, q, 0.1, 0.5)
+    assert 0.0 < bounds.upper[2] < 0.05
+    ok = 0
+    for _ in range(80):
+        jacobian, twist, dq_now = _state(rng, 5e-3)
+        result = resolve(resolver, jacobian, twist, dq_now, V_S, period=0.1, bounds=bounds)
+        assert np.all(result.dq >= bounds.lower - 1e-12) and np.all(result.dq <= bounds.upper + 1e-12)
+        if result.status is Status.OK:
+            ok += 1
+            assert result.details.solver_status == "interval"
+            assert np.all(np.abs(result.dq) >= V_S * 1.01 * (1 - 1e-6))
+            assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
+    assert ok > 10
