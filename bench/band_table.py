@@ -25,18 +25,17 @@ from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
 
-#: The band-free configuration: interval signs, bounded joint acceleration, 1 s window ramps.
-BAND_FREE = {"sign_policy": "interval", "max_acceleration": 0.05, "window_blend": 1.0}
-#: The qp before the band-free work: keep signs, no slew bound, a switch at t1 and t2.
-OLD_QP = {"sign_policy": "keep", "margin": 0.01, "max_acceleration": None, "window_blend": 0.0}
+#: The band-free configuration: the default qp (interval signs, floors at 1.5 v_s, joint
+#: acceleration bounded at 0.05 rad/s^2 per call, 2 s window ramps).
+BAND_FREE: dict = {}
 
 
 def configurations():
     return {
         "pinv": make_resolver("pinv"),
         "gpm (paper)": make_resolver("gpm"),
-        "qp, keep signs (old default)": make_resolver("qp", QpParameters(**OLD_QP)),
-        "qp, band-free (interval)": make_resolver("qp", QpParameters(**BAND_FREE)),
+        "qp, keep signs (QpParameters.keep_signs())": make_resolver("qp", QpParameters.keep_signs()),
+        "qp, default (interval signs)": make_resolver("qp", QpParameters(**BAND_FREE)),
     }
 
 
@@ -64,7 +63,7 @@ def figure(result, path: Path) -> None:
         ax.plot(s["t"], s["dq"][:, i], lw=1.0, label=f"joint {i + 1}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("θ̇ (rad/s)")
-    ax.set_title(f"qp, band-free (interval signs), h = {sc.control_period:g} s: "
+    ax.set_title(f"qp (default: interval signs), h = {sc.control_period:g} s: "
                  f"{result.summary['low_speed_fraction']:.2%} of samples below v_s")
     ax.set_ylim(-0.05, 0.05)
     ax.legend(loc="upper right", fontsize=7, ncol=2)
@@ -94,7 +93,7 @@ def main(argv=None) -> int:
             start = time.perf_counter()
             result = simulate(model, scenario, resolver)
             print(row(label, result.summary, time.perf_counter() - start, servo), flush=True)
-            if args.figure is not None and index == 0 and label.startswith("qp, band-free"):
+            if args.figure is not None and index == 0 and label.startswith("qp, default"):
                 figure(result, args.figure)
     return 0
 

@@ -106,11 +106,11 @@ class QpParams(WireModel):
         description="w_2 > 0 on |s|^2 (keeps the Hessian positive definite).",
     )
     margin: float = Field(
-        0.01, ge=0.0, le=10.0, allow_inf_nan=False,
+        0.5, ge=0.0, le=10.0, allow_inf_nan=False,
         description="Floors sit at v_s (1 + margin); dimensionless, >= 0.",
     )
     sign_policy: Literal[QP_SIGN_POLICIES] = Field(
-        "keep", description="Which side of the non-convex floor each joint takes."
+        "interval", description="Which side of the non-convex floor each joint takes."
     )
     hysteresis: float = Field(
         0.0, ge=0.0, le=1e3, allow_inf_nan=False,
@@ -118,12 +118,12 @@ class QpParams(WireModel):
         "band-free interval may be than the nearest one and still be kept.",
     )
     max_acceleration: float | None = Field(
-        None, gt=0.0, le=1e6, allow_inf_nan=False,
+        0.05, gt=0.0, le=1e6, allow_inf_nan=False,
         description="sign_policy 'interval': each joint changes by at most this times the call period "
         "per call, rad/s^2, where the task allows (the simulator gives the period); null for no bound.",
     )
     window_blend: float = Field(
-        0.0, ge=0.0, le=1e3, allow_inf_nan=False,
+        2.0, ge=0.0, le=1e3, allow_inf_nan=False,
         description="simulate/compare: ramp the optimisation in over this many seconds before t1 and "
         "out after t2 (0: switch at t1 and t2, as the paper does), s.",
     )

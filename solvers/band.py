@@ -352,3 +352,51 @@ def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndar
     if line:
         out[line] = joints - line_most_clear_batch(np.array(normals), np.array(particulars), stribeck_velocity, limits)
     return out
+
+
+def slew_limited_floor(normals, particulars, lower, upper, floor: float, reach, counted, start: float = 0.0,
+                       grid: int = 8001) -> int:
+    """The least number of (joint, counted sample) pairs below ``floor`` along a whole path when
+    the null-space coordinate may move by at most ``reach[k]`` per step (dynamic programming).
+
+    The states are a run's, in order: ``normals`` (N, n) unit vectors of a 1-D ker J (their signs
+    are aligned here, step to step), ``particulars`` (N, n) p = J^+ x_dot, ``lower``, ``upper``
+    (N, n) the speed bounds, rad/s; ``reach`` (N,) rad/s along ker J (e.g. a_max h / max_i |n_i|:
+    no joint's null-space motion changes by more than a_max h); ``counted`` (N,) bools, the
+    samples that count (the window); ``start``: z at the first state. The answer is on a grid of
+    ``grid`` z values over the bounds' range, so an answer is a resolver knowing the whole path
+    in advance, moving in steps of at most reach: an estimate of the floor at bounded
+    acceleration (the task's own change of p per step is not charged to the slew), not a proof.
+    """
+    normals = np.array(normals, dtype=float)
+    particulars = np.asarray(particulars, dtype=float)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    for k in range(1, normals.shape[0]):  # ker J's unit vector is defined up to its sign
+        if normals[k] @ normals[k - 1] < 0.0:
+            normals[k] = -normals[k]
+    boxes = [limit_box(n.tolist(), p.tolist(), u.tolist(), m.tolist())
+             for n, p, m, u in zip(normals, particulars, lower, upper)]
+    finite = [edge for box in boxes for edge in box if math.isfinite(edge)]
+    extent = max([abs(edge) for edge in finite] + [abs(start)]) * 1.01 or 1.0
+    z = np.linspace(-extent, extent, grid)
+    dz = z[1] - z[0]
+    cost = np.where(np.abs(z - start) <= dz / 2, 0.0, np.inf)
+    for k in range(normals.shape[0]):
+        if k > 0:  # the best cost reachable within reach[k]: a sliding minimum over the grid
+            width = int(reach[k] / dz)
+            if width > 0:
+                cost = _sliding_minimum(cost, width)
+        speeds = particulars[k][None, :] + z[:, None] * normals[k][None, :]
+        outside = ((speeds < lower[k] - 1e-12) | (speeds > upper[k] + 1e-12)).any(axis=1)
+        if counted[k]:
+            cost = cost + (np.abs(speeds) < floor).sum(axis=1)
+        cost[outside] = np.inf
+    best = float(cost.min())
+    return int(best) if math.isfinite(best) else -1
+
+
+def _sliding_minimum(values: np.ndarray, width: int) -> np.ndarray:
+    """min over values[i - width .. i + width] at each i (inf beyond the ends)."""
+    from scipy.ndimage import minimum_filter1d
+
+    return minimum_filter1d(values, 2 * width + 1, mode="constant", cval=np.inf)

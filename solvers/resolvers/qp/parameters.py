@@ -97,11 +97,11 @@ class QpParameters:
     continuity_weight: float = 1.0
     slack_linear_weight: float = 1e3
     slack_quadratic_weight: float = 1.0
-    margin: float = 0.01
-    sign_policy: str = "keep"
+    margin: float = 0.5
+    sign_policy: str = "interval"
     hysteresis: float = 0.0
-    max_acceleration: float | None = None
-    window_blend: float = 0.0
+    max_acceleration: float | None = 0.05
+    window_blend: float = 2.0
     dq_max: float | None = None
     task_slack_weight: float = 1e4
     fallbacks: tuple[str, ...] | None = None
@@ -141,6 +141,13 @@ class QpParameters:
             if value is not None and type(value) is not float:
                 object.__setattr__(self, name, float(value))
 
+    @classmethod
+    def keep_signs(cls, **changes) -> QpParameters:
+        """The slack QP with the ``keep`` sign policy, floors at 1.01 v_s, no slew bound and the
+        optimisation switched on at t1 and off at t2 (:data:`KEEP_SIGNS`), with ``changes``
+        (any fields) on top."""
+        return cls(**{**KEEP_SIGNS, **changes})
+
     @property
     def chain(self) -> tuple[str, ...]:
         """Backends in the order they are tried."""
@@ -149,6 +156,10 @@ class QpParameters:
         rest = self.fallbacks if self.fallbacks is not None else DEFAULT_CHAIN
         return (self.backend,) + tuple(name for name in rest if name != self.backend)
 
+
+#: The fields that make :class:`QpParameters` the keep-signs slack QP (sitting on the floor at
+#: 1.01 v_s, keep's signs, no slew bound, a switch at t1 and t2), as on the wire's ``qp`` block.
+KEEP_SIGNS = {"sign_policy": "keep", "margin": 0.01, "max_acceleration": None, "window_blend": 0.0}
 
 _FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "hysteresis",
                  "max_acceleration", "window_blend", "dq_max",

@@ -23,7 +23,7 @@ from tests.conftest import SINGULAR_Q
 from tests.solvers.resolvers.qp.cases import V_S, feasible_task
 
 REAL = dict(BACKENDS)
-MARGIN = QpParameters().margin
+MARGIN = QpParameters.keep_signs().margin
 #: The resolver's own tolerances (verify.py) plus its rounding of sub-tolerance slack to zero.
 RESIDUAL_TOL = 1e-8
 FLOOR_TOL = 2e-6 * V_S
@@ -64,7 +64,7 @@ def _honest(result) -> list[str]:
 
 
 def _solve(task, **parameters):
-    return resolve(make_resolver("qp", QpParameters(**parameters)), task.jacobian, task.twist, task.dq_now, V_S)
+    return resolve(make_resolver("qp", QpParameters.keep_signs(**parameters)), task.jacobian, task.twist, task.dq_now, V_S)
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +135,7 @@ def test_fault_only_in_the_slack_stage_falls_back_with_the_slack_answer_of_the_n
     jacobian = paper_model.generalized_jacobian(paper_model.configuration(rng.uniform(-2, 2, 7)))
     task_args = (jacobian, jacobian @ (rng.normal(size=7) * 1e-4), np.zeros(7), V_S)
     monkeypatch.setitem(BACKENDS, "nullspace", _fails_in(Stage.SLACK, "nullspace"))
-    result = resolve(make_resolver("qp"), *task_args)
+    result = resolve(make_resolver("qp", QpParameters.keep_signs()), *task_args)
     if result.details.stage == "hard":
         pytest.fail("test premise: this state should need the slack stage")
     assert result.details.backend == "daqp" and result.details.stage == "slack"

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from solvers.band import band_free
+from solvers.robot import JointLimits
 from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import Scenario, simulate
@@ -47,9 +48,19 @@ def test_floor_samples_agree_with_the_single_state_check(limited_runs, paper_mod
         assert s["forced_in_band"][k] == expected, k
 
 
-def test_without_a_speed_limit_the_paper_path_is_band_free(default_runs):
+def test_without_a_speed_limit_the_paper_path_is_band_free(paper_model):
     """No limit: far enough along ker J every joint is fast, so a band-free answer always exists."""
-    summary = default_runs["pinv"].summary
+    unlimited = simulate(paper_model, Scenario(), make_resolver("pinv"), limits=JointLimits.unlimited(paper_model.dof))
+    summary = unlimited.summary
     assert summary["band_free_infeasible_fraction"] == 0.0
     assert summary["low_speed_fraction"] > 0.1  # pinv still crawls: the floor is not the resolver's result
-    assert np.all(default_runs["pinv"].series["forced_in_band"] == 0)
+    assert np.all(unlimited.series["forced_in_band"] == 0)
+
+
+def test_with_the_paper_arms_limits_the_window_is_band_free_but_not_the_start(default_runs):
+    """At 10 deg/s a band-free theta_dot exists at every window sample of the paper path; at rest
+    before t1 (x_dot ~ 0) one joint the null space barely moves would need more than its limit."""
+    result = default_runs["pinv"]
+    assert result.summary["band_free_infeasible_fraction"] == 0.0
+    forced, t = result.series["forced_in_band"], result.series["t"]
+    assert np.any(forced[t < result.scenario.window[0]] > 0)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -36,9 +34,9 @@ def _steps_at_window_edges(result):
 def test_ramp_removes_the_step_at_t1_and_t2(paper_model, period):
     scenario = Scenario(control_period=period)
     threshold = scenario.velocity_jump_threshold
-    band_free = QpParameters(sign_policy="interval", dq_max=0.17)
+    band_free = QpParameters(window_blend=0.0, max_acceleration=None)  # interval signs, switched at t1, t2
     switched = simulate(paper_model, scenario, make_resolver("qp", band_free))
-    smooth = replace(band_free, window_blend=1.0, max_acceleration=0.05)
+    smooth = QpParameters()  # the default: 2 s ramps, slew bounded at 0.05 rad/s^2
     ramped = simulate(paper_model, scenario, make_resolver("qp", smooth))
     assert _steps_at_window_edges(switched) > threshold  # the switch is a step (the test can fail)
     assert _steps_at_window_edges(ramped) <= threshold

@@ -58,7 +58,7 @@ def task(paper_model, rng):
 
 
 def _run(task, **parameters):
-    return resolve(make_resolver("qp", QpParameters(**parameters)), task.jacobian, task.twist, task.dq_now, V_S)
+    return resolve(make_resolver("qp", QpParameters.keep_signs(**parameters)), task.jacobian, task.twist, task.dq_now, V_S)
 
 
 @pytest.mark.parametrize("primary", ["osqp", "proxsuite", "daqp"])

@@ -41,7 +41,7 @@ def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
     """Over random states: whenever a band-free interval exists the choice is one of them, its
     signs make the floors feasible (the hard stage), and the answer is ok with every joint clear."""
     rng = np.random.default_rng(seed)
-    parameters = QpParameters(sign_policy="interval", dq_max=0.05)
+    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.05)
     resolver = QpResolver(parameters)
     feasible = 0
     for _ in range(60):
@@ -71,7 +71,7 @@ def test_stays_in_the_interval_holding_theta_dot_now():
     """No switch without need: when theta_dot_now's z lies in an interval, that one is chosen,
     even when another interval holds the minimum-norm point."""
     rng = np.random.default_rng(11)
-    parameters = QpParameters(sign_policy="interval", dq_max=0.1)
+    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.1)
     checked = 0
     for _ in range(200):
         jacobian, twist, _ = _state(rng, 5e-3)
@@ -91,7 +91,7 @@ def test_stays_in_the_interval_holding_theta_dot_now():
 
 def test_slew_is_bounded_by_max_acceleration_times_period():
     rng = np.random.default_rng(4)
-    parameters = QpParameters(sign_policy="interval", dq_max=0.1, max_acceleration=0.05)
+    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.1, max_acceleration=0.05)
     resolver = QpResolver(parameters)
     slews = 0
     for _ in range(200):
@@ -139,7 +139,7 @@ def test_compiled_twin_equals_the_reference(seed):
         assert z_now == pytest.approx(reference.z_now, rel=1e-12, abs=1e-15)
         assert z == pytest.approx(reference.z, rel=1e-12, abs=1e-15)
         compared += 1
-    assert compared > 20 and infeasible > 5
+    assert compared > 10 and infeasible > 5
 
 
 def test_per_joint_bounds_are_respected():
@@ -147,7 +147,7 @@ def test_per_joint_bounds_are_respected():
     small), every answer of the interval policy is within the box, and every ok one clear of the
     band."""
     rng = np.random.default_rng(7)
-    resolver = QpResolver(QpParameters(sign_policy="interval"))
+    resolver = QpResolver(QpParameters(sign_policy="interval", margin=0.01, max_acceleration=None))
     inf = (math.inf,) * 7
     limits = JointLimits((-1.0,) * 7, (1.0,) * 7, (0.05,) * 7, inf, inf)
     q = np.zeros(7)

@@ -6,7 +6,11 @@ from solvers.resolvers.qp import BACKEND_NAMES, DEFAULT_CHAIN, QpParameters, QpR
 
 def test_defaults_are_valid_and_name_the_chain():
     p = QpParameters()
-    assert p.backend == "nullspace" and p.sign_policy == "keep" and p.margin == 0.01 and p.dq_max is None
+    assert p.backend == "nullspace" and p.sign_policy == "interval" and p.margin == 0.5 and p.dq_max is None
+    assert p.max_acceleration == 0.05 and p.window_blend == 2.0
+    keep = QpParameters.keep_signs()
+    assert (keep.sign_policy, keep.margin, keep.max_acceleration, keep.window_blend) == ("keep", 0.01, None, 0.0)
+    assert QpParameters.keep_signs(margin=0.2).margin == 0.2
     assert p.continuity_weight > 0
     assert p.chain == DEFAULT_CHAIN == tuple(name for name in BACKEND_NAMES if name != "qpsolvers")
     assert QpParameters(backend="osqp").chain[0] == "osqp"

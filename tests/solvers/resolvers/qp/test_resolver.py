@@ -23,7 +23,7 @@ seeds = st.integers(0, 2**32 - 1)
 
 
 def _run(task: VelocityTask, **parameters):
-    resolver = make_resolver("qp", QpParameters(**parameters))
+    resolver = make_resolver("qp", QpParameters.keep_signs(**parameters))
     return resolve(resolver, task.jacobian, task.twist, task.dq_now, task.stribeck_velocity)
 
 
@@ -87,7 +87,7 @@ def test_exact_penalty_zero_slack_whenever_a_zero_slack_solution_exists(paper_mo
             assert result.status is Status.DEGRADED and result.details.fallbacks[0].backend == backend
             reasons.append(result.details.fallbacks[0].reason)
         # optimality: no worse than the known feasible point
-        problem = SlackQp.from_task(task, QpParameters())
+        problem = SlackQp.from_task(task, QpParameters.keep_signs())
         assert result.details.objective <= problem.objective(dq_star / V_S) + 1e-9
     assert own >= MIN_OWN_ANSWERS[backend], reasons
 
@@ -98,7 +98,7 @@ def test_a_fixed_linear_weight_alone_is_not_exact_at_high_speed(paper_model):
     leaked = 0
     for _ in range(20):
         task, _, _ = feasible_task(paper_model, rng, 1000.0)
-        problem = SlackQp.from_task(task, QpParameters(slack_linear_weight=1.0))
+        problem = SlackQp.from_task(task, QpParameters.keep_signs(slack_linear_weight=1.0))
         solution = REGISTRY["daqp"](problem, Stage.SLACK, SolverSettings())
         assert solution.found
         leaked += bool(np.any(solution.x[7:] > 1e-6))
@@ -110,7 +110,7 @@ def test_a_fixed_linear_weight_alone_is_not_exact_at_high_speed(paper_model):
 def test_kkt_conditions_hold_independently(paper_model, backend, speed):
     rng = np.random.default_rng(int(speed) + 101)
     stages = set()
-    parameters = QpParameters(backend=backend)
+    parameters = QpParameters.keep_signs(backend=backend)
     for i in range(12):
         task = feasible_task(paper_model, rng, speed)[0] if i % 2 else random_task(paper_model, rng, speed)
         result = _run(task, backend=backend)
@@ -125,7 +125,7 @@ def test_kkt_conditions_hold_independently(paper_model, backend, speed):
 def test_kkt_check_rejects_a_non_optimal_point(paper_model, rng):
     """The independent KKT check can fail: the known feasible dq* is (almost surely) not optimal."""
     task, dq_star, sigma = feasible_task(paper_model, rng, 10.0)
-    assert kkt_violations(task, QpParameters(), sigma, dq_star, np.zeros(7), hard=True)
+    assert kkt_violations(task, QpParameters.keep_signs(), sigma, dq_star, np.zeros(7), hard=True)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -182,7 +182,7 @@ def test_never_nan_or_inf(paper_model, backend, seed, scale, now):
     rng = np.random.default_rng(seed)
     jacobian = paper_model.generalized_jacobian(paper_model.configuration(rng.uniform(-np.pi, np.pi, 7)))
     twist = rng.normal(size=6) * scale
-    result = resolve(make_resolver("qp", QpParameters(backend=backend)), jacobian, twist, rng.normal(size=7) * now, V_S)
+    result = resolve(make_resolver("qp", QpParameters.keep_signs(backend=backend)), jacobian, twist, rng.normal(size=7) * now, V_S)
     assert np.all(np.isfinite(result.dq))
     assert result.status is not Status.FAILED
     assert np.isfinite(result.details.objective)
@@ -193,7 +193,7 @@ def test_persistent_solvers_are_per_thread(paper_model, backend):
     """Two threads resolving different tasks at once get the same answers as one thread alone."""
     rng = np.random.default_rng(77)
     tasks = [random_task(paper_model, rng, speed=10.0) for _ in range(40)]
-    resolver = make_resolver("qp", QpParameters(backend=backend))
+    resolver = make_resolver("qp", QpParameters.keep_signs(backend=backend))
     serial = [resolver.resolve(t).dq for t in tasks]
     outputs: dict[int, list] = {0: [], 1: []}
 
@@ -226,7 +226,7 @@ def test_position_task_four_dimensional_null_space(paper_model, backend, speed):
         assert result.details.stage == "hard" and result.details.slack == [0.0] * 7
         assert np.all(sigma * result.dq >= V_S * 1.01 * (1 - 1e-6))
         assert result.diagnostics.task_residual <= 1e-8
-        problem = SlackQp.from_task(task, QpParameters())
+        problem = SlackQp.from_task(task, QpParameters.keep_signs())
         assert result.details.objective <= problem.objective(dq_star / V_S) + 1e-9
 
 
@@ -271,7 +271,7 @@ def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, 
     speed = 10**log_speed
     task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
     dq_max = None if limit is None else limit * speed * V_S
-    parameters = QpParameters(dq_max=dq_max, sign_policy=policy, continuity_weight=continuity,
+    parameters = QpParameters.keep_signs(dq_max=dq_max, sign_policy=policy, continuity_weight=continuity,
                               slack_linear_weight=weights[0], slack_quadratic_weight=weights[1])
     fast = make_resolver("qp", parameters).resolve(task)
     with mock.patch.dict(REGISTRY, {"nullspace": lambda *args: solve_nullspace(*args)}):
@@ -290,7 +290,7 @@ def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, 
 def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rng):
     from solvers.resolvers.qp.resolver import QpResolver
 
-    resolver = QpResolver()
+    resolver = QpResolver(QpParameters.keep_signs())
     answers = [resolver._fast_lane(feasible_task(paper_model, rng, 10.0)[0]) for _ in range(5)]
     assert {a.details.stage for a in answers} == {"hard"}
     assert {a.details.solver_status for a in answers} == {"closed_form"}
@@ -325,7 +325,7 @@ def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng
     fast_lane runs; and when the lane gives no answer the general path answers, correctly."""
     from solvers.resolvers.qp import line, resolver
 
-    parameters = QpParameters()
+    parameters = QpParameters.keep_signs()
     for delta in (-1.0, float("nan")):
         for _ in range(5):
             task = feasible_task(paper_model, rng, 10.0)[0]
@@ -339,14 +339,14 @@ def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng
     monkeypatch.setattr(resolver, "fast_lane", lambda *args, **kwargs: None)
     for _ in range(5):
         task = feasible_task(paper_model, rng, 10.0)[0]
-        assert resolver.QpResolver()._fast_lane(task) is None
+        assert resolver.QpResolver(QpParameters.keep_signs())._fast_lane(task) is None
         result = _run(task)
         assert result.details.backend == "nullspace" and result.details.stage == "hard"
         assert result.details.slack == [0.0] * 7 and result.status is Status.OK
         assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
     monkeypatch.undo()
     task = feasible_task(paper_model, rng, 10.0)[0]
-    assert resolver.QpResolver()._fast_lane(task) is not None
+    assert resolver.QpResolver(QpParameters.keep_signs())._fast_lane(task) is not None
 
 
 def _fast_lane_against_generic(task, **common) -> str | None:

@@ -34,7 +34,7 @@ def test_backends_agree_on_the_first_feasible_stage(paper_model, seed, log_speed
     speed = 10**log_speed
     task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
     assume(not task.pinv.damped)  # near-singular: relaxed stage, not reducible (tested elsewhere)
-    problem = SlackQp.from_task(task, QpParameters())
+    problem = SlackQp.from_task(task, QpParameters.keep_signs())
     stage = first_feasible_stage(problem)
     found = _assert_agree(_solve_all(problem, stage), problem, problem.layout(stage))
     assert {"nullspace", "daqp"} <= set(found)
@@ -48,7 +48,7 @@ def test_first_order_backends_answer_most_stages(paper_model):
     for i in range(total):
         speed = 10 ** rng.uniform(0.0, 3.0)
         task = feasible_task(paper_model, rng, speed)[0] if i % 2 else random_task(paper_model, rng, speed)
-        problem = SlackQp.from_task(task, QpParameters())
+        problem = SlackQp.from_task(task, QpParameters.keep_signs())
         stage = first_feasible_stage(problem)
         found = _assert_agree(_solve_all(problem, stage), problem, problem.layout(stage))
         for name in answered:
@@ -59,7 +59,7 @@ def test_first_order_backends_answer_most_stages(paper_model):
 @pytest.mark.parametrize("stage", [Stage.SLACK, Stage.RELAXED])
 def test_backends_agree_on_slack_and_relaxed_stages(paper_model, rng, stage):
     for _ in range(10):
-        problem = SlackQp.from_task(random_task(paper_model, rng, 10.0), QpParameters(dq_max=0.2))
+        problem = SlackQp.from_task(random_task(paper_model, rng, 10.0), QpParameters.keep_signs(dq_max=0.2))
         solutions = _solve_all(problem, stage)
         layout = problem.layout(stage)
         found = _assert_agree(solutions, problem, layout)
@@ -73,7 +73,7 @@ def test_generic_backends_report_a_known_infeasible_hard_stage(paper_model, rng)
     """Random signs at 1x v_s: the 1-D null space cannot lift seven joints; all backends agree."""
     checked = 0
     for _ in range(20):
-        problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters())
+        problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters.keep_signs())
         if first_feasible_stage(problem) is not Stage.SLACK:
             continue
         for name in ("nullspace", "daqp", "osqp"):
@@ -84,7 +84,7 @@ def test_generic_backends_report_a_known_infeasible_hard_stage(paper_model, rng)
 
 
 def test_speed_limit_below_the_floor_is_infeasible_without_calling_a_solver(paper_model, rng):
-    problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters(dq_max=0.5 * V_S))
+    problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters.keep_signs(dq_max=0.5 * V_S))
     for name in GENERIC:
         solution = BACKENDS[name](problem, Stage.HARD, SolverSettings())
         assert solution.infeasible and solution.status == "infeasible bounds"
@@ -92,7 +92,7 @@ def test_speed_limit_below_the_floor_is_infeasible_without_calling_a_solver(pape
 
 def test_daqp_duals_satisfy_stationarity(paper_model, rng):
     """The solver's own multipliers close the KKT system of the standard form (sign convention)."""
-    problem = SlackQp.from_task(random_task(paper_model, rng, 10.0), QpParameters())
+    problem = SlackQp.from_task(random_task(paper_model, rng, 10.0), QpParameters.keep_signs())
     qp = problem.standard_form(Stage.SLACK)
     sol = BACKENDS["daqp"](problem, Stage.SLACK, SolverSettings())
     gradient = qp.P @ sol.x + qp.q

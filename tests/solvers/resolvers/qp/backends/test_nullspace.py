@@ -39,7 +39,7 @@ def test_reduced_path_matches_the_generic_qp(paper_model, rows, stage, seed, log
             else random_task(paper_model, rng, speed, rows=rows))
     assume(not task.pinv.damped)  # near-singular: the equality is relaxed, not reducible
     dq_max = limit * speed * V_S
-    problem = SlackQp.from_task(task, QpParameters(continuity_weight=continuity, dq_max=dq_max))
+    problem = SlackQp.from_task(task, QpParameters.keep_signs(continuity_weight=continuity, dq_max=dq_max))
     _compare(problem, stage)
 
 
@@ -47,14 +47,14 @@ def test_both_outcomes_of_the_hard_stage_are_exercised(paper_model, rng):
     outcomes = set()
     for i in range(30):
         task = feasible_task(paper_model, rng, 5.0)[0] if i % 2 else random_task(paper_model, rng, 1.0)
-        outcomes.add(_compare(SlackQp.from_task(task, QpParameters()), Stage.HARD).found)
+        outcomes.add(_compare(SlackQp.from_task(task, QpParameters.keep_signs()), Stage.HARD).found)
     assert outcomes == {True, False}
 
 
 def test_slack_stage_breakpoints_are_exact(paper_model, rng):
     """Slack stage at low speed (many floors cross): the closed form equals the generic optimum."""
     for _ in range(30):
-        problem = SlackQp.from_task(random_task(paper_model, rng, 0.5), QpParameters(slack_quadratic_weight=5.0))
+        problem = SlackQp.from_task(random_task(paper_model, rng, 0.5), QpParameters.keep_signs(slack_quadratic_weight=5.0))
         solution = _compare(problem, Stage.SLACK, atol=1e-9)
         assert np.any(solution.x[7:] > 0)
 
@@ -62,13 +62,13 @@ def test_slack_stage_breakpoints_are_exact(paper_model, rng):
 def test_square_jacobian_has_no_null_space(paper_model, rng):
     jacobian = np.hstack([paper_model.generalized_jacobian(paper_model.configuration(np.ones(7) * 0.3))[:, :6]])
     task = VelocityTask(jacobian, rng.normal(size=6) * 0.01, np.zeros(6), V_S)
-    problem = SlackQp.from_task(task, QpParameters())
+    problem = SlackQp.from_task(task, QpParameters.keep_signs())
     stage = first_feasible_stage(problem)
     _compare(problem, stage)
     np.testing.assert_allclose(BACKENDS["nullspace"](problem, stage, SolverSettings()).x[:6], problem.reference)
 
 
 def test_relaxed_stage_is_not_reducible(paper_model, rng):
-    problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters())
+    problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters.keep_signs())
     solution = BACKENDS["nullspace"](problem, Stage.RELAXED, SolverSettings())
     assert not solution.found and not solution.infeasible and "unsupported" in solution.status

@@ -39,8 +39,8 @@ def paper_tasks(paper_model):
 @pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp"])
 def test_qpsolvers_agrees_with_the_closed_form_on_the_paper_states(paper_tasks, solver):
     assert solver in available_solvers()
-    closed_form = QpResolver(QpParameters(backend="nullspace", fallbacks=()))
-    generic = QpResolver(QpParameters(backend="qpsolvers", solver=solver, fallbacks=()))
+    closed_form = QpResolver(QpParameters.keep_signs(backend="nullspace", fallbacks=()))
+    generic = QpResolver(QpParameters.keep_signs(backend="qpsolvers", solver=solver, fallbacks=()))
     stages = set()
     for task in paper_tasks:
         expected, answer = closed_form.resolve(task), generic.resolve(task)
@@ -53,20 +53,20 @@ def test_qpsolvers_agrees_with_the_closed_form_on_the_paper_states(paper_tasks, 
 
 
 def test_default_solver_is_an_installed_one(paper_tasks):
-    answer = QpResolver(QpParameters(backend="qpsolvers", fallbacks=())).resolve(paper_tasks[0])
+    answer = QpResolver(QpParameters.keep_signs(backend="qpsolvers", fallbacks=())).resolve(paper_tasks[0])
     assert answer.status in (Status.OK, Status.DEGRADED) and answer.details.backend == "qpsolvers"
     assert answer.details.solver_status.split(":")[0] in available_solvers()
 
 
 def test_unknown_or_uninstalled_solver_names_the_field():
     with pytest.raises(UnknownBackendError, match=r"QpParameters\.solver.*'gurobi'.*installed: ") as caught:
-        QpParameters(backend="qpsolvers", solver="gurobi")
+        QpParameters.keep_signs(backend="qpsolvers", solver="gurobi")
     assert caught.value.field == "solver"
     with pytest.raises(ValueError, match=r"QpParameters\.solver: only the 'qpsolvers' backend") as caught:
-        QpParameters(solver="osqp")
+        QpParameters.keep_signs(solver="osqp")
     assert caught.value.field == "solver"
 
 
 def test_qpsolvers_is_not_in_the_default_chain_but_may_be_named():
-    assert "qpsolvers" not in QpParameters().chain
-    assert QpParameters(backend="daqp", fallbacks=("qpsolvers",)).chain == ("daqp", "qpsolvers")
+    assert "qpsolvers" not in QpParameters.keep_signs().chain
+    assert QpParameters.keep_signs(backend="daqp", fallbacks=("qpsolvers",)).chain == ("daqp", "qpsolvers")
