@@ -173,3 +173,29 @@ def test_series_uses_the_witness_and_agrees_with_band_free():
     exact = [band_free(j, t, V_S, 0.01).fewest_in_band for j, t in zip(jacobians, twists)]
     assert series.tolist() == exact
     assert any(exact) and not all(exact)
+
+
+def test_slew_limited_floor_between_the_free_and_the_frozen_null_space():
+    """Reach 0 keeps z at its start (pinv's count); more reach never costs more; unbounded reach is
+    never below the states' own floors (sum of fewest_in_band), a bound no path can beat."""
+    from solvers.band import slew_limited_floor
+
+    rng = np.random.default_rng(5)
+    normals, particulars = [], []
+    _, _, normal, particular = _random_line(rng)
+    for _ in range(30):  # a slowly drifting task: a path of states
+        normal = normal + rng.normal(size=7) * 0.02
+        normal /= np.linalg.norm(normal)
+        particular = particular + rng.normal(size=7) * 2e-3
+        normals.append(normal.copy())
+        particulars.append(particular.copy())
+    lower, upper = np.full((30, 7), -0.2), np.full((30, 7), 0.2)
+    counted = np.ones(30, dtype=bool)
+    frozen = slew_limited_floor(normals, particulars, lower, upper, V_S, np.zeros(30), counted)
+    pinv_count = int((np.abs(np.array(particulars)) < V_S).sum())
+    assert frozen == pinv_count
+    costs = [slew_limited_floor(normals, particulars, lower, upper, V_S, np.full(30, r), counted)
+             for r in (1e-3, 1e-2, 1.0)]
+    assert frozen >= costs[0] >= costs[1] >= costs[2]
+    floors = sum(line_intervals(n, p, V_S, 0.2).fewest_in_band for n, p in zip(normals, particulars))
+    assert costs[2] >= floors
