@@ -81,46 +81,59 @@ def _limits(limit, joints: int) -> np.ndarray:
     return values
 
 
-def joint_intervals(normal_i: float, particular_i: float, floor: float, limit_i: float):
+def joint_intervals(normal_i: float, particular_i: float, floor: float, limit_i: float, lower_i: float | None = None):
     """Where joint i is clear of the band: a list of closed z intervals, or None for every z.
 
-    ``theta_dot_i = particular_i + normal_i z``; clear means floor <= |theta_dot_i| <= limit_i.
-    A joint the null space does not move (|normal_i| <= STILL_JOINT) is clear everywhere (None)
-    or nowhere ([]).
+    ``theta_dot_i = particular_i + normal_i z``; clear means floor <= theta_dot_i <= limit_i
+    (positive side) or lower_i <= theta_dot_i <= -floor (negative side), ``lower_i`` -limit_i
+    when not given (position limits make the box asymmetric, even one-sided). A joint the null
+    space does not move (|normal_i| <= STILL_JOINT) is clear everywhere (None) or nowhere ([]).
     """
-    if floor > limit_i:
-        return []
+    lower_i = -limit_i if lower_i is None else lower_i
+    sides = [(low, high) for low, high in ((max(floor, lower_i), limit_i), (lower_i, min(-floor, limit_i)))
+             if low <= high]
     if abs(normal_i) <= STILL_JOINT:
-        return None if floor <= abs(particular_i) <= limit_i else []
+        return None if any(low <= particular_i <= high for low, high in sides) else []
     out = []
-    for low, high in ((floor, limit_i), (-limit_i, -floor)):  # positive side, negative side
+    for low, high in sides:
         a, b = (low - particular_i) / normal_i, (high - particular_i) / normal_i
         out.append((a, b) if a <= b else (b, a))
     out.sort()
     return out
 
 
-def limit_box(normal, particular, limits) -> tuple[float, float]:
-    """The z interval where every joint of ``p + z n`` is within its speed limit (lo > hi: none).
+def limit_box(normal, particular, limits, lowers=None) -> tuple[float, float]:
+    """The z interval where every joint of ``p + z n`` is within its speed limits (lo > hi: none).
 
-    Arguments are sequences of floats (n, p, one limit per joint)."""
+    Arguments are sequences of floats (n, p, one upper limit per joint, and one lower limit per
+    joint, default -limit)."""
+    lowers = [-l_i for l_i in limits] if lowers is None else lowers
     lo, hi = -math.inf, math.inf
-    for n_i, p_i, l_i in zip(normal, particular, limits):
+    for n_i, p_i, l_i, m_i in zip(normal, particular, limits, lowers):
         if abs(n_i) <= STILL_JOINT:
-            if abs(p_i) > l_i:
+            if not m_i <= p_i <= l_i:
                 return math.inf, -math.inf
             continue
-        a, b = (-l_i - p_i) / n_i, (l_i - p_i) / n_i
+        a, b = (m_i - p_i) / n_i, (l_i - p_i) / n_i
         lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
     return lo, hi
 
 
-def line_intervals(normal, particular, floor: float, limit=None) -> LineBand:
+def _floats(values, joints: int) -> list[float]:
+    if isinstance(values, np.ndarray):
+        return np.broadcast_to(values.astype(float, copy=False), (joints,)).tolist()
+    if isinstance(values, (int, float)):
+        return [float(values)] * joints
+    return [float(v) for v in values]
+
+
+def line_intervals(normal, particular, floor: float, limit=None, lower=None) -> LineBand:
     """The band-free set of ``p + z n`` (exact; sort the interval endpoints, sweep a counter).
 
     ``normal`` the unit vector spanning ker J (all zeros for a square J), ``particular`` p,
-    ``floor`` the band edge (rad/s), ``limit`` None, a number or one per joint (rad/s).
-    ``most_clear`` is taken over the z that keep every joint within its limit; only when no z
+    ``floor`` the band edge (rad/s), ``limit`` None, a number or one per joint (rad/s): the upper
+    speed bounds; ``lower`` the lower ones (None: -limit; e.g. a joint limits' velocity box).
+    ``most_clear`` is taken over the z that keep every joint within its limits; only when no z
     does (the task itself needs more than the limits allow) it is taken over every z, a joint
     beyond its limit counting as not clear.
     """
@@ -133,14 +146,17 @@ def line_intervals(normal, particular, floor: float, limit=None) -> LineBand:
         limits = [math.inf if limit is None else float(limit)] * joints
         if not limits[0] > 0:
             raise ValueError(f"limit must be positive (rad/s), got {limit!r}")
-    else:
+    elif lower is None:
         limits = _limits(limit, joints).tolist()
-    box_lo, box_hi = limit_box(normal, particular, limits)
+    else:
+        limits = _floats(limit, joints)
+    lowers = [-l_i for l_i in limits] if lower is None else _floats(lower, joints)
+    box_lo, box_hi = limit_box(normal, particular, limits, lowers)
     within = box_lo <= box_hi
     events = []  # (z, 0 = opens, 1 = closes): at a tie, opening first keeps touching intervals closed
     always = 0  # joints clear for every z
-    for n_i, p_i, l_i in zip(normal, particular, limits):
-        pieces = joint_intervals(n_i, p_i, floor, l_i)
+    for n_i, p_i, l_i, m_i in zip(normal, particular, limits, lowers):
+        pieces = joint_intervals(n_i, p_i, floor, l_i, m_i)
         if pieces is None:
             always += 1
             continue
@@ -336,19 +352,51 @@ def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndar
     if line:
         out[line] = joints - line_most_clear_batch(np.array(normals), np.array(particulars), stribeck_velocity, limits)
     return out
-    u, sigma, vt = np.linalg.svd(jacobians[todo], full_matrices=True)
-    ratio = sigma[:, -1] / np.maximum(sigma[:, 0], np.finfo(float).tiny)
-    line = (joints == rows + 1) & (ratio > 1e-9)
-    if np.any(line):
-        index = np.flatnonzero(line)
-        normals = vt[index, -1, :]
-        inverse = np.zeros_like(sigma[index])
-        np.divide(1.0, sigma[index], out=inverse)
-        # p = V_r diag(1/sigma) U^T x_dot
-        coefficients = np.einsum("kij,ki->kj", u[index], twists[todo[index]]) * inverse
-        particulars = np.einsum("kri,kr->ki", vt[index, :rows, :], coefficients)
-        out[todo[index]] = joints - line_most_clear_batch(normals, particulars, stribeck_velocity, limits)
-    for i in np.flatnonzero(~line):
-        state = todo[i]
-        out[state] = band_free(jacobians[state], twists[state], stribeck_velocity, limits).fewest_in_band
-    return out
+
+
+def slew_limited_floor(normals, particulars, lower, upper, floor: float, reach, counted, start: float = 0.0,
+                       grid: int = 8001) -> int:
+    """The least number of (joint, counted sample) pairs below ``floor`` along a whole path when
+    the null-space coordinate may move by at most ``reach[k]`` per step (dynamic programming).
+
+    The states are a run's, in order: ``normals`` (N, n) unit vectors of a 1-D ker J (their signs
+    are aligned here, step to step), ``particulars`` (N, n) p = J^+ x_dot, ``lower``, ``upper``
+    (N, n) the speed bounds, rad/s; ``reach`` (N,) rad/s along ker J (e.g. a_max h / max_i |n_i|:
+    no joint's null-space motion changes by more than a_max h); ``counted`` (N,) bools, the
+    samples that count (the window); ``start``: z at the first state. The answer is on a grid of
+    ``grid`` z values over the bounds' range, so an answer is a resolver knowing the whole path
+    in advance, moving in steps of at most reach: an estimate of the floor at bounded
+    acceleration (the task's own change of p per step is not charged to the slew), not a proof.
+    """
+    normals = np.array(normals, dtype=float)
+    particulars = np.asarray(particulars, dtype=float)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    for k in range(1, normals.shape[0]):  # ker J's unit vector is defined up to its sign
+        if normals[k] @ normals[k - 1] < 0.0:
+            normals[k] = -normals[k]
+    boxes = [limit_box(n.tolist(), p.tolist(), u.tolist(), m.tolist())
+             for n, p, m, u in zip(normals, particulars, lower, upper)]
+    finite = [edge for box in boxes for edge in box if math.isfinite(edge)]
+    extent = max([abs(edge) for edge in finite] + [abs(start)]) * 1.01 or 1.0
+    z = np.linspace(-extent, extent, grid)
+    dz = z[1] - z[0]
+    cost = np.where(np.abs(z - start) <= dz / 2, 0.0, np.inf)
+    for k in range(normals.shape[0]):
+        if k > 0:  # the best cost reachable within reach[k]: a sliding minimum over the grid
+            width = int(reach[k] / dz)
+            if width > 0:
+                cost = _sliding_minimum(cost, width)
+        speeds = particulars[k][None, :] + z[:, None] * normals[k][None, :]
+        outside = ((speeds < lower[k] - 1e-12) | (speeds > upper[k] + 1e-12)).any(axis=1)
+        if counted[k]:
+            cost = cost + (np.abs(speeds) < floor).sum(axis=1)
+        cost[outside] = np.inf
+    best = float(cost.min())
+    return int(best) if math.isfinite(best) else -1
+
+
+def _sliding_minimum(values: np.ndarray, width: int) -> np.ndarray:
+    """min over values[i - width .. i + width] at each i (inf beyond the ends)."""
+    from scipy.ndimage import minimum_filter1d
+
+    return minimum_filter1d(values, 2 * width + 1, mode="constant", cval=np.inf)
