@@ -1,4 +1,4 @@
-"""stribeck_client needs httpx and the wire models only: it imports, builds requests and reads
+"""stribeck_client needs httpx and the wire models only: it imports, sends requests and reads
 answers in a process where the solvers, the server and the numerics cannot be imported."""
 
 import subprocess
@@ -9,13 +9,15 @@ REPO = Path(__file__).resolve().parents[2]
 
 BLOCKED = ("solvers", "service", "numpy", "pinocchio", "scipy", "fastapi", "uvicorn")
 
-SCRIPT = f"""
-import importlib.abc, sys
+SCRIPT = """
+import importlib.abc, json, sys
+
+BLOCKED = BLOCKED_NAMES
 
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in {BLOCKED!r}:
-            raise ImportError(f"blocked for this test: {{name}}")
+        if name.split(".")[0] in BLOCKED:
+            raise ImportError(f"blocked for this test: {name}")
         return None
 
 sys.meta_path.insert(0, Block())
@@ -25,21 +27,34 @@ from stribeck_client import AsyncClient, Client, Retry, StribeckError
 from schemas.resolve import ResolveRequest
 
 # A wire model builds with no robot table (the server checks robots and lengths) ...
-request = ResolveRequest.model_validate({{"resolver": "qp", "robot": "any_arm", "q": [0.1, 0.2], "dq": [0, 0],
-                                         "twist": [0.01, 0, 0, 0, 0, 0]}})
-# ... and a client sends it and reads the answer as a wire model (no server: a mock transport).
+request = ResolveRequest.model_validate({"resolver": "qp", "robot": "any_arm", "q": [0.1, 0.2], "dq": [0, 0],
+                                         "twist": [0.01, 0, 0, 0, 0, 0]})
+
+# ... and a client sends it and reads the answers (no server: a mock transport): a problem as the
+# one exception type, a job's status as its wire model.
 def answer(http_request):
-    assert http_request.url.path == "/v1/resolve"
     assert http_request.headers["authorization"] == "Bearer k"
-    return httpx.Response(200, json={{"dq": [0.1, -0.2], "status": "ok", "resolver": "qp", "stribeck_velocity": 0.0035,
-        "diagnostics": {{"task_residual": 0.0, "sigma_min": 1.0, "damping": 0.0, "min_abs_dq": 0.1,
-                        "joints_below_stribeck": [], "solve_time_us": 12.0, "notes": []}}}})
+    if http_request.url.path == "/v1/resolve":
+        assert json.loads(http_request.content)["robot"] == "any_arm"
+        return httpx.Response(422, headers={"Content-Type": "application/problem+json"}, json={
+            "type": "about:blank", "title": "Unprocessable Entity", "status": 422, "detail": "robot: unknown robot",
+            "instance": "/v1/resolve", "errors": [{"field": "robot", "message": "unknown robot", "type": "value_error"}]})
+    return httpx.Response(200, json={"id": "j1", "kind": "simulate", "state": "queued", "progress": 0.0,
+                                     "created": 1.0, "links": {"self": "http://stribeck.invalid/v1/jobs/j1"}})
+
 with Client("http://stribeck.invalid", api_key="k", transport=httpx.MockTransport(answer)) as client:
-    assert client.resolve(request).dq == [0.1, -0.2]
-loaded = sorted({{name.split(".")[0] for name in sys.modules}} & set({BLOCKED!r}))
+    try:
+        client.resolve(request)
+    except StribeckError as exc:
+        assert exc.status == 422 and exc.fields == ["robot"], exc
+    else:
+        raise AssertionError("no StribeckError")
+    assert client.job("j1").state == "queued"
+
+loaded = sorted({name.split(".")[0] for name in sys.modules} & set(BLOCKED))
 assert not loaded, loaded
 print("ok")
-"""
+""".replace("BLOCKED_NAMES", repr(BLOCKED))
 
 
 def test_client_imports_and_works_without_solvers_server_or_numerics():
