@@ -1,13 +1,14 @@
 # Two commands do all set-up on a fresh machine with Python 3.11 and g++:
 #   make serve   - create .venv, install the service (runtime dependencies only), run it on 127.0.0.1:8000
-#   make test    - create .venv, install with the test and benchmark extras, run the test suite
+#   make test    - create .venv, install with the test and benchmark extras (and Debian's chromium for
+#                  the browser tests, when missing), run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: serve test venv bench container-test clean
+.PHONY: serve test venv browser bench container-test clean
 
 # docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
@@ -45,8 +46,17 @@ venv: $(FULL_MARKER)
 serve: $(RUNTIME_MARKER)
 	exec $(BIN)/stribeck serve --host $(HOST) --port $(PORT)
 
+# The browser tests (tests/ui) drive Debian's chromium through Playwright (Playwright's own
+# browser download is not used). As root with apt-get (CI), the test set-up installs it when missing.
+browser:
+	@command -v chromium >/dev/null || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "no chromium: installing it with apt-get (for tests/ui)"; apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else echo "chromium missing (apt-get install chromium): tests/ui will fail"; fi; }
+
 # pytest exits 5 when it collected no tests: that is a failure here.
-test: $(FULL_MARKER)
+test: $(FULL_MARKER) browser
 	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 

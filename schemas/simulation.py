@@ -216,6 +216,8 @@ class CompareResult(WireModel):
     label: str
     resolver: str
     summary: dict[str, Any]
+    joint_names: list[str] | None = Field(None, description="With ?series=true only.")
+    series: SimulationSeries | None = Field(None, description="With ?series=true only: as /v1/simulate gives it.")
 
 
 class CompareResponse(WireModel):

@@ -7,7 +7,8 @@ and QP backend (their first-call set-up must not land on a client). Cross-cuttin
 here, once, as pure ASGI middleware: metrics, admission (request deadline 408, body size limit
 413, connection and in-flight bounds 503), CORS (off unless configured), API key on /v1 and its
 rate limit; plus the RFC 9457 error handlers. Every route is an ordinary FastAPI route, and
-``/docs`` and ``/redoc`` are served with their assets from the installed packages (no CDN).
+``/docs``, ``/redoc`` and the ``/ui`` dashboard are served with their assets from the installed
+packages (no CDN).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from .ratelimit import RateLimitMiddleware
 from .readiness import check_resolvers
 from .resolvers import check_bindings
 from .robots import RobotRegistry
-from .routers import health, kinematics, resolve, robots
+from .routers import health, kinematics, resolve, robots, ui
 from .security import OPENAPI_SECURITY, ApiKeyMiddleware
 from .settings import Settings
 
@@ -127,6 +128,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(robots.router, dependencies=v1)
     _include_simulation(app, v1)
     docs.install(app)
+    ui.install(app)  # the dashboard at /ui: a static page over this API
 
     # add_middleware wraps what is there: the last added runs first. Order on the way in:
     # metrics -> admission (connection bound, whole body within the deadline and the size limit,

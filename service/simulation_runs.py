@@ -19,7 +19,7 @@ import io
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import orjson
@@ -50,17 +50,19 @@ def _check_size(settings, scenario) -> None:
         )
 
 
-def _check_points(settings, scenario, max_points: int) -> None:
+def _check_points(settings, scenario, max_points: int, runs: int = 1) -> None:
     """422 when the JSON/CSV series would keep more samples than ``max_series_points``.
 
     The series is built in memory (~1.5 kB of JSON per sample, ~10x that at peak), so what is bounded
-    is the number of samples kept: min(max_points, steps + 1). A short run asked for a large
-    max_points keeps only its own samples and is not refused.
+    is the number of samples kept: min(max_points, steps + 1) per run, summed over the ``runs`` of a
+    compare. A short run asked for a large max_points keeps only its own samples and is not refused.
     """
     limit = settings.max_series_points
-    if min(max_points, scenario.steps + 1) > limit:
+    kept = min(max_points, scenario.steps + 1)
+    if kept * runs > limit:
+        of = "this run" if runs == 1 else f"each of the {runs} runs"
         raise ServiceError(
-            422, f"max_points = {max_points} would keep {min(max_points, scenario.steps + 1)} samples of this run, "
+            422, f"max_points = {max_points} would keep {kept} samples of {of}, "
             f"above this server's limit of {limit}", field="max_points", code="too_many_points",
         )
 
@@ -125,9 +127,41 @@ class CompareRun:
             return out.getvalue()
         return {
             "scenario": self.scenario.to_dict(),
-            "results": [{"label": label, "resolver": r.resolver, "summary": r.summary}
-                        for label, r in zip(self.labels, results)],
+            "results": [self._entry(label, r) for label, r in zip(self.labels, results)],
         }
+
+    def _entry(self, label: str, result) -> dict[str, Any]:
+        return {"label": label, "resolver": result.resolver, "summary": result.summary}
+
+
+@dataclass(frozen=True)
+class CompareSeriesRun(CompareRun):
+    """A compare whose JSON results also carry each run's ``joint_names`` and ``series`` (as
+    ``/v1/simulate`` gives them), decimated to about ``series_points`` samples: ``?series=true``,
+    what the /ui dashboard plots."""
+
+    series_points: int = DEFAULT_MAX_POINTS
+
+    def _entry(self, label: str, result) -> dict[str, Any]:
+        run = result.to_json_dict(self.series_points)
+        return {**super()._entry(label, result), "joint_names": run["joint_names"], "series": run["series"]}
+
+
+#: The ``series`` and ``max_points`` query parameters of ``/v1/compare`` and ``/v1/compare/jobs``.
+COMPARE_SERIES_DESCRIPTION = "JSON: add each run's joint_names and series (as /v1/simulate gives them) to its result."
+COMPARE_MAX_POINTS_DESCRIPTION = (
+    "With series: each run's series decimated to about this many samples. 422 when all the runs together "
+    "would keep more than the server's STRIBECK_MAX_SERIES_POINTS."
+)
+
+
+def with_series(app_state, run: CompareRun, series_points: int | None) -> CompareRun:
+    """``run`` answering each run's series too (422 naming ``max_points`` when all of them would keep
+    too many samples); ``run`` itself when ``series_points`` is None or the answer is a figure."""
+    if series_points is None or run.format != "json":
+        return run
+    _check_points(app_state.settings, run.scenario, series_points, runs=len(run.resolvers))
+    return CompareSeriesRun(**{f.name: getattr(run, f.name) for f in fields(run)}, series_points=series_points)
 
 
 def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> CompareRun:
@@ -160,16 +194,18 @@ class SimulationJobs:
         prepare_simulate(self.app_state, body, "json", max_points)
         return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points})
 
-    def submit_compare(self, body: CompareRequest, raw_body: bytes) -> Job:
-        prepare_compare(self.app_state, body, "json")
-        return self.queue.submit("compare", {"body": json.loads(raw_body)}, runs_total=len(body.resolvers))
+    def submit_compare(self, body: CompareRequest, raw_body: bytes, series_points: int | None = None) -> Job:
+        with_series(self.app_state, prepare_compare(self.app_state, body, "json"), series_points)
+        spec = {"body": json.loads(raw_body), "series_points": series_points}
+        return self.queue.submit("compare", spec, runs_total=len(body.resolvers))
 
     def _checked(self, job: Job):
         raw = json.dumps(job.spec["body"])
         if job.kind == "simulate":
             body = SimulateRequest.model_validate_json(raw).root
             return prepare_simulate(self.app_state, body, "json", job.spec.get("max_points", DEFAULT_MAX_POINTS))
-        return prepare_compare(self.app_state, CompareRequest.model_validate_json(raw), "json")
+        run = prepare_compare(self.app_state, CompareRequest.model_validate_json(raw), "json")
+        return with_series(self.app_state, run, job.spec.get("series_points"))
 
     def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
         try:

@@ -20,7 +20,7 @@ from ..body import json_body, parse_body
 from ..job_queue import job_status
 from ..problems import problem_responses
 from ..responses import json_response
-from ..simulation_runs import DEFAULT_MAX_POINTS
+from ..simulation_runs import COMPARE_MAX_POINTS_DESCRIPTION, COMPARE_SERIES_DESCRIPTION, DEFAULT_MAX_POINTS
 
 router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
@@ -55,10 +55,15 @@ async def submit_simulate_job(
     summary="Queue a compare (the body of /v1/compare); its result is /v1/compare's JSON answer",
     openapi_extra=json_body(CompareRequest),
 )
-async def submit_compare_job(request: Request) -> Response:
+async def submit_compare_job(
+    request: Request,
+    series: bool = Query(False, description=COMPARE_SERIES_DESCRIPTION),
+    max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description=COMPARE_MAX_POINTS_DESCRIPTION),
+) -> Response:
     body = await parse_body(request, CompareRequest)
     raw = await request.body()
-    job = await anyio.to_thread.run_sync(request.app.state.simulation_jobs.submit_compare, body, raw)
+    jobs = request.app.state.simulation_jobs
+    job = await anyio.to_thread.run_sync(jobs.submit_compare, body, raw, max_points if series else None)
     return _accepted(request, job)
 
 

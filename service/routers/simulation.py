@@ -13,7 +13,14 @@ from schemas.simulation import CompareRequest, CompareResponse, SimulateRequest,
 from ..body import json_body, parse_body
 from ..problems import problem_responses
 from ..responses import json_response
-from ..simulation_runs import DEFAULT_MAX_POINTS, prepare_compare, prepare_simulate
+from ..simulation_runs import (
+    COMPARE_MAX_POINTS_DESCRIPTION,
+    COMPARE_SERIES_DESCRIPTION,
+    DEFAULT_MAX_POINTS,
+    prepare_compare,
+    prepare_simulate,
+    with_series,
+)
 
 router = APIRouter(prefix="/v1", tags=["simulation"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
 
@@ -69,10 +76,12 @@ async def simulate_run(
 async def compare_runs(
     request: Request,
     format: Literal["json", "png"] | None = Query(None, description="json | png; default from Accept, else json."),
+    series: bool = Query(False, description=COMPARE_SERIES_DESCRIPTION),
+    max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description=COMPARE_MAX_POINTS_DESCRIPTION),
 ) -> Response:
     body = await parse_body(request, CompareRequest)
     kind = _negotiate(request, format, ("json", "png"))
-    run = prepare_compare(request.app.state, body, kind)
+    run = with_series(request.app.state, prepare_compare(request.app.state, body, kind), max_points if series else None)
     payload = await _job(request, "compare", run)
     if kind == "png":
         return Response(payload, media_type="image/png", headers={"Content-Disposition": 'attachment; filename="compare.png"'})
