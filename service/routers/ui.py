@@ -4,7 +4,8 @@ The page (``service/ui/index.html``), its ES module and stylesheet, and the vend
 library (uPlot, MIT, with its licence beside it) ship inside the package, so the dashboard works on
 an air-gapped ground station: nothing is loaded from a CDN. The page keeps its state (scenario
 fields and variants) in its query string; the server ignores the query string and serves the same
-file. Everything it shows comes from ``/v1/robots``, ``/openapi.json`` and ``/v1/compare``.
+file. Everything it shows comes from the API: ``/v1/robots``, ``/openapi.json``, queued compares
+(``/v1/compare/jobs?series=true``, ``/v1/jobs/{id}``) and sweeps (``/v1/sweeps``).
 """
 
 from __future__ import annotations

@@ -1,18 +1,24 @@
 // The /ui page: a form for one compare (scenario fields + variants), the run, and its results.
 //
 // Flow: load the robots (GET v1/robots) and the resolver names (the API's openapi.json), fill the
-// form from the URL (state.js), and on Run: write the form into the URL, POST v1/compare?series=true
-// with the body the URL describes, then show the metrics table (table.js) and the plots (charts.js).
+// form from the URL (state.js), and on Run: write the form into the URL, queue the compare the URL
+// describes (POST v1/compare/jobs?series=true: the body of /v1/compare), follow its progress, then
+// show the metrics tables (table.js) and the plots (charts.js). Or, in sweep mode, the same
+// variants over random goals (sweep.js).
 // Problems the API reports (4xx problem details) are listed by field, and the inputs they name are
 // marked. document.body gets data-state="idle|running|done|error" (tests and scripts wait on it).
 
 import { ApiError, apiKey, call, getJson, resolverCatalog, setApiKey } from "./api.js";
 import { charts, renderCharts, resizeCharts, saveBlob } from "./charts.js";
-import { compareBody, queryFromState, SCENARIO_FIELDS, stateFromQuery } from "./state.js";
+import { compareBody, queryFromState, randomBlock, RANDOM_FIELDS, SCENARIO_FIELDS, stateFromQuery } from "./state.js";
+import { downloadRows, progressText, renderStatistics, runSweep, showPlot, sweepSpec } from "./sweep.js";
 import { metricsCsv, renderMetrics } from "./table.js";
 
 /** Samples per run in the plots (the default run has 401; long or fine runs are decimated). */
 const MAX_POINTS = 2000;
+/** How often a running job's status is read, ms. */
+const POLL_MS = 300;
+const FINISHED = ["done", "failed", "cancelled"];
 
 const $ = (selector) => document.querySelector(selector);
 const form = $("#compare-form");
@@ -25,11 +31,14 @@ const inputs = {
   "friction.mode": $("#friction_mode"),
   plant: $("#plant"),
 };
+const randomInputs = Object.fromEntries(Object.keys(RANDOM_FIELDS).map((name) => [name, $(`#random_${name}`)]));
 
 let catalog = {};
 let lastResponse = null;
 let lastBody = null;
-let running = null;
+let lastSweep = null;
+let running = false;
+let cancelRequested = false;
 
 function setState(state) {
   document.body.dataset.state = state;
@@ -47,11 +56,20 @@ function showMessages(lines, kind = "error") {
   }));
 }
 
-/** Mark the inputs an error names: "control_period", "friction.mode", "resolvers[1].qp.margin". */
+/**
+ * Mark the inputs an error names: "control_period", "friction.mode", "resolvers[1].qp.margin"; for a
+ * sweep spec "scenario.control_period", "variants[1].qp.margin", "random.count".
+ */
 function markFields(fields) {
   form.querySelectorAll(".invalid").forEach((el) => el.classList.remove("invalid"));
-  for (const field of fields) {
-    const variant = /^resolvers\[(\d+)\](?:\.(\w+))?/.exec(field);
+  for (const raw of fields) {
+    const field = raw.replace(/^scenario\./, "");
+    const random = /^random\.(\w+)/.exec(field);
+    if (random && randomInputs[random[1]]) {
+      randomInputs[random[1]].classList.add("invalid");
+      continue;
+    }
+    const variant = /^(?:resolvers|variants)\[(\d+)\](?:\.(\w+))?/.exec(field);
     if (variant) {
       const row = variantList.children[Number(variant[1])];
       if (!row) continue;
@@ -127,11 +145,23 @@ function readVariants() {
 
 // ---- state <-> form -------------------------------------------------------------------------------
 
+function mode() {
+  return form.querySelector("input[name=mode]:checked").value;
+}
+
+function showMode() {
+  const sweep = mode() === "sweep";
+  $("#sweep-fields").hidden = !sweep;
+  $("#run").textContent = sweep ? "Run sweep" : "Run compare";
+}
+
 function readState() {
   const scenario = {};
   for (const [name, input] of Object.entries(inputs)) scenario[name] = input.value.trim();
+  const random = {};
+  for (const [name, input] of Object.entries(randomInputs)) random[name] = input.value.trim();
   const { variants, errors } = readVariants();
-  return { state: { scenario, variants }, errors };
+  return { state: { scenario, variants, mode: mode(), random }, errors };
 }
 
 function applyState(state) {
@@ -144,6 +174,9 @@ function applyState(state) {
   }
   variantList.replaceChildren();
   state.variants.forEach((entry) => addVariant(entry));
+  form.querySelector(`input[name=mode][value=${state.mode}]`).checked = true;
+  for (const [name, input] of Object.entries(randomInputs)) input.value = state.random[name] ?? "";
+  showMode();
 }
 
 // ---- run --------------------------------------------------------------------------------------------
@@ -158,25 +191,17 @@ async function run() {
     setState("error");
     return;
   }
-  const body = compareBody(state);
   showMessages([]);
   markFields([]);
   setState("running");
+  running = true;
   $("#run").disabled = true;
-  const started = performance.now();
-  const n = body.resolvers.length;
-  const tick = () => {
-    const seconds = ((performance.now() - started) / 1000).toFixed(1);
-    $("#progress-text").textContent = `running ${n} simulation${n > 1 ? "s" : ""} on the server: ${seconds} s`;
-  };
-  tick();
+  const bar = $("#progress progress");
+  bar.removeAttribute("value"); // indeterminate until the job reports its progress
   $("#progress").hidden = false;
-  running = setInterval(tick, 200);
   try {
-    const response = await getJson(`v1/compare?series=true&max_points=${MAX_POINTS}`, { method: "POST", body });
-    lastResponse = response;
-    lastBody = body;
-    showResults(response);
+    if (state.mode === "sweep") await sweep(state, bar);
+    else await compare(state, bar);
     setState("done");
   } catch (error) {
     if (!(error instanceof ApiError)) throw error;
@@ -184,11 +209,84 @@ async function run() {
     markFields(error.fields());
     setState("error");
   } finally {
-    clearInterval(running);
-    running = null;
+    running = false;
     $("#progress").hidden = true;
+    $("#cancel").hidden = true;
     $("#run").disabled = false;
   }
+}
+
+/**
+ * The compare as a queued job (POST v1/compare/jobs, the body of /v1/compare): its progress from
+ * GET v1/jobs/{id} (0-1; the resolvers run in turn), Cancel deletes it; the result is the body
+ * /v1/compare would have answered, series included.
+ */
+async function compare(state, bar) {
+  const body = compareBody(state);
+  const n = body.resolvers.length;
+  cancelRequested = false;
+  $("#cancel").hidden = false;
+  let job = await getJson(`v1/compare/jobs?series=true&max_points=${MAX_POINTS}`, { method: "POST", body });
+  let deleted = false;
+  const started = performance.now();
+  for (;;) {
+    bar.max = 1;
+    bar.value = job.progress;
+    const seconds = ((performance.now() - started) / 1000).toFixed(1);
+    $("#progress-text").textContent = `compare ${job.state}: ${Math.round(100 * job.progress)} % of ${n} `
+      + `simulation${n > 1 ? "s" : ""}, ${seconds} s`;
+    if (FINISHED.includes(job.state)) break;
+    await new Promise((resolve) => setTimeout(resolve, POLL_MS));
+    if (cancelRequested && !deleted) {
+      deleted = true;
+      job = await getJson(job.links.self, { method: "DELETE" });
+    } else {
+      job = await getJson(job.links.self);
+    }
+  }
+  if (job.state !== "done") {
+    throw new ApiError({ status: 0, title: `Compare ${job.state}`, detail: job.error || `the compare was ${job.state}`, errors: [] });
+  }
+  lastResponse = job.result;
+  lastBody = body;
+  $("#sweep-results").hidden = true;
+  showResults(job.result);
+}
+
+/** A sweep job: progress from its status (runs done of total, ETA); Cancel deletes it. */
+async function sweep(state, bar) {
+  const spec = sweepSpec(compareBody(state), randomBlock(state));
+  cancelRequested = false;
+  $("#cancel").hidden = false;
+  const status = await runSweep(spec, {
+    cancelled: () => cancelRequested,
+    onStatus: (s) => {
+      bar.max = Math.max(1, s.runs_total);
+      bar.value = s.runs_done;
+      $("#progress-text").textContent = progressText(s);
+    },
+  });
+  lastSweep = status;
+  $("#results").hidden = true;
+  showSweep(status);
+  if (status.state === "failed") throw new ApiError({ status: 500, title: "Sweep failed", detail: status.error || "the sweep failed", errors: [] });
+}
+
+function showSweep(status) {
+  $("#sweep-results").hidden = false;
+  $("#sweep-summary").textContent = `Sweep ${status.id}: ${status.state}, ${status.runs_done} of ${status.runs_total} runs `
+    + `(engine ${status.engine}).`;
+  renderStatistics($("#statistics"), status.statistics || []);
+  const metrics = Object.keys(status.links.plots || {});
+  const select = $("#sweep-metric");
+  select.replaceChildren(...metrics.map((m) => new Option(m, m)));
+  $("#sweep-plot-block").hidden = !metrics.length;
+  if (metrics.length) showPlot($("#sweep-plot"), status, select.value).catch(reportError);
+}
+
+function reportError(error) {
+  if (!(error instanceof ApiError)) throw error;
+  showMessages(error.lines());
 }
 
 function showResults(response) {
@@ -198,7 +296,7 @@ function showResults(response) {
   $("#scenario-ran").textContent = `Ran: robot ${lastBody.robot ?? "default"}, ${s.duration} s at h = ${s.control_period} s, `
     + `window [${(s.window ?? []).join(", ")}] s, v_s = ${s.stribeck_velocity} rad/s, friction ${s.friction?.mode}, `
     + `plant ${s.plant}.`;
-  renderMetrics($("#metrics"), response.results, jointNames);
+  renderMetrics($("#metrics"), $("#joint-metrics"), response.results, jointNames);
   const joint = $("#joint");
   const selected = joint.value;
   joint.replaceChildren(new Option("all joints", "all"), ...jointNames.map((name, i) => new Option(name, String(i))));
@@ -302,6 +400,17 @@ async function start() {
   $("#download-json").addEventListener("click", downloadJson);
   $("#download-metrics-csv").addEventListener("click", downloadMetricsCsv);
   $("#download-figure").addEventListener("click", downloadFigure);
+  form.querySelectorAll("input[name=mode]").forEach((radio) => radio.addEventListener("change", showMode));
+  $("#cancel").addEventListener("click", () => {
+    cancelRequested = true;
+    $("#progress-text").textContent = "cancelling (a compare stops at its next control step, a sweep after the runs in flight)";
+  });
+  $("#sweep-metric").addEventListener("change", () => showPlot($("#sweep-plot"), lastSweep, $("#sweep-metric").value).catch(reportError));
+  for (const kind of ["json", "csv", "parquet"]) {
+    $(`#download-rows-${kind}`).addEventListener("click", () => downloadRows(lastSweep, kind).catch(reportError));
+  }
+  $("#download-statistics").addEventListener("click", () => saveBlob(
+    new Blob([JSON.stringify(lastSweep, null, 1)], { type: "application/json" }), `sweep-${lastSweep.id}.json`));
   window.addEventListener("resize", () => resizeCharts($("#charts")));
   if (fromUrl.errors.length) {
     showMessages(fromUrl.errors);
@@ -314,6 +423,6 @@ async function start() {
 }
 
 // For tests and the browser console: the last compare answer and the drawn charts ({id, title, plot}).
-window.stribeckDashboard = { lastResponse: () => lastResponse, plots: () => charts() };
+window.stribeckDashboard = { lastResponse: () => lastResponse, lastSweep: () => lastSweep, plots: () => charts() };
 
 start();

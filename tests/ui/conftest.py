@@ -30,8 +30,9 @@ def chromium_executable() -> str:
 
 
 @pytest.fixture(scope="session")
-def ui_server():
-    with LocalServer() as server:
+def ui_server(tmp_path_factory):
+    # Its own job store: the page's compares and sweeps are queued jobs.
+    with LocalServer({"STRIBECK_DATA_DIR": str(tmp_path_factory.mktemp("ui-data"))}) as server:
         yield server
 
 

@@ -8,6 +8,7 @@ call with the same body; a link must reproduce the request; a bad field must be 
 from __future__ import annotations
 
 import json
+import re
 from urllib.parse import parse_qs, urlencode, urlsplit
 
 import httpx
@@ -34,24 +35,34 @@ def flatten(summary: dict, joint_names: list[str]) -> dict[str, object]:
 def table_cells(page) -> dict[str, dict[str, object]]:
     """{label: {row key: exact value}} as the page's table holds them."""
     cells = page.eval_on_selector_all(
-        "#metrics tbody td",
-        "tds => tds.map(td => [td.dataset.label, td.parentElement.dataset.key, td.dataset.value])",
+        "#metrics tbody td, #joint-metrics tbody td",
+        "tds => tds.map(td => [td.dataset.label, td.dataset.key, td.dataset.value])",
     )
     table: dict[str, dict[str, object]] = {}
     for label, key, value in cells:
         assert value is not None, f"empty cell {key} of {label}"
+        assert key not in table.get(label, {}), f"{key} of {label} shown twice"
         table.setdefault(label, {})[key] = json.loads(value)
     return table
 
 
+JOB_STATUS = re.compile(r"^/v1/jobs/[^/]+$")
+
+
 def run_and_capture(page, url: str):
-    """Open ``url`` (which runs a compare), wait until the page is done; the compare's request and answer."""
-    with page.expect_response(lambda r: urlsplit(r.url).path == "/v1/compare" and r.request.method == "POST") as info:
+    """Open ``url`` (which runs a compare), wait until the page is done; the compare's body and answer.
+
+    The page queues the compare (POST /v1/compare/jobs?series=true) and polls its job: the answer
+    is the ``result`` of the last status it read, as the network carried it."""
+    statuses = []
+    page.on("response", lambda r: JOB_STATUS.match(urlsplit(r.url).path) and statuses.append(r))
+    with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare/jobs" and r.method == "POST") as sent:
         page.goto(url)
     page.wait_for_selector("body[data-state=done]")
-    response = info.value
-    assert response.status == 200, response.text()
-    return response.request.post_data_json, response.json()
+    assert "series=true" in urlsplit(sent.value.url).query
+    final = statuses[-1].json()
+    assert final["state"] == "done" and final["progress"] == 1.0, final
+    return sent.value.post_data_json, final["result"]
 
 
 def test_default_compare_shows_the_api_numbers_and_draws_the_charts(page, ui_server, artifacts):
@@ -126,7 +137,7 @@ def test_the_url_holds_the_state_and_a_link_reproduces_the_compare(page, ui_serv
     page.click("#add-variant")
     page.locator(".variant").nth(2).locator(".resolver").select_option("pinv")
 
-    with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare") as sent:
+    with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare/jobs") as sent:
         page.click("#run")
     page.wait_for_selector("body[data-state=done]")
     body = sent.value.post_data_json
@@ -147,7 +158,7 @@ def test_the_url_holds_the_state_and_a_link_reproduces_the_compare(page, ui_serv
     # The link, opened afresh with run=1, sends the same request and fills the same form.
     fresh = page.context.new_page()
     fresh.set_default_timeout(120_000)
-    with fresh.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare") as again:
+    with fresh.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare/jobs") as again:
         fresh.goto(link + "&run=1")
     fresh.wait_for_selector("body[data-state=done]")
     assert again.value.post_data_json == body
@@ -162,7 +173,7 @@ def test_an_api_error_is_shown_naming_the_field(page, ui_server):
     # v_s must be > 0 and a qp margin >= 0: the API answers 422 naming both fields.
     query = urlencode([("stribeck_velocity", "-1"), ("v", json.dumps({"resolver": "pinv"})),
                        ("v", json.dumps({"resolver": "qp", "qp": {"margin": -1}})), ("run", "1")])
-    with page.expect_response(lambda r: urlsplit(r.url).path == "/v1/compare") as info:
+    with page.expect_response(lambda r: urlsplit(r.url).path == "/v1/compare/jobs") as info:
         page.goto(ui_server.url + "/ui?" + query)
     page.wait_for_selector("body[data-state=error]")
     problem = info.value.json()
@@ -188,9 +199,52 @@ def test_a_parameter_block_that_is_not_json_is_named_before_sending(page, ui_ser
     page.wait_for_selector("body[data-state=idle]")
     page.locator(".variant").nth(1).locator(".params").fill("{margin: 0.1")
     sent = []
-    page.on("request", lambda r: urlsplit(r.url).path == "/v1/compare" and sent.append(r))
+    page.on("request", lambda r: urlsplit(r.url).path.startswith("/v1/compare") and sent.append(r))
     page.click("#run")
     page.wait_for_selector("body[data-state=error]")
     assert page.locator("#messages p").all_inner_texts()[0].startswith("resolvers[1].qp: parameters are not a JSON object")
     assert sent == []
     assert page.console_errors == []
+
+
+def test_a_sweep_shows_its_progress_and_the_apis_statistics(page, ui_server):
+    query = urlencode([("duration", "4"), ("mode", "sweep"), ("random.count", "2"), ("random.seed", "3"),
+                       ("v", json.dumps({"resolver": "pinv"})), ("v", json.dumps({"resolver": "qp"})), ("run", "1")])
+    statuses = []
+    status_path = re.compile(r"^/v1/sweeps(/[^/]+)?$")  # the POST and each poll; not rows or plots
+    page.on("response", lambda r: status_path.match(urlsplit(r.url).path) and statuses.append(r))
+    with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/sweeps" and r.method == "POST") as sent:
+        page.goto(ui_server.url + "/ui?" + query)
+    page.wait_for_selector("body[data-state=done]")
+    assert sent.value.post_data_json == {
+        "variants": [{"resolver": "pinv"}, {"resolver": "qp"}],
+        "scenario": {"robot": "paper_arm", "duration": 4},
+        "random": {"count": 2, "seed": 3},
+        "engine": "local",
+    }
+    final = statuses[-1].json()
+    assert final["state"] == "done" and final["runs_done"] == final["runs_total"] == 4
+    # The table is the API's statistics, every number exactly; and the API says the same when asked again.
+    cells = page.eval_on_selector_all(
+        "#statistics tbody tr", "rows => rows.map(r => [...r.cells].map(td => JSON.parse(td.dataset.value)))"
+    )
+    fields = ["metric", "a", "b", "n", "mean_difference", "median_difference", "ci95", "win_rate", "wins", "ties"]
+    assert cells == [[entry[f] for f in fields] for entry in final["statistics"]]
+    assert httpx.get(final["links"]["self"]).json()["statistics"] == final["statistics"]
+    assert {entry["n"] for entry in final["statistics"]} == {2}
+    # The ECDF figure of the first metric is shown (a PNG the server drew).
+    page.wait_for_function("() => document.querySelector('#sweep-plot').naturalWidth > 0")
+    assert page.locator("#results").is_hidden()
+    assert page.console_errors == []
+    assert page.offsite == []
+
+
+def test_a_bad_sweep_field_is_named(page, ui_server):
+    query = urlencode([("duration", "4"), ("mode", "sweep"), ("random.count", "0"), ("run", "1")])
+    with page.expect_response(lambda r: urlsplit(r.url).path == "/v1/sweeps") as info:
+        page.goto(ui_server.url + "/ui?" + query)
+    page.wait_for_selector("body[data-state=error]")
+    assert info.value.status == 422
+    assert [e["field"] for e in info.value.json()["errors"]] == ["random.count"]
+    assert page.locator("#messages p").all_inner_texts()[0].startswith("random.count: ")
+    assert "invalid" in page.get_attribute("#random_count", "class")
