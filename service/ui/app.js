@@ -390,7 +390,9 @@ async function start() {
   } catch (error) {
     if (!(error instanceof ApiError)) throw error;
     applyState(fromUrl);
-    showMessages([...error.lines(), error.problem.status === 401 ? "Set the API key under Connection and reload." : ""].filter(Boolean));
+    const needsKey = error.problem.status === 401;
+    if (needsKey) $("#connection").open = true;
+    showMessages([...error.lines(), needsKey ? "Set the API key under Connection and reload." : ""].filter(Boolean));
     setState("error");
     return;
   }

@@ -248,3 +248,26 @@ def test_a_bad_sweep_field_is_named(page, ui_server):
     assert [e["field"] for e in info.value.json()["errors"]] == ["random.count"]
     assert page.locator("#messages p").all_inner_texts()[0].startswith("random.count: ")
     assert "invalid" in page.get_attribute("#random_count", "class")
+
+
+def test_with_an_api_key_the_page_asks_for_it_and_then_works(browser, tmp_path):
+    from tests.reliability.server import LocalServer
+
+    with LocalServer({"STRIBECK_API_KEY": "ground-station-key", "STRIBECK_DATA_DIR": str(tmp_path)}) as server:
+        context = browser.new_context()
+        try:
+            page = context.new_page()
+            page.set_default_timeout(120_000)
+            page.goto(server.url + "/ui")
+            page.wait_for_selector("body[data-state=error]")
+            assert any("API key" in text for text in page.locator("#messages p").all_inner_texts())
+            page.fill("#api_key", "ground-station-key")
+            page.dispatch_event("#api_key", "change")
+            with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/robots") as sent:
+                page.reload()
+            page.wait_for_selector("body[data-state=idle]")
+            assert sent.value.headers["x-api-key"] == "ground-station-key"
+            assert page.locator("#robot option").count() >= 1
+            assert "ground-station-key" not in page.url  # the key is never part of the link
+        finally:
+            context.close()
