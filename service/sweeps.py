@@ -125,6 +125,11 @@ def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MA
              max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
     """The spec as a :class:`SweepPlan`, every part checked (422 naming the field)."""
     check_size(spec, max_runs)
+    if spec.scenario.limits is not None:
+        # Every run of a sweep uses the robot's joint limits; accepting a tighter block here and
+        # running without it would silently change what the rows mean.
+        raise ServiceError(422, "sweeps run with the robot's joint limits; tighter per-request limits are for "
+                                "/v1/simulate and /v1/compare", field="scenario.limits", code="unsupported_in_sweeps")
     model = model_of(spec.scenario.robot)
     scenarios, values = [], []
     for point in _grid_points(spec):

@@ -95,6 +95,7 @@ def test_sweep_runs_to_done_with_statistics_rows_and_plots(tmp_path):
     (spec(random={"count": 2, "friction": {"mode": {"low": 0.0, "high": 1.0}}}), "random.friction.mode"),
     (spec(random={"count": 2, "friction": {"coulomb": {"low": 0.5, "high": 2.0}}}), "random.friction"),  # T_c > T_s
     (spec(grid={"friction.coulomb": [0.5, 1.0]}), "random.friction.coulomb"),  # drawn and gridded
+    (spec(scenario={"duration": 2.0, "control_period": 0.1, "limits": {"velocity": [0.1] * 7}}), "scenario.limits"),
 ])
 def test_bad_spec_is_422_naming_the_field(tmp_path, body, field):
     with sweeps_client(tmp_path) as client:
