@@ -2,7 +2,7 @@
 
 The request models check that ``q``, ``dq``, ... have one entry per joint of the chosen robot. The
 schemas cannot build Pinocchio models, so they read the joint count from this small table: it is
-filled from the built-in DH descriptions on first use and extended by the service with every robot
+filled from the built-in descriptions on first use and extended by the service with every robot
 it loaded at start-up (:func:`register_robot`), URDF robots included.
 """
 
@@ -44,8 +44,7 @@ def _ensure_builtins() -> None:
     with _lock:
         if not _dofs:
             for name, robot in builtin_robots().items():
-                if robot.source == "dh":
-                    _dofs[name] = len(robot.links)
+                _dofs[name] = robot.dof
 
 
 def register_robot(name: str, dof: int) -> None:

@@ -168,12 +168,10 @@ SCENARIO_OPTIONS = (
 )
 
 
-def scenario_from_args(args: argparse.Namespace, robot_stribeck_velocity: float | None = None) -> Scenario:
-    """The scenario the options describe: file, then options, over the paper defaults with the
-    robot's own v_s (``robot_stribeck_velocity``) when given."""
-    scenario = Scenario()
-    if robot_stribeck_velocity is not None:
-        scenario = scenario.with_changes(stribeck_velocity=float(robot_stribeck_velocity))
+def scenario_from_args(args: argparse.Namespace, robot) -> Scenario:
+    """The scenario the options describe: options over the ``--scenario`` file, over the robot's
+    v_s and ``[defaults]`` and the paper's defaults (:meth:`Scenario.for_robot`)."""
+    changes: dict[str, Any] = {}
     if args.scenario is not None:
         try:
             data = json.loads(args.scenario.read_text())
@@ -181,17 +179,17 @@ def scenario_from_args(args: argparse.Namespace, robot_stribeck_velocity: float 
             raise ScenarioError("scenario", f"cannot read {args.scenario}: {exc}") from None
         if not isinstance(data, dict):
             raise ScenarioError("scenario", "the file must hold a JSON object")
-        scenario = Scenario.from_dict(data, base=scenario)
-    changes = {name: getattr(args, name) for name in SCENARIO_OPTIONS if getattr(args, name) is not None}
+        changes.update(data)
+    changes.update({name: getattr(args, name) for name in SCENARIO_OPTIONS if getattr(args, name) is not None})
     friction = _pairs(args.friction_param, "friction")
     if args.friction is not None:
         friction["mode"] = args.friction
     if friction:
-        changes["friction"] = friction
+        changes["friction"] = {**changes.get("friction", {}), **friction}
     servo = _pairs(args.servo_param, "servo")
     if servo:
-        changes["servo"] = servo
-    return scenario.with_changes(**changes) if changes else scenario
+        changes["servo"] = {**changes.get("servo", {}), **servo}
+    return Scenario.for_robot(robot, changes)
 
 
 def model_from_args(args: argparse.Namespace) -> FreeFloatingModel:
@@ -370,7 +368,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[str]:
     labels = compare_labels(entries)
     check_outputs(args, labels)
     model = model_from_args(args)
-    scenario = scenario_from_args(args, model.robot.stribeck_velocity)
+    scenario = scenario_from_args(args, model.robot)
     resolvers = [build_resolver(entry) for entry in entries]
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeElapsedColumn(), console=console, disable=args.quiet, transient=True) as bar:

@@ -95,14 +95,14 @@ def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> 
 
 
 def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
-    """The simulator's Scenario: paper defaults, the robot's v_s, then the request's overrides.
+    """The simulator's Scenario: paper defaults, the robot's v_s and ``[defaults]``, then the request's overrides.
 
     Raises :class:`ServiceError` 422 naming the field when the simulator rejects a combination.
     """
     from solvers.simulation import Scenario, ScenarioError
 
     # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
-    changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
+    changes: dict[str, Any] = {}
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
                  "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale",
                  "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
@@ -121,7 +121,7 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
         if servo:
             changes["servo"] = servo
     try:
-        return Scenario().with_changes(**changes)
+        return Scenario.for_robot(model.robot, changes)
     except ScenarioError as exc:
         raise scenario_problem(exc) from None
 

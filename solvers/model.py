@@ -38,6 +38,7 @@ from .robot import (
     dh_placement,
     paper_arm,
     rpy_matrix,
+    urdf_model_xml,
 )
 
 IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
@@ -83,30 +84,57 @@ def _inertia(body) -> pin.Inertia:
     return pin.Inertia(body.mass, np.asarray(body.com, dtype=float), np.asarray(body.inertia, dtype=float))
 
 
+#: Name of the free-flyer joint of a URDF robot mounted on a ``[base]`` body.
+MOUNTED_BASE_JOINT = "spacecraft_base"
+
+
 def _build_from_urdf(robot: RobotDescription) -> tuple[pin.Model, int]:
-    """The URDF's root link becomes the free-flyer base; every other joint must be 1-DOF."""
+    """The URDF as a free-floating model of its arm joints (``robot.arm_joints``).
+
+    Every other movable joint is locked at ``robot.locked`` (default neutral) by Pinocchio's
+    ``buildReducedModel``, which welds the bodies it moves to their parent at that value. With a
+    ``robot.base``, the reduced (fixed-root) URDF model is appended to a free-flyer base body at
+    the mount pose (``appendModel``; the root link's inertia joins the base body); without one, the
+    URDF's root link is the free-flyer's body.
+    """
     if not Path(robot.urdf_path).is_file():
         raise RobotDescriptionError(f"URDF file of {robot.name!r} not found: {robot.urdf_path}")
+    xml = urdf_model_xml(robot.urdf_path)
+    floating = robot.base is None
     try:
-        model = pin.buildModelFromUrdf(robot.urdf_path, pin.JointModelFreeFlyer())
+        model = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer()) if floating else pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError, OSError) as exc:
         raise RobotDescriptionError(f"cannot load URDF {robot.name!r} ({robot.urdf_path}): {exc}") from None
-    multi = [
-        f"{model.names[j]} ({model.joints[j].shortname()})"
-        for j in range(2, model.njoints)
-        if model.joints[j].nq != 1 or model.joints[j].nv != 1
-    ]
-    if multi:
+    arm = robot.arm_joints
+    first = 2 if floating else 1
+    locked_values = dict(robot.locked)
+    reference = pin.neutral(model)
+    to_lock = []
+    for joint_id in range(first, model.njoints):
+        name = model.names[joint_id]
+        if name in arm:
+            continue
+        to_lock.append(joint_id)
+        if name in locked_values:
+            reference[model.idx_qs[joint_id]] = locked_values[name]
+    if to_lock:
+        model = pin.buildReducedModel(model, to_lock, reference)
+    if not floating:
+        spacecraft = pin.Model()
+        spacecraft.name = robot.name
+        base = spacecraft.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), MOUNTED_BASE_JOINT)
+        spacecraft.appendBodyToJoint(base, _inertia(robot.base), pin.SE3.Identity())
+        frame = spacecraft.addBodyFrame(MOUNTED_BASE_JOINT, base, pin.SE3.Identity(), 0)
+        mount = pin.SE3(rpy_matrix(*robot.mount_rpy), np.asarray(robot.mount_position, dtype=float))
+        model = pin.appendModel(spacecraft, model, frame, mount)
+    names = tuple(model.names[2:])
+    if names != arm:
         raise RobotDescriptionError(
-            f"URDF {robot.name!r}: arm joints must be 1-DOF revolute or prismatic with limits; "
-            f"not supported: {', '.join(multi)} (a 'continuous' joint has 2 coordinates: declare it "
-            "'revolute' with wide limits)"
+            f"URDF {robot.name!r}: list joints in the model's kinematic order: {', '.join(names)} (got {', '.join(arm)})"
         )
-    if model.nv <= 6:
-        raise RobotDescriptionError(f"URDF {robot.name!r} has no movable joint")
     if not model.inertias[1].mass > 0.0:
         raise RobotDescriptionError(
-            f"URDF {robot.name!r}: the root link (the free-floating base) needs a positive mass"
+            f"URDF {robot.name!r}: the root link (the free-floating base) needs a positive mass, or give the robot a [base]"
         )
     if not model.existFrame(robot.end_effector):
         frames = sorted({f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)})

@@ -180,8 +180,18 @@ class DHLink:
 class RobotDescription:
     """A free-floating manipulator: base body, mount pose and a chain of DH links, or a URDF.
 
-    Exactly one of ``links`` (DH chain) and ``urdf_path`` is used. For a URDF, its root link is
-    the free-floating base and ``end_effector`` names the frame whose twist is tracked.
+    Exactly one of ``links`` (DH chain) and ``urdf_path`` is used. For a URDF:
+
+    - ``joints`` are the arm joints the resolvers move, in kinematic order (the robot file's
+      ``joints``, by default the movable joints on the chain from the root link to ``end_effector``);
+      every other movable joint is locked at its ``locked`` value (default its neutral, 0) by
+      Pinocchio's reduced-model builder;
+    - with ``base``, the URDF's root link is fixed to that spacecraft body at the mount pose and the
+      free-flyer joint is the base's; without it the root link itself floats.
+
+    ``stribeck_velocity`` is v_s, rad/s (m/s for a prismatic joint, whose robot file must say so
+    with a per-joint list). ``limit_overrides`` replace the URDF's ``<limit>``
+    values per joint; ``defaults`` are scenario fields for a simulation of this robot.
     """
 
     name: str
@@ -193,6 +203,10 @@ class RobotDescription:
     links: tuple[DHLink, ...] = field(default_factory=tuple)
     urdf_path: str | None = None
     end_effector: str = "end_effector"
+    joints: tuple[str, ...] = ()
+    locked: tuple[tuple[str, float], ...] = ()
+    limit_overrides: tuple[tuple[str, tuple[tuple[str, float], ...]], ...] = ()
+    defaults: tuple[tuple[str, object], ...] = ()
 
     @property
     def source(self) -> str:
@@ -200,16 +214,36 @@ class RobotDescription:
 
     @property
     def dof(self) -> int:
-        """Number of arm joints: DH rows, or the URDF's revolute and prismatic joints."""
+        """Number of arm joints: DH rows, or the URDF joints the resolvers move."""
         if not self.urdf_path:
             return len(self.links)
-        return len(_urdf_joints(self.urdf_path))
+        return len(self.arm_joints)
+
+    @property
+    def arm_joints(self) -> tuple[str, ...]:
+        """Names of the arm joints, in configuration order."""
+        if not self.urdf_path:
+            return tuple(link.name for link in self.links)
+        return self.joints or chain_joints(urdf_tree(self.urdf_path), self.end_effector)
+
+    @property
+    def joint_types(self) -> tuple[str, ...]:
+        """``revolute`` or ``prismatic`` per arm joint (a URDF ``continuous`` joint is revolute)."""
+        if not self.urdf_path:
+            return ("revolute",) * len(self.links)
+        return urdf_joint_types(urdf_tree(self.urdf_path), self.arm_joints)
+
+    @property
+    def scenario_defaults(self) -> dict:
+        """The robot file's ``[defaults]``: scenario fields (q0, target_pose, ...) as a new dict."""
+        return {key: value for key, value in self.defaults}
 
     @property
     def limits(self) -> JointLimits:
-        """The joints' limits: each DH link's ``limits`` table, or the URDF's ``<limit>`` elements."""
+        """The joints' limits: each DH link's ``limits`` table, or the URDF's ``<limit>`` elements
+        with the robot file's ``[limits.<joint>]`` tables over them."""
         if self.urdf_path:
-            return urdf_limits(self.urdf_path)
+            return urdf_limits(self.urdf_path, self.arm_joints, dict(self.limit_overrides))
         links = self.links
         return JointLimits(
             position_lower=tuple(link.position[0] for link in links),
@@ -220,15 +254,99 @@ class RobotDescription:
         )
 
 
-def _urdf_joints(urdf_path: str) -> list:
-    """The URDF's movable joints that become arm joints (revolute and prismatic), in file order."""
+#: URDF joint types that move (``floating`` and ``planar`` joints are not supported).
+MOVABLE_URDF_JOINTS = ("revolute", "continuous", "prismatic")
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One ``<joint>`` of a URDF: its type, parent and child links, and its ``<limit>`` values
+    (NaN where the file gives none)."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class UrdfTree:
+    """The joint tree of a URDF (what the robot file's joint choices are checked against)."""
+
+    path: str
+    root: str
+    links: tuple[str, ...]
+    joints: dict[str, UrdfJoint]
+
+    @property
+    def movable(self) -> tuple[str, ...]:
+        """Names of the movable joints, in file order."""
+        return tuple(name for name, joint in self.joints.items() if joint.type in MOVABLE_URDF_JOINTS)
+
+
+@functools.lru_cache(maxsize=64)
+def _urdf_tree_cached(urdf_path: str, mtime_ns: int) -> UrdfTree:
     from xml.etree import ElementTree  # only URDF descriptions need it
 
     try:
         root = ElementTree.parse(urdf_path).getroot()
     except (OSError, ElementTree.ParseError) as exc:
         raise RobotDescriptionError(f"cannot read URDF {urdf_path!r}: {exc}") from None
-    return [joint for joint in root.iter("joint") if joint.get("type") in ("revolute", "prismatic")]
+    name = Path(urdf_path).name
+    links = tuple(link.get("name") for link in root.findall("link"))
+    joints: dict[str, UrdfJoint] = {}
+    for element in root.findall("joint"):
+        joint_name = element.get("name")
+        parent, child = element.find("parent"), element.find("child")
+        if joint_name is None or parent is None or child is None:
+            raise RobotDescriptionError(f"URDF {name}: a <joint> needs a name, a <parent> and a <child>")
+        what = f"URDF {name}: joint {joint_name!r} <limit>"
+        limit = element.find("limit")
+        values = [math.nan] * 4
+        if limit is not None:
+            values = [_urdf_number(limit, attribute, what) for attribute in ("lower", "upper", "velocity", "effort")]
+        joints[joint_name] = UrdfJoint(joint_name, element.get("type", ""), parent.get("link"), child.get("link"), *values)
+    children = {joint.child for joint in joints.values()}
+    roots = [link for link in links if link not in children]
+    if len(roots) != 1:
+        raise RobotDescriptionError(f"URDF {name}: needs exactly one root link (a link no joint moves), found {roots}")
+    return UrdfTree(urdf_path, roots[0], links, joints)
+
+
+def urdf_tree(urdf_path: str) -> UrdfTree:
+    """The URDF's joint tree, parsed once per file version (meshes are never read)."""
+    try:
+        mtime = Path(urdf_path).stat().st_mtime_ns
+    except OSError as exc:
+        raise RobotDescriptionError(f"cannot read URDF {urdf_path!r}: {exc.strerror or exc}") from None
+    return _urdf_tree_cached(str(urdf_path), mtime)
+
+
+def urdf_joint_types(tree: UrdfTree, joints: tuple[str, ...]) -> tuple[str, ...]:
+    """``revolute`` (revolute and continuous) or ``prismatic`` per joint."""
+    return tuple("prismatic" if tree.joints[name].type == "prismatic" else "revolute" for name in joints)
+
+
+def chain_joints(tree: UrdfTree, end_effector: str) -> tuple[str, ...]:
+    """The movable joints from the root link to ``end_effector`` (a link, or a joint's frame), root first."""
+    if end_effector in tree.joints:
+        link, chain = tree.joints[end_effector].parent, [tree.joints[end_effector]]
+    elif end_effector in tree.links:
+        link, chain = end_effector, []
+    else:
+        raise RobotDescriptionError(
+            f"URDF {Path(tree.path).name} has no link or joint named {end_effector!r} (end_effector); "
+            f"links: {', '.join(sorted(tree.links))}"
+        )
+    by_child = {joint.child: joint for joint in tree.joints.values()}
+    while link in by_child:
+        chain.append(by_child[link])
+        link = by_child[link].parent
+    return tuple(joint.name for joint in reversed(chain) if joint.type in MOVABLE_URDF_JOINTS)
 
 
 def _urdf_number(element, attribute: str, what: str) -> float:
@@ -241,30 +359,58 @@ def _urdf_number(element, attribute: str, what: str) -> float:
         raise RobotDescriptionError(f"{what}: {attribute}={text!r} is not a number") from None
 
 
-def urdf_limits(urdf_path: str) -> JointLimits:
-    """Limits from each arm joint's ``<limit lower upper velocity effort>`` (URDF units: rad, rad/s, N m).
+def urdf_limits(urdf_path: str, joints: tuple[str, ...] | None = None,
+                overrides: dict | None = None) -> JointLimits:
+    """Limits of ``joints`` (default: every movable joint) from their ``<limit lower upper velocity
+    effort>`` (URDF units: rad or m, rad/s or m/s, N m or N), then the robot file's ``overrides``
+    (joint name -> {kind: value}).
 
     A missing ``<limit>`` or attribute, and ``velocity``/``effort`` of 0 (URDF's "unspecified"),
-    mean no limit of that kind. URDF has no acceleration limit. ``continuous`` joints have no
-    position limit, but they are not arm joints here (Pinocchio models them with two coordinates).
+    mean no limit of that kind; a ``continuous`` joint has no position limit whatever its
+    ``<limit>`` says. URDF has no acceleration limit.
     """
+    tree = urdf_tree(urdf_path)
+    joints = tree.movable if joints is None else joints
+    overrides = overrides or {}
     kinds: dict[str, list[float]] = {kind: [] for kind in LIMIT_KINDS}
-    for joint in _urdf_joints(urdf_path):
-        what = f"URDF joint {joint.get('name')!r} <limit>"
-        limit = joint.find("limit")
-        lower = upper = velocity = effort = math.nan
-        if limit is not None:
-            lower, upper = _urdf_number(limit, "lower", what), _urdf_number(limit, "upper", what)
-            velocity, effort = _urdf_number(limit, "velocity", what), _urdf_number(limit, "effort", what)
-        kinds["position_lower"].append(-math.inf if math.isnan(lower) else lower)
-        kinds["position_upper"].append(math.inf if math.isnan(upper) else upper)
-        kinds["velocity"].append(velocity if velocity > 0.0 else math.inf)
-        kinds["torque"].append(effort if effort > 0.0 else math.inf)
-        kinds["acceleration"].append(math.inf)
+    for name in joints:
+        joint = tree.joints[name]
+        continuous = joint.type == "continuous"
+        values = {
+            "position_lower": -math.inf if continuous or math.isnan(joint.lower) else joint.lower,
+            "position_upper": math.inf if continuous or math.isnan(joint.upper) else joint.upper,
+            "velocity": joint.velocity if joint.velocity > 0.0 else math.inf,
+            "acceleration": math.inf,
+            "torque": joint.effort if joint.effort > 0.0 else math.inf,
+        }
+        values.update(dict(overrides.get(name, ())))
+        for kind in LIMIT_KINDS:
+            kinds[kind].append(values[kind])
     try:
         return JointLimits(**kinds)
     except RobotDescriptionError as exc:
         raise RobotDescriptionError(f"URDF {Path(urdf_path).name}: {exc}") from None
+
+
+def urdf_model_xml(urdf_path: str) -> str:
+    """The URDF's text for Pinocchio's parser, with every ``continuous`` joint read as ``revolute``.
+
+    Pinocchio models a continuous joint with two coordinates (cos, sin); as an arm joint it is one
+    angle like any revolute joint (its position limit is none, :func:`urdf_limits`), so the angle
+    is what ``q`` carries. Meshes are not read: the kinematic and inertial model needs none.
+    """
+    from xml.etree import ElementTree
+
+    root = ElementTree.parse(urdf_path).getroot()
+    for joint in root.findall("joint"):
+        if joint.get("type") == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ElementTree.SubElement(joint, "limit", {"effort": "0", "velocity": "0"})
+            limit.set("lower", "-1e10")
+            limit.set("upper", "1e10")
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def _vec3(value, what: str) -> tuple[float, float, float]:
@@ -277,6 +423,8 @@ def _vec3(value, what: str) -> tuple[float, float, float]:
 def _body(table, what: str) -> RigidBody:
     if not isinstance(table, dict):
         raise RobotDescriptionError(f"{what} must be a table with mass, com and inertia")
+    if what == "base":
+        _check_keys(table, ("mass", "com", "inertia"), what)
     try:
         inertia = np.asarray(table["inertia"], dtype=float)
         return RigidBody(
@@ -295,6 +443,7 @@ def _body(table, what: str) -> RigidBody:
 def _dh_row(table, what: str) -> DHRow:
     if not isinstance(table, dict):
         raise RobotDescriptionError(f"{what} must be a table with alpha, a, theta_offset, d")
+    _check_keys(table, ("alpha", "a", "theta_offset", "d"), what)
     try:
         values = {key: float(table[key]) for key in ("alpha", "a", "theta_offset", "d")}
     except KeyError as exc:
@@ -306,21 +455,190 @@ def _dh_row(table, what: str) -> DHRow:
     return DHRow(**values)
 
 
-def _stribeck_velocity(data: dict) -> float:
-    try:
-        value = float(data.get("stribeck_velocity", PAPER_STRIBECK_VELOCITY))
-    except (TypeError, ValueError):
-        raise RobotDescriptionError("stribeck_velocity must be a number (rad/s)") from None
-    if not (value > 0.0 and np.isfinite(value)):
-        raise RobotDescriptionError(f"stribeck_velocity must be positive and finite (rad/s), got {value}")
-    return value
+def _stribeck_velocity(data: dict, joint_types: tuple[str, ...]) -> float:
+    """``stribeck_velocity``: one v_s > 0 (rad/s) for every joint, or one per arm joint (rad/s for a
+    revolute joint, m/s for a prismatic one). A robot with a prismatic arm joint must give the
+    list: a floor in rad/s means nothing for a joint that slides."""
+    raw = data.get("stribeck_velocity", PAPER_STRIBECK_VELOCITY)
+    per_joint = isinstance(raw, list)
+    values = raw if per_joint else [raw]
+    if per_joint and len(values) != len(joint_types):
+        raise RobotDescriptionError(
+            f"stribeck_velocity must have {len(joint_types)} entries (one per arm joint), got {len(values)}")
+    parsed = []
+    for i, value in enumerate(values):
+        what = f"stribeck_velocity[{i}]" if per_joint else "stribeck_velocity"
+        unit = "m/s" if per_joint and joint_types[i] == "prismatic" else "rad/s"
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise RobotDescriptionError(f"{what} must be a number ({unit}), got {value!r}")
+        if not (_is_finite_number(value) and value > 0.0):
+            raise RobotDescriptionError(f"{what} must be positive and finite ({unit}), got {value}")
+        parsed.append(float(value))
+    if not per_joint and "prismatic" in joint_types:
+        raise RobotDescriptionError(
+            "stribeck_velocity must be a per-joint list: joint "
+            f"{joint_types.index('prismatic')} is prismatic and needs its own floor in m/s")
+    if len(set(parsed)) > 1:
+        # the resolvers and the simulator take one v_s; floors that differ per joint would be
+        # applied as one number to every joint, the very mix of units this check is for
+        raise RobotDescriptionError(
+            f"stribeck_velocity: per-joint floors that differ ({parsed}) are not supported; give one value per joint, "
+            "the same for every joint")
+    return parsed[0]
 
 
-def _link_limits(table, what: str) -> dict:
-    """A DH link's optional ``limits`` table: position_lower/upper (rad), velocity (rad/s),
-    acceleration (rad/s^2), torque (N m); an omitted key is no limit of that kind."""
+def _is_finite_number(value) -> bool:
+    """A TOML int or float that is finite (TOML booleans are not numbers here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_keys(table: dict, allowed, what: str) -> None:
+    """A typo in a robot file must not silently change the robot: unknown keys are errors."""
+    unknown = [key for key in table if key not in allowed]
+    if unknown:
+        where = f"{what}: " if what else ""
+        raise RobotDescriptionError(f"{where}unknown key {unknown[0]!r}; allowed: {', '.join(allowed)}")
+
+
+#: Top-level keys of a robot file, by kind of description.
+DH_KEYS = ("name", "description", "stribeck_velocity", "end_effector", "base", "mount", "links", "defaults")
+URDF_KEYS = ("name", "description", "stribeck_velocity", "end_effector", "urdf", "joints", "locked", "base", "mount",
+             "limits", "defaults")
+#: Scenario fields a robot file's ``[defaults]`` may set (solvers.simulation.Scenario's names; the
+#: run's v_s is the robot's ``stribeck_velocity``).
+DEFAULT_KEYS = ("q0", "target_pose", "duration", "control_period", "window", "orientation_convention", "task",
+                "clik_gain", "seed", "plant", "physics_step", "friction_scale", "position_limit_gain",
+                "goal_position_tolerance", "goal_orientation_tolerance", "friction", "servo")
+
+
+def _defaults(table, dof: int) -> tuple[tuple[str, object], ...]:
+    """The ``[defaults]`` table: scenario fields, lists made tuples; q0 and target_pose checked
+    here for length (the simulator checks every value when a run uses them)."""
     if table is None:
-        return {}
+        return ()
+    if not isinstance(table, dict):
+        raise RobotDescriptionError("defaults must be a table of scenario fields (q0, target_pose, ...)")
+    _check_keys(table, DEFAULT_KEYS, "defaults")
+    for key, length in (("q0", dof), ("target_pose", 6)):
+        if key in table:
+            value = table[key]
+            if not isinstance(value, list) or len(value) != length or not all(_is_finite_number(v) for v in value):
+                raise RobotDescriptionError(f"defaults.{key} must be {length} finite numbers")
+
+    def frozen(value):
+        if isinstance(value, list):
+            return tuple(frozen(v) for v in value)
+        if isinstance(value, dict):
+            return dict(value)
+        return value
+
+    return tuple((key, frozen(value)) for key, value in table.items())
+
+
+def _mount(data: dict) -> dict:
+    mount = data.get("mount", {})
+    if not isinstance(mount, dict):
+        raise RobotDescriptionError("mount must be a table with position and rpy")
+    _check_keys(mount, ("position", "rpy"), "mount")
+    return {
+        "mount_position": _vec3(mount.get("position", [0.0, 0.0, 0.0]), "mount.position"),
+        "mount_rpy": _vec3(mount.get("rpy", [0.0, 0.0, 0.0]), "mount.rpy"),
+    }
+
+
+def _arm_joints(data: dict, tree: UrdfTree, end_effector: str) -> tuple[str, ...]:
+    """The robot file's ``joints`` (movable URDF joints, each once), else the chain to the end effector."""
+    urdf_name, movable = Path(tree.path).name, tree.movable
+    if "joints" not in data:
+        joints = chain_joints(tree, end_effector)
+        if not joints:
+            raise RobotDescriptionError(
+                f"no movable joint between the root link {tree.root!r} and end_effector {end_effector!r} of {urdf_name}")
+        return joints
+    joints = data["joints"]
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+        raise RobotDescriptionError("joints must be a non-empty list of URDF joint names")
+    for joint in joints:
+        if joint not in movable:
+            raise RobotDescriptionError(
+                f"joints: {joint!r} is not a movable joint of {urdf_name}; movable joints: {', '.join(movable)}")
+    if len(set(joints)) != len(joints):
+        raise RobotDescriptionError(f"joints: each joint once, got {joints}")
+    return tuple(joints)
+
+
+def _locked_joints(table, tree: UrdfTree, joints: tuple[str, ...]) -> tuple[tuple[str, float], ...]:
+    """``locked = { joint = value }``: movable joints outside the arm, at finite values within their limits."""
+    if not isinstance(table, dict):
+        raise RobotDescriptionError("locked must be a table { joint name = value (rad or m) }")
+    locked = []
+    for joint, value in table.items():
+        if joint not in tree.movable:
+            raise RobotDescriptionError(f"locked: {joint!r} is not a movable joint of {Path(tree.path).name}")
+        if joint in joints:
+            raise RobotDescriptionError(f"locked: {joint!r} is an arm joint (in joints), it cannot be locked")
+        if not _is_finite_number(value):
+            raise RobotDescriptionError(f"locked.{joint} must be a finite number (rad or m), got {value!r}")
+        limits = urdf_limits(tree.path, (joint,))
+        if not limits.position_lower[0] <= value <= limits.position_upper[0]:
+            raise RobotDescriptionError(
+                f"locked.{joint} = {value!r} is outside its position limits "
+                f"[{limits.position_lower[0]!r}, {limits.position_upper[0]!r}]")
+        locked.append((joint, float(value)))
+    return tuple(locked)
+
+
+def _limit_overrides(table, joints: tuple[str, ...]) -> tuple[tuple[str, tuple[tuple[str, float], ...]], ...]:
+    """``[limits.<joint>]`` tables of arm joints: the kinds each one replaces."""
+    if not isinstance(table, dict):
+        raise RobotDescriptionError("limits must hold one table per arm joint: [limits.<joint name>]")
+    overrides = []
+    for joint, values in table.items():
+        if joint not in joints:
+            raise RobotDescriptionError(f"limits: {joint!r} is not an arm joint; arm joints: {', '.join(joints)}")
+        overrides.append((joint, tuple(_limit_values(values, f"limits.{joint}").items())))
+    return tuple(overrides)
+
+
+def _urdf_robot(data: dict, name: str, description: str) -> RobotDescription:
+    """A URDF robot file: the URDF, the arm joints, the locked ones, base, mount, limits, defaults."""
+    _check_keys(data, URDF_KEYS, "")
+    urdf_path = str(data["urdf"])
+    end_effector = str(data.get("end_effector", "end_effector"))
+    if not Path(urdf_path).is_file():
+        raise RobotDescriptionError(f"URDF file of {name!r} not found: {urdf_path}")
+    tree = urdf_tree(urdf_path)
+    urdf_name = Path(urdf_path).name
+    bad = [f"{joint.name} ({joint.type})" for joint in tree.joints.values()
+           if joint.type not in MOVABLE_URDF_JOINTS and joint.type != "fixed"]
+    if bad:
+        raise RobotDescriptionError(f"URDF {urdf_name}: joint types not supported: {', '.join(bad)}")
+    joints = _arm_joints(data, tree, end_effector)
+    locked = _locked_joints(data.get("locked", {}), tree, joints)
+    overrides = _limit_overrides(data.get("limits", {}), joints)
+    joint_types = urdf_joint_types(tree, joints)
+    robot = RobotDescription(
+        name=name,
+        description=description,
+        stribeck_velocity=_stribeck_velocity(data, joint_types),
+        base=_body(data["base"], "base") if "base" in data else None,
+        urdf_path=urdf_path,
+        end_effector=end_effector,
+        joints=joints,
+        locked=locked,
+        limit_overrides=overrides,
+        defaults=_defaults(data.get("defaults"), len(joints)),
+        **_mount(data),
+    )
+    if "mount" in data and robot.base is None:
+        raise RobotDescriptionError("mount needs a [base]: the mount pose places the URDF's root link on the base body")
+    robot.limits  # noqa: B018 - checks the limits now (overrides included), not at first use
+    return robot
+
+
+def _limit_values(table, what: str) -> dict[str, float]:
+    """A ``limits`` table of a robot file: the kinds it gives (:data:`LIMIT_KINDS`), as floats.
+    Ranges and lower <= upper are checked by :class:`JointLimits` once the limits are built."""
     if not isinstance(table, dict):
         raise RobotDescriptionError(f"{what} must be a table with position_lower, position_upper, velocity, "
                                     "acceleration, torque")
@@ -334,16 +652,25 @@ def _link_limits(table, what: str) -> dict:
                 values[kind] = float(table[kind])
             except (TypeError, ValueError):
                 raise RobotDescriptionError(f"{what}.{kind} must be a number") from None
-    # ranges and lower <= upper are checked by JointLimits, when robot_from_dict builds them
+    return values
+
+
+def _link_limits(table, what: str) -> dict:
+    """A DH link's optional ``limits`` table: position_lower/upper (rad), velocity (rad/s),
+    acceleration (rad/s^2), torque (N m); an omitted key is no limit of that kind."""
+    if table is None:
+        return {}
+    values = _limit_values(table, what)
     lower, upper = values.get("position_lower", -math.inf), values.get("position_upper", math.inf)
     return {"position": (lower, upper), **{k: values[k] for k in ("velocity", "acceleration", "torque") if k in values}}
 
 
 def robot_from_dict(data: dict) -> RobotDescription:
-    """Build a description from the TOML/JSON layout of ``robots/paper_arm.toml``.
+    """Build a description from the TOML/JSON layout of ``robots/paper_arm.toml`` (DH) or of a
+    URDF robot file (``urdf``, ``end_effector``, ``joints``, ``locked``, ``[base]``, ``[mount]``,
+    ``[limits.<joint>]``, ``[defaults]``; docs/robots.md).
 
-    A URDF robot is ``{name, urdf = "path", end_effector = "frame", stribeck_velocity?}``.
-    Raises :class:`RobotDescriptionError` naming the offending key.
+    Raises :class:`RobotDescriptionError` naming the offending key (an unknown key included).
     """
     if not isinstance(data, dict):
         raise RobotDescriptionError("a robot description must be a table")
@@ -352,13 +679,8 @@ def robot_from_dict(data: dict) -> RobotDescription:
     name = str(data["name"])
     description = str(data.get("description", ""))
     if "urdf" in data:
-        return RobotDescription(
-            name=name,
-            description=description,
-            stribeck_velocity=_stribeck_velocity(data),
-            urdf_path=str(data["urdf"]),
-            end_effector=str(data.get("end_effector", "end_effector")),
-        )
+        return _urdf_robot(data, name, description)
+    _check_keys(data, DH_KEYS, "")
     links = data.get("links")
     if not isinstance(links, list) or not links:
         raise RobotDescriptionError("a DH robot needs 'links': a non-empty list of DH rows with inertial data")
@@ -367,6 +689,7 @@ def robot_from_dict(data: dict) -> RobotDescription:
         what = f"links[{i}]"
         if not isinstance(link, dict):
             raise RobotDescriptionError(f"{what} must be a table")
+        _check_keys(link, ("name", "dh", "mass", "com", "inertia", "limits"), what)
         if "dh" not in link:
             raise RobotDescriptionError(f"{what}: missing key 'dh'")
         parsed.append(
@@ -382,18 +705,15 @@ def robot_from_dict(data: dict) -> RobotDescription:
         raise RobotDescriptionError(f"link names must be unique, got {names}")
     if "base" not in data:
         raise RobotDescriptionError("missing key 'base' (the free-floating base body)")
-    mount = data.get("mount", {})
-    if not isinstance(mount, dict):
-        raise RobotDescriptionError("mount must be a table with position and rpy")
     robot = RobotDescription(
         name=name,
         description=description,
-        stribeck_velocity=_stribeck_velocity(data),
+        stribeck_velocity=_stribeck_velocity(data, ("revolute",) * len(parsed)),
         base=_body(data["base"], "base"),
-        mount_position=_vec3(mount.get("position", [0.0, 0.0, 0.0]), "mount.position"),
-        mount_rpy=_vec3(mount.get("rpy", [0.0, 0.0, 0.0]), "mount.rpy"),
         links=tuple(parsed),
         end_effector=str(data.get("end_effector", "end_effector")),
+        defaults=_defaults(data.get("defaults"), len(parsed)),
+        **_mount(data),
     )
     robot.limits  # noqa: B018 - checks the links' limits now (ranges, lower <= upper), not at first use
     return robot

@@ -191,6 +191,10 @@ def resolve(
                                     limited=bounds.outside)
         else:
             resolution = active.resolve(task)
+            if optimise and active.name != "pinv" and task.pinv.null_rows.shape[0] == 0:
+                # e.g. a 6-joint arm on a 6-D task: the answer is J^+ x_dot whatever the resolver
+                resolution.notes = [*resolution.notes, f"no null space (rank {task.pinv.rank} task on {task.dof} "
+                                    f"joints): {active.name} returns the pseudo-inverse solution"]
     except _NUMERIC_ERRORS as exc:
         resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])
     elapsed_us = (time.perf_counter_ns() - start) * 1e-3

@@ -250,6 +250,27 @@ class Scenario:
         except TypeError as exc:
             raise ScenarioError(next(iter(changes), "scenario"), str(exc)) from None
 
+    @classmethod
+    def for_robot(cls, robot, changes: dict[str, Any] | None = None) -> "Scenario":
+        """A run of ``robot``: the paper's defaults, the robot's v_s and its robot file's
+        ``[defaults]`` (:attr:`solvers.robot.RobotDescription.scenario_defaults`), then ``changes``
+        (a request's or the CLI's fields; ``friction`` and ``servo`` dicts merge key by key).
+
+        The paper's ``q0`` and ``target_pose`` belong to the paper's arm: a robot whose file gives
+        none must have them in ``changes``, else a :class:`ScenarioError` names the missing field.
+        """
+        _check_field_names(changes or {})
+        merged: dict[str, Any] = {"stribeck_velocity": float(robot.stribeck_velocity), **robot.scenario_defaults}
+        for key, value in (changes or {}).items():
+            if key in ("friction", "servo") and isinstance(value, dict) and isinstance(merged.get(key), dict):
+                value = {**merged[key], **value}
+            merged[key] = value
+        for name in ("q0", "target_pose"):
+            if name not in merged:
+                raise ScenarioError(name, f"robot {robot.name!r} has no default {name} (its robot file has no "
+                                    f"[defaults] {name}): give {name}")
+        return cls().with_changes(**merged)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict of every field (tuples as lists, friction as a dict)."""
         out = dataclasses.asdict(self)
@@ -261,11 +282,16 @@ class Scenario:
 
         Unknown keys are an error naming the key.
         """
-        names = {f.name for f in dataclasses.fields(cls)}
-        for key in data:
-            if key not in names:
-                raise ScenarioError(key, "unknown scenario field")
+        _check_field_names(data)
         return (base if base is not None else cls()).with_changes(**dict(data))
+
+
+def _check_field_names(data: dict[str, Any]) -> None:
+    """Unknown keys are an error naming the key."""
+    names = {f.name for f in dataclasses.fields(Scenario)}
+    for key in data:
+        if key not in names:
+            raise ScenarioError(key, "unknown scenario field")
 
 
 def _scaled_window(window, duration: float, new_duration: float) -> tuple[float, float]:

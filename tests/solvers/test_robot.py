@@ -141,7 +141,9 @@ def write_urdf(tmp_path, shoulder="revolute", body=TWO_LINK_URDF):
     path = tmp_path / "two_link.urdf"
     path.write_text(body.format(shoulder=shoulder))
     toml = tmp_path / "two_link.toml"
-    toml.write_text('name = "two_link"\nurdf = "two_link.urdf"\nend_effector = "tool"\n')
+    # the prismatic joint's floor is in m/s: a per-joint list is required
+    toml.write_text('name = "two_link"\nurdf = "two_link.urdf"\nend_effector = "tool"\n'
+                    'stribeck_velocity = [0.0035, 0.0035]\n')
     return toml
 
 
@@ -164,16 +166,25 @@ def test_small_urdf_with_revolute_and_prismatic_joints_conserves_momentum(tmp_pa
     assert np.linalg.norm(hg.vector) < 1e-12
 
 
-def test_urdf_continuous_joint_is_rejected_with_a_clear_message(tmp_path):
-    with pytest.raises(RobotDescriptionError, match="shoulder.*continuous"):
-        FreeFloatingModel(load_robot(write_urdf(tmp_path, shoulder="continuous")))
+def test_urdf_continuous_joint_is_one_angle_without_position_limit(tmp_path):
+    """Pinocchio reads a continuous joint as (cos, sin); as an arm joint it is one angle, and the
+    same model as the revolute one (its <limit lower upper> ignored)."""
+    robot = load_robot(write_urdf(tmp_path, shoulder="continuous"))
+    assert robot.limits.position_lower[0] == -math.inf and robot.limits.position_upper[0] == math.inf
+    assert robot.limits.velocity[0] == 1.0  # rate and effort limits still apply
+    model = FreeFloatingModel(robot)
+    assert model.model.nq == 7 + 2 and model.dof == 2
+    (tmp_path / "revolute").mkdir()
+    revolute = FreeFloatingModel(load_robot(write_urdf(tmp_path / "revolute", shoulder="revolute")))
+    q_full = model.configuration([4.0, 0.1])  # beyond the <limit upper="3"> the file carries
+    assert np.allclose(model.generalized_jacobian(q_full), revolute.generalized_jacobian(q_full), atol=1e-12)
 
 
 def test_urdf_missing_end_effector_lists_the_links(tmp_path):
     toml = write_urdf(tmp_path)
     toml.write_text('name = "two_link"\nurdf = "two_link.urdf"\nend_effector = "gripper"\n')
-    with pytest.raises(RobotDescriptionError, match="no frame named 'gripper'.*tool"):
-        FreeFloatingModel(load_robot(toml))
+    with pytest.raises(RobotDescriptionError, match="no link or joint named 'gripper'.*tool"):
+        load_robot(toml)
 
 
 def test_urdf_massless_root_is_rejected(tmp_path):
@@ -183,9 +194,8 @@ def test_urdf_massless_root_is_rejected(tmp_path):
 
 
 def test_missing_urdf_file_is_named(tmp_path):
-    robot = robot_from_dict({"name": "ghost", "urdf": str(tmp_path / "ghost.urdf")})
     with pytest.raises(RobotDescriptionError, match="ghost.urdf"):
-        FreeFloatingModel(robot)
+        robot_from_dict({"name": "ghost", "urdf": str(tmp_path / "ghost.urdf")})
 
 
 def paper_table():
@@ -366,3 +376,27 @@ def test_dh_link_limits_table_with_every_kind():
 def test_bad_dh_limits_are_rejected_naming_the_key(table, words):
     with pytest.raises(RobotDescriptionError, match=words):
         robot_from_dict(_dh_with_limits(table))
+
+
+def test_the_paper_arms_defaults_are_the_papers_manoeuvre():
+    from solvers.simulation import Scenario
+
+    for name in ("paper_arm", "paper_arm_urdf"):
+        robot = builtin_robot(name)
+        assert robot.scenario_defaults["q0"] == pytest.approx(Scenario().q0, abs=1e-15)
+        assert robot.scenario_defaults["target_pose"] == Scenario().target_pose
+        assert Scenario.for_robot(robot) == Scenario()
+
+
+@pytest.mark.parametrize(("mutate", "message"), [
+    (lambda d: d.update(joints=["joint1"]), "unknown key 'joints'"),
+    (lambda d: d["base"].update(mas=3.0), "base: unknown key 'mas'"),
+    (lambda d: d["links"][0].update(masss=3.0), r"links\[0\]: unknown key 'masss'"),
+    (lambda d: d["links"][0]["dh"].update(alpha2=0.0), r"links\[0\]\.dh: unknown key 'alpha2'"),
+    (lambda d: d["defaults"].update(target=[0.0] * 6), "defaults: unknown key 'target'"),
+])
+def test_unknown_keys_in_a_dh_file_are_errors(mutate, message):
+    data = paper_table()
+    mutate(data)
+    with pytest.raises(RobotDescriptionError, match=message):
+        robot_from_dict(data)

@@ -1,0 +1,63 @@
+"""URDF arms served over HTTP: /v1/robots reports the reduced arm, /v1/simulate runs its defaults."""
+
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from service.app import create_app
+from service.settings import Settings
+
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+
+
+@pytest.fixture(scope="module")
+def urdf_client(tmp_path_factory):
+    bare = tmp_path_factory.mktemp("robots") / "bare_panda.toml"
+    bare.write_text(f'name = "bare_panda"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_hand"\n')
+    files = [str(ROBOTS / "panda.toml"), str(ROBOTS / "ur5.toml"), str(bare)]
+    with TestClient(create_app(Settings(robot_files=files)), raise_server_exceptions=False) as client:
+        yield client
+
+
+@pytest.mark.parametrize(("name", "joints"), [
+    ("panda", [f"panda_joint{i}" for i in range(1, 8)]),
+    ("ur5", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]),
+])
+def test_robot_reports_the_reduced_arm_and_its_urdf_limits(urdf_client, name, joints):
+    info = urdf_client.get(f"/v1/robots/{name}").json()
+    assert info["dof"] == len(joints) and info["joint_names"] == joints and info["source"] == "urdf"
+    if name == "panda":
+        assert info["limits"]["velocity"][0] == 2.175 and info["limits"]["position_upper"][3] == -0.0698
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_simulate_with_only_the_robot_runs_its_default_manoeuvre(urdf_client, name):
+    response = urdf_client.post("/v1/simulate", json={"robot": name, "resolver": "gpm"})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["summary"]["goal_reached"] is True
+
+
+def test_simulate_a_robot_without_defaults_names_the_missing_field(urdf_client):
+    response = urdf_client.post("/v1/simulate", json={"robot": "bare_panda", "resolver": "pinv"})
+    assert response.status_code == 422, response.text
+    assert response.json()["errors"][0]["field"] == "q0"
+    response = urdf_client.post("/v1/simulate", json={
+        "robot": "bare_panda", "resolver": "pinv", "q0": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]})
+    assert response.status_code == 422 and response.json()["errors"][0]["field"] == "target_pose"
+
+
+def test_cli_simulate_with_a_robot_file_runs_its_default_manoeuvre(tmp_path, capsys):
+    import json
+
+    from service.simulation_cli import main
+
+    out = tmp_path / "panda.json"
+    assert main(["simulate", "--robot", str(ROBOTS / "panda.toml"), "--quiet", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["summary"]["goal_reached"] is True and len(result["scenario"]["q0"]) == 7
+    bare = tmp_path / "bare.toml"
+    bare.write_text(f'name = "bare"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_hand"\n')
+    assert main(["simulate", "--robot", str(bare), "--quiet"]) == 2
+    assert "q0" in capsys.readouterr().err
