@@ -24,8 +24,11 @@ class RobotInfo(WireModel):
     description: str
     dof: int = Field(description="Number of arm joints n (length of q and dq).")
     source: Literal["dh", "urdf"] = Field(description="How the model is described.")
-    joint_names: list[str]
-    stribeck_velocity: float = Field(description="Default Stribeck velocity v_s, rad/s.")
+    joint_names: list[str] = Field(description="The arm joints, in the order of q and dq (a URDF robot's reduced arm).")
+    joint_types: list[Literal["revolute", "prismatic"]] = Field(
+        description="Per arm joint: 'revolute' (q in rad, dq in rad/s) or 'prismatic' (m, m/s; its limits and floor too)."
+    )
+    stribeck_velocity: float = Field(description="Default Stribeck velocity v_s: rad/s, m/s for a prismatic joint.")
     end_effector: str = Field(description="Frame whose twist is the task.")
     dh: list[DHRowOut] | None = Field(None, description="DH table (modified convention) when source is 'dh'.")
     urdf: str | None = Field(None, description="URDF file name when source is 'urdf'.")

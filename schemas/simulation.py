@@ -223,6 +223,9 @@ class SimulateResponse(WireModel):
     resolver: str
     scenario: dict[str, Any] = Field(description="The full scenario that ran (all fields, SI).")
     joint_names: list[str]
+    joint_types: list[Literal["revolute", "prismatic"]] = Field(
+        description="Per joint: 'revolute' or 'prismatic'; a prismatic joint's q, dq, peak_dq and v_s are in m and m/s."
+    )
     summary: dict[str, Any] = Field(description="The simulator's metrics over [t1, t2] (see docs/api.md).")
     series: SimulationSeries
 

@@ -25,6 +25,7 @@ def robot_info(model: FreeFloatingModel) -> dict:
         "dof": model.dof,
         "source": robot.source,
         "joint_names": list(model.joint_names),
+        "joint_types": list(robot.joint_types),
         "stribeck_velocity": robot.stribeck_velocity,
         "end_effector": robot.end_effector,
         "dh": [

@@ -70,6 +70,8 @@ class SimulationResult:
     summary: dict[str, Any]
     series: dict[str, np.ndarray]
     joint_names: tuple[str, ...] = ()
+    #: 'revolute' or 'prismatic' per joint: a prismatic joint's q, dq, peak_dq and v_s are in m, m/s
+    joint_types: tuple[str, ...] = ()
 
     def decimate(self, max_points: int) -> "SimulationResult":
         """A copy whose series keep about ``max_points`` evenly strided samples, always the last one.
@@ -94,6 +96,7 @@ class SimulationResult:
             "resolver": self.resolver,
             "scenario": self.scenario.to_dict(),
             "joint_names": list(self.joint_names),
+            "joint_types": list(self.joint_types),
             "summary": self.summary,
             "series": {k: v.tolist() for k, v in result.series.items()},
         }
@@ -353,7 +356,8 @@ def simulate(
         "limit_scale": limit_scale,
     }
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
-    return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names)
+    return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names,
+                            model.robot.joint_types)
 
 
 def compare(

@@ -27,6 +27,7 @@ def urdf_client(tmp_path_factory):
 def test_robot_reports_the_reduced_arm_and_its_urdf_limits(urdf_client, name, joints):
     info = urdf_client.get(f"/v1/robots/{name}").json()
     assert info["dof"] == len(joints) and info["joint_names"] == joints and info["source"] == "urdf"
+    assert info["joint_types"] == ["revolute"] * len(joints)
     if name == "panda":
         assert info["limits"]["velocity"][0] == 2.175 and info["limits"]["position_upper"][3] == -0.0698
 

@@ -400,3 +400,17 @@ def test_unknown_keys_in_a_dh_file_are_errors(mutate, message):
     mutate(data)
     with pytest.raises(RobotDescriptionError, match=message):
         robot_from_dict(data)
+
+
+def test_a_prismatic_arm_joint_is_named_so_and_its_run_says_so(tmp_path):
+    from solvers.resolvers.registry import resolver_spec
+    from solvers.simulation import Scenario, simulate
+
+    robot = load_robot(write_urdf(tmp_path))
+    assert robot.joint_types == ("revolute", "prismatic") and robot.stribeck_velocity == 0.0035
+    model = FreeFloatingModel(robot)
+    start = model.end_effector_pose(model.configuration([0.3, 0.1])).translation
+    scenario = Scenario.for_robot(robot, {"q0": [0.3, 0.1], "target_pose": [*(start + [0.0, 0.0, 0.05]), 0.0, 0.0, 0.0],
+                                          "task": "position", "duration": 2.0})
+    result = simulate(model, scenario, resolver_spec("pinv").build())
+    assert result.to_json_dict()["joint_types"] == ["revolute", "prismatic"]
