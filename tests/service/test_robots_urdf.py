@@ -15,7 +15,7 @@ ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 def urdf_client(tmp_path_factory):
     bare = tmp_path_factory.mktemp("robots") / "bare_panda.toml"
     bare.write_text(f'name = "bare_panda"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_hand"\n')
-    files = [str(ROBOTS / "panda.toml"), str(ROBOTS / "ur5.toml"), str(bare)]
+    files = [str(ROBOTS / "panda.toml"), str(ROBOTS / "ur5.toml"), str(ROBOTS / "kinova.toml"), str(bare)]
     with TestClient(create_app(Settings(robot_files=files)), raise_server_exceptions=False) as client:
         yield client
 
@@ -32,7 +32,7 @@ def test_robot_reports_the_reduced_arm_and_its_urdf_limits(urdf_client, name, jo
         assert info["limits"]["velocity"][0] == 2.175 and info["limits"]["position_upper"][3] == -0.0698
 
 
-@pytest.mark.parametrize("name", ["panda", "ur5"])
+@pytest.mark.parametrize("name", ["panda", "ur5", "kinova"])
 def test_simulate_with_only_the_robot_runs_its_default_manoeuvre(urdf_client, name):
     response = urdf_client.post("/v1/simulate", json={"robot": name, "resolver": "gpm"})
     assert response.status_code == 200, response.text

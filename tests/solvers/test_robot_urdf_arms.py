@@ -1,9 +1,11 @@
-"""Real arms from URDF on a spacecraft: the Franka Panda (7-DOF, fingers locked) and the UR5
-(6-DOF, no null space), their URDFs vendored unchanged from example-robot-data (tests/robots/).
+"""Real arms from URDF on a spacecraft: the Franka Panda (7-DOF, fingers locked), the UR5 (6-DOF,
+no null space) and the Kinova Jaco 2 (6-DOF, three continuous joints), their URDFs vendored
+unchanged from example-robot-data (tests/robots/).
 
 Each arm's J* is checked against a Pinocchio model built here independently (the URDF's root link
 as the free-flyer, the fingers locked by buildReducedModel, the spacecraft body added to the root
-body's inertia at the inverse mount pose), not through solvers.model's loader.
+body's inertia at the inverse mount pose, continuous joints as Pinocchio's own (cos, sin) joints),
+not through solvers.model's loader.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from solvers.robot import RobotDescriptionError, load_robot
 from solvers.simulation import Scenario, simulate
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
-ARMS = {"panda": (ROBOTS / "panda.toml", 7), "ur5": (ROBOTS / "ur5.toml", 6)}
+ARMS = {"panda": (ROBOTS / "panda.toml", 7), "ur5": (ROBOTS / "ur5.toml", 6), "kinova": (ROBOTS / "kinova.toml", 6)}
 
 
 @pytest.fixture(scope="module", params=sorted(ARMS))
@@ -85,6 +87,9 @@ def test_generalized_jacobian_matches_an_independent_pinocchio_build(arm, rng):
     model, dof = arm
     robot = model.robot
     reference = independent_model(robot)
+    if robot.name == "kinova":  # the loader's one angle per continuous joint, against Pinocchio's (cos, sin)
+        assert [joint.nq for joint in reference.joints[2:]] == [2, 1, 1, 2, 1, 2]
+        assert model.limits.position_lower[0] == -math.inf and model.limits.position_upper[3] == math.inf
     mount = pin.SE3(pin.rpy.rpyToMatrix(*robot.mount_rpy), np.array(robot.mount_position))
     limits = model.limits
     for _ in range(10):
@@ -92,7 +97,9 @@ def test_generalized_jacobian_matches_an_independent_pinocchio_build(arm, rng):
         base = pin.SE3(pin.Quaternion(rng.normal(size=4)).normalized().matrix(), rng.normal(size=3))
         ours = model.generalized_jacobian(model.configuration(q, base.translation, pin.Quaternion(base.rotation).coeffs()))
         root = base * mount  # the independent model's free-flyer is the root link
-        q_root = np.concatenate([root.translation, pin.Quaternion(root.rotation).coeffs(), q])
+        # a continuous joint is (cos, sin) in Pinocchio's own model
+        angles = [[math.cos(a), math.sin(a)] if reference.joints[i + 2].nq == 2 else [a] for i, a in enumerate(q)]
+        q_root = np.concatenate([root.translation, pin.Quaternion(root.rotation).coeffs(), *angles])
         theirs = independent_generalized_jacobian(reference, q_root, robot.end_effector)
         assert ours.shape == (6, dof)
         assert np.allclose(ours, theirs, atol=1e-12 * max(1.0, np.abs(theirs).max()))
