@@ -10,9 +10,21 @@ from pathlib import Path
 
 from schemas import catalog
 from solvers.model import FreeFloatingModel
-from solvers.robot import RobotDescription, builtin_robots, load_robot
+from solvers.robot import RobotDescription, RobotDescriptionError, builtin_robots, load_robot
 
 from .problems import ServiceError
+
+
+def _check_defaults(robot: RobotDescription, file_name: str) -> None:
+    """A robot file's ``[defaults]`` are checked at start-up, not at its first simulate request."""
+    if not robot.defaults:
+        return
+    from solvers.simulation.scenario import Scenario, ScenarioError  # the simulator's scenario rules
+
+    try:
+        Scenario.check_robot_defaults(robot)
+    except ScenarioError as exc:
+        raise RobotDescriptionError(f"{file_name}: {exc}") from None
 
 
 class RobotRegistry:
@@ -20,6 +32,7 @@ class RobotRegistry:
         descriptions: dict[str, RobotDescription] = dict(builtin_robots())
         for path in extra_files:
             robot = load_robot(Path(path))
+            _check_defaults(robot, Path(path).name)
             descriptions[robot.name] = robot
         if default not in descriptions:
             raise ValueError(f"default robot {default!r} is not among {sorted(descriptions)}")

@@ -271,6 +271,22 @@ class Scenario:
                                     f"[defaults] {name}): give {name}")
         return cls().with_changes(**merged)
 
+    @classmethod
+    def check_robot_defaults(cls, robot) -> None:
+        """Check a robot file's ``[defaults]`` as a scenario (at load, not at the first run).
+
+        Raises :class:`ScenarioError` whose field is ``defaults.<field>``. A missing ``q0`` or
+        ``target_pose`` is no error here: a run then needs it (:meth:`for_robot`).
+        """
+        defaults = robot.scenario_defaults
+        if not defaults:
+            return
+        stand_ins = {"q0": (0.0,) * robot.dof, "target_pose": (0.0,) * 6}
+        try:
+            cls.for_robot(robot, {k: v for k, v in stand_ins.items() if k not in defaults})
+        except ScenarioError as exc:
+            raise ScenarioError(f"defaults.{exc.field}", exc.reason) from None
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict of every field (tuples as lists, friction as a dict)."""
         out = dataclasses.asdict(self)

@@ -62,3 +62,13 @@ def test_cli_simulate_with_a_robot_file_runs_its_default_manoeuvre(tmp_path, cap
     bare.write_text(f'name = "bare"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_hand"\n')
     assert main(["simulate", "--robot", str(bare), "--quiet"]) == 2
     assert "q0" in capsys.readouterr().err
+
+
+def test_bad_defaults_stop_the_start_up_naming_file_and_field(tmp_path):
+    from solvers.robot import RobotDescriptionError
+
+    bad = tmp_path / "panda_bad.toml"
+    text = (ROBOTS / "panda.toml").read_text().replace('urdf = "panda.urdf"', f'urdf = "{ROBOTS / "panda.urdf"}"')
+    bad.write_text(text.replace("duration = 20.0", "duration = 20.0\ncontrol_period = 0.3"))
+    with pytest.raises(RobotDescriptionError, match="panda_bad.toml: defaults.control_period"):
+        create_app(Settings(robot_files=[str(bad)]))
