@@ -114,7 +114,9 @@ class ResolveResponse(WireModel):
         "limits (dq is then all zeros, the safe command)."
     )
     resolver: ResolverName = Field(description="Resolver that ran ('pinv' when window_active was false).")
-    stribeck_velocity: float = Field(description="v_s used, rad/s.")
+    stribeck_velocity: float | list[float] = Field(
+        description="v_s used, rad/s: one value, or one per joint (m/s for a prismatic joint) for a robot with per-joint floors."
+    )
     diagnostics: ResolveDiagnostics
 
 

@@ -28,7 +28,9 @@ class RobotInfo(WireModel):
     joint_types: list[Literal["revolute", "prismatic"]] = Field(
         description="Per arm joint: 'revolute' (q in rad, dq in rad/s) or 'prismatic' (m, m/s; its limits and floor too)."
     )
-    stribeck_velocity: float = Field(description="Default Stribeck velocity v_s: rad/s, m/s for a prismatic joint.")
+    stribeck_velocity: float | list[float] = Field(
+        description="Default Stribeck velocity v_s: one value (rad/s), or one per joint (rad/s; m/s for a prismatic joint)."
+    )
     end_effector: str = Field(description="Frame whose twist is the task.")
     dh: list[DHRowOut] | None = Field(None, description="DH table (modified convention) when source is 'dh'.")
     urdf: str | None = Field(None, description="URDF file name when source is 'urdf'.")

@@ -33,7 +33,7 @@ def configuration(model: FreeFloatingModel, q, base) -> np.ndarray:
     return model.configuration(q, base.position, base.orientation)
 
 
-def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
+def result_to_wire(result: ResolveResult, stribeck_velocity: float | list[float]) -> dict:
     d = result.diagnostics
     diagnostics = {
         "task_residual": d.task_residual,
@@ -73,8 +73,12 @@ def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_
     )
 
 
-def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float:
-    return float(requested) if requested is not None else float(model.robot.stribeck_velocity)
+def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float | list[float]:
+    """The request's v_s, else the robot's: one value, or one per joint (rad/s, m/s if prismatic)."""
+    if requested is not None:
+        return float(requested)
+    robot_value = model.robot.stribeck_velocity
+    return list(robot_value) if isinstance(robot_value, tuple) else float(robot_value)
 
 
 def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> dict:

@@ -189,14 +189,14 @@ class RobotDescription:
     - with ``base``, the URDF's root link is fixed to that spacecraft body at the mount pose and the
       free-flyer joint is the base's; without it the root link itself floats.
 
-    ``stribeck_velocity`` is v_s, rad/s (m/s for a prismatic joint, whose robot file must say so
-    with a per-joint list). ``limit_overrides`` replace the URDF's ``<limit>``
+    ``stribeck_velocity`` is v_s: one value (rad/s) for every joint, or a tuple of one per arm
+    joint (rad/s, m/s for a prismatic joint) when they differ. ``limit_overrides`` replace the URDF's ``<limit>``
     values per joint; ``defaults`` are scenario fields for a simulation of this robot.
     """
 
     name: str
     description: str
-    stribeck_velocity: float = PAPER_STRIBECK_VELOCITY
+    stribeck_velocity: float | tuple[float, ...] = PAPER_STRIBECK_VELOCITY
     base: RigidBody | None = None
     mount_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mount_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -455,7 +455,7 @@ def _dh_row(table, what: str) -> DHRow:
     return DHRow(**values)
 
 
-def _stribeck_velocity(data: dict, joint_types: tuple[str, ...]) -> float:
+def _stribeck_velocity(data: dict, joint_types: tuple[str, ...]) -> float | tuple[float, ...]:
     """``stribeck_velocity``: one v_s > 0 (rad/s) for every joint, or one per arm joint (rad/s for a
     revolute joint, m/s for a prismatic one). A robot with a prismatic arm joint must give the
     list: a floor in rad/s means nothing for a joint that slides."""
@@ -478,13 +478,9 @@ def _stribeck_velocity(data: dict, joint_types: tuple[str, ...]) -> float:
         raise RobotDescriptionError(
             "stribeck_velocity must be a per-joint list: joint "
             f"{joint_types.index('prismatic')} is prismatic and needs its own floor in m/s")
-    if len(set(parsed)) > 1:
-        # the resolvers and the simulator take one v_s; floors that differ per joint would be
-        # applied as one number to every joint, the very mix of units this check is for
-        raise RobotDescriptionError(
-            f"stribeck_velocity: per-joint floors that differ ({parsed}) are not supported; give one value per joint, "
-            "the same for every joint")
-    return parsed[0]
+    if len(set(parsed)) == 1:
+        return parsed[0]
+    return tuple(parsed)
 
 
 def _is_finite_number(value) -> bool:

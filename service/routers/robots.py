@@ -26,7 +26,8 @@ def robot_info(model: FreeFloatingModel) -> dict:
         "source": robot.source,
         "joint_names": list(model.joint_names),
         "joint_types": list(robot.joint_types),
-        "stribeck_velocity": robot.stribeck_velocity,
+        "stribeck_velocity": list(robot.stribeck_velocity) if isinstance(robot.stribeck_velocity, tuple)
+        else robot.stribeck_velocity,
         "end_effector": robot.end_effector,
         "dh": [
             {"alpha": l.dh.alpha, "a": l.dh.a, "theta_offset": l.dh.theta_offset, "d": l.dh.d} for l in robot.links

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any, Protocol
 
@@ -181,6 +181,8 @@ def resolve(
     7-vector are one compiled call (:mod:`solvers._native`) rather than several numpy reductions,
     each of which costs more in call overhead than in arithmetic at this size.
     """
+    if isinstance(stribeck_velocity, (tuple, list, np.ndarray)):  # one floor per joint
+        return _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise, period, bounds)
     active = resolver if optimise else _pinv_resolver()
     start = time.perf_counter_ns()
     task = None
@@ -272,6 +274,38 @@ def resolve(
     return ResolveResult(
         resolver=active.name, dq=dq, status=status, diagnostics=diagnostics, details=resolution.details,
     )
+
+
+def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimise, period, bounds) -> ResolveResult:
+    """:func:`resolve` with a floor v_i per joint (rad/s, m/s for a prismatic joint).
+
+    In the floor-scaled joint rates u_i = theta_dot_i v_min / v_i every floor is the one v_min:
+    |u_i| >= v_min exactly when |theta_dot_i| >= v_i. The resolver solves J S u = x_dot with
+    S = diag(v_i / v_min) (the limits' box scaled alike), and theta_dot = S u. Equal floors are
+    the plain call; otherwise the minimum norm of pinv (and of every null-space step) is taken in
+    u, i.e. each joint's rate measured in units of its own floor, which is also what makes rad/s
+    and m/s comparable. ``min_abs_dq`` is then min_i |theta_dot_i| over joints of mixed units,
+    and a QP's ``details.floor`` is v_min (1 + margin) in u.
+    """
+    floors = np.asarray(floors, dtype=float)
+    reference = float(floors.min()) if floors.size else math.nan
+    if floors.ndim != 1 or floors.size == 0 or np.all(floors == reference):
+        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds)
+    dq_now = np.asarray(dq_now, dtype=float)
+    jacobian = np.asarray(jacobian, dtype=float)
+    if not reference > 0.0 or dq_now.shape != floors.shape or jacobian.ndim != 2 or jacobian.shape[1] != floors.size:
+        # a malformed call: the plain path reports it as a failed answer naming the problem
+        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds)
+    scale = floors / reference
+    if bounds is not None:
+        bounds = replace(bounds, lower=bounds.lower / scale, upper=bounds.upper / scale)
+    result = resolve(resolver, jacobian * scale, twist, dq_now / scale, reference, optimise=optimise, period=period,
+                     bounds=bounds)
+    dq = result.dq * scale
+    note = "per-joint Stribeck velocities: solved in floor-scaled joint rates theta_dot_i v_min / v_i"
+    diagnostics = replace(result.diagnostics, min_abs_dq=float(np.abs(dq).min()),
+                          notes=(*result.diagnostics.notes, note))
+    return ResolveResult(result.resolver, dq, result.status, diagnostics, result.details)
 
 
 def _joint_count(dq_now) -> int:

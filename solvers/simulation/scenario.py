@@ -259,9 +259,16 @@ class Scenario:
         The paper's ``q0`` and ``target_pose`` belong to the paper's arm: a robot whose file gives
         none must have them in ``changes``, else a :class:`ScenarioError` names the missing field.
         """
-        _check_field_names(changes or {})
-        merged: dict[str, Any] = {"stribeck_velocity": float(robot.stribeck_velocity), **robot.scenario_defaults}
-        for key, value in (changes or {}).items():
+        changes = changes or {}
+        _check_field_names(changes)
+        floors = robot.stribeck_velocity
+        if isinstance(floors, tuple) and "stribeck_velocity" not in changes:
+            raise ScenarioError("stribeck_velocity", f"robot {robot.name!r} has one Stribeck velocity per joint "
+                                f"{list(floors)}; the simulator takes one v_s: give stribeck_velocity")
+        merged: dict[str, Any] = {**robot.scenario_defaults}
+        if not isinstance(floors, tuple):
+            merged["stribeck_velocity"] = float(floors)
+        for key, value in changes.items():
             if key in ("friction", "servo") and isinstance(value, dict) and isinstance(merged.get(key), dict):
                 value = {**merged[key], **value}
             merged[key] = value
@@ -281,7 +288,8 @@ class Scenario:
         defaults = robot.scenario_defaults
         if not defaults:
             return
-        stand_ins = {"q0": (0.0,) * robot.dof, "target_pose": (0.0,) * 6}
+        stand_ins = {"q0": (0.0,) * robot.dof, "target_pose": (0.0,) * 6, "stribeck_velocity": min(
+            robot.stribeck_velocity) if isinstance(robot.stribeck_velocity, tuple) else robot.stribeck_velocity}
         try:
             cls.for_robot(robot, {k: v for k, v in stand_ins.items() if k not in defaults})
         except ScenarioError as exc:

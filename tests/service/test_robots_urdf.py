@@ -9,13 +9,17 @@ from service.app import create_app
 from service.settings import Settings
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+FLOORS = [0.0035] * 7 + [0.002]  # rad/s, and m/s for the prismatic finger
 
 
 @pytest.fixture(scope="module")
 def urdf_client(tmp_path_factory):
     bare = tmp_path_factory.mktemp("robots") / "bare_panda.toml"
     bare.write_text(f'name = "bare_panda"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_hand"\n')
-    files = [str(ROBOTS / "panda.toml"), str(ROBOTS / "ur5.toml"), str(ROBOTS / "kinova.toml"), str(bare)]
+    finger = bare.parent / "panda_finger.toml"
+    finger.write_text(f'name = "panda_finger"\nurdf = "{ROBOTS / "panda.urdf"}"\nend_effector = "panda_leftfinger"\n'
+                      f'stribeck_velocity = {FLOORS}\n')
+    files = [str(ROBOTS / "panda.toml"), str(ROBOTS / "ur5.toml"), str(ROBOTS / "kinova.toml"), str(bare), str(finger)]
     with TestClient(create_app(Settings(robot_files=files)), raise_server_exceptions=False) as client:
         yield client
 
@@ -72,3 +76,18 @@ def test_bad_defaults_stop_the_start_up_naming_file_and_field(tmp_path):
     bad.write_text(text.replace("duration = 20.0", "duration = 20.0\ncontrol_period = 0.3"))
     with pytest.raises(RobotDescriptionError, match="panda_bad.toml: defaults.control_period"):
         create_app(Settings(robot_files=[str(bad)]))
+
+
+def test_a_robot_with_per_joint_floors_resolves_with_them_and_says_so(urdf_client):
+    info = urdf_client.get("/v1/robots/panda_finger").json()
+    assert info["joint_types"] == ["revolute"] * 7 + ["prismatic"] and info["stribeck_velocity"] == FLOORS
+    body = {"robot": "panda_finger", "resolver": "qp", "q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02],
+            "dq": [0.01] * 8, "twist": [0.01, -0.005, 0.0, 0.0, 0.02, 0.0]}
+    response = urdf_client.post("/v1/resolve", json=body)
+    assert response.status_code == 200, response.text
+    answer = response.json()
+    assert answer["stribeck_velocity"] == FLOORS
+    assert all(abs(v) >= f * (1 - 1e-6) for v, f in zip(answer["dq"], FLOORS)) or answer["status"] != "ok"
+    simulate = urdf_client.post("/v1/simulate", json={"robot": "panda_finger", "resolver": "pinv", "q0": body["q"],
+                                                      "target_pose": [0.3, 0.0, 0.5, 0.0, 0.0, 0.0]})
+    assert simulate.status_code == 422 and simulate.json()["errors"][0]["field"] == "stribeck_velocity"

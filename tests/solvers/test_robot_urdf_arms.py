@@ -269,3 +269,66 @@ def test_a_prismatic_arm_joint_needs_its_own_floor(tmp_path):
     toml.write_text(PANDA + 'joints = ["panda_joint1", "panda_finger_joint1"]\nstribeck_velocity = [0.01, 0.01, 0.01]\n')
     with pytest.raises(RobotDescriptionError, match="2 entries"):
         load_robot(toml)
+
+
+FLOORS = [0.0035] * 7 + [0.002]  # rad/s for the 7 revolute joints, m/s for the prismatic finger
+
+
+def panda_with_finger(tmp_path) -> Path:
+    """The Panda with its left finger (prismatic) as an eighth arm joint, tracking the finger."""
+    toml = tmp_path / "panda_finger.toml"
+    toml.write_text(textwrap.dedent(f"""\
+        name = "panda_finger"
+        urdf = "{ROBOTS / "panda.urdf"}"
+        end_effector = "panda_leftfinger"
+        stribeck_velocity = {FLOORS}
+        [base]
+        mass = 500.0
+        inertia = [[80.0, 0.0, 0.0], [0.0, 80.0, 0.0], [0.0, 0.0, 60.0]]
+        """))
+    return toml
+
+
+def test_per_joint_floors_hold_each_joint_above_its_own_floor(tmp_path, rng):
+    """A prismatic joint with its floor in m/s: the QP keeps every joint above its own floor
+    while J dq = x_dot, and pinv is the floor-weighted minimum norm solution S (J S)^+ x_dot."""
+    robot = load_robot(panda_with_finger(tmp_path))
+    assert robot.joint_types == ("revolute",) * 7 + ("prismatic",) and robot.stribeck_velocity == tuple(FLOORS)
+    model = FreeFloatingModel(robot)
+    floors = np.array(FLOORS)
+    scale = floors / floors.min()
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02])
+    jacobian = model.generalized_jacobian(model.configuration(q))
+    reached = 0
+    for _ in range(10):
+        twist = rng.normal(scale=0.02, size=6)
+        pinv = resolve(resolver_spec("pinv").build(), jacobian, twist, np.zeros(8), robot.stribeck_velocity)
+        assert np.allclose(pinv.dq, scale * (np.linalg.pinv(jacobian * scale) @ twist), atol=1e-10)
+        qp = resolve(resolver_spec("qp").build(), jacobian, twist, np.full(8, 0.01), robot.stribeck_velocity)
+        assert np.all(np.isfinite(qp.dq)) and np.linalg.norm(jacobian @ qp.dq - twist) <= 1e-8
+        below = tuple(np.flatnonzero(np.abs(qp.dq) < floors * (1 - 1e-6)))
+        assert qp.diagnostics.joints_below_stribeck == below
+        reached += not below
+        assert any("per-joint Stribeck" in note for note in qp.diagnostics.notes)
+    assert reached >= 8, "with a 2-D null space the QP clears every floor at most states"
+
+
+def test_equal_per_joint_floors_are_the_plain_call(arm, rng):
+    model, dof = arm
+    jacobian = model.generalized_jacobian(model.configuration(np.array(model.robot.scenario_defaults["q0"])))
+    twist = rng.normal(scale=0.02, size=6)
+    for resolver in RESOLVER_NAMES:
+        one = resolve(resolver_spec(resolver).build(), jacobian, twist, np.full(dof, 0.01), 0.0035)
+        each = resolve(resolver_spec(resolver).build(), jacobian, twist, np.full(dof, 0.01), [0.0035] * dof)
+        assert np.array_equal(one.dq, each.dq) and one.status == each.status
+
+
+def test_the_simulator_asks_for_one_floor_when_a_robot_has_several(tmp_path):
+    from solvers.simulation import ScenarioError
+
+    robot = load_robot(panda_with_finger(tmp_path))
+    changes = {"q0": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02], "target_pose": [0.3, 0.0, 0.5, 0.0, 0.0, 0.0]}
+    with pytest.raises(ScenarioError) as error:
+        Scenario.for_robot(robot, changes)
+    assert error.value.field == "stribeck_velocity"
+    assert Scenario.for_robot(robot, {**changes, "stribeck_velocity": 0.002}).stribeck_velocity == 0.002
