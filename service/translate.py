@@ -33,7 +33,7 @@ def configuration(model: FreeFloatingModel, q, base) -> np.ndarray:
     return model.configuration(q, base.position, base.orientation)
 
 
-def result_to_wire(result: ResolveResult, stribeck_velocity: float) -> dict:
+def result_to_wire(result: ResolveResult, stribeck_velocity: float | list[float]) -> dict:
     d = result.diagnostics
     diagnostics = {
         "task_residual": d.task_residual,
@@ -73,8 +73,12 @@ def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_
     )
 
 
-def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float:
-    return float(requested) if requested is not None else float(model.robot.stribeck_velocity)
+def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float | list[float]:
+    """The request's v_s, else the robot's: one value, or one per joint (rad/s, m/s if prismatic)."""
+    if requested is not None:
+        return float(requested)
+    robot_value = model.robot.stribeck_velocity
+    return list(robot_value) if isinstance(robot_value, tuple) else float(robot_value)
 
 
 def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> dict:
@@ -95,14 +99,14 @@ def kinematics_to_wire(model: FreeFloatingModel, request: KinematicsRequest) -> 
 
 
 def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
-    """The simulator's Scenario: paper defaults, the robot's v_s, then the request's overrides.
+    """The simulator's Scenario: paper defaults, the robot's v_s and ``[defaults]``, then the request's overrides.
 
     Raises :class:`ServiceError` 422 naming the field when the simulator rejects a combination.
     """
     from solvers.simulation import Scenario, ScenarioError
 
     # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
-    changes: dict[str, Any] = {"stribeck_velocity": float(model.robot.stribeck_velocity)}
+    changes: dict[str, Any] = {}
     for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
                  "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale",
                  "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
@@ -121,7 +125,7 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
         if servo:
             changes["servo"] = servo
     try:
-        return Scenario().with_changes(**changes)
+        return Scenario.for_robot(model.robot, changes)
     except ScenarioError as exc:
         raise scenario_problem(exc) from None
 
