@@ -84,6 +84,10 @@ class GpmDetails(WireModel):
 QP_WEIGHT_LIMIT = 1e9
 
 
+#: Smallest qp.dq_max, rad/s (``solvers.resolvers.qp.parameters.MIN_DQ_MAX``, checked by a test).
+MIN_DQ_MAX = 1e-9
+
+
 class QpParams(WireModel):
     """Slack QP in units of v_s (u = theta_dot / v_s): tracking + continuity + slack costs, task
     equality J u = x_dot / v_s, Stribeck floor sigma_i u_i + s_i >= 1 + margin, s >= 0, |u_i| <= dq_max / v_s.
@@ -128,7 +132,7 @@ class QpParams(WireModel):
         "out after t2 (0: switch at t1 and t2, as the paper does), s.",
     )
     dq_max: float | None = Field(
-        None, gt=0.0, le=1e3, allow_inf_nan=False,
+        None, ge=MIN_DQ_MAX, le=1e3, allow_inf_nan=False,
         description="Extra uniform speed cap |theta_dot_i| <= dq_max, rad/s, on top of the robot's "
         "joint limits (which always apply); null for none.",
     )

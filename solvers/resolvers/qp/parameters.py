@@ -18,6 +18,12 @@ class UnknownBackendError(ParameterError):
     """``QpParameters.backend`` (or a fallback, or the qpsolvers ``solver``) names nothing installed."""
 
 
+#: Smallest ``dq_max``, rad/s: far below any Stribeck velocity (~1e-3 rad/s), and far above the
+#: subnormal numbers at which dq_max / v_s underflows to 0 in the scaled problem (measured: at
+#: dq_max = 5e-324 every backend failed and one step took 40 ms instead of 1.4 ms).
+MIN_DQ_MAX = 1e-9
+
+
 def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
     if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
@@ -132,6 +138,8 @@ class QpParameters:
             _check_positive("max_acceleration", self.max_acceleration)
         if self.dq_max is not None:
             _check_positive("dq_max", self.dq_max)
+            if self.dq_max < MIN_DQ_MAX:
+                raise ParameterError("dq_max", f"must be >= {MIN_DQ_MAX:g} rad/s, got {self.dq_max!r}", "QpParameters")
         if self.time_limit_s is not None:
             _check_positive("time_limit_s", self.time_limit_s)
         # Plain floats: a numpy scalar (a valid float subclass) would make every float operation
