@@ -102,8 +102,9 @@ def _make(*args: str) -> list[str]:
 @pytest.mark.parametrize("how", ["SIGTERM to the server", "Ctrl-C to the terminal's process group"])
 def test_make_serve_drains_and_the_server_exits_0(how, tmp_path):
     """SIGTERM to the server: make exits 0 too. Ctrl-C reaches make as well, and GNU make, once its
-    child is done, ends itself by the same signal (status 130, silently); the server still drains
-    and exits 0, which its last log line says. Either way, no "make: *** ..." message."""
+    child is done, ends itself by the same signal (status 130, silently) unless it had already
+    reaped the drained server; the server drains and exits 0, which its last log line says. Either
+    way, no "make: *** ..." message."""
     venv = _fake_venv(tmp_path)
     port = free_port()
     log = tmp_path / "make.log"
@@ -125,7 +126,13 @@ def test_make_serve_drains_and_the_server_exits_0(how, tmp_path):
             os.killpg(make.pid, signal.SIGKILL)
             make.wait()
     output = log.read_text()
-    assert status == (0 if how.startswith("SIGTERM") else -signal.SIGINT), output
+    if how.startswith("SIGTERM"):
+        assert status == 0, output
+    else:
+        # make ends itself by SIGINT if the signal reaches it while the server is still running;
+        # when the server has already drained and exited (a loaded machine), make has reaped it
+        # and exits 0. Either way the server drained and make printed nothing alarming.
+        assert status in (0, -signal.SIGINT), output
     assert "stopped: drained, exit status 0" in output
     assert "***" not in output and "Traceback" not in output
 
