@@ -8,7 +8,7 @@ check that those reports agree with the independent ones.
 
 The probe state is feasible by construction, so a correct QP *must* meet every floor:
   x_dot = J* (p + alpha n),  p = J*^+ x_small,  n spans ker J*,
-with alpha large enough that |p_i + alpha n_i| >= 2 v_s for every joint. p alone (what pinv
+with alpha such that 2 v_s <= |p_i + alpha n_i| <= half the joint speed limit for every joint. p alone (what pinv
 returns) leaves joints inside the Stribeck band, so the floor check can tell qp from pinv.
 
 Usage: STRIBECK_API_KEY=... python check_deployment.py BASE_URL     (exit 0: all checks passed)
@@ -72,19 +72,32 @@ def request(base_url: str, method: str, path: str, body: dict | None = None,
         return status, {"raw": raw[:500].decode(errors="replace")}
 
 
-def probe_state(model: FreeFloatingModel, stribeck_velocity: float):
-    """(J*, twist, dq_feasible): a state where all floors can be met and pinv violates some.
+#: Joint angles of the probe, rad: near the paper's theta_ini, at a state where a band-free theta_dot
+#: exists within the paper arm's 10 deg/s joint speed limits (at theta_ini itself it does not: one
+#: joint barely moves along ker J*, so lifting it above 2 v_s drives another past its limit).
+PROBE_Q = np.array([-1.1011, -2.515, 2.5625, -0.5668, 2.2845, 2.9882, 0.3965])
+#: The probe's joint speeds stay below this, rad/s: half the paper arm's 10 deg/s limit.
+PROBE_SPEED = 0.5 * np.deg2rad(10.0)
 
-    dq_feasible is also sent as the current velocity, so the QP's default sign policy ('keep')
-    picks the sides of the floors on which the feasible point lies.
+
+def probe_state(model: FreeFloatingModel, stribeck_velocity: float):
+    """(J*, twist, dq_feasible): a state where all floors can be met within the joint speed limits
+    and pinv violates some.
+
+    dq_feasible = p + alpha n is the middle of the alphas (a dense grid along ker J*) at which
+    every 2 v_s <= |dq_i| <= PROBE_SPEED. It is also sent as the current velocity, so the QP's
+    sign choice picks the sides of the floors on which the feasible point lies.
     """
-    q_full = model.configuration(PAPER_Q0, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
+    q_full = model.configuration(PROBE_Q, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
     jacobian = np.asarray(model.generalized_jacobian(q_full))
     _, _, vt = np.linalg.svd(jacobian)
     null_direction = vt[-1]                       # ker J* is one-dimensional for 7 joints, 6 task rows
     small_twist = np.array([0.002, -0.001, 0.0015, 0.0, 0.0, 0.0005])
     particular = np.linalg.pinv(jacobian) @ small_twist
-    alpha = (2.0 * stribeck_velocity + np.abs(particular).max()) / np.abs(null_direction).min()
+    alphas = np.linspace(-1.0, 1.0, 200001)
+    speeds = np.abs(particular[None, :] + alphas[:, None] * null_direction[None, :])
+    feasible = alphas[np.all((speeds >= 2.0 * stribeck_velocity) & (speeds <= PROBE_SPEED), axis=1)]
+    alpha = float(np.median(feasible)) if feasible.size else 0.0
     dq_feasible = particular + alpha * null_direction
     twist = jacobian @ dq_feasible
     return jacobian, twist, dq_feasible
@@ -97,14 +110,15 @@ def check_resolvers(checks: Checks, base_url: str, auth: dict[str, str]) -> None
     pinv_dq = np.linalg.pinv(jacobian) @ twist
     null_direction = np.linalg.svd(jacobian)[2][-1]
     # Preconditions of the probe itself (host maths only): without them the floor check proves nothing.
-    checks.check("probe: a task-exact point with every |dq_i| >= 2 v_s exists",
-                 bool(np.abs(dq_now).min() >= 2 * stribeck_velocity * (1 - 1e-12))
+    checks.check("probe: a task-exact point with every 2 v_s <= |dq_i| <= half the speed limit exists",
+                 bool(np.abs(dq_now).min() >= 2 * stribeck_velocity * (1 - 1e-12)
+                      and np.abs(dq_now).max() <= PROBE_SPEED)
                  and float(np.linalg.norm(jacobian @ dq_now - twist)) <= TASK_RESIDUAL_TOL)
     checks.check("probe: the minimum-norm answer leaves a joint inside the band",
                  bool(np.abs(pinv_dq).min() < stribeck_velocity))
 
     for resolver in ("pinv", "gpm", "qp"):
-        body = {"resolver": resolver, "q": PAPER_Q0.tolist(), "dq": dq_now.tolist(),
+        body = {"resolver": resolver, "q": PROBE_Q.tolist(), "dq": dq_now.tolist(),
                 "twist": twist.tolist(), "stribeck_velocity": stribeck_velocity}
         status, answer = request(base_url, "POST", "/v1/resolve", body, auth)
         if not checks.check(f"/v1/resolve {resolver}: 200", status == 200, f"got {status}: {answer}"):

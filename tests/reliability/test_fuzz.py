@@ -30,8 +30,8 @@ CHECKS = (
     "response_schema_conformance,negative_data_rejection,unsupported_method,"
     "finite_json_numbers,no_internals_in_errors"
 )
-#: Examples per operation and phase; sized so the run stays near two minutes on 2 cores.
-EXAMPLES_PER_OPERATION = 25
+#: Examples per operation and phase; sized so the run (one worker) stays within a few minutes on 2 cores.
+EXAMPLES_PER_OPERATION = 20
 MINIMUM_REQUESTS = 1000
 SEED = 20261212
 
@@ -64,13 +64,16 @@ def test_fuzzed_api_has_no_5xx_no_schema_violations_no_non_finite_numbers(bounde
         "--checks", CHECKS,
         "--max-examples", str(EXAMPLES_PER_OPERATION),
         "--seed", str(SEED),
-        "--workers", "2",
+        # One worker: schemathesis' threads call ast.parse concurrently (hypothesis describing its
+        # strategies), and CPython 3.11 before 3.11.8 can then fail with "AST constructor recursion
+        # depth mismatch" (CPython gh-106905), a fuzzer crash unrelated to the service.
+        "--workers", "1",
         "--request-timeout", "60",
         "--report", "ndjson", "--report-ndjson-path", str(report),
     ]
     env = {**os.environ, "SCHEMATHESIS_HOOKS": "tests.reliability.schemathesis_hooks",
            "PYTHONPATH": str(REPO), "NO_COLOR": "1"}
-    completed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=480)
+    completed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=540)
     output = completed.stdout + completed.stderr
     interactions = _interactions(report)
     statuses = Counter(i["status"] for i in interactions)
