@@ -30,8 +30,9 @@ CHECKS = (
     "response_schema_conformance,negative_data_rejection,unsupported_method,"
     "finite_json_numbers,no_internals_in_errors"
 )
-#: Examples per operation and phase; sized so the run (one worker) stays within a few minutes on 2 cores.
-EXAMPLES_PER_OPERATION = 20
+#: Examples per operation and phase; sized so the run (one worker) stays well inside its 540 s bound on 2 cores
+#: even under load (20 took 554 s at load 4; still ~6,000 requests, MINIMUM_REQUESTS 1000).
+EXAMPLES_PER_OPERATION = 12
 MINIMUM_REQUESTS = 1000
 SEED = 20261212
 
