@@ -22,6 +22,8 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import pytest
+
 from tests.reliability.server import REPO
 
 ST = Path(sys.executable).with_name("st")
@@ -30,11 +32,14 @@ CHECKS = (
     "response_schema_conformance,negative_data_rejection,unsupported_method,"
     "finite_json_numbers,no_internals_in_errors"
 )
-#: Examples per operation and phase; sized so the run (one worker) stays well inside its 540 s bound on 2 cores
-#: even under load (20 took 554 s at load 4; still ~6,000 requests, MINIMUM_REQUESTS 1000).
-EXAMPLES_PER_OPERATION = 12
+#: Examples per operation and phase; sized so the run stays near two minutes on 2 cores.
+EXAMPLES_PER_OPERATION = 25
 MINIMUM_REQUESTS = 1000
 SEED = 20261212
+#: A crash of the fuzzer itself, not of the service: schemathesis' two threads call ast.parse
+#: concurrently (hypothesis describing its strategies), which CPython 3.11 before 3.11.8 can fail
+#: (CPython gh-106905; seen once in five runs). Such a run is repeated once, nothing else is.
+FUZZER_CRASH = "AST constructor recursion depth mismatch"
 
 
 def _interactions(report: Path) -> list[dict]:
@@ -58,6 +63,7 @@ def _interactions(report: Path) -> list[dict]:
     return seen
 
 
+@pytest.mark.timeout(1100)  # two bounded fuzzer runs at most (see FUZZER_CRASH)
 def test_fuzzed_api_has_no_5xx_no_schema_violations_no_non_finite_numbers(bounded_server, tmp_path):
     report = tmp_path / "fuzz.ndjson"
     command = [
@@ -65,17 +71,19 @@ def test_fuzzed_api_has_no_5xx_no_schema_violations_no_non_finite_numbers(bounde
         "--checks", CHECKS,
         "--max-examples", str(EXAMPLES_PER_OPERATION),
         "--seed", str(SEED),
-        # One worker: schemathesis' threads call ast.parse concurrently (hypothesis describing its
-        # strategies), and CPython 3.11 before 3.11.8 can then fail with "AST constructor recursion
-        # depth mismatch" (CPython gh-106905), a fuzzer crash unrelated to the service.
-        "--workers", "1",
+        # Two workers: with one, requests that wait (long runs, queued jobs) serialise and the run
+        # passed its time bound (546 s with 12 examples, idle machine).
+        "--workers", "2",
         "--request-timeout", "60",
         "--report", "ndjson", "--report-ndjson-path", str(report),
     ]
     env = {**os.environ, "SCHEMATHESIS_HOOKS": "tests.reliability.schemathesis_hooks",
            "PYTHONPATH": str(REPO), "NO_COLOR": "1"}
-    completed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=540)
+    completed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=480)
     output = completed.stdout + completed.stderr
+    if completed.returncode != 0 and FUZZER_CRASH in output:
+        completed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=480)
+        output = completed.stdout + completed.stderr
     interactions = _interactions(report)
     statuses = Counter(i["status"] for i in interactions)
     summary = f"{len(interactions)} requests, statuses {dict(sorted(statuses.items()))}"
