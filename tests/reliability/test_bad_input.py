@@ -74,7 +74,7 @@ CASES = [
     ("qp weight 1e12 (ill-conditioned)", "POST", "/v1/resolve", _resolve("qp", qp={"task_slack_weight": 1e12}), None,
      422, "qp.task_slack_weight", "less than or equal"),
     ("qp dq_max negative", "POST", "/v1/resolve", _resolve("qp", qp={"dq_max": -1.0}), None, 422, "qp.dq_max",
-     "greater than 0"),
+     "greater than or equal to 0.000000001"),
     ("qp time limit zero", "POST", "/v1/resolve", _resolve("qp", qp={"time_limit_s": 0.0}), None, 422,
      "qp.time_limit_s", "greater than 0"),
     ("qp unknown fallback", "POST", "/v1/resolve", _resolve("qp", qp={"fallbacks": ["gurobi"]}), None, 422,
