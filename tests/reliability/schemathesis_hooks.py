@@ -4,15 +4,32 @@
   ``NaN``/``Infinity`` or a literal that overflows a double (``1e999``). Every number in every
   JSON body must parse to a finite double.
 * ``no_internals_in_errors``: error bodies never carry a stack trace or a server path.
+
+It also serialises ``ast.parse`` inside the fuzzer's process on CPython 3.11 before 3.11.8: there,
+two threads parsing at once can fail with "AST constructor recursion depth mismatch" (CPython
+gh-106905), and schemathesis' two workers do parse at once (hypothesis reads the source of the
+lambdas it describes). A crash of the fuzzer says nothing about the service.
 """
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import re
+import sys
+import threading
 
 import schemathesis
+
+if sys.version_info < (3, 11, 8):
+    _unlocked_parse, _parse_lock = ast.parse, threading.Lock()
+
+    def _serialised_parse(*args, **kwargs):
+        with _parse_lock:
+            return _unlocked_parse(*args, **kwargs)
+
+    ast.parse = _serialised_parse
 
 #: What a leaked traceback or server path looks like in a body.
 INTERNALS = re.compile(r"Traceback \(most recent call last\)|File \"|/work/|site-packages|\.py\b")
