@@ -321,7 +321,7 @@ def line_most_clear_batch(normals: np.ndarray, particulars: np.ndarray, floor: f
     return best + always
 
 
-def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndarray, stribeck_velocity: float,
+def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndarray, stribeck_velocity,
                           limit=None) -> np.ndarray:
     """Joints that must be in the band at each of N states (J (N, m, n), x_dot (N, m)) -> (N,).
 
@@ -329,12 +329,24 @@ def fewest_in_band_series(jacobians: np.ndarray, twists: np.ndarray, dq: np.ndar
     within the limits, the answer is 0 without solving anything (it is a witness). The rest are
     solved: k = 1 in one vectorised pass (:func:`line_most_clear_batch`), anything else state by
     state (:func:`band_free`).
+
+    ``stribeck_velocity``: one floor, or one per joint v_i. Per-joint floors are solved in the
+    floor-scaled rates u_i = theta_dot_i v_min / v_i (as :func:`solvers.resolvers.resolve` does):
+    |u_i| >= v_min exactly when |theta_dot_i| >= v_i, with J S u = x_dot, S = diag(v_i / v_min), and
+    the speed limits scaled alike, so the count is the same problem's.
     """
     jacobians = np.asarray(jacobians, dtype=float)
     twists = np.asarray(twists, dtype=float)
     dq = np.asarray(dq, dtype=float)
     samples, _, joints = jacobians.shape
     limits = _limits(limit, joints)
+    floors = np.asarray(stribeck_velocity, dtype=float)
+    if floors.ndim == 1:
+        reference = float(floors.min())
+        if not np.all(floors == reference):
+            scale = floors / reference
+            return fewest_in_band_series(jacobians * scale, twists, dq / scale, reference, limits / scale)
+        stribeck_velocity = reference
     out = np.zeros(samples, dtype=int)
     speed = np.abs(dq)
     residual = np.linalg.norm(np.einsum("kij,kj->ki", jacobians, dq) - twists, axis=1)

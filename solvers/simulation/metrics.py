@@ -3,8 +3,10 @@
 Samples are ``t_k = k h`` (k = 0..N). "In the window" means t1 <= t_k <= t2; a *step* is a pair of
 consecutive samples (k-1, k) with both in the window. Unless named otherwise, metrics use the window:
 
-* ``low_speed_fraction``: share of (joint, sample) pairs with |theta_dot_i| < v_s (1 - 1e-6)
-  (the tolerance keeps solutions sitting exactly on the floor from counting as crawling).
+* ``low_speed_fraction``: share of (joint, sample) pairs with |theta_dot_i| < v_s,i (1 - 1e-6)
+  (the tolerance keeps solutions sitting exactly on the floor from counting as crawling). v_s,i is
+  joint i's own floor: the scenario's one v_s, or its per-joint value (m/s for a prismatic joint),
+  here and in every metric below that names v_s.
 * ``low_speed_time_s``: per joint, that sample count times h, s.
 * ``velocity_jumps``: steps with any |delta theta_dot_i| > threshold; ``peak_joint_acceleration``:
   max over steps and joints of |delta theta_dot_i| / h, rad/s^2.
@@ -86,7 +88,7 @@ def summarize(series: dict[str, np.ndarray], scenario, goal_position, goal_rotat
     inside = window_mask(series["t"], scenario.window, h)
     steps = inside[1:] & inside[:-1]
     dq, tau = series["dq"], series["tau"]
-    floor = scenario.stribeck_velocity * (1.0 - FLOOR_TOLERANCE)
+    floor = scenario.joint_stribeck_velocity(dq.shape[1]) * (1.0 - FLOOR_TOLERANCE)  # each joint's own v_s
     slow = np.abs(dq[inside]) < floor
     delta_dq = np.diff(dq, axis=0)[steps]
     delta_tau = np.diff(tau, axis=0)[steps]
@@ -137,7 +139,7 @@ def tracking_metrics(series: dict[str, np.ndarray], scenario, inside: np.ndarray
     dq, dq_cmd, tau = series["dq"][inside], series["dq_cmd"][inside], series["tau"]
     joints = series["dq"].shape[1]
     position, orientation = series["tracking_error_position"][inside], series["tracking_error_orientation"][inside]
-    v_s = scenario.stribeck_velocity
+    v_s = scenario.joint_stribeck_velocity(joints)  # each joint's own floor
     commanded = np.abs(series["dq_cmd"]) >= v_s * (1.0 - FLOOR_TOLERANCE)
     held = np.zeros_like(commanded)
     held[1:] = commanded[:-1]  # the command in force over the period that ends at sample k

@@ -324,7 +324,7 @@ def simulate(
     tracking_orientation = Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude()
     joint_dq = v_series[:, 6:]
     dynamics = plant.series(q_series, v_series, command_series)
-    forced = fewest_in_band_series(jacobians, twists, joint_dq, v_s * (1.0 - FLOOR_TOLERANCE),
+    forced = fewest_in_band_series(jacobians, twists, joint_dq, scenario.joint_stribeck_velocity(n) * (1.0 - FLOOR_TOLERANCE),
                                    band_speed_limit(limits) if band_limit is None else band_limit)
     forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
     if progress is not None:

@@ -70,7 +70,11 @@ class Scenario:
         orientation_convention: ``rpy`` (R = Rz(o3) Ry(o2) Rx(o1)) or ``rotvec``.
         task: ``pose`` (6-D twist) or ``position`` (3-D, orientation left free).
         clik_gain: K of the closed-loop correction, 1/s; K h < 2 for a stable loop.
-        stribeck_velocity: v_s, rad/s (paper: 0.2 deg/s).
+        stribeck_velocity: v_s, rad/s (paper: 0.2 deg/s): one value for every joint, or a tuple of
+            one per joint (m/s for a prismatic joint). The resolvers get the per-joint floors
+            (:func:`solvers.resolvers.resolve`) and the metrics count each joint against its own;
+            the friction model (eq. 6) takes one theta_dot_e: ``friction.stribeck_velocity``, else
+            the smallest of the floors (:meth:`friction_stribeck_velocity`).
         friction: friction model parameters (eq. 6).
         seed: seed of the ``paper`` friction mode's random bristle state.
         velocity_jump_threshold: |delta theta_dot_i| per step that counts as a jump, rad/s.
@@ -100,7 +104,7 @@ class Scenario:
     orientation_convention: Literal["rpy", "rotvec"] = "rpy"
     task: Literal["pose", "position"] = "pose"
     clik_gain: float = 1.0
-    stribeck_velocity: float = PAPER_STRIBECK_VELOCITY
+    stribeck_velocity: float | tuple[float, ...] = PAPER_STRIBECK_VELOCITY
     friction: FrictionParameters = field(default_factory=FrictionParameters)
     seed: int = 0
     velocity_jump_threshold: float = float(np.deg2rad(0.5))
@@ -119,7 +123,11 @@ class Scenario:
             object.__setattr__(self, "window", _scaled_window(PAPER_WINDOW, PAPER_DURATION, self.duration))
         for name, length in (("window", 2), ("q0", None), ("base_position", 3), ("base_orientation", 4), ("target_pose", 6)):
             object.__setattr__(self, name, _vector(name, getattr(self, name), length))
-        for name in ("duration", "control_period", "clik_gain", "stribeck_velocity", "velocity_jump_threshold",
+        if isinstance(self.stribeck_velocity, (tuple, list, np.ndarray)):  # one floor per joint
+            object.__setattr__(self, "stribeck_velocity", _vector("stribeck_velocity", self.stribeck_velocity, len(self.q0)))
+        else:
+            _number("stribeck_velocity", self.stribeck_velocity)
+        for name in ("duration", "control_period", "clik_gain", "velocity_jump_threshold",
                      "friction_substep", "physics_step",
                      "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
             _number(name, getattr(self, name))
@@ -157,8 +165,10 @@ class Scenario:
                 "clik_gain", f"must satisfy 0 <= clik_gain * control_period < 2 (stable loop), got {self.clik_gain!r}"
             )
         low, high = STRIBECK_VELOCITY_RANGE
-        if not low <= self.stribeck_velocity <= high:
-            raise ScenarioError("stribeck_velocity", f"must be in [{low:g}, {high:g}] rad/s, got {self.stribeck_velocity!r}")
+        floors = self.joint_stribeck_velocity(len(self.q0))
+        if not np.all((floors >= low) & (floors <= high)):
+            each = " per joint (m/s for a prismatic joint)" if isinstance(self.stribeck_velocity, tuple) else " rad/s"
+            raise ScenarioError("stribeck_velocity", f"must be in [{low:g}, {high:g}]{each}, got {self.stribeck_velocity!r}")
         if not 0.0 < self.position_limit_gain <= 1.0:
             raise ScenarioError("position_limit_gain", f"must be in (0, 1], got {self.position_limit_gain!r}")
         for name in ("velocity_jump_threshold", "friction_substep", "goal_position_tolerance", "goal_orientation_tolerance"):
@@ -220,6 +230,18 @@ class Scenario:
         """The per-joint friction factor (ones when ``friction_scale`` is None)."""
         return np.ones(joints) if self.friction_scale is None else np.asarray(self.friction_scale, dtype=float)
 
+    def joint_stribeck_velocity(self, joints: int) -> np.ndarray:
+        """Each joint's floor v_s,i (rad/s, m/s for a prismatic joint): ``stribeck_velocity`` per joint."""
+        return np.broadcast_to(np.asarray(self.stribeck_velocity, dtype=float), (joints,)).copy()
+
+    @property
+    def friction_stribeck_velocity(self) -> float:
+        """theta_dot_e of the friction model (eq. 6): ``friction.stribeck_velocity`` if given, else
+        v_s, the smallest floor when there is one per joint (the compiled servo plant takes one value)."""
+        if self.friction.stribeck_velocity is not None:
+            return float(self.friction.stribeck_velocity)
+        return float(min(self.stribeck_velocity)) if isinstance(self.stribeck_velocity, tuple) else float(self.stribeck_velocity)
+
     @property
     def steps(self) -> int:
         """Number of control periods; the run has ``steps + 1`` samples, t_k = k h."""
@@ -252,7 +274,7 @@ class Scenario:
 
     @classmethod
     def for_robot(cls, robot, changes: dict[str, Any] | None = None) -> "Scenario":
-        """A run of ``robot``: the paper's defaults, the robot's v_s and its robot file's
+        """A run of ``robot``: the paper's defaults, the robot's v_s (one or per joint) and its robot file's
         ``[defaults]`` (:attr:`solvers.robot.RobotDescription.scenario_defaults`), then ``changes``
         (a request's or the CLI's fields; ``friction`` and ``servo`` dicts merge key by key).
 
@@ -262,12 +284,8 @@ class Scenario:
         changes = changes or {}
         _check_field_names(changes)
         floors = robot.stribeck_velocity
-        if isinstance(floors, tuple) and "stribeck_velocity" not in changes:
-            raise ScenarioError("stribeck_velocity", f"robot {robot.name!r} has one Stribeck velocity per joint "
-                                f"{list(floors)}; the simulator takes one v_s: give stribeck_velocity")
         merged: dict[str, Any] = {**robot.scenario_defaults}
-        if not isinstance(floors, tuple):
-            merged["stribeck_velocity"] = float(floors)
+        merged["stribeck_velocity"] = tuple(floors) if isinstance(floors, tuple) else float(floors)
         for key, value in changes.items():
             if key in ("friction", "servo") and isinstance(value, dict) and isinstance(merged.get(key), dict):
                 value = {**merged[key], **value}
@@ -288,8 +306,7 @@ class Scenario:
         defaults = robot.scenario_defaults
         if not defaults:
             return
-        stand_ins = {"q0": (0.0,) * robot.dof, "target_pose": (0.0,) * 6, "stribeck_velocity": min(
-            robot.stribeck_velocity) if isinstance(robot.stribeck_velocity, tuple) else robot.stribeck_velocity}
+        stand_ins = {"q0": (0.0,) * robot.dof, "target_pose": (0.0,) * 6}
         try:
             cls.for_robot(robot, {k: v for k, v in stand_ins.items() if k not in defaults})
         except ScenarioError as exc:

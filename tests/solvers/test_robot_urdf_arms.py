@@ -323,12 +323,61 @@ def test_equal_per_joint_floors_are_the_plain_call(arm, rng):
         assert np.array_equal(one.dq, each.dq) and one.status == each.status
 
 
-def test_the_simulator_asks_for_one_floor_when_a_robot_has_several(tmp_path):
+def test_the_simulator_takes_a_robots_per_joint_floors(tmp_path):
+    """A robot with per-joint floors runs with them by default; a scenario's own value (one, or one
+    per joint, each in [1e-6, 10]) replaces them, and a list of the wrong length names the field."""
     from solvers.simulation import ScenarioError
 
     robot = load_robot(panda_with_finger(tmp_path))
     changes = {"q0": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02], "target_pose": [0.3, 0.0, 0.5, 0.0, 0.0, 0.0]}
-    with pytest.raises(ScenarioError) as error:
-        Scenario.for_robot(robot, changes)
-    assert error.value.field == "stribeck_velocity"
+    scenario = Scenario.for_robot(robot, changes)
+    assert scenario.stribeck_velocity == tuple(FLOORS) and scenario.to_dict()["stribeck_velocity"] == FLOORS
+    assert scenario.friction_stribeck_velocity == min(FLOORS)  # the friction model's one theta_dot_e
     assert Scenario.for_robot(robot, {**changes, "stribeck_velocity": 0.002}).stribeck_velocity == 0.002
+    for bad in ([0.002] * 7, [0.002] * 7 + [0.0]):
+        with pytest.raises(ScenarioError) as error:
+            Scenario.for_robot(robot, {**changes, "stribeck_velocity": bad})
+        assert error.value.field == "stribeck_velocity"
+
+
+def window_slow_fraction(result, floors) -> tuple[float, list[float]]:
+    """low_speed_fraction and low_speed_time_s counted by hand from the returned series: window
+    samples t1 <= t_k <= t2, joint i slow when |dq_i| < floors[i] (1 - 1e-6)."""
+    sc = result.scenario
+    h, (t1, t2) = sc.control_period, sc.window
+    rows = [k for k, t in enumerate(result.series["t"]) if t1 - 1e-9 * h <= t <= t2 + 1e-9 * h]
+    joints = len(floors)
+    slow = [[abs(result.series["dq"][k, i]) < floors[i] * (1 - 1e-6) for i in range(joints)] for k in rows]
+    return sum(map(sum, slow)) / (len(rows) * joints), [h * sum(row[i] for row in slow) for i in range(joints)]
+
+
+def panda_run(resolver: str, stribeck_velocity):
+    robot = load_robot(ARMS["panda"][0])
+    scenario = Scenario.for_robot(robot, {"stribeck_velocity": stribeck_velocity, "duration": 10.0})
+    return simulate(FreeFloatingModel(robot), scenario, resolver_spec(resolver).build())
+
+
+@pytest.mark.parametrize("resolver", ["gpm", "qp"])
+def test_a_list_of_equal_floors_is_the_scalar_run(resolver):
+    """Seven equal per-joint floors: the same run, series and summary as the one v_s (timings aside)."""
+    one, each = panda_run(resolver, 0.0035), panda_run(resolver, [0.0035] * 7)
+    timing = ("wall_time_s", "solve_time_us")
+    assert {k: v for k, v in one.summary.items() if k not in timing} == {k: v for k, v in each.summary.items() if k not in timing}
+    for name, values in one.series.items():
+        if name != "solve_time_us":
+            assert np.array_equal(values, each.series[name]), name
+
+
+def test_a_raised_floor_counts_that_joint_against_its_own_floor():
+    """Joint 4's floor raised to 0.05 rad/s: the summary's share below v_s is the hand count of the
+    returned series against each joint's own floor, not against the common 0.0035 rad/s."""
+    floors = [0.0035] * 7
+    floors[3] = 0.05
+    result = panda_run("qp", floors)
+    fraction, time_below = window_slow_fraction(result, floors)
+    assert result.summary["low_speed_fraction"] == pytest.approx(fraction, abs=1e-12)
+    assert result.summary["low_speed_time_s"] == pytest.approx(time_below, abs=1e-9)
+    common, common_time = window_slow_fraction(result, [0.0035] * 7)
+    assert fraction > common and time_below[3] > common_time[3]  # joint 4 spends time in [0.0035, 0.05)
+    assert [a == pytest.approx(b) for a, b in zip(time_below, common_time)] == [True] * 3 + [False] + [True] * 3
+

@@ -56,7 +56,7 @@ class KinematicPlant:
         ddq = np.zeros_like(joint_dq)
         ddq[1:] = np.diff(joint_dq, axis=0) / h
         friction, bristle = friction_series(
-            joint_dq, h, scenario.friction, scenario.stribeck_velocity,
+            joint_dq, h, scenario.friction, scenario.friction_stribeck_velocity,
             substeps=scenario.friction_substeps, seed=scenario.seed,
         )
         friction *= scenario.joint_friction_scale(self.model.dof)

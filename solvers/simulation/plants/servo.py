@@ -151,7 +151,7 @@ class ServoPlant:
         n = model.dof
         self.dynamics = orbital_dynamics(model)
         parameters = scenario.friction
-        self.lugre = LuGre(parameters, scenario.stribeck_velocity)
+        self.lugre = LuGre(parameters, scenario.friction_stribeck_velocity)
         self.friction_scale = scenario.joint_friction_scale(n)
         scaled = {name: getattr(parameters, name) * self.friction_scale for name in ("sigma0", "sigma1", "sigma2", "coulomb", "stiction")}
         self.joints = _native.JointServo(

@@ -142,3 +142,23 @@ def test_floor_tolerance_counts_solutions_on_the_floor_as_not_crawling(default_r
     series["dq"] = dq
     summary = summarize(series, sc, np.array(sc.target_pose[:3]), goal_rotation(sc.target_pose[3:], "rpy"), 1.0)
     assert summary["low_speed_fraction"] == pytest.approx(1 / 7)
+
+
+def test_per_joint_floors_count_each_joint_against_its_own(default_runs):
+    """Every joint measured at rest and commanded at 0.01 rad/s over the whole run; joint 1's own
+    floor is 0.02 rad/s, the others' 0.005. Joint 1's command is then inside its band: it is not a
+    stick (it is not commanded out of it), the other six are, one run each from t1 to t2; every
+    joint is below its floor at every sample."""
+    from solvers.simulation.metrics import summarize
+    from solvers.simulation.trajectory import goal_rotation
+
+    result = default_runs["pinv"]
+    sc = result.scenario.with_changes(stribeck_velocity=(0.02,) + (0.005,) * 6)
+    series = dict(result.series)
+    series["dq"] = np.zeros_like(series["dq"])
+    series["dq_cmd"] = np.full_like(series["dq"], 0.01)
+    summary = summarize(series, sc, np.array(sc.target_pose[:3]), goal_rotation(sc.target_pose[3:], "rpy"), 1.0)
+    window = sc.window[1] - sc.window[0] + sc.control_period  # samples t1..t2, each lasting h
+    assert summary["stick_events"] == 6
+    assert summary["stuck_time_s"] == pytest.approx([0.0] + [window] * 6)
+    assert summary["low_speed_fraction"] == 1.0
