@@ -206,17 +206,25 @@ class SimulationSeries(WireModel):
     model_config = ConfigDict(extra="allow")
 
     t: list[float] = Field(description="Time, s.")
-    q: list[list[float]] = Field(description="Joint angles, rad.")
-    dq: list[list[float]] = Field(description="Measured joint velocities, rad/s.")
-    dq_cmd: list[list[float]] = Field(description="The resolver's commanded joint velocities, rad/s.")
-    tau: list[list[float]] = Field(description="Motor torques (eq. 7), N m.")
-    friction: list[list[float]] = Field(description="LuGre friction torques (eq. 6), N m.")
+    q: list[list[float]] = Field(description="Joint angles, rad (m for a prismatic joint).")
+    dq: list[list[float]] = Field(description="Measured joint velocities, per joint in joint_units (rad/s; m/s prismatic).")
+    dq_cmd: list[list[float]] = Field(description="The resolver's commanded joint velocities, per joint in joint_units.")
+    tau: list[list[float]] = Field(description="Motor torques (eq. 7), N m (N for a prismatic joint).")
+    friction: list[list[float]] = Field(description="LuGre friction torques (eq. 6), N m (N for a prismatic joint).")
     ee_position: list[list[float]] = Field(description="End-effector position, inertial frame, m.")
     ee_orientation: list[list[float]] = Field(description="End-effector attitude, inertial frame, quaternion [x, y, z, w].")
     base_position: list[list[float]] = Field(description="Base position, inertial frame, m.")
     base_orientation: list[list[float]] = Field(description="Base attitude, quaternion [x, y, z, w].")
     base_velocity: list[list[float]] = Field(description="Base twist [v; omega] in the base frame, m/s and rad/s.")
     status: list[str] = Field(description="Resolver status per sample: ok | degraded | failed.")
+
+
+#: Unit of one joint's velocity quantities.
+JointVelocityUnit = Literal["rad/s", "m/s"]
+JOINT_UNITS_DESCRIPTION = (
+    "Per joint, the unit of its velocity quantities (series dq and dq_cmd, summary peak_dq, scenario "
+    "stribeck_velocity): 'rad/s' for a revolute joint, 'm/s' for a prismatic one (from joint_types)."
+)
 
 
 class SimulateResponse(WireModel):
@@ -226,6 +234,7 @@ class SimulateResponse(WireModel):
     joint_types: list[Literal["revolute", "prismatic"]] = Field(
         description="Per joint: 'revolute' or 'prismatic'; a prismatic joint's q, dq, peak_dq and v_s are in m and m/s."
     )
+    joint_units: list[JointVelocityUnit] = Field(description=JOINT_UNITS_DESCRIPTION)
     summary: dict[str, Any] = Field(description="The simulator's metrics over [t1, t2] (see docs/api.md).")
     series: SimulationSeries
 
@@ -234,6 +243,7 @@ class CompareResult(WireModel):
     label: str
     resolver: str
     summary: dict[str, Any]
+    joint_units: list[JointVelocityUnit] = Field(description=JOINT_UNITS_DESCRIPTION)
     joint_names: list[str] | None = Field(None, description="With ?series=true only.")
     series: SimulationSeries | None = Field(None, description="With ?series=true only: as /v1/simulate gives it.")
 

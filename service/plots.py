@@ -7,8 +7,10 @@ the format is PNG. Both functions also return the matplotlib ``Figure``.
 Each run is one column of three panels, each with its own legend and units:
 
 1. joint velocities in deg/s (the API, JSON and CSV use rad/s; degrees read better at the paper's
-   v_s = 0.2 deg/s), with the crawling band |dq| < v_s shaded;
-2. joint torques, N m;
+   v_s = 0.2 deg/s), with the crawling band |dq| < v_s shaded. A run whose joints have floors of
+   their own (per-joint v_s, or a prismatic joint in m/s) plots each joint's velocity in units of
+   its own floor, dq_i / v_s,i, so one band |dq_i / v_s,i| < 1 is every joint's own band;
+2. joint torques, N m (N for a prismatic joint);
 3. velocity reversals: a tick at every control step where a joint's velocity changes sign. A
    resolver that chatters flips a joint's sign every step, which a line plot draws as a solid
    block of colour; here it is a dense row of ticks for that joint, and the rows of the others
@@ -63,17 +65,36 @@ def _reversal_times(t: np.ndarray, dq: np.ndarray) -> list[np.ndarray]:
     return times
 
 
-def _draw(result: SimulationResult, velocity_axis, torque_axis, reversal_axis, title: str) -> None:
+def _per_joint_floors(result: SimulationResult) -> bool:
+    """Whether the run's joints have floors of their own: per-joint v_s or a prismatic joint."""
+    return isinstance(result.scenario.stribeck_velocity, tuple) or "prismatic" in result.joint_types
+
+
+def _velocity_view(result: SimulationResult) -> tuple[np.ndarray, float, str, str]:
+    """(plotted velocities, the band's half-width, its legend entry, the axis label) of a run."""
+    dq = result.series["dq"]
+    if not _per_joint_floors(result):
+        v_s = float(np.rad2deg(result.scenario.stribeck_velocity))
+        return (np.rad2deg(dq), v_s, f"|dq| < v_s = {v_s:.2g} deg/s",
+                "joint velocity (deg/s; symlog,\nlinear within ±v_s; the API uses rad/s)")
+    floors = result.scenario.joint_stribeck_velocity(dq.shape[1])
+    return (dq / floors, 1.0, "|dq_i| < v_s,i (each joint's own floor)",
+            "joint velocity / own v_s (rad/s or m/s\nover v_s,i; symlog, linear within ±1)")
+
+
+def _draw(result: SimulationResult, velocity_axis, torque_axis, reversal_axis, title: str) -> float:
+    """Draw one run's column; returns the velocity band's half-width (for :func:`_symlog`)."""
     series, scenario = result.series, result.scenario
     t = series["t"]
-    v_s = np.rad2deg(scenario.stribeck_velocity)
     names = _joint_names(result)
-    dq_deg = np.rad2deg(series["dq"])
+    velocities, band, band_label, velocity_label = _velocity_view(result)
+    if "prismatic" in result.joint_types:  # the legend says which joints are in m/s and N
+        names = tuple(f"{name} ({unit})" for name, unit in zip(names, result.joint_units))
     colours = [f"C{i % 10}" for i in range(len(names))]
     for i, name in enumerate(names):
-        velocity_axis.plot(t, dq_deg[:, i], color=colours[i], label=name, **SAMPLE_STYLE)
+        velocity_axis.plot(t, velocities[:, i], color=colours[i], label=name, **SAMPLE_STYLE)
         torque_axis.plot(t, series["tau"][:, i], color=colours[i], label=name, **SAMPLE_STYLE)
-    velocity_axis.axhspan(-v_s, v_s, color="tab:red", alpha=0.15, lw=0, label=f"|dq| < v_s = {v_s:.2g} deg/s")
+    velocity_axis.axhspan(-band, band, color="tab:red", alpha=0.15, lw=0, label=band_label)
     # one row of ticks per joint, joint 1 on top
     reversals = _reversal_times(t, series["dq"])
     rows = np.arange(len(names))[::-1]
@@ -90,20 +111,22 @@ def _draw(result: SimulationResult, velocity_axis, torque_axis, reversal_axis, t
         f"torque TV: {sum(summary['torque_total_variation']):.3g} N m",
         fontsize=9,
     )
-    velocity_axis.set_ylabel("joint velocity (deg/s; symlog,\nlinear within ±v_s; the API uses rad/s)", fontsize=8)
-    torque_axis.set_ylabel("joint torque (N m; symlog,\nlinear within ±1 N m)", fontsize=8)
+    velocity_axis.set_ylabel(velocity_label, fontsize=8)
+    torque_unit = "N m, N if prismatic" if "prismatic" in result.joint_types else "N m"
+    torque_axis.set_ylabel(f"joint torque ({torque_unit}; symlog,\nlinear within ±1)", fontsize=8)
     reversal_axis.set_ylabel("velocity reversals\n(sign changes per joint)", fontsize=8)
     reversal_axis.set_xlabel("time (s)")
     velocity_axis.legend(ncol=3, **LEGEND_STYLE)
     torque_axis.legend(ncol=3, **LEGEND_STYLE)
     # above the panel, where it hides no tick
     reversal_axis.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, borderaxespad=0.1)
+    return band
 
 
-def _symlog(velocity_axis, torque_axis, v_s_deg: float) -> None:
+def _symlog(velocity_axis, torque_axis, band: float) -> None:
     """Velocities span ~100x v_s and chattering torques ~100x the smooth ones: symmetric-log axes
-    (linear within +-v_s and +-1 N m) keep the band and the small values readable next to the peaks."""
-    velocity_axis.set_yscale("symlog", linthresh=max(v_s_deg, 1e-6))
+    (linear within the band and +-1 N m) keep the band and the small values readable next to the peaks."""
+    velocity_axis.set_yscale("symlog", linthresh=max(band, 1e-6))
     torque_axis.set_yscale("symlog", linthresh=1.0)
 
 
@@ -116,8 +139,8 @@ def plot_run(result: SimulationResult, out) -> Figure:
     figure = Figure(figsize=(8, 8.5), layout="constrained")
     velocity_axis, torque_axis, reversal_axis = figure.subplots(
         3, 1, sharex=True, gridspec_kw={"height_ratios": (3, 3, 2)})
-    _draw(result, velocity_axis, torque_axis, reversal_axis, f"{result.resolver} ({result.scenario.friction.mode} friction)")
-    _symlog(velocity_axis, torque_axis, np.rad2deg(result.scenario.stribeck_velocity))
+    band = _draw(result, velocity_axis, torque_axis, reversal_axis, f"{result.resolver} ({result.scenario.friction.mode} friction)")
+    _symlog(velocity_axis, torque_axis, band)
     _save(figure, out)
     return figure
 
@@ -133,8 +156,8 @@ def plot_compare(results: Sequence[SimulationResult], out, labels: Sequence[str]
     axes = figure.subplots(3, len(results), sharex=True, sharey="row", squeeze=False,
                            gridspec_kw={"height_ratios": (3, 3, 2)})
     for column, (result, label) in enumerate(zip(results, labels)):
-        _draw(result, axes[0, column], axes[1, column], axes[2, column], label)
-        _symlog(axes[0, column], axes[1, column], np.rad2deg(result.scenario.stribeck_velocity))
+        band = _draw(result, axes[0, column], axes[1, column], axes[2, column], label)
+        _symlog(axes[0, column], axes[1, column], band)
         if column:
             for row in range(3):
                 axes[row, column].set_ylabel("")

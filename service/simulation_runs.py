@@ -138,7 +138,8 @@ class CompareRun:
         }
 
     def _entry(self, label: str, result) -> dict[str, Any]:
-        return {"label": label, "resolver": result.resolver, "summary": result.summary}
+        return {"label": label, "resolver": result.resolver, "summary": result.summary,
+                "joint_units": list(result.joint_units)}
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,12 @@ class SimulationResult:
     #: 'revolute' or 'prismatic' per joint: a prismatic joint's q, dq, peak_dq and v_s are in m, m/s
     joint_types: tuple[str, ...] = ()
 
+    @property
+    def joint_units(self) -> tuple[str, ...]:
+        """The unit of each joint's velocity quantities (dq, dq_cmd, peak_dq, v_s): 'rad/s', or
+        'm/s' for a prismatic joint (:data:`JOINT_VELOCITY_UNITS`)."""
+        return tuple(JOINT_VELOCITY_UNITS[kind] for kind in self.joint_types)
+
     def decimate(self, max_points: int) -> "SimulationResult":
         """A copy whose series keep about ``max_points`` evenly strided samples, always the last one.
 
@@ -97,6 +103,7 @@ class SimulationResult:
             "scenario": self.scenario.to_dict(),
             "joint_names": list(self.joint_names),
             "joint_types": list(self.joint_types),
+            "joint_units": list(self.joint_units),
             "summary": self.summary,
             "series": {k: v.tolist() for k, v in result.series.items()},
         }
@@ -105,11 +112,13 @@ class SimulationResult:
         """Header and rows (object array) of the CSV export: one column per scalar component.
 
         Column names say what and in which unit: ``t_s``, ``dq_joint1_rad_s`` (series, joint
-        name, unit), ``ee_position_x_m``, ``base_velocity_wz_rad_s`` (:data:`CSV_COLUMNS`).
+        name, unit; ``dq_finger_m_s`` for a prismatic joint), ``ee_position_x_m``,
+        ``base_velocity_wz_rad_s`` (:data:`CSV_COLUMNS`).
         """
         header, columns = [], []
         for name, values in self.series.items():
-            header.extend(csv_names(name, values.shape[1] if values.ndim > 1 else None, self.joint_names))
+            header.extend(csv_names(name, values.shape[1] if values.ndim > 1 else None, self.joint_names,
+                                    self.joint_types))
             if values.ndim == 1:
                 columns.append(values.astype(object))
             else:
@@ -149,19 +158,28 @@ CSV_COLUMNS = {
     "tracking_error_position": (None, "m"),
     "tracking_error_orientation": (None, "rad"),
 }
+#: Unit of a joint's velocity quantities by joint type (the wire's ``joint_units``).
+JOINT_VELOCITY_UNITS = {"revolute": "rad/s", "prismatic": "m/s"}
+#: The CSV unit of a per-joint series for a prismatic joint: lengths for angles, forces for torques.
+PRISMATIC_CSV_UNITS = {"rad": "m", "rad_s": "m_s", "rad_s2": "m_s2", "N_m": "N"}
 
 
-def csv_names(name: str, width: int | None, joint_names: tuple[str, ...] = ()) -> list[str]:
+def csv_names(name: str, width: int | None, joint_names: tuple[str, ...] = (),
+              joint_types: tuple[str, ...] = ()) -> list[str]:
     """The CSV column names of series ``name`` with ``width`` components (None: a scalar).
 
     A series not in :data:`CSV_COLUMNS` is named by its joints when it has one column per joint,
-    else by component index.
+    else by component index. A per-joint column of a prismatic joint (``joint_types``) carries its
+    linear unit (:data:`PRISMATIC_CSV_UNITS`): ``dq_finger_m_s``, ``tau_finger_N``.
     """
     components, unit = CSV_COLUMNS.get(name, (None, ""))
     suffix = f"_{unit}" if unit else ""
     if width is None:
         return [f"{name}{suffix}"]
     joints = joint_names if len(joint_names) == width else tuple(f"joint{i + 1}" for i in range(width))
+    if components == "joints" and len(joint_types) == width:
+        return [f"{name}_{joint}_{PRISMATIC_CSV_UNITS.get(unit, unit) if kind == 'prismatic' else unit}"
+                for joint, kind in zip(joints, joint_types)]
     if components == "joints" or (components is None and name not in CSV_COLUMNS and width == len(joint_names)):
         components = joints
     if not isinstance(components, tuple) or len(components) != width:

@@ -381,3 +381,19 @@ def test_a_raised_floor_counts_that_joint_against_its_own_floor():
     assert fraction > common and time_below[3] > common_time[3]  # joint 4 spends time in [0.0035, 0.05)
     assert [a == pytest.approx(b) for a, b in zip(time_below, common_time)] == [True] * 3 + [False] + [True] * 3
 
+
+def test_a_prismatic_joint_is_counted_against_its_floor_in_m_s(tmp_path):
+    """The finger's run: the summary's share below v_s is the hand count with the finger's 0.002 m/s,
+    the series' units say m/s for it, and its CSV columns carry m, m/s and N."""
+    robot = load_robot(panda_with_finger(tmp_path))
+    scenario = Scenario.for_robot(robot, {"q0": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02],
+                                          "target_pose": [0.35, 0.05, 0.6, 3.14159, 0.0, 0.5], "duration": 4.0})
+    result = simulate(FreeFloatingModel(robot), scenario, resolver_spec("qp").build())
+    fraction, time_below = window_slow_fraction(result, FLOORS)
+    assert result.summary["low_speed_fraction"] == pytest.approx(fraction, abs=1e-12)
+    assert result.summary["low_speed_time_s"] == pytest.approx(time_below, abs=1e-9)
+    assert result.joint_units == ("rad/s",) * 7 + ("m/s",)
+    assert result.to_json_dict(5)["joint_units"] == ["rad/s"] * 7 + ["m/s"]
+    header, _ = result.csv_columns()
+    assert {"q_panda_finger_joint1_m", "dq_panda_finger_joint1_m_s", "dq_cmd_panda_finger_joint1_m_s",
+            "ddq_panda_finger_joint1_m_s2", "tau_panda_finger_joint1_N", "dq_panda_joint7_rad_s"} <= set(header)
