@@ -7,9 +7,9 @@ Every number on the wire is finite: JSON has no NaN or infinity, and bounds keep
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import Annotated, Union
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationInfo, field_validator
 
 from . import catalog
 
@@ -75,6 +75,34 @@ StribeckVelocity = Annotated[
 ]
 
 
+#: Tags of a one-value-or-per-joint union (:func:`one_or_per_joint`); pydantic puts the member's tag
+#: into an error's location, and :func:`schemas.resolvers.client_errors` drops it again.
+ONE_OR_PER_JOINT_TAGS = ("one value", "per joint")
+
+
+def _one_or_per_joint_tag(value) -> str:
+    return ONE_OR_PER_JOINT_TAGS[isinstance(value, list)]
+
+
+def one_or_per_joint(item) -> type:
+    """``item`` or a list of one ``item`` per joint, told apart by the JSON type (array or not), so
+    an error is the chosen member's alone (a plain union reports both members' errors)."""
+    per_joint = Annotated[list[item], Field(min_length=1, max_length=catalog.MAX_DOF)]
+    return Annotated[Union[Annotated[item, Tag(ONE_OR_PER_JOINT_TAGS[0])], Annotated[per_joint, Tag(ONE_OR_PER_JOINT_TAGS[1])]],
+                     Discriminator(_one_or_per_joint_tag)]
+
+
+#: v_s of a run: one value for every joint, or one per joint of the robot (m/s for a prismatic joint).
+StribeckVelocities = Annotated[
+    one_or_per_joint(StribeckVelocity),
+    Field(
+        description=f"Stribeck velocity v_s (each >= {STRIBECK_VELOCITY_MIN:g}): one value for every joint, rad/s, or "
+        "a list of one per joint of the robot (rad/s for a revolute joint, m/s for a prismatic one); joints slower "
+        "than their own v_s crawl. Default: the robot's own value or values (paper arm: 0.2 deg/s = 3.4907e-3 rad/s).",
+    ),
+]
+
+
 class WireModel(BaseModel):
     """Strict wire model: unknown fields are errors (a typo must not silently fall back to a default)
     and values are not coerced (``"0.1"`` or ``true`` is not a number, ``"yes"`` is not a boolean;
@@ -100,9 +128,10 @@ def check_robot(value: str) -> str:
     return value
 
 
-def check_joint_vector(value: list[float] | None, info: ValidationInfo) -> list[float] | None:
-    """One entry per joint of the request's ``robot`` (skipped when ``robot`` itself is invalid)."""
-    if value is None:
+def check_joint_vector(value: list[float] | float | None, info: ValidationInfo) -> list[float] | float | None:
+    """One entry per joint of the request's ``robot`` (skipped when ``robot`` itself is invalid, and
+    for a single number: a field that takes one value for every joint or a list)."""
+    if value is None or not isinstance(value, list):
         return value
     # An omitted robot is in info.data with its default; a robot that failed its own validation is
     # absent, and checking q against the default robot would add a spurious length error.

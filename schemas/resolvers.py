@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field, create_model
+from pydantic import Discriminator, Field, Tag, create_model
 
-from .common import WireModel
+from .common import ONE_OR_PER_JOINT_TAGS, WireModel
 
 #: Every QP backend, in the default fallback order (``qpsolvers`` is left out of that order: it is
 #: there to be chosen). The solvers' list is :data:`solvers.resolvers.qp.BACKEND_NAMES`; a test
@@ -225,8 +225,10 @@ def wire_resolver(name: str) -> WireResolver:
     return _RESOLVERS[name]
 
 
-def _variant(host: type[WireModel], prefix: str, entry: WireResolver) -> type[WireModel]:
-    fields: dict[str, Any] = {"resolver": (Literal[entry.name], Field(description=entry.description))}
+def _variant(host: type[WireModel], prefix: str, entry: WireResolver, default: bool = False) -> type[WireModel]:
+    description = f"{entry.description} The default when resolver is omitted." if default else entry.description
+    resolver = Field(entry.name, description=description) if default else Field(description=description)
+    fields: dict[str, Any] = {"resolver": (Literal[entry.name], resolver)}
     if entry.parameters is not None:
         fields[entry.name] = (
             entry.parameters | None,
@@ -236,15 +238,37 @@ def _variant(host: type[WireModel], prefix: str, entry: WireResolver) -> type[Wi
     return create_model(name, __base__=host, __module__=host.__module__, __doc__=host.__doc__, **fields)
 
 
-def choice_union(host: type[WireModel], prefix: str) -> Any:
+def choice_union(host: type[WireModel], prefix: str, default: str | None = None) -> Any:
     """``host``'s fields plus a resolver choice, as a discriminated union on ``resolver``.
 
     One variant per registered resolver, named ``prefix`` + the resolver's name (``ResolveRequestGpm``),
     each with ``resolver`` fixed to that name and the optional block of that resolver.
+
+    With ``default`` (a registered name) ``resolver`` may be omitted and means ``default``: that
+    variant's ``resolver`` has the default, and the union is told apart by a callable discriminator
+    (the ``resolver`` given, else ``default``). Its JSON schema is then a ``oneOf`` without an OpenAPI
+    ``discriminator`` (which requires the tag in every body), and it is still exact: a body without
+    ``resolver`` matches the default's variant only, since every other one requires its tag.
     """
     _built_unions.append(prefix)
-    variants = tuple(_variant(host, prefix, entry) for entry in _RESOLVERS.values())
-    return Annotated[Union[variants], Field(discriminator="resolver")]
+    if default is None:
+        variants = tuple(_variant(host, prefix, entry) for entry in _RESOLVERS.values())
+        return Annotated[Union[variants], Field(discriminator="resolver")]
+    if default not in _RESOLVERS:
+        raise ValueError(f"default resolver {default!r} is not registered")
+    tagged = tuple(Annotated[_variant(host, prefix, entry, entry.name == default), Tag(entry.name)]
+                   for entry in _RESOLVERS.values())
+    return Annotated[Union[tagged], Discriminator(_resolver_or(default))]
+
+
+def _resolver_or(default: str):
+    """The tag of a body: its ``resolver`` (any value: an unknown one is ``union_tag_invalid``), else ``default``."""
+    def tag(value: Any) -> Any:
+        if isinstance(value, dict):
+            return value.get("resolver", default)
+        return getattr(value, "resolver", default)
+
+    return tag
 
 
 def _message_for_another_block(block: str, resolver: Any) -> str:
@@ -259,12 +283,13 @@ def client_errors(errors: list[dict], root_is_choice: bool) -> list[dict]:
     gpm request): it is dropped. It sits where a choice is: at the start of the location when the
     body itself is a choice (``root_is_choice``), or right after a list index (``requests[2]``,
     ``resolvers[0]``). A missing or unknown ``resolver`` is reported at that field, and a block of
-    another resolver says so.
+    another resolver says so. The tag of a one-value-or-per-joint field (:func:`schemas.common.one_or_per_joint`)
+    is dropped as well: ``stribeck_velocity[3]``, not ``stribeck_velocity.per joint[3]``.
     """
     names = _RESOLVERS.keys()
     out = []
     for error in errors:
-        loc, kind = list(error.get("loc", ())), error.get("type")
+        loc, kind = [part for part in error.get("loc", ()) if part not in ONE_OR_PER_JOINT_TAGS], error.get("type")
         error = dict(error)
         tag, at = None, 0
         for i, part in enumerate(loc):

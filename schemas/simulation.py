@@ -5,7 +5,8 @@ of :class:`solvers.simulation.Scenario`; the values shown here are stated once m
 package imports no numerics (a test checks that they agree). Cross-field rules (control period
 dividing the duration, window inside it, CLIK stability, run size) are checked by the simulator's
 scenario and reported as 422 naming the field. A simulate request and each compare entry are
-discriminated unions on ``resolver`` (:func:`schemas.resolvers.choice_union`).
+discriminated unions on ``resolver`` (:func:`schemas.resolvers.choice_union`); a simulate request
+may omit it (the ``qp`` resolver), a compare entry may not.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from .common import (
     BasePose,
     JointAngles,
     RobotName,
-    StribeckVelocity,
+    StribeckVelocities,
     WireModel,
     bounded,
     check_joint_vector,
@@ -141,7 +142,7 @@ class ScenarioOverrides(WireModel):
     task: Literal["pose", "position"] | None = Field(None, description="6-D pose task or 3-D position task. Default 'pose'.")
     clik_gain: float | None = Field(None, ge=0.0, le=1e4, allow_inf_nan=False,
                                     description="CLIK gain K, 1/s; K h < 2. Default 1.")
-    stribeck_velocity: StribeckVelocity | None = None
+    stribeck_velocity: StribeckVelocities | None = None
     friction: FrictionOverrides | None = None
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description="Seed of the 'paper' friction mode. Default 0.")
     plant: Literal[PLANTS] | None = Field(
@@ -172,23 +173,27 @@ class ScenarioOverrides(WireModel):
     )
 
     _known_robot = field_validator("robot")(check_robot)
-    _joint_lengths = field_validator("q0")(check_joint_vector)
+    _joint_lengths = field_validator("q0", "stribeck_velocity")(check_joint_vector)
 
 
-#: One run: scenario overrides and a resolver choice, one variant per resolver.
-SimulateChoice = choice_union(ScenarioOverrides, "SimulateRequest")
+#: Resolver of a simulate request that names none: the slack QP, the product's band-avoiding resolver.
+DEFAULT_SIMULATE_RESOLVER = "qp"
+#: One run: scenario overrides and a resolver choice, one variant per resolver; ``resolver`` may be
+#: omitted (:data:`DEFAULT_SIMULATE_RESOLVER`), so ``{"robot": "panda"}`` runs that robot's defaults.
+SimulateChoice = choice_union(ScenarioOverrides, "SimulateRequest", default=DEFAULT_SIMULATE_RESOLVER)
 
 
 class SimulateRequest(RootModel[SimulateChoice]):
-    """One run: a resolver (with its parameter block) and scenario overrides, discriminated on
-    ``resolver``. ``.root`` is the variant."""
+    """One run: a resolver (with its parameter block; default ``qp``) and scenario overrides,
+    told apart by ``resolver``. ``.root`` is the variant."""
 
 
 class CompareFields(WireModel):
     label: str | None = Field(None, max_length=64, description="Name of this variant in the output; default the resolver.")
 
 
-#: One entry of a compare request: a label and a resolver choice.
+#: One entry of a compare request (and a sweep's variant): a label and a resolver choice. Here
+#: ``resolver`` stays required: an entry exists to name the resolver it compares.
 CompareEntry = choice_union(CompareFields, "CompareEntry")
 
 

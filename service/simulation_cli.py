@@ -33,7 +33,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from schemas.resolvers import client_errors
-from schemas.simulation import CompareEntry
+from schemas.simulation import DEFAULT_SIMULATE_RESOLVER, CompareEntry
 from solvers.model import FreeFloatingModel
 from solvers.resolvers import RESOLVER_NAMES
 from solvers.robot import RobotDescriptionError, builtin_robots, load_robot
@@ -136,7 +136,8 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--orientation-convention", choices=("rpy", "rotvec"))
     group.add_argument("--task", choices=("pose", "position"))
     group.add_argument("--clik-gain", type=float, help="CLIK gain K, 1/s (default 1)")
-    group.add_argument("--stribeck-velocity", type=float, help="v_s, rad/s (default 0.2 deg/s)")
+    group.add_argument("--stribeck-velocity", type=float, nargs="+", metavar="V_S",
+                       help="v_s, rad/s: one value, or one per joint (m/s for a prismatic joint); default the robot's")
     group.add_argument("--friction", choices=("lugre", "paper", "none"), help="friction mode (default lugre)")
     group.add_argument("--friction-param", action="append", metavar="KEY=VALUE", help="LuGre parameter, e.g. sigma0=1e5 (repeatable)")
     group.add_argument("--seed", type=int, help="seed of the paper friction mode (default 0)")
@@ -181,6 +182,8 @@ def scenario_from_args(args: argparse.Namespace, robot) -> Scenario:
             raise ScenarioError("scenario", "the file must hold a JSON object")
         changes.update(data)
     changes.update({name: getattr(args, name) for name in SCENARIO_OPTIONS if getattr(args, name) is not None})
+    if args.stribeck_velocity is not None and len(args.stribeck_velocity) == 1:  # one value for every joint
+        changes["stribeck_velocity"] = args.stribeck_velocity[0]
     friction = _pairs(args.friction_param, "friction")
     if args.friction is not None:
         friction["mode"] = args.friction
@@ -269,9 +272,12 @@ def summary_rows(results: Sequence[SimulationResult], keys: Sequence[str] | None
     """The printed table's rows (metric label, then one formatted cell per run); ``keys``: only
     those metrics (no status and timing rows)."""
     rows = []
+    prismatic = any("prismatic" in result.joint_types for result in results)
     for key, label, reduce, fmt in TABLE_ROWS:
         if keys is not None and key not in keys:
             continue
+        if prismatic and key == "peak_dq":  # a max over joints of mixed units
+            label = "peak |dq| (rad/s; m/s if prismatic)"
         cells = []
         for result in results:
             value = result.summary[key]
@@ -427,7 +433,8 @@ PARAM_HELP = ("resolver parameter by its HTTP name, e.g. lambda=-2 or factor=sun
 
 def _add_one_run_options(parser) -> None:
     """The options of a subcommand that runs one scenario with one resolver."""
-    parser.add_argument("--resolver", default="pinv", help=f"one of {', '.join(RESOLVER_NAMES)} (default pinv)")
+    parser.add_argument("--resolver", default=DEFAULT_SIMULATE_RESOLVER,
+                        help=f"one of {', '.join(RESOLVER_NAMES)} (default {DEFAULT_SIMULATE_RESOLVER}, as POST /v1/simulate)")
     parser.add_argument("--param", action="append", metavar="KEY=VALUE", help=PARAM_HELP)
     _add_scenario_options(parser)
     parser.set_defaults(func=run_command)

@@ -93,3 +93,40 @@ def test_max_points_is_capped_by_the_server_setting(client):
         short = small.post("/v1/simulate?format=csv&max_points=1000",
                            json={"resolver": "pinv", "duration": 0.5, "control_period": 0.1})
         assert short.status_code == 200 and len(short.text.strip().splitlines()) - 1 == 6
+
+
+def test_the_published_schema_accepts_a_body_without_resolver_and_refuses_an_unknown_one(app):
+    """The OpenAPI document is what clients and the fuzzer validate against: a simulate body
+    without ``resolver`` (it means qp) is valid there, an unknown resolver is not, a compare entry
+    still needs one, and stribeck_velocity is a number or a per-joint list of them."""
+    import jsonschema
+
+    openapi = app.openapi()
+
+    def validator(name):
+        schema = {"$ref": f"#/components/schemas/{name}", "components": openapi["components"]}
+        return jsonschema.Draft202012Validator(schema)
+
+    simulate = validator("SimulateRequest")
+    for body in ({}, {"robot": "panda"}, {"resolver": "qp", "qp": {"margin": 0.2}}, {"resolver": "gpm"},
+                 {"stribeck_velocity": [0.0035] * 7 + [0.002]}, {"stribeck_velocity": 0.01}):
+        assert simulate.is_valid(body), body
+    for body in ({"resolver": "nope"}, {"resolver": None}, {"gpm": {}}, {"resolver": "pinv", "qp": {}},
+                 {"stribeck_velocity": [0.0]}, {"stribeck_velocity": []}, {"stribeck_velocity": "0.01"}):
+        assert not simulate.is_valid(body), body
+    compare = validator("CompareRequest")
+    assert compare.is_valid({"resolvers": [{"resolver": "pinv"}]})
+    assert not compare.is_valid({"resolvers": [{}]})
+
+
+def test_a_body_without_resolver_runs_qp_and_says_so(client):
+    """{} is the paper's manoeuvre with the qp resolver: the same run as naming it."""
+    bare = client.post("/v1/simulate?max_points=2", json={"duration": 4.0})
+    named = client.post("/v1/simulate?max_points=2", json={"resolver": "qp", "duration": 4.0})
+    assert bare.status_code == 200, bare.text
+    assert bare.json()["resolver"] == "qp" and bare.json()["joint_units"] == ["rad/s"] * 7
+    timing = ("wall_time_s", "solve_time_us")
+    assert ({k: v for k, v in bare.json()["summary"].items() if k not in timing}
+            == {k: v for k, v in named.json()["summary"].items() if k not in timing})
+    entry = client.post("/v1/compare", json={"resolvers": [{"label": "no resolver"}]})
+    assert entry.status_code == 422 and entry.json()["errors"][0]["field"] == "resolvers[0].resolver"

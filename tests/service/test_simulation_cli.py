@@ -73,7 +73,7 @@ def test_register_adds_both_subcommands_with_a_runner():
     register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["compare", "--resolvers", "pinv", "--duration", "1", "--window", "0", "1"])
     assert args.command == "compare" and callable(args.func)
-    assert parser.parse_args(["simulate"]).resolver == "pinv"
+    assert parser.parse_args(["simulate"]).resolver == "qp"  # as POST /v1/simulate without resolver
 
 
 def test_robot_option_builtin_name_or_bad_path(tmp_path, capsys):
@@ -87,7 +87,7 @@ def test_robot_option_builtin_name_or_bad_path(tmp_path, capsys):
 def test_a_run_that_ends_short_of_its_goal_exits_3_and_says_by_how_much(tmp_path, capsys):
     """The paper's goal in 4 s: the joints' 10 deg/s limit holds the arm back, metres short."""
     out = tmp_path / "r.json"
-    code = main(["simulate", "--duration", "4", "--window", "1", "3", "--quiet", "--json", str(out)])
+    code = main(["simulate", "--resolver", "pinv", "--duration", "4", "--window", "1", "3", "--quiet", "--json", str(out)])
     assert code == EXIT_GOAL_NOT_REACHED
     err = capsys.readouterr().err
     summary = json.loads(out.read_text())["summary"]  # the outputs are written all the same
