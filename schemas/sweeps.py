@@ -37,8 +37,11 @@ _GRID_FIELDS.update({f"friction_{name}": _values_of(f, alias=f"friction.{name}")
 
 class _GridModel(WireModel):
     # Friction parameters go by their wire names only ("friction.coulomb"), not the attribute
-    # names that hold them: an unlisted key is an error, as everywhere on the wire.
-    model_config = ConfigDict(populate_by_name=False, validate_by_name=False, validate_by_alias=True)
+    # names that hold them: an unlisted key is an error, as everywhere on the wire. They are written
+    # by those names too, so a stored spec validates again (a server re-reads it to resume a sweep
+    # and to draw its plots).
+    model_config = ConfigDict(populate_by_name=False, validate_by_name=False, validate_by_alias=True,
+                              serialize_by_alias=True)
 
 
 SweepGrid = create_model(

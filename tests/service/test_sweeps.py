@@ -223,3 +223,24 @@ def test_a_queued_sweep_cancels_at_once_and_a_sweep_the_server_cannot_run_fails(
         kept = client.get(f"{first}/rows").json()
         assert 1 <= len(kept) == status["runs_done"] < 80
         assert client.get(second.headers["location"]).json()["state"] == "cancelled"
+
+
+def test_a_gridded_spec_survives_its_round_trip_through_the_job_store(tmp_path):
+    """The stored spec is read back to draw plots and to resume: a grid (friction entries
+    included, which go by their wire names) must validate again as it was written."""
+    from schemas.sweeps import SweepSpec
+
+    body = {"variants": [{"resolver": "pinv"}], "scenario": {"duration": 1.0, "control_period": 0.1},
+            "grid": {"friction.coulomb": [0.8, 1.0], "clik_gain": [1.0]}}
+    parsed = SweepSpec.model_validate(body)
+    assert SweepSpec.model_validate(parsed.model_dump(mode="json")) == parsed
+    with sweeps_client(tmp_path) as client:
+        created = client.post("/v1/sweeps", json=body)
+        assert created.status_code == 202, created.text
+        location = created.headers["location"]
+        status = wait_for(client, location)
+        assert status["state"] == "done" and status["runs_done"] == 2, status
+        rows = client.get(f"{location}/rows").json()
+        assert sorted(r["varied"]["friction.coulomb"] for r in rows) == [0.8, 1.0]
+        plot = client.get(f"{location}/plots/low_speed_fraction.png")
+        assert plot.status_code == 200 and plot.content[:4] == b"\x89PNG", plot.text
