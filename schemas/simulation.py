@@ -156,7 +156,7 @@ class ScenarioOverrides(WireModel):
     )
     servo: ServoOverrides | None = None
     friction_scale: list[bounded(1e6)] | None = Field(
-        None, description="Per-joint factor (>= 0) on the friction torque (all LuGre torques scaled together). Default 1 per joint."
+        None, description="Per-joint factor (>= 0; > 0 on the servo plant) on the friction torque (all LuGre torques scaled together). Default 1 per joint."
     )
     limits: LimitOverrides | None = Field(
         None, description="Tighter joint limits for this run (never looser than the robot's; 422 naming the field)."

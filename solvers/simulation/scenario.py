@@ -220,6 +220,12 @@ class Scenario:
             object.__setattr__(self, "friction_scale", _vector("friction_scale", self.friction_scale, len(self.q0)))
             if min(self.friction_scale) < 0 or max(self.friction_scale) > 1e6:
                 raise ScenarioError("friction_scale", f"must be in [0, 1e6] per joint, got {self.friction_scale}")
+            # The servo plant integrates each joint's LuGre bristle state, whose dynamics divide by
+            # sigma0 (eq. 6): a joint with all its friction scaled to zero has none to integrate.
+            if self.plant == "servo" and min(self.friction_scale) == 0:
+                raise ScenarioError("friction_scale", "must be > 0 per joint on the servo plant (its bristle "
+                                    "dynamics divide by sigma0): give a small factor such as 1e-6 for a nearly "
+                                    f"frictionless joint, or friction.mode 'none', got {list(self.friction_scale)}")
 
     @property
     def physics_steps(self) -> int:

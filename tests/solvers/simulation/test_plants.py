@@ -193,6 +193,7 @@ def test_kinematic_plant_reports_zero_velocity_error_and_no_sticks(model):
         ({"servo": {"gain": 1.0}}, "servo"),
         ({"friction_scale": (1.0,) * 6}, "friction_scale"),
         ({"friction_scale": (-1.0,) * 7}, "friction_scale"),
+        ({"plant": "servo", "friction_scale": (1.0,) * 6 + (0.0,)}, "friction_scale"),
     ],
 )
 def test_bad_servo_scenarios_name_the_field(changes, field):
