@@ -35,8 +35,10 @@ per-joint gains diverge when joints 1 and 3 line up and the q1 - q3 mode's inert
 Defaults: K = 30 rad/s (a harmonic-drive velocity loop's typical 20-50 rad/s) and T_i = 4 / K, the
 critically damped choice (double pole at -K/2). The torque limit defaults to 200 N m, six times
 the peak torque of pinv's motion on the kinematic plant (33 N m): smooth commands never saturate,
-velocity jumps do (gpm's need up to 2.2 kN m on the kinematic plant). The physics steps run compiled (``solvers._native.JointServo``,
-solvers/native/servo.cpp); Pinocchio is called once per refresh.
+velocity jumps do (gpm's need up to 2.2 kN m on the kinematic plant). The physics steps run compiled
+(``solvers._native.JointServo``, solvers/native/servo.cpp); Pinocchio is called once per refresh. Their
+numpy reference twin, same name and interface, is :class:`.joint_servo.JointServo` (the maths step by
+step; tests/solvers/simulation/test_joint_servo.py checks the two agree).
 
 **Paper friction mode.** At every control sample where the measured |theta_dot_i| < v_s the bristle
 state is redrawn as in :func:`solvers.friction.friction_series` (same seeded stream).
