@@ -1,12 +1,13 @@
 // solvers._native.JointServo: the physics steps of the servo plant (solvers/simulation/plants/servo.py).
 //
-// Why compiled: the plant takes thousands of physics steps per simulated second (0.1 ms by
+// Why compiled: the plant takes thousands of physics steps per simulated second (25 us by
 // default), each a handful of 7-vector operations; in Python that is ~70-110 us per step, here
 // well under a microsecond. Pinocchio stays in Python: the caller refreshes the floating-base mass
 // matrix M and bias c (crba, nonLinearEffects) every few physics steps and passes them to
 // `advance`, which freezes them over its steps.
 //
-// The maths (docstring of solvers/simulation/plants/servo.py has the full statement):
+// The maths (docstring of solvers/simulation/plants/servo.py has the full statement; the numpy
+// reference twin, same name, is solvers/simulation/plants/joint_servo.py, tested against this one):
 //
 //   base elimination (zero momentum, unactuated base):
 //       X = M_bb^{-1} M_bm,  H* = M_mm - M_mb X,  c* = c_m - M_mb M_bb^{-1} c_b,  J_bm = -X
@@ -82,7 +83,7 @@ public:
         using V = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, Max, 1>;
         const M inertia = inertia_in;
         const V coriolis = coriolis_in, cmd0 = cmd0_in, cmd_rate = cmd_rate_in;
-        V dq = this->dq, z = this->z, xi = this->xi, tau(n_), ddq = this->ddq;
+        V dq = this->dq, z = this->z, xi = this->xi, tau = this->tau, ddq = this->ddq;  // kept by steps = 0
         V friction_torque = V::Zero(n_);  // stays zero without friction
         V slope = V::Zero(n_);
         if (friction_) slope = sigma1_ + sigma2_ + dt * sigma0_;

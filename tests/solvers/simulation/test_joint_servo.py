@@ -135,6 +135,21 @@ def test_friction_feedforward_changes_the_torque_only_with_friction(paper_model,
     assert all(np.array_equal(a["tau"], b["tau"]) for a, b in zip(none_ff["twin"], none["twin"]))
 
 
+def test_zero_steps_leave_the_state_as_it_was(paper_model, dynamics):
+    """advance(steps=0) moves nothing and keeps tau, ddq and the works of the last step, in both."""
+    args = _constructor_args(True, False, Scenario().stribeck_velocity)
+    q_full = paper_model.configuration(Scenario().q0)
+    mass = pin.crba(dynamics.model, dynamics.data, q_full).copy()
+    bias = np.zeros(mass.shape[0])
+    for servo in (_native.JointServo(*args), joint_servo.JointServo(*args)):
+        servo.advance(mass, bias, np.full(7, 1e-2), np.zeros(7), 10, DT)
+        before = {name: getattr(servo, name) for name in STATE}
+        displacement, _ = servo.advance(mass, bias, np.full(7, 1e-2), np.zeros(7), 0, DT)
+        assert not displacement.any()
+        for name in STATE:
+            assert np.array_equal(getattr(servo, name), before[name]), name
+
+
 def test_the_twin_checks_sizes_as_the_compiled_class_does(paper_model):
     args = _constructor_args(True, False, 3e-3)
     for cls in (_native.JointServo, joint_servo.JointServo):
