@@ -1,10 +1,13 @@
-"""The servo plant over HTTP: selected per run, echoed in the scenario, series to recompute the metrics from."""
+"""The servo plant over HTTP: selected per run, echoed in the scenario, series to recompute the metrics
+from; a servo run stops on the job deadline and on cancel as a kinematic one does."""
+
+import time
 
 import numpy as np
 import pytest
 
 from schemas.simulation import SimulateResponse
-from tests.service.conftest import finite_everywhere
+from tests.service.conftest import finite_everywhere, make_client
 
 SHORT = {"duration": 4.0, "control_period": 0.05}
 
@@ -67,3 +70,32 @@ def test_a_run_over_the_physics_step_bound_is_refused_up_front(client):
     problem = response.json()
     assert "physics_step" in [e["field"] for e in problem["errors"]]
     assert "4000000" in problem["detail"]
+
+
+#: The paper's 40 s on the servo plant at the 4e6 physics-step bound (10 us steps): seconds of compiled work.
+LONG_SERVO = {"resolver": "pinv", "plant": "servo", "duration": 40.0, "physics_step": 1e-5}
+
+
+def test_a_servo_run_past_the_job_time_limit_is_a_503():
+    """As a kinematic run (tests/service/test_jobs.py): stopped between control steps, 503 job_timeout."""
+    with make_client(job_timeout_seconds=0.05) as timed_out:
+        response = timed_out.post("/v1/simulate?max_points=2", json=LONG_SERVO)
+    assert response.status_code == 503, response.text
+    problem = response.json()
+    assert problem["detail"].startswith("the run exceeded the 0.05 s job time limit")
+    assert [e["type"] for e in problem["errors"]] == ["job_timeout"]
+    assert response.headers["retry-after"]
+
+
+def test_a_running_servo_job_is_cancelled(tmp_path):
+    """As a kinematic job (tests/service/test_queued_jobs.py): DELETE stops it mid-run, no result."""
+    with make_client(data_dir=str(tmp_path / "data")) as client:
+        location = client.post("/v1/simulate/jobs?max_points=2", json=LONG_SERVO).headers["location"]
+        deadline = time.monotonic() + 60
+        while client.get(location).json()["state"] == "queued" and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert client.get(location).json()["state"] == "running"
+        assert client.delete(location).status_code == 200
+        while (status := client.get(location).json())["state"] == "running" and time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert status["state"] == "cancelled" and status["result"] is None and status["progress"] < 1.0
