@@ -74,8 +74,8 @@ def test_friction_feedforward_breaks_the_wrist_away_and_overshoots(paper_model):
     torque: the wrist no longer sticks under slow commands (stuck time 1.5 s -> 0.6 s measured),
     but once it slides the friction drops to T_c (1 N m) and the surplus drives it to several v_s
     past its command, so its velocity error doubles (5.5e-3 -> 1.2e-2 rad/s rms measured) and with
-    it the run's joint_velocity_error_rms; the heavy joints, far from the band, do not change. (On
-    the paper's 40 s run pinv's and qp's joint_velocity_error_rms also rise with it, docs/servo.md.)"""
+    it the run's joint_velocity_error_rms; the other joints' errors move by < 1 % of that. (On the
+    paper's 40 s run pinv's and qp's joint_velocity_error_rms also rise with it, docs/servo.md.)"""
     resolver = make_resolver("pinv")
     off = simulate(paper_model, slow_scenario(paper_model), resolver)
     on = simulate(paper_model, slow_scenario(paper_model, servo={"friction_feedforward": True}), resolver)
