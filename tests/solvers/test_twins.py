@@ -7,6 +7,8 @@ carries its name and gives the reference's answers on the same inputs.
     solvers.limits.velocity_box           _native.velocity_box  the joint limits' velocity box
     solvers.limits.scale_factor           _native.scale_factor  the safety layer's uniform scaling
     solvers.limits.at_bounds              _native.at_bounds     a bounded answer's held joints
+    solvers.simulation.plants.joint_servo.JointServo  _native.JointServo  the servo plant's physics
+        steps (eqs. 6-7), a class: tested in tests/solvers/simulation/test_joint_servo.py
 
 The enums cross by name: _native.GpmFactor's members are the factors GpmParameters accepts, and
 _native.LineStage's are the values of the QP stages it solves in closed form.
