@@ -132,7 +132,9 @@ class RayEngine:
                     # A loaded machine can take longer than Ray's default 10 s to register the raylet
                     # (the knob its start-up error names); give a local instance a minute.
                     os.environ.setdefault("RAY_raylet_start_wait_time_s", "60")
-                    ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
+                    # address="local": a new instance even when `ray start` left a cluster on this
+                    # machine (without it ray.init joins that cluster, and refuses num_cpus there).
+                    ray.init(address="local", num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
             except Exception as exc:  # ConnectionError and Ray's own errors: the cluster is not usable
                 raise EngineUnavailable(f"cannot start or reach Ray ({self.address or 'local'}): {exc}") from None
         from ray.util import ActorPool

@@ -138,3 +138,43 @@ def test_a_ray_sweep_over_http_gives_the_local_rows(tmp_path):
     assert statuses["ray"]["statistics"] == statuses["local"]["statistics"]  # no timing among the metrics
     assert not ray.is_initialized()  # the server's engine shut down the instance it started
     assert_no_ray_left()
+
+
+@pytest.mark.timeout(400)
+def test_ray_on_an_existing_cluster_gives_the_local_rows_and_leaves_the_cluster_up(plan):
+    """A cluster started with `ray start` (as an operator's would be): a sweep given its address
+    runs there and leaves it running; a sweep given no address still starts (and stops) its own
+    instance rather than joining that cluster."""
+    import socket
+    import subprocess
+    import sys
+
+    import ray
+
+    ray_cli = Path(sys.executable).with_name("ray")
+    with socket.socket() as probe:  # a free port for the cluster's GCS
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    env.pop("RAY_ADDRESS", None)
+    started = subprocess.run([str(ray_cli), "start", "--head", "--num-cpus", "2", "--port", str(port),
+                              "--include-dashboard", "false"],  # Ray's default temp dir, as `ray start` leaves it
+                             env=env, capture_output=True, text=True, timeout=180)
+    assert started.returncode == 0, started.stdout + started.stderr
+    address = f"127.0.0.1:{port}"
+    try:
+        indices = list(range(plan.runs_total))
+        on_cluster = [r for batch in RayEngine(2, address=address).run(plan, indices, batch_size=2) for r in batch]
+        assert not ray.is_initialized()  # the driver disconnected ...
+        up = subprocess.run([str(ray_cli), "status", "--address", address], env=env, capture_output=True, text=True,
+                            timeout=60)
+        assert up.returncode == 0, up.stdout + up.stderr  # ... and the cluster is still there
+        own = [r for batch in RayEngine(2).run(plan, indices, batch_size=3) for r in batch]
+        assert not ray.is_initialized()
+        local = [r for batch in LocalEngine(2).run(plan, indices, batch_size=4) for r in batch]
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        subprocess.run([str(ray_cli), "stop", "--force"], env=env, capture_output=True, timeout=120)
+    assert motion(on_cluster) == motion(own) == motion(local)
+    assert len(on_cluster) == plan.runs_total
