@@ -2,11 +2,14 @@
 
     .venv/bin/python bench/plant_table.py                       # Markdown tables on stdout
     .venv/bin/python bench/plant_table.py --plot docs/img/servo_stick.png
+    .venv/bin/python bench/plant_table.py --physics-steps 1e-4 5e-5 2.5e-5 1.25e-5 --periods 0.1
 
 Runs the paper's 40 s scenario (LuGre friction, defaults) with pinv, gpm and qp on the kinematic
 and the servo plant at each control period (default 0.1 s and 0.01 s), prints one Markdown table per
 period (one column per resolver and plant), and optionally plots commanded against measured
-theta_dot for the servo-plant (run, joint) with the longest stuck time.
+theta_dot for the servo-plant (run, joint) with the longest stuck time. With ``--physics-steps`` it
+prints instead the convergence table of docs/servo.md: each resolver on the servo plant at each
+physics step (the first period only).
 """
 
 from __future__ import annotations
@@ -53,9 +56,13 @@ def main(argv=None) -> int:
     parser.add_argument("--periods", type=float, nargs="+", default=[0.1, 0.01])
     parser.add_argument("--resolvers", nargs="+", default=["pinv", "gpm", "qp"])
     parser.add_argument("--plot", type=Path, help="PNG of commanded vs measured theta_dot for the joint that sticks most")
+    parser.add_argument("--physics-steps", type=float, nargs="+", metavar="S",
+                        help="servo plant only: one row per resolver and physics step (convergence in the step)")
     args = parser.parse_args(argv)
     model = FreeFloatingModel()
     print(f"load average {os.getloadavg()[0]:.2f}", file=sys.stderr)
+    if args.physics_steps:
+        return convergence_table(model, args.periods[0], args.resolvers, args.physics_steps)
     worst = None
     for period in args.periods:
         columns = []
@@ -73,6 +80,17 @@ def main(argv=None) -> int:
             print(f"| {row[1]} | " + " | ".join(cell(summary, row) for _, summary in columns) + " |")
     if args.plot and worst is not None:
         plot_stick(worst, args.plot)
+    return 0
+
+
+def convergence_table(model, period: float, resolvers, steps) -> int:
+    """One Markdown row per (resolver, physics step) on the servo plant at control period ``period``."""
+    print("| resolver, physics step | " + " | ".join(row[1] for row in ROWS) + " |")
+    print("|---|" + "---:|" * len(ROWS))
+    for name in resolvers:
+        for step in steps:
+            result = simulate(model, Scenario(control_period=period, plant="servo", physics_step=step), make_resolver(name))
+            print(f"| {name}, {step * 1e6:g} us | " + " | ".join(cell(result.summary, row) for row in ROWS) + " |")
     return 0
 
 
