@@ -10,8 +10,9 @@ J* at a state (``model.generalized_jacobian``) and then ``resolve()`` with one r
 * ``J* + pinv``, ``J* + gpm`` (eq. 11; ``gpm-sun`` / ``gpm-constant`` for the A/B factors);
 * ``J* + qp[<backend>]`` for every backend of :mod:`solvers.resolvers.qp` (when that package is
   importable), each with its fallbacks disabled so that the row times that backend alone;
-* ``J* + qp[nullspace, interval signs]``: the ``interval`` sign policy (the band-free intervals of
-  ker J swept at every call) on the null-space backend;
+* ``J* + qp[<backend>]`` use the default qp (the ``interval`` sign policy: the band-free
+  intervals of ker J swept at every call); ``J* + qp[nullspace, keep signs]`` is the keep-signs qp
+  (:meth:`QpParameters.keep_signs`) on the null-space backend, for comparison;
 * ``pink+<solver>``: the peer baseline, one differential-IK step of pink on the same 7 joints
   (fixed base at the paper's mount, pink cannot express the free-floating momentum constraint):
   ``Configuration.update(q)`` (forward kinematics and Jacobians) then ``solve_ik`` with one
@@ -83,11 +84,11 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
         configurations.append(np.array(q_full, copy=True))
         return inner_step_kinematics(q_full)
 
-    def recording(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=True):
+    def recording(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=True, **options):
         if optimise:
             q_full = configurations[-1]
             recorded.append((q_full, q_full[7:].copy(), np.array(twist, copy=True), np.array(dq_now, copy=True)))
-        return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise)
+        return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise, **options)
 
     runner.resolve, model.kinematics, model.step_kinematics = recording, kinematics, step_kinematics
     try:
@@ -115,8 +116,7 @@ def resolvers() -> dict[str, object]:
         return rows
     for backend in BACKEND_NAMES:
         rows[f"J* + qp[{backend}]"] = make_resolver("qp", QpParameters(backend=backend, fallbacks=()))
-    rows["J* + qp[nullspace, interval signs]"] = make_resolver(
-        "qp", QpParameters(sign_policy="interval", fallbacks=()))
+    rows["J* + qp[nullspace, keep signs]"] = make_resolver("qp", QpParameters.keep_signs(fallbacks=()))
     return rows
 
 
