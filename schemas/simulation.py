@@ -25,6 +25,7 @@ from .common import (
     bounded,
     check_joint_vector,
     check_robot,
+    one_or_per_joint,
 )
 from .limits import LimitOverrides, PositionLimitGain
 from .resolvers import GpmParams, QpParams, choice_union
@@ -97,7 +98,7 @@ class ServoOverrides(WireModel):
     integral_time: float | None = Field(
         None, gt=0.0, le=1e6, allow_inf_nan=False, description="PI integral time T_i, s. Default 4 / bandwidth (critically damped)."
     )
-    torque_limit: TorqueLimit | list[TorqueLimit] | None = Field(
+    torque_limit: one_or_per_joint(TorqueLimit) | None = Field(
         None, description=f"Motor torque limit, N m: one value or one per joint. Default {_PAPER.servo.torque_limit:g}."
     )
     command_profile: Literal[COMMAND_PROFILES] | None = Field(

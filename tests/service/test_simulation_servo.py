@@ -50,6 +50,7 @@ def test_compare_takes_the_plant(client):
         ({"plant": "hydraulic"}, "plant"),
         ({"servo": {"bandwidth": -1.0}}, "servo.bandwidth"),
         ({"servo": {"torque_limit": [1.0, 2.0]}}, "servo.torque_limit"),
+        ({"servo": {"torque_limit": [1.0, 2.0, "x"]}}, "servo.torque_limit[2]"),  # the entry, not pydantic's member names
         ({"servo": {"integral_time": 0.0}}, "servo.integral_time"),
         ({"servo": {"dq_now": "guess"}}, "servo.dq_now"),
         ({"physics_step": 0.5}, "physics_step"),
