@@ -91,11 +91,16 @@ class LocalEngine:
                     break
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                results = []
                 for future in finished:
                     batch = next(todo, None)
                     if batch is not None:
                         pending.add(pool.submit(sweep_worker.execute, batch))
-                    yield future.result()
+                    results.extend(future.result())
+                # The batches that finished while the caller was busy go back as one list: the
+                # caller commits them in one transaction, so a driver that falls behind (short
+                # runs, no core of its own) catches up instead of paying one commit per batch.
+                yield results
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 

@@ -89,6 +89,21 @@ def test_batches_cover_every_index_once():
     assert batches([4, 5, 6, 7, 8], 2) == [[4, 5], [6, 7], [8]]
 
 
+def test_a_busy_caller_gets_the_batches_that_finished_meanwhile_in_one_list(plan):
+    """The local engine hands back every batch finished while its caller was busy (committing a
+    row, say) as one list, each run once: a driver that falls behind catches up one transaction
+    at a time instead of one per batch."""
+    indices = list(range(plan.runs_total))
+    sizes, seen = [], []
+    for results in LocalEngine(2).run(plan, indices, batch_size=1):
+        sizes.append(len(results))
+        seen.extend(r["run_index"] for r in results)
+        if len(sizes) == 1:
+            time.sleep(3.0)  # the two workers finish the batches in flight (four) meanwhile
+    assert sorted(seen) == indices
+    assert max(sizes) > 1, sizes
+
+
 @pytest.mark.timeout(400)
 def test_local_and_ray_engines_give_identical_rows(plan):
     import ray  # the ray extra (make test installs it)
