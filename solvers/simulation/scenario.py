@@ -246,7 +246,7 @@ class Scenario:
         v_s, the smallest floor when there is one per joint (the compiled servo plant takes one value)."""
         if self.friction.stribeck_velocity is not None:
             return float(self.friction.stribeck_velocity)
-        return float(min(self.stribeck_velocity)) if isinstance(self.stribeck_velocity, tuple) else float(self.stribeck_velocity)
+        return float(np.min(self.stribeck_velocity))
 
     @property
     def steps(self) -> int:
