@@ -1,4 +1,4 @@
-"""The README's band table: pinv, gpm, the old qp, the band-free qp and the floor, at two periods.
+"""The README's band table: pinv, gpm, the old qp, the band-free qp, its preview variant and the floor, at two periods.
 
     python bench/band_table.py [--periods 0.1 0.001] [--plant kinematic|servo] [--figure docs/img/qp_band_velocities.png]
 
@@ -36,6 +36,7 @@ def configurations():
         "gpm (paper)": make_resolver("gpm"),
         "qp, keep signs (QpParameters.keep_signs())": make_resolver("qp", QpParameters.keep_signs()),
         "qp, default (interval signs)": make_resolver("qp", QpParameters(**BAND_FREE)),
+        "qp, preview (sign_policy preview, 1 s ahead)": make_resolver("qp", QpParameters(**BAND_FREE, sign_policy="preview")),
     }
 
 

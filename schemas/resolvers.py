@@ -30,7 +30,7 @@ from .common import ONE_OR_PER_JOINT_TAGS, WireModel
 #: checks that the two agree.
 QP_BACKENDS = ("nullspace", "daqp", "proxsuite", "osqp", "qpsolvers")
 #: Sign policies of the QP floor (:mod:`solvers.resolvers.qp.signs`).
-QP_SIGN_POLICIES = ("keep", "reference", "current", "interval")
+QP_SIGN_POLICIES = ("keep", "reference", "current", "interval", "preview")
 
 
 class GpmParams(WireModel):
@@ -114,7 +114,10 @@ class QpParams(WireModel):
         description="Floors sit at v_s (1 + margin); dimensionless, >= 0.",
     )
     sign_policy: Literal[QP_SIGN_POLICIES] = Field(
-        "interval", description="Which side of the non-convex floor each joint takes."
+        "interval", description="Which side of the non-convex floor each joint takes. 'interval': the "
+        "band-free stretch of ker J* nearest the present velocity; 'preview': simulate/compare plan the "
+        "null-space motion over the next preview_horizon seconds of the path (on /v1/resolve, one step "
+        "with no path known, it answers as 'interval')."
     )
     hysteresis: float = Field(
         0.0, ge=0.0, le=1e3, allow_inf_nan=False,
@@ -125,6 +128,15 @@ class QpParams(WireModel):
         0.05, gt=0.0, le=1e6, allow_inf_nan=False,
         description="sign_policy 'interval': each joint changes by at most this times the call period "
         "per call, rad/s^2, where the task allows (the simulator gives the period); null for no bound.",
+    )
+    preview_horizon: float = Field(
+        1.0, gt=0.0, le=100.0, allow_inf_nan=False,
+        description="sign_policy 'preview': how far ahead the plan looks, s (at most 100 preview steps, "
+        "at least one).",
+    )
+    preview_step: float = Field(
+        0.1, gt=0.0, le=10.0, allow_inf_nan=False,
+        description="sign_policy 'preview': time between predicted tasks and between two plans, s.",
     )
     window_blend: float = Field(
         2.0, ge=0.0, le=1e3, allow_inf_nan=False,

@@ -48,11 +48,14 @@ class VelocityTask:
             simulator's control period); None otherwise.
         bounds: the joint limits as a velocity box (:mod:`solvers.limits`), or None. A resolver
             may take them into account (the QP does); :func:`resolve` enforces them on every answer.
+        preview: what the caller of a task sequence knows ahead (the qp's ``preview`` policy,
+            :class:`~.qp.preview.PathPreview`), or None (a one-step caller: /v1/resolve).
 
     Raises ``ValueError`` naming the argument when shapes disagree or v_s is not positive.
     """
 
-    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular", "period", "bounds")
+    __slots__ = ("jacobian", "twist", "dq_now", "stribeck_velocity", "pinv", "particular", "period", "bounds",
+                 "preview")
 
     def __init__(
         self,
@@ -62,6 +65,7 @@ class VelocityTask:
         stribeck_velocity: float,
         period: float | None = None,
         bounds: VelocityBounds | None = None,
+        preview=None,
     ):
         self.jacobian = jacobian = np.asarray(jacobian, dtype=float)
         self.twist = twist = np.asarray(twist, dtype=float)
@@ -81,6 +85,7 @@ class VelocityTask:
         self.bounds = bounds
         self.pinv, self.particular = minimum_norm_solution(jacobian, twist)
         self.period = period
+        self.preview = preview
 
     @property
     def dof(self) -> int:
@@ -160,6 +165,7 @@ def resolve(
     optimise: bool = True,
     period: float | None = None,
     bounds: VelocityBounds | None = None,
+    preview=None,
 ) -> ResolveResult:
     """Run ``resolver`` (plain pinv when ``optimise`` is false) and add the common diagnostics.
 
@@ -171,7 +177,8 @@ def resolve(
     is ``failed`` with the zero command, not solved from.
 
     ``optimise=False`` is the paper's behaviour outside the window [t1, t2]. ``period`` (s), when
-    the caller knows the time between its calls, lets a resolver bound how fast its answer moves. The pseudo-inverse
+    the caller knows the time between its calls, lets a resolver bound how fast its answer moves; ``preview``
+    (a run's :class:`~.qp.preview.PathPreview`, the simulator's) lets it look ahead. The pseudo-inverse
     (SVD) is built and timed here because every resolver needs it. Whatever happens inside, the
     answer is finite: a failure (including malformed input) is ``Status.FAILED`` with all-zero
     joint velocities and a note saying why. A damped pseudo-inverse (near-singular J) turns an
@@ -182,12 +189,13 @@ def resolve(
     each of which costs more in call overhead than in arithmetic at this size.
     """
     if isinstance(stribeck_velocity, (tuple, list, np.ndarray)):  # one floor per joint
-        return _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise, period, bounds)
+        return _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise, period, bounds,
+                                          preview)
     active = resolver if optimise else _pinv_resolver()
     start = time.perf_counter_ns()
     task = None
     try:
-        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period, bounds)
+        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period, bounds, preview if optimise else None)
         if bounds is not None and bounds.outside:  # no safe box here: stop, do not solve
             resolution = Resolution(dq=None, status=Status.FAILED, notes=[bounds.outside_note()],
                                     limited=bounds.outside)
@@ -276,7 +284,8 @@ def resolve(
     )
 
 
-def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimise, period, bounds) -> ResolveResult:
+def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimise, period, bounds,
+                               preview=None) -> ResolveResult:
     """:func:`resolve` with a floor v_i per joint (rad/s, m/s for a prismatic joint).
 
     In the floor-scaled joint rates u_i = theta_dot_i v_min / v_i every floor is the one v_min:
@@ -290,7 +299,8 @@ def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimi
     floors = np.asarray(floors, dtype=float)
     reference = float(floors.min()) if floors.size else math.nan
     if floors.ndim != 1 or floors.size == 0 or np.all(floors == reference):
-        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds)
+        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds,
+                       preview=preview)
     dq_now = np.asarray(dq_now, dtype=float)
     jacobian = np.asarray(jacobian, dtype=float)
     if not reference > 0.0 or dq_now.shape != floors.shape or jacobian.ndim != 2 or jacobian.shape[1] != floors.size:
@@ -300,7 +310,7 @@ def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimi
     if bounds is not None:
         bounds = replace(bounds, lower=bounds.lower / scale, upper=bounds.upper / scale)
     result = resolve(resolver, jacobian * scale, twist, dq_now / scale, reference, optimise=optimise, period=period,
-                     bounds=bounds)
+                     bounds=bounds, preview=preview)
     dq = result.dq * scale
     note = "per-joint Stribeck velocities: solved in floor-scaled joint rates theta_dot_i v_min / v_i"
     diagnostics = replace(result.diagnostics, min_abs_dq=float(np.abs(dq).min()),

@@ -278,6 +278,9 @@ def simulate(
     q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
     flags = optimised.tolist()
     blend = window_blend(resolver)
+    # a resolver that looks ahead (the qp's preview policy) keeps its own state for this run
+    path_preview = getattr(resolver, "path_preview", None)
+    preview = path_preview() if callable(path_preview) else None
     weights = blend_weights(t, scenario.window, blend).tolist() if blend > 0.0 else flags
     command_series = np.empty((samples, n))
     command_rows = list(command_series)
@@ -311,7 +314,8 @@ def simulate(
         dq_now = plant.dq if measured_dq_now else dq
         weight = weights[k]
         bounds = velocity_bounds(limits, q_full[7:], h, position_gain)  # q_full: [base (7), theta (n)]
-        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=weight > 0.0, period=h, bounds=bounds)
+        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=weight > 0.0, period=h, bounds=bounds,
+                         preview=preview)
         diagnostics = result.diagnostics
         residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
         if diagnostics.limited_joints:

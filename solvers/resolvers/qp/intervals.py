@@ -77,15 +77,19 @@ def _distance(z: float, lo: float, hi: float) -> float:
 
 
 def slew(z: float, z_now: float, normal, particular, current, reach: float) -> float:
-    """``z`` held to what one call may change (unchanged for reach = inf).
-
-    Every joint may change by at most ``reach = a_max h``: |p_i + n_i z - theta_dot_now,i| <= reach,
-    an interval of z per moving joint. When the task's own change leaves no such z (the
-    particular solution moved by more than reach), the null-space coordinate alone is bounded,
-    |z - z_now| <= reach.
-    """
+    """``z`` held to what one call may change (unchanged for reach = inf): clipped into
+    :func:`slew_bounds`."""
     if math.isinf(reach):
         return z
+    lo, hi = slew_bounds(z_now, normal, particular, current, reach)
+    return min(max(z, lo), hi)
+
+
+def slew_bounds(z_now: float, normal, particular, current, reach: float) -> tuple[float, float]:
+    """The z one call may reach: every joint changes by at most ``reach = a_max h``,
+    |p_i + n_i z - theta_dot_now,i| <= reach, an interval of z per moving joint. When the task's
+    own change leaves no such z (the particular solution moved by more than reach), the
+    null-space coordinate alone is bounded, |z - z_now| <= reach."""
     lo, hi = -math.inf, math.inf
     for n_i, p_i, now in zip(normal, particular, current):
         if abs(n_i) <= STILL_JOINT:
@@ -94,7 +98,7 @@ def slew(z: float, z_now: float, normal, particular, current, reach: float) -> f
         lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
     if lo > hi:
         lo, hi = z_now - reach, z_now + reach
-    return min(max(z, lo), hi)
+    return lo, hi
 
 
 def slew_reach(parameters, period: float | None) -> float:

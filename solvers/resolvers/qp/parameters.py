@@ -22,6 +22,9 @@ class UnknownBackendError(ParameterError):
 #: subnormal numbers at which dq_max / v_s underflows to 0 in the scaled problem (measured: at
 #: dq_max = 5e-324 every backend failed and one step took 40 ms instead of 1.4 ms).
 MIN_DQ_MAX = 1e-9
+#: Most predicted tasks per plan (preview_horizon / preview_step): the plan's cost grows with it
+#: and its margin weight (:data:`.preview.MARGIN_WEIGHT`) stays below one joint-sample up to it.
+MAX_PREVIEW_STEPS = 100
 
 
 def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
@@ -81,6 +84,9 @@ class QpParameters:
             max_acceleration x period per call (rad/s^2), when the caller gives the period
             (the simulator does); None for no bound. Moving between intervals is then a slew,
             not a step.
+        preview_horizon: ``preview`` policy: how far ahead the plan looks, s (tasks predicted
+            every ``preview_step`` up to this time ahead, :mod:`.preview`).
+        preview_step: ``preview`` policy: the time between predicted tasks and between two plans, s.
         window_blend: the simulator ramps this resolver in over the window_blend seconds before
             t1 and out over those after t2 (s; 0 switches at t1 and t2, as the paper does).
             A one-step caller (REST) does its own windowing.
@@ -107,6 +113,8 @@ class QpParameters:
     sign_policy: str = "interval"
     hysteresis: float = 0.0
     max_acceleration: float | None = 0.05
+    preview_horizon: float = 1.0
+    preview_step: float = 0.1
     window_blend: float = 2.0
     dq_max: float | None = None
     task_slack_weight: float = 1e4
@@ -134,6 +142,15 @@ class QpParameters:
         _check_positive("tolerance", self.tolerance)
         _check_positive("hysteresis", self.hysteresis, allow_zero=True)
         _check_positive("window_blend", self.window_blend, allow_zero=True)
+        _check_positive("preview_step", self.preview_step)
+        _check_positive("preview_horizon", self.preview_horizon)
+        if self.preview_horizon < self.preview_step:
+            raise ParameterError("preview_horizon", f"must be >= preview_step ({self.preview_step!r} s), got "
+                                 f"{self.preview_horizon!r}", "QpParameters")
+        if self.preview_horizon > MAX_PREVIEW_STEPS * self.preview_step:
+            raise ParameterError("preview_horizon", f"must be at most {MAX_PREVIEW_STEPS} preview steps "
+                                 f"({MAX_PREVIEW_STEPS * self.preview_step:g} s), got {self.preview_horizon!r}",
+                                 "QpParameters")
         if self.max_acceleration is not None:
             _check_positive("max_acceleration", self.max_acceleration)
         if self.dq_max is not None:
@@ -170,5 +187,5 @@ class QpParameters:
 KEEP_SIGNS = {"sign_policy": "keep", "margin": 0.01, "max_acceleration": None, "window_blend": 0.0}
 
 _FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "hysteresis",
-                 "max_acceleration", "window_blend", "dq_max",
+                 "max_acceleration", "preview_horizon", "preview_step", "window_blend", "dq_max",
                  "task_slack_weight", "tolerance", "time_limit_s")

@@ -40,6 +40,7 @@ from .details import QpDetails, QpFallback
 from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_reach
 from .line import fast_lane, line_answer, solve_line
 from .parameters import QpParameters
+from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
 from .signs import choose_signs
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
@@ -70,7 +71,17 @@ class QpResolver:
         self.chain = self.parameters.chain
         self._fast = self.chain[0] == "nullspace"
 
+    def path_preview(self) -> PathPreview | None:
+        """A fresh look-ahead state for one run of tasks (the simulator asks for one per run), or
+        None when this configuration does not preview (sign_policy other than ``preview``)."""
+        if self.parameters.sign_policy != "preview":
+            return None
+        return PathPreview(self.parameters.preview_horizon, self.parameters.preview_step)
+
     def resolve(self, task: VelocityTask) -> Resolution:
+        if task.preview is not None and task.pinv.null_vector is not None:
+            # every call of a previewed sequence is seen, whichever path answers it
+            task.preview.observe(task.pinv.null_vector, task.particular, task.period or 0.0)
         answer = self._resolve(task)
         if answer is not None:
             return answer
@@ -144,12 +155,12 @@ class QpResolver:
             return None
         parameters = self.parameters
         vs = task.stribeck_velocity
-        if parameters.sign_policy == "interval":
+        if parameters.sign_policy in ("interval", "preview"):
             interval = self._interval_lane(task, normal, vs)
             if interval is not None:
                 return interval
         signs = None  # keep: read inside the kernel's pass
-        if parameters.sign_policy not in ("keep", "interval"):
+        if parameters.sign_policy not in ("keep", "interval", "preview"):
             signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs)
         answer = fast_lane(task.jacobian, task.twist, normal, task.particular, task.dq_now, signs, vs, parameters)
         if answer is None:
@@ -174,14 +185,18 @@ class QpResolver:
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     def _interval_lane(self, task: VelocityTask, normal: np.ndarray, vs: float) -> Resolution | None:
-        """The ``interval`` policy's answer (:mod:`.intervals`), checked by :func:`.line.line_answer`.
+        """The ``interval`` policy's answer (:mod:`.intervals`), or the ``preview`` policy's
+        (:mod:`.preview`) when the task carries a preview, checked by :func:`.line.line_answer`.
 
         Where no band-free interval exists, keep's signs and the slack stage's minimiser, slewed.
         None when the slack stage is infeasible (dq_max with the task) or the check fails: the
         general path answers.
         """
         parameters = self.parameters
-        choice = interval_for_task(task, parameters, task.period)
+        choice = preview_for_task(task, parameters) if parameters.sign_policy == "preview" else None
+        planned = choice is not None  # a point of the preview's plan, not an interval's
+        if choice is None:
+            choice = interval_for_task(task, parameters, task.period)
         if choice is None:  # nowhere band-free: keep's signs, the slack stage's minimiser, slewed
             normal_list, particular, current = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
             stage, z, signs = solve_line(normal_list, particular, current, None, vs, parameters, Stage.SLACK)
@@ -204,11 +219,12 @@ class QpResolver:
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]
         if active:
-            notes.append(f"moving between band-free intervals: floor slack at joints {active}")
+            doing = "following the preview plan" if planned else "moving between band-free intervals"
+            notes.append(f"{doing}: floor slack at joints {active}")
         signs = [1 if v > 0 else -1 for v in choice.signs]
         limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
-        details = QpDetails("nullspace", "interval", 0, stage.value, slack, signs, objective, [], True,
-                            (1.0 + parameters.margin) * vs, 0.0)
+        details = QpDetails("nullspace", "preview" if planned else "interval", 0, stage.value, slack, signs, objective,
+                            [], True, (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     # -- one backend, all its stages ------------------------------------------------------------

@@ -11,13 +11,15 @@ sigma_i theta_dot_i >= v_s (1 + margin). Policies:
 * ``current``: always the sign of theta_dot_now,i (then of (J^+ x_dot)_i, then +1, when ~0).
 * ``interval``: the signs of a band-free interval of ker J, chosen for continuity
   (:mod:`.intervals`); with a null space other than a line, or no band-free interval, ``keep``.
+* ``preview``: the null-space motion chosen by looking ahead along the path (:mod:`.preview`),
+  when the caller gives a preview (the simulator); otherwise exactly ``interval``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-SIGN_POLICIES = ("keep", "reference", "current", "interval")
+SIGN_POLICIES = ("keep", "reference", "current", "interval", "preview")
 
 #: |x| below this fraction of v_s counts as "~0" when reading a sign.
 ZERO_FRACTION = 1e-6
@@ -44,7 +46,7 @@ def keep_signs(dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: fl
 
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
     """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
-    if policy in ("keep", "interval"):  # interval: keep is its fallback; .intervals decides
+    if policy in ("keep", "interval", "preview"):  # keep is their fallback; .intervals / .preview decide
         return keep_signs(dq_now, particular, stribeck_velocity)
     zero = ZERO_FRACTION * stribeck_velocity
     reference = _sign_or(particular, 1.0, zero)
