@@ -143,6 +143,13 @@ class QpParams(WireModel):
         description="simulate/compare: ramp the optimisation in over this many seconds before t1 and "
         "out after t2 (0: switch at t1 and t2, as the paper does), s.",
     )
+    task_tolerance: float | None = Field(
+        None, gt=0.0, le=1.0, allow_inf_nan=False,
+        description="sign_policy 'interval' or 'preview': where no theta_dot meets the task exactly with "
+        "every joint clear of the band within the call's reach, answer one with every joint clear and "
+        "||J* theta_dot - x_dot|| at most this (the twist's mixed m/s and rad/s, inertial frame), "
+        "status 'degraded'; null (default): never relax the task.",
+    )
     dq_max: float | None = Field(
         None, ge=MIN_DQ_MAX, le=1e3, allow_inf_nan=False,
         description="Extra uniform speed cap |theta_dot_i| <= dq_max, rad/s, on top of the robot's "

@@ -90,6 +90,10 @@ class QpParameters:
         window_blend: the simulator ramps this resolver in over the window_blend seconds before
             t1 and out over those after t2 (s; 0 switches at t1 and t2, as the paper does).
             A one-step caller (REST) does its own windowing.
+        task_tolerance: ``interval`` / ``preview`` policies: where no band-free theta_dot meets the
+            task exactly within the call's reach, a theta_dot with every joint clear and a task
+            error ||J theta_dot - x_dot|| of at most this (the twist's mixed m/s and rad/s) is
+            answered instead, ``degraded`` (:mod:`.relaxation`); None (default): never.
         dq_max: joint speed limit |theta_dot_i| <= dq_max, rad/s, or None.
         task_slack_weight: w_t > 0, weight of |J u - x_dot / v_s|^2 when the equality is relaxed
             (singular J*, or the speed limit makes it infeasible). Equivalent damping
@@ -116,6 +120,7 @@ class QpParameters:
     preview_horizon: float = 1.0
     preview_step: float = 0.1
     window_blend: float = 2.0
+    task_tolerance: float | None = None
     dq_max: float | None = None
     task_slack_weight: float = 1e4
     fallbacks: tuple[str, ...] | None = None
@@ -153,6 +158,8 @@ class QpParameters:
                                  "QpParameters")
         if self.max_acceleration is not None:
             _check_positive("max_acceleration", self.max_acceleration)
+        if self.task_tolerance is not None:
+            _check_positive("task_tolerance", self.task_tolerance)
         if self.dq_max is not None:
             _check_positive("dq_max", self.dq_max)
             if self.dq_max < MIN_DQ_MAX:
@@ -187,5 +194,5 @@ class QpParameters:
 KEEP_SIGNS = {"sign_policy": "keep", "margin": 0.01, "max_acceleration": None, "window_blend": 0.0}
 
 _FLOAT_FIELDS = ("continuity_weight", "slack_linear_weight", "slack_quadratic_weight", "margin", "hysteresis",
-                 "max_acceleration", "preview_horizon", "preview_step", "window_blend", "dq_max",
+                 "max_acceleration", "preview_horizon", "preview_step", "window_blend", "task_tolerance", "dq_max",
                  "task_slack_weight", "tolerance", "time_limit_s")

@@ -37,11 +37,14 @@ from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
 from .details import QpDetails, QpFallback
-from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_reach
+from ...band import line_intervals
+from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_bounds, slew_reach, speed_bounds
 from .line import fast_lane, line_answer, solve_line
 from .parameters import QpParameters
 from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
+from .relaxation import PULL as _PULL
+from .relaxation import relaxed_velocity, returning_velocity
 from .signs import choose_signs
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
 
@@ -218,6 +221,16 @@ class QpResolver:
                 return None
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]
+        if active and parameters.task_tolerance is not None:
+            relaxed = _unless_numeric_error(self._relaxed, task, normal, dq, vs)
+            if relaxed is not None:
+                return relaxed
+        if parameters.task_tolerance is not None and task.period and parameters.max_acceleration is not None:
+            reach = parameters.max_acceleration * task.period
+            if np.max(np.abs(dq - task.dq_now)) > reach * (1.0 + 1e-9):  # theta_dot_now may be off the line
+                returning = _unless_numeric_error(self._returning, task, dq, vs, reach)
+                if returning is not None:
+                    return returning
         if active:
             doing = "following the preview plan" if planned else "moving between band-free intervals"
             notes.append(f"{doing}: floor slack at joints {active}")
@@ -226,6 +239,58 @@ class QpResolver:
         details = QpDetails("nullspace", "preview" if planned else "interval", 0, stage.value, slack, signs, objective,
                             [], True, (1.0 + parameters.margin) * vs, 0.0)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
+
+    def _relaxed(self, task: VelocityTask, normal: np.ndarray, exact: np.ndarray, vs: float) -> Resolution | None:
+        """The bounded task relaxation (:mod:`.relaxation`) of ``exact`` (the lane's answer, some
+        joints in the band), or None: a band-free z exists within this call's reach (a plan that
+        chose the band there is not overruled), or no answer clears the band within
+        ``task_tolerance``."""
+        parameters = self.parameters
+        lower, upper = speed_bounds(task, parameters)
+        floor = vs * (1.0 + parameters.margin)
+        reach = slew_reach(parameters, task.period)
+        n_list, p_list, now_list = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
+        z_now = null_coordinate(n_list, now_list, p_list)
+        lo, hi = slew_bounds(z_now, n_list, p_list, now_list, reach) if math.isfinite(reach) else (-math.inf, math.inf)
+        if any(a <= hi and b >= lo for a, b in line_intervals(n_list, p_list, floor, upper, lower).intervals):
+            return None
+        found = relaxed_velocity(task.jacobian, task.twist, exact, task.dq_now, lower, upper, floor, reach,
+                                 parameters.task_tolerance)
+        if found is None:
+            return None
+        dq, error = found
+        if not (np.all(np.isfinite(dq)) and np.all(np.abs(dq) >= floor * (1.0 - FLOOR_TOLERANCE))):
+            return None
+        notes = [f"task relaxed within task_tolerance: ||J theta_dot - x_dot|| = {error:.3g} "
+                 f"(tolerance {parameters.task_tolerance:.3g}) to keep every joint clear of the band"]
+        signs = [1 if v > 0 else -1 for v in dq.tolist()]
+        held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
+        limited = _limit_notes(task, held, signs, floor, notes)
+        objective = float(error ** 2 + (_PULL * np.linalg.norm(dq - exact)) ** 2) / vs ** 2
+        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, [0.0] * dq.shape[0], signs, objective,
+                            [], True, floor, error)
+        return Resolution(dq, _DEGRADED, details, notes, limited)
+
+    def _returning(self, task: VelocityTask, exact: np.ndarray, vs: float, reach: float) -> Resolution | None:
+        """Back towards the task at the slew bound after a relaxation (:func:`.relaxation.returning_velocity`),
+        or None when theta_dot_now meets the task (the exact answer's step is the task's own change)."""
+        if float(np.linalg.norm(task.jacobian @ task.dq_now - task.twist)) <= RESIDUAL_TOLERANCE:
+            return None
+        lower, upper = speed_bounds(task, self.parameters)
+        dq, error = returning_velocity(task.jacobian, task.twist, exact, task.dq_now, lower, upper, reach)
+        if not np.all(np.isfinite(dq)):
+            return None
+        notes = [f"returning to the task after a relaxation at the slew bound: ||J theta_dot - x_dot|| = {error:.3g}"]
+        signs = [1 if v >= 0 else -1 for v in dq.tolist()]
+        floor = vs * (1.0 + self.parameters.margin)
+        slack = np.maximum(floor - np.abs(dq), 0.0)
+        slack = np.where(slack > FLOOR_TOLERANCE * vs, slack, 0.0).tolist()
+        held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
+        limited = _limit_notes(task, held, signs, floor, notes)
+        objective = float(error ** 2 + (_PULL * np.linalg.norm(dq - exact)) ** 2) / vs ** 2
+        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, slack, signs, objective, [], True, floor,
+                            error)
+        return Resolution(dq, _DEGRADED, details, notes, limited)
 
     # -- one backend, all its stages ------------------------------------------------------------
     @staticmethod
@@ -357,6 +422,16 @@ def _limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float,
     if beyond:
         notes.append(f"Stribeck floor beyond the joint limits at joints {beyond}: the limits win (floor slack)")
     return held
+
+
+def _unless_numeric_error(answer, *arguments):
+    """``answer(*arguments)``, or None when it raises a numeric error: the task relaxation is an
+    extra the exact answer does not depend on (scipy's bounded least squares refuses some
+    degenerate boxes), so its failure leaves the exact answer standing."""
+    try:
+        return answer(*arguments)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return None
 
 
 def _sign_list(problem: SlackQp) -> list[int]:
