@@ -40,6 +40,7 @@ native = Pybind11Extension(
         "solvers/native/diagnostics.cpp",
         "solvers/native/servo.cpp",
         "solvers/native/limits.cpp",
+        "solvers/native/preview.cpp",
     ],
     depends=["solvers/native/arrays.hpp"],
     include_dirs=[eigen_include()],

@@ -15,8 +15,10 @@
 //   diagnostics.cpp  diagnose               resolve()'s common diagnostics        (solvers/resolvers/base.py)
 //   limits.cpp       velocity_box, scale_factor, at_bounds
 //                                           the joint limits' box, safety layer   (solvers/limits.py)
+//   preview.cpp      plan_null_path         the qp's preview plan                 (solvers/resolvers/qp/preview.py)
 //
-// A function with a Python reference (gpm_step, damping_for, keep_signs, choose_interval, and limits.cpp's)
+// A function with a Python reference (gpm_step, damping_for, keep_signs, choose_interval, plan_null_path,
+// and limits.cpp's)
 // is its compiled twin:
 // same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
 // here with the member names the Python side uses, so no integer code is copied by hand.
@@ -36,6 +38,7 @@ void register_qp_line(pybind11::module_& m);
 void register_diagnostics(pybind11::module_& m);
 void register_servo(pybind11::module_& m);
 void register_limits(pybind11::module_& m);
+void register_preview(pybind11::module_& m);
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "Compiled per-step arithmetic of stribeck's resolvers (solvers/native/module.cpp lists the files).";
@@ -54,4 +57,5 @@ PYBIND11_MODULE(_native, m) {
     register_diagnostics(m);
     register_servo(m);
     register_limits(m);
+    register_preview(m);
 }

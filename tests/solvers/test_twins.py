@@ -9,6 +9,10 @@ carries its name and gives the reference's answers on the same inputs.
     solvers.limits.at_bounds              _native.at_bounds     a bounded answer's held joints
     solvers.simulation.plants.joint_servo.JointServo  _native.JointServo  the servo plant's physics
         steps (eqs. 6-7), a class: tested in tests/solvers/simulation/test_joint_servo.py
+    solvers.resolvers.qp.intervals.choose_interval  _native.choose_interval  the interval sign
+        policy: tested in tests/solvers/resolvers/qp/test_intervals.py
+    solvers.resolvers.qp.preview.plan_null_path  _native.plan_null_path  the preview plan: tested
+        in tests/solvers/resolvers/qp/test_preview.py
 
 The enums cross by name: _native.GpmFactor's members are the factors GpmParameters accepts, and
 _native.LineStage's are the values of the QP stages it solves in closed form.

@@ -24,6 +24,9 @@ grid of z (spacing the smallest reach / GRID_CELLS_PER_REACH) with a sliding min
 z_0 is chosen among candidates in the slew window evaluated directly; among equal costs the
 candidate nearest the QP's own minimiser (the continuity target c / a of :mod:`.line`) wins.
 
+:func:`plan_null_path` is the reference, in numpy; the plans are made by its compiled twin
+``solvers._native.plan_null_path`` (solvers/native/preview.cpp, same arguments, tested against it).
+
 Predicted tasks (:class:`PathPreview`): p and n extrapolated linearly in time at their rate over
 the last ``preview_step`` of calls; the speed bounds held at this call's.
 
@@ -51,6 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import _native
 from ...band import limit_box, line_intervals
 
 #: Weight of the margin shortfall per joint and step (module docstring).
@@ -212,8 +216,9 @@ class PathPreview:
         if self._plan is not None and period < EVERY_CALL * self.step:
             start = self.follow(window)
             window = (start, start)
-        self._plan = plan_null_path(window, target, normals, particulars, lowers, uppers, stribeck_velocity, floor,
-                                    reaches)
+        # the compiled twin of plan_null_path (solvers/native/preview.cpp; same arguments, tested equal)
+        self._plan = PlannedStep(*_native.plan_null_path(window, target, normals, particulars, lowers, uppers,
+                                                         stribeck_velocity, floor, reaches))
         self._planned_at = self.time
         return self._plan
 

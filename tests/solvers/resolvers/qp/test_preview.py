@@ -74,6 +74,31 @@ def test_plan_cost_is_the_least_over_every_path(seed):
     assert np.allclose(plan.now, particulars[0] + plan.z * normals[0])
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_the_compiled_plan_is_the_reference(seed):
+    """_native.plan_null_path (what PathPreview calls) against the numpy reference: random tasks
+    with 0 to 30 predicted steps, windows from a point to wide ones, bounds tight enough to cut
+    the grid, reaches of different sizes."""
+    from solvers import _native
+
+    rng = np.random.default_rng(100 + seed)
+    steps = int(rng.integers(0, 31))
+    normals, particulars, lowers, uppers = _tasks(rng, steps, joints=int(rng.integers(2, 8)))
+    lowers *= rng.uniform(0.2, 1.0)
+    uppers *= rng.uniform(0.2, 1.0)
+    reaches = rng.uniform(0.2, 2.0, size=steps) * V_S
+    lo = rng.normal() * 3 * V_S
+    window = (lo, lo + abs(rng.normal()) * V_S * rng.choice([0.0, 1.0]))
+    target = rng.normal() * 3 * V_S
+    reference = plan_null_path(window, target, normals, particulars, lowers, uppers, V_S, 1.5 * V_S, reaches)
+    z, now, following, cost = _native.plan_null_path(window, target, normals, particulars, lowers, uppers, V_S,
+                                                     1.5 * V_S, reaches)
+    assert z == pytest.approx(reference.z, abs=1e-15)
+    assert cost == pytest.approx(reference.cost, rel=1e-12, abs=1e-15)
+    assert np.allclose(now, reference.now, rtol=0, atol=1e-15)
+    assert np.allclose(following, reference.next, rtol=1e-12, atol=1e-12)
+
+
 def test_the_band_count_decides_before_margin_and_speed():
     """At the largest horizon the parameters allow (100 steps), the margin and speed terms of a
     whole plan add up to less than one joint-sample in the band: a plan never buys margin or low
