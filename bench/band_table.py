@@ -1,13 +1,14 @@
-"""The README's band table: pinv, gpm, the old qp, the band-free qp, its preview variant and the floor, at two periods.
+"""The README's band table: pinv, gpm, the old qp, the band-free qp, its preview and task-relaxation variants and the floor, at two periods.
 
     python bench/band_table.py [--periods 0.1 0.001] [--plant kinematic|servo] [--figure docs/img/qp_band_velocities.png]
+        [--preview-figure docs/img/qp_preview_velocities.png]
 
 Runs the paper scenario with each configuration at each control period and prints one Markdown
 table per period; the floor columns are the summary's ``band_free_infeasible_fraction`` and
 ``low_speed_fraction_floor`` of each run, computed with the robot's joint velocity limits (the
 same limits every command is kept within). On the servo plant the stick events and stuck time
 are added. ``--figure`` also draws the band-free qp's joint velocities at the first period with
-the band |theta_dot| < v_s shaded.
+the band |theta_dot| < v_s shaded, ``--preview-figure`` the preview policy's.
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ def configurations():
         "qp, keep signs (QpParameters.keep_signs())": make_resolver("qp", QpParameters.keep_signs()),
         "qp, default (interval signs)": make_resolver("qp", QpParameters(**BAND_FREE)),
         "qp, preview (sign_policy preview, 1 s ahead)": make_resolver("qp", QpParameters(**BAND_FREE, sign_policy="preview")),
+        "qp, default + task_tolerance 3e-3": make_resolver("qp", QpParameters(**BAND_FREE, task_tolerance=3e-3)),
+        "qp, preview + task_tolerance 3e-3": make_resolver("qp", QpParameters(**BAND_FREE, sign_policy="preview",
+                                                                              task_tolerance=3e-3)),
     }
 
 
@@ -49,7 +53,7 @@ def row(label, s, wall, servo: bool):
             f"{s['statuses']['ok']}/{s['statuses']['degraded']}/{s['statuses']['failed']} |{stick} {wall:.1f} |")
 
 
-def figure(result, path: Path) -> None:
+def figure(result, path: Path, label: str = "qp (default: interval signs)") -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -64,7 +68,7 @@ def figure(result, path: Path) -> None:
         ax.plot(s["t"], s["dq"][:, i], lw=1.0, label=f"joint {i + 1}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("θ̇ (rad/s)")
-    ax.set_title(f"qp (default: interval signs), h = {sc.control_period:g} s: "
+    ax.set_title(f"{label}, h = {sc.control_period:g} s: "
                  f"{result.summary['low_speed_fraction']:.2%} of samples below v_s")
     ax.set_ylim(-0.05, 0.05)
     ax.legend(loc="upper right", fontsize=7, ncol=2)
@@ -77,7 +81,8 @@ def figure(result, path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=float, nargs="+", default=[0.1, 0.001])
-    parser.add_argument("--figure", type=Path)
+    parser.add_argument("--figure", type=Path, help="the default qp's joint velocities at the first period")
+    parser.add_argument("--preview-figure", type=Path, help="the same for the preview policy")
     parser.add_argument("--plant", choices=("kinematic", "servo"), default="kinematic")
     args = parser.parse_args(argv)
     model = FreeFloatingModel()
@@ -94,8 +99,10 @@ def main(argv=None) -> int:
             start = time.perf_counter()
             result = simulate(model, scenario, resolver)
             print(row(label, result.summary, time.perf_counter() - start, servo), flush=True)
-            if args.figure is not None and index == 0 and label.startswith("qp, default"):
+            if args.figure is not None and index == 0 and label == "qp, default (interval signs)":
                 figure(result, args.figure)
+            if args.preview_figure is not None and index == 0 and label.startswith("qp, preview ("):
+                figure(result, args.preview_figure, "qp, sign_policy preview")
     return 0
 
 

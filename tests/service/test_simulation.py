@@ -130,3 +130,21 @@ def test_a_body_without_resolver_runs_qp_and_says_so(client):
             == {k: v for k, v in named.json()["summary"].items() if k not in timing})
     entry = client.post("/v1/compare", json={"resolvers": [{"label": "no resolver"}]})
     assert entry.status_code == 422 and entry.json()["errors"][0]["field"] == "resolvers[0].resolver"
+
+
+def test_the_preview_policy_looks_ahead_in_simulate_and_answers_as_interval_on_resolve(client):
+    """qp.sign_policy 'preview' over HTTP: a simulation plans along the path (fewer samples below
+    v_s than 'interval' on the paper scenario: 1.55 % against 2.18 % at 0.1 s, measured), while a
+    one-step /v1/resolve answer is the interval policy's, bit for bit."""
+    from tests.service.conftest import resolve_body
+
+    runs = {policy: client.post("/v1/simulate?max_points=2", json={"resolver": "qp", "qp": {"sign_policy": policy}})
+            for policy in ("interval", "preview")}
+    for response in runs.values():
+        assert response.status_code == 200, response.text
+    below = {policy: r.json()["summary"]["low_speed_fraction"] for policy, r in runs.items()}
+    assert below["preview"] < below["interval"]
+    answers = {policy: client.post("/v1/resolve", json=resolve_body("qp", qp={"sign_policy": policy})).json()
+               for policy in ("interval", "preview")}
+    assert answers["preview"]["dq"] == answers["interval"]["dq"]
+    assert answers["preview"]["status"] == answers["interval"]["status"]

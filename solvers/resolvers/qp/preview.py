@@ -200,6 +200,10 @@ class PathPreview:
         rows = self.steps + 1
         return normals, particulars, np.repeat(lower[None, :], rows, axis=0), np.repeat(upper[None, :], rows, axis=0)
 
+    def follows_plans(self, period: float) -> bool:
+        """Calls between plans follow the last plan (a call period shorter than EVERY_CALL steps)."""
+        return period < EVERY_CALL * self.step
+
     def plan_due(self, period: float) -> bool:
         """A new plan is made at this call (every ``step`` seconds, and at the first call)."""
         return self._plan is None or self.time - self._planned_at >= self.step - 0.5 * period
@@ -213,7 +217,7 @@ class PathPreview:
         """
         normals, particulars, lowers, uppers = self.predicted(lower, upper)
         reaches = max_acceleration * self.step / np.abs(normals[1:]).max(axis=1)
-        if self._plan is not None and period < EVERY_CALL * self.step:
+        if self._plan is not None and self.follows_plans(period):
             start = self.follow(window)
             window = (start, start)
         # the compiled twin of plan_null_path (solvers/native/preview.cpp; same arguments, tested equal)
@@ -274,7 +278,7 @@ def preview_for_task(task, parameters):
     window = (lo, hi) if sign > 0.0 else (-hi, -lo)  # in the plan's coordinate, along sign n
     if preview.plan_due(period):
         z = sign * preview.replan(window, sign * target, lower, upper, vs, floor, accel, period).z
-        if period >= EVERY_CALL * preview.step and _stays(n_list, p_list, lower, upper, floor, z_now, z):
+        if not preview.follows_plans(period) and _stays(n_list, p_list, lower, upper, floor, z_now, z):
             return None
     else:
         z = sign * preview.follow(window)

@@ -20,7 +20,14 @@ that error is at most e; otherwise the exact answer stands (joints in the band, 
 Leaving a relaxation is slewed too: while theta_dot_now is off the task's solution line by more
 than one call's reach, the answer is the same least squares without the floors
 (:func:`returning_velocity`), so the task error shrinks at the slew bound instead of the off-line
-part vanishing in one step (a velocity jump).
+part vanishing in one step (a velocity jump); where that way back would leave an error beyond
+the tolerance (a measured theta_dot_now far off the task, on the servo plant), the exact answer
+stands. No answer of the QP has a task error beyond ``task_tolerance``.
+
+Not applied while the ``preview`` policy follows a plan between two plans (a call period shorter
+than its step, e.g. 1 kHz): relaxed steps and plan-following steps then alternate from one call
+to the next. At such periods with ``interval`` it applies, at a cost in torque variation the
+README reports.
 
 The error e is ||J theta_dot - x_dot|| in the twist's own mixed units (m/s and rad/s, inertial
 frame), the same norm as ``task_residual``. A relaxed answer is ``degraded``, its details'

@@ -221,7 +221,11 @@ class QpResolver:
                 return None
         notes = []
         active = [i for i, value in enumerate(slack) if value > 0.0]
-        if active and parameters.task_tolerance is not None:
+        # not while a preview plan is followed between plans (a period shorter than its step):
+        # relaxed steps and plan-following steps then alternate (measured at 1 kHz: 417x pinv's
+        # torque variation on the paper path)
+        following = planned and task.preview.follows_plans(task.period)
+        if active and parameters.task_tolerance is not None and not following:
             relaxed = _unless_numeric_error(self._relaxed, task, normal, dq, vs)
             if relaxed is not None:
                 return relaxed
@@ -273,12 +277,15 @@ class QpResolver:
 
     def _returning(self, task: VelocityTask, exact: np.ndarray, vs: float, reach: float) -> Resolution | None:
         """Back towards the task at the slew bound after a relaxation (:func:`.relaxation.returning_velocity`),
-        or None when theta_dot_now meets the task (the exact answer's step is the task's own change)."""
+        or None when theta_dot_now meets the task (the exact answer's step is the task's own change)
+        or the way back would leave a task error beyond ``task_tolerance``."""
         if float(np.linalg.norm(task.jacobian @ task.dq_now - task.twist)) <= RESIDUAL_TOLERANCE:
             return None
         lower, upper = speed_bounds(task, self.parameters)
         dq, error = returning_velocity(task.jacobian, task.twist, exact, task.dq_now, lower, upper, reach)
-        if not np.all(np.isfinite(dq)):
+        if not (np.all(np.isfinite(dq)) and error <= self.parameters.task_tolerance):
+            # beyond the tolerance (e.g. a measured theta_dot_now far off the task: a servo's
+            # error, not a relaxation to leave): the exact answer stands
             return None
         notes = [f"returning to the task after a relaxation at the slew bound: ||J theta_dot - x_dot|| = {error:.3g}"]
         signs = [1 if v >= 0 else -1 for v in dq.tolist()]

@@ -145,3 +145,17 @@ def test_a_relaxed_paper_run_stays_within_its_tolerance_and_has_no_jump(paper_mo
     assert s["velocity_jumps"] == 0
     assert s["final_position_error"] <= 2 * exact["final_position_error"]
     assert s["low_speed_fraction"] < exact["low_speed_fraction"]
+
+
+def test_on_the_servo_plant_no_command_leaves_the_tolerance(paper_model):
+    """On the servo plant theta_dot_now is the measured rate, off the task by the servo's error,
+    not by a relaxation: the way back to the task must not be taken there beyond the tolerance
+    (it was: a 3.7e-2 task error at 0.1 s, 0.61 and 146 velocity jumps at 10 ms)."""
+    from solvers.simulation import Scenario, simulate
+
+    tolerance = 3e-3
+    for period in (0.1, 0.01):
+        scenario = Scenario(control_period=period, plant="servo")
+        result = simulate(paper_model, scenario, make_resolver("qp", QpParameters(task_tolerance=tolerance)))
+        assert result.series["task_residual"].max() <= tolerance * (1 + 1e-9)
+        assert result.summary["final_position_error"] < 1e-3
