@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_simulation.py                 # qp against the pinv baseline
     .venv/bin/python bench/bench_simulation.py --resolvers pinv gpm qp --repeats 5 --json out.json
     .venv/bin/python bench/bench_simulation.py --control-period 0.01 --resolvers qp --plants kinematic servo
+    .venv/bin/python bench/bench_simulation.py --control-period 0.1 --qp '{"sign_policy": "preview"}' --qp '{"task_tolerance": 3e-3}'
 
 Targets: <= 2.0 s with the QP resolver at 1 kHz on the kinematic plant; <= 3 s (stretch 1 s) with
 qp at 100 Hz on the servo plant (``--plants``), on the project's 2-core machine. Every (plant,
@@ -33,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from solvers.friction import friction_series  # noqa: E402
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
+from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
 
@@ -107,8 +109,12 @@ def main(argv=None) -> int:
     parser.add_argument("--friction", default="lugre", choices=("lugre", "paper"))
     parser.add_argument("--plants", nargs="+", default=["kinematic"], choices=("kinematic", "servo"),
                         help="plants to run each resolver on (the first pair is the baseline)")
+    parser.add_argument("--qp", action="append", type=json.loads, default=[], metavar="JSON",
+                        help="also a qp with these QpParameters fields, e.g. '{\"sign_policy\": \"preview\"}' (repeatable)")
     parser.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = parser.parse_args(argv)
+    resolvers = [(name, make_resolver(name)) for name in args.resolvers]
+    resolvers += [(f"qp{json.dumps(fields)}", make_resolver("qp", QpParameters(**fields))) for fields in args.qp]
 
     model = FreeFloatingModel()
     base = Scenario(control_period=args.control_period, friction=FrictionParameters(mode=args.friction))
@@ -119,8 +125,7 @@ def main(argv=None) -> int:
     for plant in args.plants:
         scenario = base.with_changes(plant=plant)
         warm_up = scenario.with_changes(duration=1.0, window=(0.1, 0.9))
-        for name in args.resolvers:
-            resolver = make_resolver(name)
+        for name, resolver in resolvers:
             simulate(model, warm_up, resolver)
             walls, cpus, last = [], [], None
             for _ in range(args.repeats):
