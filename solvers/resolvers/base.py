@@ -305,7 +305,8 @@ def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimi
     jacobian = np.asarray(jacobian, dtype=float)
     if not reference > 0.0 or dq_now.shape != floors.shape or jacobian.ndim != 2 or jacobian.shape[1] != floors.size:
         # a malformed call: the plain path reports it as a failed answer naming the problem
-        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds)
+        return resolve(resolver, jacobian, twist, dq_now, reference, optimise=optimise, period=period, bounds=bounds,
+                       preview=preview)
     scale = floors / reference
     if bounds is not None:
         bounds = replace(bounds, lower=bounds.lower / scale, upper=bounds.upper / scale)
