@@ -86,6 +86,8 @@ QP_WEIGHT_LIMIT = 1e9
 
 #: Smallest qp.dq_max, rad/s (``solvers.resolvers.qp.parameters.MIN_DQ_MAX``, checked by a test).
 MIN_DQ_MAX = 1e-9
+#: Smallest qp.preview_step, s (``solvers.resolvers.qp.parameters.MIN_PREVIEW_STEP``, checked by a test).
+MIN_PREVIEW_STEP = 0.01
 
 
 class QpParams(WireModel):
@@ -135,7 +137,7 @@ class QpParams(WireModel):
         "at least one).",
     )
     preview_step: float = Field(
-        0.1, gt=0.0, le=10.0, allow_inf_nan=False,
+        0.1, ge=MIN_PREVIEW_STEP, le=10.0, allow_inf_nan=False,
         description="sign_policy 'preview': time between predicted tasks and between two plans, s.",
     )
     window_blend: float = Field(

@@ -27,6 +27,7 @@ constexpr double kMarginWeight = 1e-4;   // preview.MARGIN_WEIGHT
 constexpr double kSpeedWeight = 1e-4;    // preview.SPEED_WEIGHT
 constexpr double kBeyondLimits = 1e6;    // preview.BEYOND_LIMITS
 constexpr int kCellsPerReach = 8;        // preview.GRID_CELLS_PER_REACH
+constexpr double kMaxGridCells = 1024;   // preview.MAX_GRID_CELLS
 constexpr double kTie = 1e-9;            // preview._TIE
 
 // c_j(z) of preview.stage_costs for one task row at each z of `z`, into `out`.
@@ -98,9 +99,10 @@ py::tuple plan_null_path(std::pair<double, double> window, double target, const 
     stage_costs(candidates, normals, particulars, lowers, uppers, 0, stribeck_velocity, floor, totals);
     std::vector<double> next_z(candidates);
     if (steps > 0) {
-        const double spacing = std::max(reaches.minCoeff(), 1e-12) / kCellsPerReach;
         double total_reach = 0.0;
         for (long j = 0; j < steps; ++j) total_reach += reaches(j);
+        const double spacing = std::max({reaches.minCoeff() / kCellsPerReach, (hi - lo + 2.0 * total_reach) / kMaxGridCells,
+                                         1e-15});
         const long cells = static_cast<long>(std::ceil((hi - lo + 2.0 * total_reach) / spacing)) + 1;
         std::vector<double> grid(static_cast<size_t>(cells));
         for (long k = 0; k < cells; ++k) grid[static_cast<size_t>(k)] = lo - total_reach + spacing * static_cast<double>(k);

@@ -52,3 +52,21 @@ def test_the_smallest_dq_max_matches_the_qp_parameters():
         QpParameters(dq_max=5e-324)  # subnormal: dq_max / v_s underflows to 0
     with pytest.raises(ValidationError, match="dq_max"):
         QpParams(dq_max=5e-324)
+
+
+def test_the_shortest_preview_step_matches_the_qp_parameters():
+    import pytest
+    from pydantic import ValidationError
+
+    from schemas.resolvers import MIN_PREVIEW_STEP, QpParams
+    from solvers.resolvers import ParameterError
+    from solvers.resolvers.qp import QpParameters
+    from solvers.resolvers.qp import parameters
+
+    assert MIN_PREVIEW_STEP == parameters.MIN_PREVIEW_STEP
+    QpParameters(sign_policy="preview", preview_step=MIN_PREVIEW_STEP)
+    QpParams(preview_step=MIN_PREVIEW_STEP)
+    with pytest.raises(ParameterError, match="preview_step"):
+        QpParameters(preview_step=MIN_PREVIEW_STEP / 2)
+    with pytest.raises(ValidationError, match="preview_step"):
+        QpParams(preview_step=MIN_PREVIEW_STEP / 2)

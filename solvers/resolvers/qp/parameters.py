@@ -25,6 +25,9 @@ MIN_DQ_MAX = 1e-9
 #: Most predicted tasks per plan (preview_horizon / preview_step): the plan's cost grows with it
 #: and its margin weight (:data:`.preview.MARGIN_WEIGHT`) stays below one joint-sample up to it.
 MAX_PREVIEW_STEPS = 100
+#: Shortest preview_step, s: at most 100 plans per simulated second, each of at most
+#: MAX_PREVIEW_STEPS x MAX_GRID_CELLS stage costs, so a run's planning stays bounded.
+MIN_PREVIEW_STEP = 0.01
 
 
 def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
@@ -148,6 +151,9 @@ class QpParameters:
         _check_positive("hysteresis", self.hysteresis, allow_zero=True)
         _check_positive("window_blend", self.window_blend, allow_zero=True)
         _check_positive("preview_step", self.preview_step)
+        if self.preview_step < MIN_PREVIEW_STEP:
+            raise ParameterError("preview_step", f"must be >= {MIN_PREVIEW_STEP:g} s, got {self.preview_step!r}",
+                                 "QpParameters")
         _check_positive("preview_horizon", self.preview_horizon)
         if self.preview_horizon < self.preview_step:
             raise ParameterError("preview_horizon", f"must be >= preview_step ({self.preview_step!r} s), got "

@@ -20,7 +20,8 @@ up to less than one joint-sample over any horizon the parameters allow (<= 100 s
 margin term keeps joints clear of the floor the answer aims for; the speed term is the
 tracking term's role in the QP (without it the plan drifts to the speed limits, where the
 limits then hold joints and make velocity jumps). The value function is computed backwards on a
-grid of z (spacing the smallest reach / GRID_CELLS_PER_REACH) with a sliding minimum per step;
+grid of z (spacing the smallest reach / GRID_CELLS_PER_REACH, coarser if that would take more
+than MAX_GRID_CELLS) with a sliding minimum per step;
 z_0 is chosen among candidates in the slew window evaluated directly; among equal costs the
 candidate nearest the QP's own minimiser (the continuity target c / a of :mod:`.line`) wins.
 
@@ -66,6 +67,9 @@ SPEED_WEIGHT = 1e-4
 BEYOND_LIMITS = 1e6
 #: Grid cells per step reach: the plan's resolution in z is reach / GRID_CELLS_PER_REACH.
 GRID_CELLS_PER_REACH = 8
+#: At most this many grid cells (a coarser grid beyond): the plan's work and memory stay bounded
+#: whatever the reaches (a tiny preview_step beside a wide slew window would ask for billions).
+MAX_GRID_CELLS = 1024
 #: A call period at least this fraction of ``preview_step`` plans at every call.
 EVERY_CALL = 0.75
 #: Costs equal within this count as a tie (the costs are counts plus multiples of 1e-4 weights).
@@ -115,8 +119,8 @@ def plan_null_path(window: tuple[float, float], target: float, normals, particul
     steps = len(reaches)
     next_z = candidates
     if steps > 0:
-        spacing = max(float(reaches.min()), 1e-12) / GRID_CELLS_PER_REACH
         total_reach = float(reaches.sum())
+        spacing = max(float(reaches.min()) / GRID_CELLS_PER_REACH, (hi - lo + 2.0 * total_reach) / MAX_GRID_CELLS, 1e-15)
         cells = int(math.ceil((hi - lo + 2.0 * total_reach) / spacing)) + 1
         grid = lo - total_reach + spacing * np.arange(cells)
         value = stage_costs(grid, normals[steps], particulars[steps], lowers[steps], uppers[steps], stribeck_velocity,

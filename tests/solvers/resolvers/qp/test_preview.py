@@ -14,6 +14,7 @@ from solvers.resolvers import ParameterError, Status, make_resolver, resolve
 from solvers.resolvers.qp import QpParameters, QpResolver
 from solvers.resolvers.qp.preview import (
     GRID_CELLS_PER_REACH,
+    MAX_GRID_CELLS,
     PathPreview,
     plan_null_path,
     stage_costs,
@@ -27,8 +28,8 @@ def _brute_force(window, target, normals, particulars, lowers, uppers, floor, re
     among the same candidates: every combination enumerated, no dynamic programming."""
     lo, hi = window
     candidates = np.unique(np.clip(np.append(np.linspace(lo, hi, 2 * GRID_CELLS_PER_REACH + 1), target), lo, hi))
-    spacing = reaches.min() / GRID_CELLS_PER_REACH
     total = reaches.sum()
+    spacing = max(reaches.min() / GRID_CELLS_PER_REACH, (hi - lo + 2.0 * total) / MAX_GRID_CELLS, 1e-15)
     cells = int(math.ceil((hi - lo + 2.0 * total) / spacing)) + 1
     grid = lo - total + spacing * np.arange(cells)
     costs = [stage_costs(grid, normals[j], particulars[j], lowers[j], uppers[j], V_S, floor) for j in range(len(normals))]
@@ -97,6 +98,22 @@ def test_the_compiled_plan_is_the_reference(seed):
     assert cost == pytest.approx(reference.cost, rel=1e-12, abs=1e-15)
     assert np.allclose(now, reference.now, rtol=0, atol=1e-15)
     assert np.allclose(following, reference.next, rtol=1e-12, atol=1e-12)
+
+
+def test_the_plan_grid_stays_bounded_for_a_tiny_step():
+    """A preview_step far below the slew window's width (a client may send 1e-9 s) would ask for
+    a grid of billions of cells: it is coarsened to MAX_GRID_CELLS, and the plan still answers
+    within the window, at once, in both implementations."""
+    from solvers import _native
+
+    rng = np.random.default_rng(9)
+    normals, particulars, lowers, uppers = _tasks(rng, 100, joints=7)
+    reaches = np.full(100, 1e-13)
+    window = (-0.05, 0.05)
+    for plan in (plan_null_path(window, 0.0, normals, particulars, lowers, uppers, V_S, 1.5 * V_S, reaches),
+                 _native.plan_null_path(window, 0.0, normals, particulars, lowers, uppers, V_S, 1.5 * V_S, reaches)):
+        z = plan.z if hasattr(plan, "z") else plan[0]
+        assert window[0] <= z <= window[1]
 
 
 def test_the_band_count_decides_before_margin_and_speed():
@@ -185,6 +202,7 @@ def test_only_the_preview_policy_makes_a_preview():
     ({"preview_horizon": 0.05, "preview_step": 0.1}, "preview_horizon"),
     ({"preview_horizon": 20.0, "preview_step": 0.1}, "preview_horizon"),
     ({"preview_step": 0.0}, "preview_step"),
+    ({"preview_step": 0.005, "preview_horizon": 0.1}, "preview_step"),
     ({"preview_horizon": math.inf}, "preview_horizon"),
 ])
 def test_preview_parameters_are_checked(changes, field):
