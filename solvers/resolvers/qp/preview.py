@@ -57,6 +57,7 @@ import numpy as np
 
 from ... import _native
 from ...band import limit_box, line_intervals
+from .intervals import IntervalChoice, null_coordinate, slew_bounds, speed_bounds
 
 #: Weight of the margin shortfall per joint and step (module docstring).
 MARGIN_WEIGHT = 1e-4
@@ -243,8 +244,6 @@ def slew_window(z_now: float, normal, particular, current, reach: float, box: tu
     """Where this call's z may be: :func:`.intervals.slew_bounds` (every joint within ``reach``
     of theta_dot_now) within the limits' ``box``; the nearest point of the box when the two do
     not meet (the limits win). Lists of floats, rad/s."""
-    from .intervals import slew_bounds
-
     lo, hi = slew_bounds(z_now, normal, particular, current, reach)
     box_lo, box_hi = box
     if hi < box_lo:
@@ -264,8 +263,6 @@ def preview_for_task(task, parameters):
     are NaN (the answer is a point of a plan, not an interval), ``count`` 0; ``inside``: every
     joint at or above the floor v_s (1 + margin).
     """
-    from .intervals import IntervalChoice, null_coordinate, speed_bounds
-
     preview, period, accel = task.preview, task.period, parameters.max_acceleration
     if preview is None or not period or accel is None:
         return None

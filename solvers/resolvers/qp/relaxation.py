@@ -57,16 +57,10 @@ def relaxed_velocity(jacobian: np.ndarray, twist: np.ndarray, exact: np.ndarray,
     ``exact`` the exact answer theta_dot_exact (rad/s), ``current`` theta_dot_now, ``lower`` /
     ``upper`` the speed bounds, ``floor`` f, ``reach`` a_max h (inf: no slew bound).
     """
-    from scipy.optimize import lsq_linear
-
-    n = exact.shape[0]
     if math.isfinite(reach):
         lower, upper = np.maximum(lower, current - reach), np.minimum(upper, current + reach)
-    below = [i for i in range(n) if abs(exact[i]) < floor]
-    tried = below[:MAX_TRIED_JOINTS]
+    tried = [i for i in range(exact.shape[0]) if abs(exact[i]) < floor][:MAX_TRIED_JOINTS]
     base = np.where(exact >= 0.0, 1.0, -1.0)
-    system = np.vstack([jacobian, PULL * np.eye(n)])
-    target = np.concatenate([twist, PULL * exact])
     best = None
     for sides in itertools.product((1.0, -1.0), repeat=len(tried)):
         signs = base.copy()
@@ -75,9 +69,7 @@ def relaxed_velocity(jacobian: np.ndarray, twist: np.ndarray, exact: np.ndarray,
         hi = np.where(signs > 0.0, upper, np.minimum(upper, -floor))
         if np.any(lo > hi):
             continue
-        solution = lsq_linear(system, target, bounds=_strict(lo, hi), method="bvls")
-        dq = np.clip(solution.x, lo, hi)
-        error = float(np.linalg.norm(jacobian @ dq - twist))
+        dq, error = _least_squares(jacobian, twist, exact, lo, hi)
         if error <= tolerance and (best is None or error < best[1]):
             best = (dq, error)
     return best
@@ -88,12 +80,21 @@ def returning_velocity(jacobian: np.ndarray, twist: np.ndarray, exact: np.ndarra
     """theta_dot back towards the task from an off-line theta_dot_now at the slew bound: the least
     squares of the module docstring without the floors, within ``reach`` of ``current`` and the
     box; ``(theta_dot, task error)``."""
-    from scipy.optimize import lsq_linear
-
-    n = exact.shape[0]
     lo, hi = np.maximum(lower, current - reach), np.minimum(upper, current + reach)
     lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)  # a box the slew cannot reach: its nearest face
-    system = np.vstack([jacobian, PULL * np.eye(n)])
+    return _least_squares(jacobian, twist, exact, lo, hi)
+
+
+def objective(dq: np.ndarray, error: float, exact: np.ndarray, stribeck_velocity: float) -> float:
+    """The least squares' value at ``dq`` in units of v_s (the QP details' ``objective``)."""
+    return float(error ** 2 + (PULL * np.linalg.norm(dq - exact)) ** 2) / stribeck_velocity ** 2
+
+
+def _least_squares(jacobian, twist, exact, lo, hi):
+    """min |J x - x_dot|^2 + PULL^2 |x - exact|^2 over lo <= x <= hi: ``(x, |J x - x_dot|)``."""
+    from scipy.optimize import lsq_linear
+
+    system = np.vstack([jacobian, PULL * np.eye(exact.shape[0])])
     solution = lsq_linear(system, np.concatenate([twist, PULL * exact]), bounds=_strict(lo, hi), method="bvls")
     dq = np.clip(solution.x, lo, hi)
     return dq, float(np.linalg.norm(jacobian @ dq - twist))

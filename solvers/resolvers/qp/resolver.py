@@ -43,7 +43,7 @@ from .line import fast_lane, line_answer, solve_line
 from .parameters import QpParameters
 from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
-from .relaxation import PULL as _PULL
+from .relaxation import objective as relaxation_objective
 from .relaxation import relaxed_velocity, returning_velocity
 from .signs import choose_signs
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
@@ -58,11 +58,11 @@ class _Accepted:
     dq: np.ndarray
     slack: np.ndarray
     task_slack: np.ndarray | None
-    objective: float  # the issue's objective in scaled units (problem.objective)
+    objective: float  # the slack QP's objective in scaled units (problem.objective)
 
 
 class QpResolver:
-    """theta_dot from the slack QP of issue 2 (see :mod:`.problem` for the maths)."""
+    """theta_dot from the slack QP (see :mod:`.problem` for the maths)."""
 
     name = "qp"
 
@@ -255,7 +255,7 @@ class QpResolver:
         reach = slew_reach(parameters, task.period)
         n_list, p_list, now_list = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
         z_now = null_coordinate(n_list, now_list, p_list)
-        lo, hi = slew_bounds(z_now, n_list, p_list, now_list, reach) if math.isfinite(reach) else (-math.inf, math.inf)
+        lo, hi = slew_bounds(z_now, n_list, p_list, now_list, reach)  # (-inf, inf) for an unbounded reach
         if any(a <= hi and b >= lo for a, b in line_intervals(n_list, p_list, floor, upper, lower).intervals):
             return None
         found = relaxed_velocity(task.jacobian, task.twist, exact, task.dq_now, lower, upper, floor, reach,
@@ -267,13 +267,7 @@ class QpResolver:
             return None
         notes = [f"task relaxed within task_tolerance: ||J theta_dot - x_dot|| = {error:.3g} "
                  f"(tolerance {parameters.task_tolerance:.3g}) to keep every joint clear of the band"]
-        signs = [1 if v > 0 else -1 for v in dq.tolist()]
-        held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
-        limited = _limit_notes(task, held, signs, floor, notes)
-        objective = float(error ** 2 + (_PULL * np.linalg.norm(dq - exact)) ** 2) / vs ** 2
-        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, [0.0] * dq.shape[0], signs, objective,
-                            [], True, floor, error)
-        return Resolution(dq, _DEGRADED, details, notes, limited)
+        return self._relaxation_answer(task, dq, exact, error, [0.0] * dq.shape[0], notes)
 
     def _returning(self, task: VelocityTask, exact: np.ndarray, vs: float, reach: float) -> Resolution | None:
         """Back towards the task at the slew bound after a relaxation (:func:`.relaxation.returning_velocity`),
@@ -288,15 +282,20 @@ class QpResolver:
             # error, not a relaxation to leave): the exact answer stands
             return None
         notes = [f"returning to the task after a relaxation at the slew bound: ||J theta_dot - x_dot|| = {error:.3g}"]
-        signs = [1 if v >= 0 else -1 for v in dq.tolist()]
-        floor = vs * (1.0 + self.parameters.margin)
-        slack = np.maximum(floor - np.abs(dq), 0.0)
+        slack = np.maximum(vs * (1.0 + self.parameters.margin) - np.abs(dq), 0.0)
         slack = np.where(slack > FLOOR_TOLERANCE * vs, slack, 0.0).tolist()
+        return self._relaxation_answer(task, dq, exact, error, slack, notes)
+
+    def _relaxation_answer(self, task: VelocityTask, dq: np.ndarray, exact: np.ndarray, error: float, slack: list,
+                           notes: list[str]) -> Resolution:
+        """A relaxed or returning theta_dot as the QP's ``degraded`` answer, stage ``relaxed``."""
+        vs = task.stribeck_velocity
+        floor = vs * (1.0 + self.parameters.margin)
+        signs = [1 if v >= 0 else -1 for v in dq.tolist()]
         held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
         limited = _limit_notes(task, held, signs, floor, notes)
-        objective = float(error ** 2 + (_PULL * np.linalg.norm(dq - exact)) ** 2) / vs ** 2
-        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, slack, signs, objective, [], True, floor,
-                            error)
+        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, slack, signs,
+                            relaxation_objective(dq, error, exact, vs), [], True, floor, error)
         return Resolution(dq, _DEGRADED, details, notes, limited)
 
     # -- one backend, all its stages ------------------------------------------------------------
