@@ -1,4 +1,4 @@
-"""Slack-QP redundancy resolver (issue 2): floors |theta_dot_i| >= v_s as constraints, not a cost.
+"""Slack-QP redundancy resolver: floors |theta_dot_i| >= v_s as constraints, not a cost.
 
     minimise 1/2 |theta_dot - J^+ x_dot|^2 + 1/2 w_c |theta_dot - theta_dot_now|^2 + w_1 sum(s) + 1/2 w_2 |s|^2
     s.t.     J* theta_dot = x_dot,   sigma_i theta_dot_i + s_i >= v_s (1 + margin),   s >= 0,

@@ -79,7 +79,7 @@ def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: f
     """theta_dot = p + z n, checked, with its slack and objective: ``(dq, slack, objective)``.
 
     ``dq`` an array (rad/s), ``slack`` a list (rad/s; zero below FLOOR_TOLERANCE v_s, as in the
-    general path), ``objective`` the issue's objective in v_s units (:meth:`.SlackQp.objective`,
+    general path), ``objective`` the slack QP's objective in v_s units (:meth:`.SlackQp.objective`,
     constants included). None when the answer fails a check of :mod:`.verify` (the same
     tolerances): a non-finite value, a floor below its reported slack, the speed limit,
     ||J theta_dot - x_dot|| > RESIDUAL_TOLERANCE.

@@ -62,7 +62,7 @@ def _check_solver(solver: str, chain: tuple[str, ...]) -> None:
 
 @dataclass(frozen=True)
 class QpParameters:
-    """Slack QP (issue 2): minimise
+    """Slack QP: minimise
 
         1/2 |u - u_ref|^2 + 1/2 w_c |u - u_now|^2 + w_1 sum(s) + 1/2 w_2 |s|^2
         s.t.  J u = x_dot / v_s,   sigma_i u_i + s_i >= 1 + margin,   s >= 0,   |u_i| <= dq_max / v_s

@@ -6,7 +6,7 @@ u = theta_dot / v_s and the floor slack s (also in v_s). The floor then reads
 (v_s = 3.5e-3 rad/s is the order of OSQP's and ProxQP's default 1e-3 tolerances, so solving in
 rad/s with default settings would be meaningless).
 
-Three stages, tried in order until one is feasible (the two-stage exact penalty of issue 2):
+Three stages, tried in order until one is feasible (a two-stage exact penalty):
 
 * ``hard``: floors are hard constraints (they become bounds on u); no slack variables. If this
   is feasible its solution *is* the answer, so the slack is exactly zero whenever a zero-slack
@@ -238,7 +238,7 @@ class SlackQp:
         return cached
 
     def objective(self, u: np.ndarray, s: np.ndarray | None = None, t: np.ndarray | None = None) -> float:
-        """The issue's objective at scaled (u, s, t), constants included (so stages compare)."""
+        """The slack QP's objective at scaled (u, s, t), constants included (so stages compare)."""
         p = self.parameters
         tracking, continuity = u - self.reference, u - self.current
         value = 0.5 * float(tracking @ tracking) + 0.5 * p.continuity_weight * float(continuity @ continuity)

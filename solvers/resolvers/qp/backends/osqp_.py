@@ -1,6 +1,6 @@
 """OSQP through its own API, with a persistent solver object per thread and problem shape.
 
-qpsolvers' OSQP wrapper sets the solver up on every call (measured in issue 2: 860 us against
+qpsolvers' OSQP wrapper sets the solver up on every call (measured: 860 us against
 108 us for a reused object), so the solver is set up once per (thread, stage, shape) and later
 calls only ``update`` the vectors and matrix values. Matrices are given a *dense* sparsity
 pattern (explicit zeros included) so that a zero entry of J* in one state and not in the next
