@@ -47,7 +47,7 @@ from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.resolvers.qp.intervals import speed_bounds  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
 from solvers.simulation.metrics import window_mask  # noqa: E402
-from solvers.simulation.runner import blend_weights  # noqa: E402
+from solvers.stepping import window_weights  # noqa: E402
 
 
 def holds(normal, particular, lower, upper, floor: float) -> bool:
@@ -93,7 +93,7 @@ def analyse(model, scenario, parameters: QpParameters):
     t = result.series["t"]
     window = window_mask(t, scenario.window, h)
     blend = parameters.window_blend
-    steps = np.flatnonzero(blend_weights(t, scenario.window, blend) > 0.0 if blend > 0.0 else window)
+    steps = np.flatnonzero(window_weights(t, scenario.window, blend, scenario.control_period) > 0.0)
     floor = scenario.stribeck_velocity * (1.0 - FLOOR_TOLERANCE)
     infeasible = held = 0
     errors = []

@@ -13,6 +13,9 @@ J* at a state (``model.generalized_jacobian``) and then ``resolve()`` with one r
 * ``J* + qp[<backend>]`` use the default qp (the ``interval`` sign policy: the band-free
   intervals of ker J swept at every call); ``J* + qp[nullspace, keep signs]`` is the keep-signs qp
   (:meth:`QpParameters.keep_signs`) on the null-space backend, for comparison;
+* ``J* + qp, period + limits (resolve)`` and ``(stepper)``: the default qp as a control loop runs
+  it (the call period 0.1 s and the joint limits' box at the state), called directly and through
+  the stepping object every route uses (:mod:`solvers.stepping`): their ratio is the stepper's cost;
 * ``pink+<solver>``: the peer baseline, one differential-IK step of pink on the same 7 joints
   (fixed base at the paper's mount, pink cannot express the free-floating momentum constraint):
   ``Configuration.update(q)`` (forward kinematics and Jacobians) then ``solve_ik`` with one
@@ -46,7 +49,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import GpmParameters, Status, make_resolver, resolve  # noqa: E402
+from solvers.limits import velocity_bounds  # noqa: E402
 from solvers.robot import PAPER_STRIBECK_VELOCITY, dh_placement, paper_arm, rpy_matrix  # noqa: E402
+from solvers.stepping import CommandStepper, StepSettings  # noqa: E402
 
 BASELINE = "pink+daqp"
 
@@ -68,10 +73,11 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
     """States met along the paper's manoeuvre (section 4, defaults of ``Scenario``): the
     simulator is run once with ``resolver_name`` and every resolve() call inside the window
     [t1, t2] is recorded as (q_full, q, twist, dq_now); cycled to ``count`` states."""
-    from solvers.simulation import Scenario, runner, simulate
+    from solvers import stepping
+    from solvers.simulation import Scenario, simulate
 
     recorded, configurations = [], []
-    inner_resolve = runner.resolve
+    inner_resolve = stepping.resolve
     inner_kinematics, inner_step_kinematics = model.kinematics, model.step_kinematics
 
     # The loop calls step_kinematics() per step (kinematics() once at the start): record both, so
@@ -90,11 +96,11 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
             recorded.append((q_full, q_full[7:].copy(), np.array(twist, copy=True), np.array(dq_now, copy=True)))
         return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise, **options)
 
-    runner.resolve, model.kinematics, model.step_kinematics = recording, kinematics, step_kinematics
+    stepping.resolve, model.kinematics, model.step_kinematics = recording, kinematics, step_kinematics
     try:
         simulate(model, Scenario(), make_resolver(resolver_name))
     finally:
-        runner.resolve = inner_resolve
+        stepping.resolve = inner_resolve
         del model.kinematics, model.step_kinematics  # back to the class attributes
     if not recorded:
         raise RuntimeError("the paper scenario made no optimised resolve() call")
@@ -117,12 +123,35 @@ def resolvers() -> dict[str, object]:
     for backend in BACKEND_NAMES:
         rows[f"J* + qp[{backend}]"] = make_resolver("qp", QpParameters(backend=backend, fallbacks=()))
     rows["J* + qp[nullspace, keep signs]"] = make_resolver("qp", QpParameters.keep_signs(fallbacks=()))
+    rows[BOUNDED_QP] = make_resolver("qp")
+    rows[STEPPER_QP] = make_resolver("qp")
     return rows
 
 
-def step_function(model: FreeFloatingModel, resolver):
+#: The default qp as a control loop runs it: resolve() with the period and the joint limits' box,
+#: and the same call made by the stepping object (solvers.stepping), which adds its own bookkeeping.
+BOUNDED_QP = "J* + qp, period + limits (resolve)"
+STEPPER_QP = "J* + qp, period + limits (stepper)"
+PERIOD = 0.1
+
+
+def step_function(model: FreeFloatingModel, resolver, name: str = ""):
     vs = PAPER_STRIBECK_VELOCITY
     jacobian = model.generalized_jacobian
+    if name == BOUNDED_QP:
+
+        def bounded(state):
+            bounds = velocity_bounds(model.limits, state[1], PERIOD)
+            return resolve(resolver, jacobian(state[0]), state[2], state[3], vs, period=PERIOD, bounds=bounds).status
+
+        return bounded
+    if name == STEPPER_QP:
+        stepper = CommandStepper(resolver, StepSettings(vs, model.limits, PERIOD), model.dof, history=False)
+
+        def stepped(state):
+            return stepper.step(jacobian(state[0]), state[2], state[1], state[3]).status
+
+        return stepped
     if resolver is None:
 
         def jacobian_only(state):
@@ -368,7 +397,7 @@ def main(argv=None) -> int:
         states = paper_states(model, args.calls)
     else:
         states = random_states(model, args.calls, args.seed)
-    rows = {name: step_function(model, resolver) for name, resolver in resolvers().items()}
+    rows = {name: step_function(model, resolver, name) for name, resolver in resolvers().items()}
     if not args.no_pink:
         rows.update(pink_steps())
     random.seed(args.seed)
@@ -387,6 +416,9 @@ def main(argv=None) -> int:
     qp_rows = [row for row in table if row["row"].startswith("J* + qp[") and row["ratio_to_pink_daqp"]]
     for row in qp_rows:
         print(f"target {row['row']} <= 0.35 x {BASELINE}: {row['ratio_to_pink_daqp']:.2f} x")
+    if BOUNDED_QP in by_name and STEPPER_QP in by_name:
+        ratio = by_name[STEPPER_QP]["median_us"] / by_name[BOUNDED_QP]["median_us"]
+        print(f"target stepper <= 1.10 x the resolve it wraps: {ratio:.3f} x")
     if args.json:
         args.json.write_text(json.dumps(
             {"clock": args.clock, "load_average": [load_before, load_after], "rows": table}, indent=2

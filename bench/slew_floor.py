@@ -21,7 +21,8 @@ from solvers.resolvers.base import FLOOR_TOLERANCE
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import simulate
 from solvers.simulation.metrics import window_mask
-from solvers.simulation.runner import blend_weights, window_blend
+from solvers.simulation.runner import window_blend
+from solvers.stepping import window_weights
 
 
 class RecordingResolver:
@@ -52,7 +53,7 @@ def run_with_slew_floor(model, scenario, parameters: QpParameters, **simulate_op
     window = window_mask(t, scenario.window, h)
     blend = window_blend(recorder)
     # the steps the resolver was asked to optimise: the runner's own rule (weight > 0)
-    steps = np.flatnonzero(blend_weights(t, scenario.window, blend) > 0.0 if blend > 0.0 else window)
+    steps = np.flatnonzero(window_weights(t, scenario.window, blend, scenario.control_period) > 0.0)
     if len(steps) != len(tasks):
         raise RuntimeError(f"{len(tasks)} recorded tasks for {len(steps)} optimised steps")
     normals = np.array([task.pinv.null_vector for task in tasks])

@@ -284,6 +284,18 @@ def resolve(
     )
 
 
+def command_diagnostics(jacobian, twist, dq, stribeck_velocity) -> tuple[float, float, tuple[int, ...]]:
+    """(||J dq - x_dot||, min_i |dq_i|, the joints with |dq_i| < v_s (1 - FLOOR_TOLERANCE)) of a
+    command ``dq`` that no single resolver call produced (a blend of two answers); v_s is one
+    value or one per joint."""
+    floors = np.asarray(stribeck_velocity, dtype=float)
+    if floors.ndim == 0:
+        _, residual, min_abs_dq, below = _native.diagnose(jacobian, twist, dq, float(floors) * _FLOOR)
+        return residual, min_abs_dq, below
+    _, residual, min_abs_dq, _ = _native.diagnose(jacobian, twist, dq, 0.0)
+    return residual, min_abs_dq, tuple(np.flatnonzero(np.abs(dq) < floors * _FLOOR).tolist())
+
+
 def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimise, period, bounds,
                                preview=None) -> ResolveResult:
     """:func:`resolve` with a floor v_i per joint (rad/s, m/s for a prismatic joint).

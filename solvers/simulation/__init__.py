@@ -16,7 +16,8 @@ only: the figures (:mod:`service.plots`) and the ``stribeck simulate|compare`` c
 
 from ..friction import FrictionParameters
 from .metrics import METRIC_NAMES
-from .runner import SimulationCancelled, SimulationResult, compare, simulate
+from .result import SimulationResult
+from .runner import SimulationCancelled, compare, simulate
 from .scenario import MAX_STEPS, Scenario, ScenarioError
 
 __all__ = [

@@ -5,10 +5,11 @@ Each control sample ``t_k = k h`` (k = 0..N):
 1. the plant's *measured* state: configuration q_k (base pose included) and joint rates;
 2. kinematics at q_k: end-effector pose, J* (eq. 4) and J_bm;
 3. commanded twist from the path plus CLIK on the measured pose (:mod:`.trajectory`);
-4. ``theta_dot_cmd,k = resolve(resolver, J, x_dot_cmd, theta_dot_now, v_s, optimise=t_k in [t1, t2],
-   bounds=...)`` with theta_dot_now the measured rate (or, ``servo.dq_now = "command"``, the previous
-   command) and the bounds the robot's joint limits at the measured ``q_k`` over one period
-   (:mod:`solvers.limits`): every command passes the same safety layer as a /v1/resolve answer;
+4. ``theta_dot_cmd,k`` from the run's :class:`~solvers.stepping.CommandStepper`, the object the
+   service's routes step too: J*, x_dot_cmd, the measured ``q_k`` (for the joint limits' box over
+   one period), theta_dot_now (the measured rate or, ``servo.dq_now = "command"`` and on the
+   kinematic plant, the previous command) and the window weight w_k of the optimisation window
+   [t1, t2] with its ramps (:func:`~solvers.stepping.window_weights`);
 5. the plant records the sample and moves over [t_k, t_k+1] under the command: exactly at the
    commanded rate (``kinematic``), or through its dynamics, friction and joint servo (``servo``).
 
@@ -17,23 +18,21 @@ Torques, friction and accelerations per sample come from the plant at the end (:
 
 from __future__ import annotations
 
-import csv
-import io
 import time
-from dataclasses import dataclass, replace
-from typing import Any, Callable, Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from ..band import fewest_in_band_series
-from ..limits import velocity_bounds
 from ..model import FreeFloatingModel
 from ..robot import JointLimits
-from ..resolvers.base import FLOOR_TOLERANCE, resolve
+from ..resolvers.base import FLOOR_TOLERANCE
+from ..stepping import CommandStepper, StepSettings, window_weights
 from .metrics import summarize, window_mask
 from .plants import make_plant
+from .result import SimulationResult
 from .scenario import Scenario, ScenarioError
 from .trajectory import StraightLinePath, goal_rotation
 
@@ -48,149 +47,6 @@ class SimulationCancelled(Exception):
         super().__init__(f"simulation cancelled at step {step} of {steps}")
         self.step = step
         self.steps = steps
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """One run: the summary metrics (:mod:`.metrics`) and the sampled series.
-
-    ``series`` maps names to numpy arrays with one row per sample: ``t`` (s), ``q``, ``dq``, ``ddq``
-    (measured: rad, rad/s, rad/s^2), ``dq_cmd`` (the resolver's command, rad/s), ``tau`` (motor) and
-    ``friction`` (N m), ``bristle`` (LuGre z, rad),
-    ``ee_position`` (m), ``ee_orientation`` and ``base_orientation`` (quaternions xyzw),
-    ``base_position`` (m), ``base_velocity`` ([v; omega] in the base frame), ``base_acceleration``,
-    ``status`` (str), ``optimised`` (bool: inside [t1, t2]), ``task_residual``,
-    ``tracking_error_position`` (m), ``tracking_error_orientation`` (rad), ``solve_time_us``,
-    ``limited`` (bool per joint: a joint limit changed that joint's command) and ``limit_scale``
-    (the safety layer's factor, 1 when it did not act).
-    """
-
-    resolver: str
-    scenario: Scenario
-    summary: dict[str, Any]
-    series: dict[str, np.ndarray]
-    joint_names: tuple[str, ...] = ()
-    #: 'revolute' or 'prismatic' per joint: a prismatic joint's q, dq, peak_dq and v_s are in m, m/s
-    joint_types: tuple[str, ...] = ()
-
-    @property
-    def joint_units(self) -> tuple[str, ...]:
-        """The unit of each joint's velocity quantities (dq, dq_cmd, peak_dq, v_s): 'rad/s', or
-        'm/s' for a prismatic joint (:data:`JOINT_VELOCITY_UNITS`)."""
-        return tuple(JOINT_VELOCITY_UNITS[kind] for kind in self.joint_types)
-
-    def decimate(self, max_points: int) -> "SimulationResult":
-        """A copy whose series keep about ``max_points`` evenly strided samples, always the last one.
-
-        The summary is unchanged (it was computed from the full series).
-        """
-        samples = len(self.series["t"])
-        if max_points < 2:
-            raise ValueError("max_points: must be >= 2")
-        if samples <= max_points:
-            return self
-        stride = int(np.ceil((samples - 1) / (max_points - 1)))
-        index = np.arange(0, samples, stride)
-        if index[-1] != samples - 1:
-            index = np.append(index, samples - 1)
-        return replace(self, series={k: v[index] for k, v in self.series.items()})
-
-    def to_json_dict(self, max_points: int | None = None) -> dict[str, Any]:
-        """Resolver, scenario, summary and series as JSON-able lists (optionally decimated)."""
-        result = self.decimate(max_points) if max_points else self
-        return {
-            "resolver": self.resolver,
-            "scenario": self.scenario.to_dict(),
-            "joint_names": list(self.joint_names),
-            "joint_types": list(self.joint_types),
-            "joint_units": list(self.joint_units),
-            "summary": self.summary,
-            "series": {k: v.tolist() for k, v in result.series.items()},
-        }
-
-    def csv_columns(self) -> tuple[list[str], np.ndarray]:
-        """Header and rows (object array) of the CSV export: one column per scalar component.
-
-        Column names say what and in which unit: ``t_s``, ``dq_joint1_rad_s`` (series, joint
-        name, unit; ``dq_finger_m_s`` for a prismatic joint), ``ee_position_x_m``,
-        ``base_velocity_wz_rad_s`` (:data:`CSV_COLUMNS`).
-        """
-        header, columns = [], []
-        for name, values in self.series.items():
-            header.extend(csv_names(name, values.shape[1] if values.ndim > 1 else None, self.joint_names,
-                                    self.joint_types))
-            if values.ndim == 1:
-                columns.append(values.astype(object))
-            else:
-                columns.extend(values[:, i].astype(object) for i in range(values.shape[1]))
-        return header, np.column_stack(columns)
-
-    def to_csv(self, file) -> None:
-        """Write the series as CSV to a path or a text file object."""
-        header, rows = self.csv_columns()
-        if isinstance(file, io.TextIOBase) or hasattr(file, "write"):
-            _write_csv(file, header, rows)
-        else:
-            with open(file, "w", newline="") as fh:
-                _write_csv(fh, header, rows)
-
-
-_XYZ = ("x", "y", "z")
-_QUATERNION = ("qx", "qy", "qz", "qw")
-#: CSV naming of each series: (components, unit). Components "joints" are the robot's joint names,
-#: a tuple names the components of a vector, None is a scalar; the unit ends the column name
-#: ("rad_s" is rad/s, "rad_s2" rad/s^2, "N_m" N m; "" for no unit or one already in the name).
-CSV_COLUMNS = {
-    "t": (None, "s"),
-    "q": ("joints", "rad"),
-    "dq": ("joints", "rad_s"),
-    "dq_cmd": ("joints", "rad_s"),
-    "ddq": ("joints", "rad_s2"),
-    "tau": ("joints", "N_m"),
-    "friction": ("joints", "N_m"),
-    "bristle": ("joints", "rad"),
-    "ee_position": (_XYZ, "m"),
-    "ee_orientation": (_QUATERNION, ""),
-    "base_position": (_XYZ, "m"),
-    "base_orientation": (_QUATERNION, ""),
-    "base_velocity": (("vx_m_s", "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s", "wz_rad_s"), ""),
-    "base_acceleration": (("vx_m_s2", "vy_m_s2", "vz_m_s2", "wx_rad_s2", "wy_rad_s2", "wz_rad_s2"), ""),
-    "tracking_error_position": (None, "m"),
-    "tracking_error_orientation": (None, "rad"),
-}
-#: Unit of a joint's velocity quantities by joint type (the wire's ``joint_units``).
-JOINT_VELOCITY_UNITS = {"revolute": "rad/s", "prismatic": "m/s"}
-#: The CSV unit of a per-joint series for a prismatic joint: lengths for angles, forces for torques.
-PRISMATIC_CSV_UNITS = {"rad": "m", "rad_s": "m_s", "rad_s2": "m_s2", "N_m": "N"}
-
-
-def csv_names(name: str, width: int | None, joint_names: tuple[str, ...] = (),
-              joint_types: tuple[str, ...] = ()) -> list[str]:
-    """The CSV column names of series ``name`` with ``width`` components (None: a scalar).
-
-    A series not in :data:`CSV_COLUMNS` is named by its joints when it has one column per joint,
-    else by component index. A per-joint column of a prismatic joint (``joint_types``) carries its
-    linear unit (:data:`PRISMATIC_CSV_UNITS`): ``dq_finger_m_s``, ``tau_finger_N``.
-    """
-    components, unit = CSV_COLUMNS.get(name, (None, ""))
-    suffix = f"_{unit}" if unit else ""
-    if width is None:
-        return [f"{name}{suffix}"]
-    joints = joint_names if len(joint_names) == width else tuple(f"joint{i + 1}" for i in range(width))
-    if components == "joints" and len(joint_types) == width:
-        return [f"{name}_{joint}_{PRISMATIC_CSV_UNITS.get(unit, unit) if kind == 'prismatic' else unit}"
-                for joint, kind in zip(joints, joint_types)]
-    if components == "joints" or (components is None and name not in CSV_COLUMNS and width == len(joint_names)):
-        components = joints
-    if not isinstance(components, tuple) or len(components) != width:
-        components = tuple(str(i) for i in range(width))
-    return [f"{name}_{component}{suffix}" for component in components]
-
-
-def _write_csv(fh, header, rows) -> None:
-    writer = csv.writer(fh)
-    writer.writerow(header)
-    writer.writerows(rows.tolist())
 
 
 def band_speed_limit(limits: JointLimits):
@@ -209,20 +65,48 @@ def window_blend(resolver) -> float:
     return float(getattr(getattr(resolver, "parameters", None), "window_blend", 0.0) or 0.0)
 
 
-def blend_weights(t: np.ndarray, window, blend: float) -> np.ndarray:
-    """Weight of the optimising answer at each sample: 1 in [t1, t2], ramping smoothly to 0
-    over ``blend`` seconds before t1 and after t2 (smoothstep 3x^2 - 2x^3: the weight and its
-    rate are continuous), 0 elsewhere. Outside the window the answer is
-    ``w theta_dot_opt + (1 - w) J^+ x_dot``; both meet the task, so the blend does too.
-    """
-    t1, t2 = window
-    slack = 1e-9 * max(blend, 1.0)
-    before = np.clip((t - (t1 - blend)) / blend, 0.0, 1.0)
-    after = np.clip(((t2 + blend) - t) / blend, 0.0, 1.0)
-    ramp = np.minimum(before, after)
-    weights = ramp * ramp * (3.0 - 2.0 * ramp)
-    weights[(t >= t1 - slack) & (t <= t2 + slack)] = 1.0
-    return weights
+class _Recorder:
+    """The per-sample arrays of one run of ``samples`` samples, written one control step at a time."""
+
+    def __init__(self, model: FreeFloatingModel, samples: int, task_rows: int):
+        n = model.dof
+        self.q = np.empty((samples, model.model.nq))
+        self.v = np.empty((samples, model.model.nv))
+        self.ee_position = np.empty((samples, 3))
+        self.ee_rotation = np.empty((samples, 3, 3))
+        self.jacobian = np.empty((samples, task_rows, n))  # each step's task, for the band-free floor
+        self.twist = np.empty((samples, task_rows))
+        self.dq_now = np.empty((samples, n))
+        self.dq_cmd = np.empty((samples, n))
+        self.weight = np.empty(samples)
+        self.residual = np.empty(samples)
+        self.solve_us = np.empty(samples)
+        self.status = [""] * samples
+        self.limited = np.zeros((samples, n), dtype=bool)
+        self.limit_scale = np.ones(samples)
+
+    def record(self, k: int, q_full, position, rotation, jacobian, twist, dq_now, weight: float, result, velocity):
+        """Sample k: the measured state, the step's inputs and the stepper's answer."""
+        self.q[k], self.v[k], self.ee_position[k], self.ee_rotation[k] = q_full, velocity, position, rotation
+        self.jacobian[k], self.twist[k], self.dq_now[k], self.weight[k] = jacobian, twist, dq_now, weight
+        self.dq_cmd[k] = result.dq
+        diagnostics = result.diagnostics
+        self.residual[k], self.solve_us[k] = diagnostics.task_residual, diagnostics.solve_time_us
+        self.status[k] = result.status.value
+        if diagnostics.limited_joints:
+            self.limited[k, list(diagnostics.limited_joints)] = True
+            self.limit_scale[k] = diagnostics.limit_scale
+
+
+def _commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
+    """CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (:func:`.trajectory.pose_error`),
+    a fresh array each step (a resolver may keep a reference to its task)."""
+    twist = np.empty(6)
+    twist[:3] = desired_position - position
+    twist[3:] = pin.log3(desired_rotation @ rotation.T)
+    twist *= gain
+    twist += feed_forward
+    return twist
 
 
 def simulate(
@@ -242,144 +126,101 @@ def simulate(
     for the velocity limits of ``limits`` (:func:`band_speed_limit`).
     """
     started = time.perf_counter()
-    n = model.dof
-    if len(scenario.q0) != n:
-        raise ScenarioError("q0", f"must have {n} entries (one per joint of {model.robot.name}), got {len(scenario.q0)}")
-    h, steps = scenario.control_period, scenario.steps
-    samples = steps + 1
+    if len(scenario.q0) != model.dof:
+        raise ScenarioError("q0", f"must have {model.dof} entries (one per joint of {model.robot.name}), "
+                            f"got {len(scenario.q0)}")
+    limits = model.limits if limits is None else limits
+    h, samples = scenario.control_period, scenario.steps + 1
     t = np.arange(samples) * h
-    optimised = window_mask(t, scenario.window, h)
-    position_only = scenario.task == "position"
-    gain, v_s = scenario.clik_gain, scenario.stribeck_velocity
-
-    q_full = model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation)
-    start = model.kinematics(q_full)
+    stepper = CommandStepper(resolver, StepSettings(scenario.stribeck_velocity, limits, h, scenario.position_limit_gain),
+                             model.dof)
+    weights = window_weights(t, scenario.window, window_blend(resolver), h)
+    start = model.kinematics(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
     goal_position = np.asarray(scenario.target_pose[:3])
     goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)
     path = StraightLinePath(start.ee_position, start.ee_rotation, goal_position, goal_rot, scenario.duration)
-
-    # The path does not depend on the motion: sample it once for the whole grid.
-    desired_position, desired_rotation, path_twist = path.sample(t)
-    q_series = np.empty((samples, model.model.nq))
-    v_series = np.empty((samples, model.model.nv))
-    ee_position = np.empty((samples, 3))
-    ee_rotation = np.empty((samples, 3, 3))
-    residual = np.empty(samples)
-    solve_us = np.empty(samples)
-    task_rows = 3 if position_only else 6
-    jacobians = np.empty((samples, task_rows, n))  # each step's task, for the band-free floor
-    twists = np.empty((samples, task_rows))
-    status = [""] * samples
-    limited = np.zeros((samples, n), dtype=bool)
-    limit_scale = np.ones(samples)
-    limits, position_gain = (model.limits if limits is None else limits), scenario.position_limit_gain
-    # Lists of row views: indexing them in the hot loop creates no new view object per access.
-    desired_p, desired_r, feed_forward = list(desired_position), list(desired_rotation), list(path_twist)
-    q_rows, v_rows, p_rows, r_rows = list(q_series), list(v_series), list(ee_position), list(ee_rotation)
-    flags = optimised.tolist()
-    blend = window_blend(resolver)
-    # a resolver that looks ahead (the qp's preview policy) keeps its own state for this run
-    path_preview = getattr(resolver, "path_preview", None)
-    preview = path_preview() if callable(path_preview) else None
-    weights = blend_weights(t, scenario.window, blend).tolist() if blend > 0.0 else flags
-    command_series = np.empty((samples, n))
-    command_rows = list(command_series)
+    desired = path.sample(t)  # the path does not depend on the motion: sampled once for the whole grid
+    recorder = _Recorder(model, samples, 3 if scenario.task == "position" else 6)
     plant = make_plant(model, scenario)
-    plant.start(q_full)
-    measured_dq_now = scenario.servo.dq_now == "measured"
-    dq = np.zeros(n)
-    report_every = max(1, samples // PROGRESS_UPDATES)
-    log3, step_kinematics = pin.log3, model.step_kinematics
+    plant.start(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
+    _control_loop(model, scenario, stepper, plant, start, desired, weights.tolist(), recorder, progress, should_stop)
+    series = _series(model, scenario, t, weights, desired, recorder, plant, limits, band_limit)
+    if progress is not None:
+        progress(1.0)
+    summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
+    return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series,
+                            model.joint_names, model.robot.joint_types)
 
-    for k in range(samples):
+
+def _control_loop(model, scenario, stepper: CommandStepper, plant, start, desired, weights, recorder: _Recorder,
+                  progress, should_stop) -> None:
+    """Samples k = 0..N (module docstring): measure, kinematics, CLIK twist, one stepper command,
+    record, advance the plant."""
+    steps, h, gain = scenario.steps, scenario.control_period, scenario.clik_gain
+    position_only, measured_dq_now = scenario.task == "position", scenario.servo.dq_now == "measured"
+    # Lists of row views: indexing them in the loop creates no new view object per access.
+    desired_p, desired_r, feed_forward = (list(series) for series in desired)
+    report_every = max(1, (steps + 1) // PROGRESS_UPDATES)
+    for k in range(steps + 1):
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
         q_full = plant.q_full
         if k == 0:
             position, rotation, jacobian, base_jacobian = (
-                start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian
-            )
+                start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian)
         else:  # the lean per-step variant of kinematics(): pose, J*, J_bm only (eqs. 2-4)
-            position, rotation, jacobian, base_jacobian = step_kinematics(q_full)
-        # CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (trajectory.pose_error, inlined)
-        twist = np.empty(6)  # fresh each step: a resolver may keep a reference to its task
-        twist[:3] = desired_p[k] - position
-        twist[3:] = log3(desired_r[k] @ rotation.T)
-        twist *= gain
-        twist += feed_forward[k]
+            position, rotation, jacobian, base_jacobian = model.step_kinematics(q_full)
+        twist = _commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
-        jacobians[k] = jacobian
-        twists[k] = twist
-        dq_now = plant.dq if measured_dq_now else dq
-        weight = weights[k]
-        bounds = velocity_bounds(limits, q_full[7:], h, position_gain)  # q_full: [base (7), theta (n)]
-        result = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=weight > 0.0, period=h, bounds=bounds,
-                         preview=preview)
-        diagnostics = result.diagnostics
-        residual[k], solve_us[k], status[k] = diagnostics.task_residual, diagnostics.solve_time_us, result.status.value
-        if diagnostics.limited_joints:
-            limited[k, list(diagnostics.limited_joints)] = True
-            limit_scale[k] = diagnostics.limit_scale
-        if 0.0 < weight < 1.0:  # ramping in or out: blend with the plain pinv answer
-            # both answers are within the joint limits' box, and so is any blend of them (a box is convex)
-            plain = resolve(resolver, jacobian, twist, dq_now, v_s, optimise=False, bounds=bounds)
-            if plain.diagnostics.limited_joints:
-                limited[k, list(plain.diagnostics.limited_joints)] = True
-                limit_scale[k] = min(limit_scale[k], plain.diagnostics.limit_scale)
-            dq = weight * result.dq + (1.0 - weight) * plain.dq
-            residual[k] = float(np.linalg.norm(jacobian @ dq - twist))
-            solve_us[k] += plain.diagnostics.solve_time_us
-        else:
-            dq = result.dq
-        v_rows[k][:] = plant.sample(k, dq, base_jacobian)
-        command_rows[k][:] = dq
-        q_rows[k][:] = q_full
-        p_rows[k][:] = position
-        r_rows[k][:] = rotation
+        dq_now = plant.dq if measured_dq_now else stepper.command
+        result = stepper.step(jacobian, twist, q_full[7:], dq_now, weights[k])  # q_full: [base (7), theta (n)]
+        velocity = plant.sample(k, result.dq, base_jacobian)
+        recorder.record(k, q_full, position, rotation, jacobian, twist, dq_now, weights[k], result, velocity)
         if k < steps:
-            plant.advance(k, dq, h)
+            plant.advance(k, result.dq, h)
         if progress is not None and (k % report_every == 0 or k == steps):
-            progress(0.9 * (k + 1) / samples)  # the last 10 % is the plant's torques
+            progress(0.9 * (k + 1) / (steps + 1))  # the last 10 % is the plant's torques
 
-    tracking_position = np.linalg.norm(desired_position - ee_position, axis=1)
-    tracking_orientation = Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude()
+
+def _series(model, scenario, t, weights, desired, recorder: _Recorder, plant, limits, band_limit) -> dict[str, np.ndarray]:
+    """The run's series (:class:`.result.SimulationResult`) from what the loop recorded."""
+    desired_position, desired_rotation, _ = desired
+    n = model.dof
+    q_series, v_series, ee_rotation = recorder.q, recorder.v, recorder.ee_rotation
     joint_dq = v_series[:, 6:]
-    dynamics = plant.series(q_series, v_series, command_series)
-    forced = fewest_in_band_series(jacobians, twists, joint_dq, scenario.joint_stribeck_velocity(n) * (1.0 - FLOOR_TOLERANCE),
+    dynamics = plant.series(q_series, v_series, recorder.dq_cmd)
+    floors = scenario.joint_stribeck_velocity(n) * (1.0 - FLOOR_TOLERANCE)
+    forced = fewest_in_band_series(recorder.jacobian, recorder.twist, joint_dq, floors,
                                    band_speed_limit(limits) if band_limit is None else band_limit)
-    forced = forced.astype(float)  # series are float, bool or str (counts are exact in a float)
-    if progress is not None:
-        progress(1.0)
-
-    series = {
+    return {
         "t": t,
         "q": q_series[:, 7:].copy(),
         "dq": joint_dq.copy(),
-        "dq_cmd": command_series,
+        "dq_cmd": recorder.dq_cmd,
         "ddq": dynamics["ddq"],
         "tau": dynamics["tau"],
         "friction": dynamics["friction"],
         "bristle": dynamics["bristle"],
-        "ee_position": ee_position,
+        "ee_position": recorder.ee_position,
         "ee_orientation": Rotation.from_matrix(ee_rotation).as_quat(),
         "base_position": q_series[:, :3].copy(),
         "base_orientation": q_series[:, 3:7].copy(),
         "base_velocity": v_series[:, :6].copy(),
         "base_acceleration": dynamics["base_acceleration"],
-        "status": np.array(status, dtype=str),
-        "optimised": optimised,
-        "task_residual": residual,
-        "tracking_error_position": tracking_position,
-        "tracking_error_orientation": tracking_orientation,
-        "solve_time_us": solve_us,
-        "forced_in_band": forced,
-        "limited": limited,
-        "limit_scale": limit_scale,
+        "status": np.array(recorder.status, dtype=str),
+        "optimised": window_mask(t, scenario.window, scenario.control_period),
+        "task_residual": recorder.residual,
+        "tracking_error_position": np.linalg.norm(desired_position - recorder.ee_position, axis=1),
+        "tracking_error_orientation": Rotation.from_matrix(desired_rotation @ np.swapaxes(ee_rotation, 1, 2)).magnitude(),
+        "solve_time_us": recorder.solve_us,
+        "forced_in_band": forced.astype(float),  # series are float, bool or str (counts are exact in a float)
+        "limited": recorder.limited,
+        "limit_scale": recorder.limit_scale,
+        "twist": recorder.twist,
+        "dq_now": recorder.dq_now,
+        "window_weight": weights,
     }
-    summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
-    return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series, model.joint_names,
-                            model.robot.joint_types)
 
 
 def compare(

@@ -8,12 +8,12 @@ import pytest
 from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import Scenario, simulate
-from solvers.simulation.runner import blend_weights
+from solvers.stepping import window_weights
 
 
-def test_blend_weights_are_one_in_the_window_and_smooth_outside():
+def test_window_weights_are_one_in_the_window_and_smooth_outside():
     t = np.linspace(0.0, 10.0, 10001)
-    weights = blend_weights(t, (3.0, 7.0), 1.0)
+    weights = window_weights(t, (3.0, 7.0), 1.0, 1e-3)
     assert np.all(weights[(t >= 3.0) & (t <= 7.0)] == 1.0)
     assert np.all(weights[(t <= 2.0) | (t >= 8.0)] == 0.0)
     assert np.all((weights >= 0.0) & (weights <= 1.0))
