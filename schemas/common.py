@@ -129,15 +129,19 @@ def check_robot(value: str) -> str:
 
 
 def check_joint_vector(value: list[float] | float | None, info: ValidationInfo) -> list[float] | float | None:
-    """One entry per joint of the request's ``robot`` (skipped when ``robot`` itself is invalid, and
-    for a single number: a field that takes one value for every joint or a list)."""
+    """One entry per joint of the request's ``robot``, or of the validation context's ``robot`` for
+    a model without one (a stream's step: the session's robot). Skipped when ``robot`` itself is
+    invalid, and for a single number (a field that takes one value for every joint or a list)."""
     if value is None or not isinstance(value, list):
         return value
     # An omitted robot is in info.data with its default; a robot that failed its own validation is
     # absent, and checking q against the default robot would add a spurious length error.
-    if "robot" not in info.data:
+    if "robot" in info.data:
+        robot = info.data["robot"]
+    elif isinstance(info.context, dict) and "robot" in info.context:
+        robot = info.context["robot"]
+    else:
         return value
-    robot = info.data["robot"]
     dof = catalog.robot_dof(robot) if isinstance(robot, str) else None
     if dof is not None and len(value) != dof:
         raise ValueError(f"must have {dof} entries (one per joint of robot {robot!r}), got {len(value)}")

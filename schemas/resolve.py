@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, RootModel, create_model, field_validator
+from pydantic import Field, RootModel, ValidationInfo, create_model, field_validator
 
 from .catalog import DEFAULT_ROBOT
 from .common import (
@@ -38,33 +38,66 @@ class _ChoiceOnly(WireModel):
 ResolverChoice = choice_union(_ChoiceOnly, "ResolverChoice")
 
 
-class ResolveFields(WireModel):
-    """One state of the free-floating arm and the commanded end-effector twist."""
+class StepSessionFields(WireModel):
+    """What stays fixed over a sequence of commands: the robot, v_s, the joint limits and the
+    control period (a resolve request carries them; a stream's opening frame sets them once)."""
 
     robot: RobotName = DEFAULT_ROBOT
-    q: JointAngles = Field(description="Joint angles theta, rad, one per joint of the robot.")
-    dq: JointRates = Field(
-        description="Current joint velocities theta_dot_now, rad/s, one per joint (used by gpm's "
-        "grad H and by qp's continuity term)."
-    )
-    base: BasePose | None = Field(
-        None, description="Base pose in the inertial frame; default: origin, identity attitude."
-    )
-    twist: Twist
     stribeck_velocity: StribeckVelocity | None = None
-    window_active: bool = Field(
-        True,
-        description="False runs plain pinv whatever the resolver, as the paper does outside its "
-        "optimisation window [t1, t2].",
-    )
     limits: LimitOverrides | None = Field(
-        None, description="Tighter joint limits for this request (never looser than the robot's)."
+        None, description="Tighter joint limits (never looser than the robot's)."
     )
     control_period: ControlPeriod = DEFAULT_CONTROL_PERIOD
     position_limit_gain: PositionLimitGain = DEFAULT_POSITION_GAIN
 
     _known_robot = field_validator("robot")(check_robot)
+
+
+class StepStateFields(WireModel):
+    """One state of the free-floating arm, the commanded end-effector twist and the window weight.
+
+    The joint vectors have one entry per joint of the robot: the request's ``robot``, or the
+    session's (given as the validation context ``{"robot": name}``).
+    """
+
+    q: JointAngles = Field(description="Joint angles theta, rad, one per joint of the robot.")
+    dq: JointRates = Field(
+        description="Current joint velocities theta_dot_now, rad/s, one per joint: the measured rates (the "
+        "previous command when the arm follows its commands exactly). gpm's grad H and the qp's continuity "
+        "term and bounded change start from them."
+    )
+    base: BasePose | None = Field(
+        None, description="Base pose in the inertial frame; default: origin, identity attitude."
+    )
+    twist: Twist
+    window_active: bool = Field(
+        True,
+        description="False runs plain pinv whatever the resolver, as the paper does outside its "
+        "optimisation window [t1, t2] (the same as window_weight 0).",
+    )
+    window_weight: float = Field(
+        1.0,
+        ge=0.0,
+        le=1.0,
+        allow_inf_nan=False,
+        description="Weight w of the resolver's answer in the command w theta_dot_opt + (1 - w) J*^+ x_dot: "
+        "1 inside the optimisation window, 0 outside it (plain pinv), in between on the window's ramps. "
+        "The simulator's series give the weight of each of its steps (series.window_weight).",
+    )
+
     _joint_lengths = field_validator("q", "dq")(check_joint_vector)
+
+    @field_validator("window_weight")
+    @classmethod
+    def _agrees_with_window_active(cls, weight: float, info: ValidationInfo) -> float:
+        if weight > 0.0 and info.data.get("window_active") is False:
+            raise ValueError("must be 0 (or left out) when window_active is false")
+        return weight
+
+
+class ResolveFields(StepStateFields, StepSessionFields):
+    """One state of the free-floating arm, the commanded end-effector twist and the settings of
+    the step (:class:`StepSessionFields` first, then :class:`StepStateFields`)."""
 
 
 #: One resolve request: :class:`ResolveFields` and a resolver choice, one variant per resolver.

@@ -223,6 +223,19 @@ class SimulationSeries(WireModel):
     base_orientation: list[list[float]] = Field(description="Base attitude, quaternion [x, y, z, w].")
     base_velocity: list[list[float]] = Field(description="Base twist [v; omega] in the base frame, m/s and rad/s.")
     status: list[str] = Field(description="Resolver status per sample: ok | degraded | failed.")
+    twist: list[list[float]] = Field(
+        description="The commanded twist handed to the resolver at each step (path feed-forward plus CLIK), "
+        "[v; omega] in the inertial frame, m/s and rad/s ([v] only for a position task): with q, base, dq_now "
+        "and window_weight, what /v1/resolve needs to answer the step's dq_cmd."
+    )
+    dq_now: list[list[float]] = Field(
+        description="theta_dot_now handed to the resolver at each step, per joint in joint_units: the previous "
+        "command on the kinematic plant (and with servo.dq_now 'command'), the measured rate on the servo plant."
+    )
+    window_weight: list[float] = Field(
+        description="The window weight of each step, in [0, 1]: 1 inside [t1, t2], 0 outside, in between on the "
+        "window's ramps (the resolve request's window_weight)."
+    )
 
 
 #: Unit of one joint's velocity quantities.

@@ -33,7 +33,7 @@ import asyncio
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .connections import CURRENT_CONNECTION, ConnectionGuard, timeout_problem
-from .problems import problem_response
+from .problems import busy_problem, problem_response, send_problem
 
 
 class BodyTooLarge(Exception):
@@ -62,6 +62,9 @@ class AdmissionMiddleware:
         self.in_flight = 0
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "websocket":
+            await self._upgrade(scope, receive, send)
+            return
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
@@ -106,15 +109,21 @@ class AdmissionMiddleware:
             if connection is not None:
                 connection.app_finished(scope)
 
+    async def _upgrade(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """A WebSocket upgrade: its connection counts against the bound like any other (an
+        upgrade above it is refused with 503); a session is not a request in flight (it lasts as
+        long as the client keeps it; :mod:`service.streams` bounds the sessions)."""
+        connection = CURRENT_CONNECTION.get()
+        if connection is not None and connection.over_bound:
+            await self._refuse(scope, receive, send, "connections",
+                               f"more than {self.guard.max_connections} connections open", close=True)
+            return
+        await self.app(scope, receive, send)
+
     async def _refuse(self, scope: Scope, receive: Receive, send: Send, reason: str, detail: str, close: bool) -> None:
         self.guard.count_refused(reason)
-        headers = {"Retry-After": str(self.guard.retry_after_seconds)}
-        if close:
-            headers["Connection"] = "close"
-        message = f"server busy: {detail}; retry later"
-        response = problem_response(503, message, scope.get("path"),
-                                    [{"field": "", "message": message, "type": f"too_many_{reason}"}], headers)
-        await response(scope, receive, send)
+        await send_problem(scope, receive, send, *busy_problem(reason, detail, scope.get("path"),
+                                                               self.guard.retry_after_seconds, close))
 
 
     async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:

@@ -28,13 +28,14 @@ from .connections import ConnectionGuard, fit_descriptor_limit
 from .job_queue import JobQueue
 from .jobs import JobPool
 from .metrics import MetricsMiddleware, ServiceMetrics
-from .ratelimit import RateLimitMiddleware
+from .ratelimit import RateLimiter, RateLimitMiddleware
 from .readiness import check_resolvers
 from .resolvers import check_bindings
 from .robots import RobotRegistry
-from .routers import health, kinematics, resolve, robots, ui
+from .routers import health, kinematics, resolve, robots, stream, ui
 from .security import OPENAPI_SECURITY, ApiKeyMiddleware
 from .settings import Settings
+from .streams import StreamHub
 
 API_DESCRIPTION = """\
 Velocity-level redundancy resolution for a free-floating space manipulator that keeps joints out
@@ -111,6 +112,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.jobs = JobPool(settings.max_jobs, settings.retry_after_seconds, settings.job_timeout_seconds, metrics)
     app.state.job_queue = JobQueue(settings, app.state.jobs)
     app.state.api_keys = tuple(key.encode("utf-8", "surrogateescape") for key in settings.api_key_values())
+    app.state.rate_limiter = None
+    if app.state.api_keys and settings.rate_limit_per_second is not None:
+        app.state.rate_limiter = RateLimiter(settings.rate_limit_per_second, settings.rate_limit_burst,
+                                             metrics.count_rate_limited)
+    app.state.streams = StreamHub(settings.max_streams, settings.stream_idle_seconds, settings.retry_after_seconds)
     # The served process's connections (service.connections) report to this app's metrics.
     guard = ConnectionGuard.active = ConnectionGuard(
         settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),
@@ -123,6 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     v1 = OPENAPI_SECURITY if app.state.api_keys else []
     # Resolve first: routes are matched in order and it is the hot path.
     app.include_router(resolve.router, dependencies=v1)
+    app.include_router(stream.router)  # the key is checked on the upgrade, by ApiKeyMiddleware
     app.include_router(kinematics.router, dependencies=v1)
     app.include_router(health.router)
     app.include_router(robots.router, dependencies=v1)
@@ -135,9 +142,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # in-flight bound: service.admission) -> CORS (answers preflights) -> API key -> rate limit per
     # key -> routes.
     if app.state.api_keys:
-        if settings.rate_limit_per_second is not None:
-            app.add_middleware(RateLimitMiddleware, rate=settings.rate_limit_per_second,
-                               burst=settings.rate_limit_burst, count_limited=metrics.count_rate_limited)
+        if app.state.rate_limiter is not None:
+            app.add_middleware(RateLimitMiddleware, limiter=app.state.rate_limiter)
         app.add_middleware(ApiKeyMiddleware, api_keys=app.state.api_keys)
     if settings.cors_origins:
         app.add_middleware(

@@ -138,9 +138,10 @@ def _serve(args: argparse.Namespace) -> int:
             # uvicorn's protocol with the request deadline and the connection bound (service.connections);
             # uvicorn's limit_concurrency stays off: service.admission answers 503 with Retry-After.
             http="service.connections:GuardedHttpProtocol",
-            # No WebSocket routes: an upgrade is an ordinary request (uvicorn's WebSocket protocol
-            # would take the connection past service.connections' count and deadline).
-            ws="none",
+            # /v1/stream: uvicorn's WebSocket protocol, keeping the upgraded connection counted
+            # (service.connections); a frame is bounded like a request body.
+            ws="service.connections:GuardedWebSocketProtocol",
+            ws_max_size=settings.max_body_bytes,
             server_header=False,
         )
     except SystemExit as exc:

@@ -33,6 +33,10 @@ hard bound (``max_connections`` + a quarter) they are closed at once, unanswered
 ``limit_concurrency`` is not used: its 503 is plain text without ``Retry-After``, it counts
 connections and running requests against one number, and it counts nothing in /metrics.
 
+A WebSocket upgrade (``/v1/stream``) keeps its connection counted: the HTTP protocol hands it to
+:class:`GuardedWebSocketProtocol` (``stribeck serve`` passes it as ``Config(ws=...)``), which
+uncounts it when the session's connection closes.
+
 All of this is per worker process: each has its own connections, descriptors and event loop.
 """
 
@@ -45,6 +49,7 @@ from contextvars import ContextVar
 from http import HTTPStatus
 
 from uvicorn.protocols.http.auto import AutoHTTPProtocol
+from uvicorn.protocols.websockets.auto import AutoWebSocketsProtocol
 
 from .problems import problem_response
 
@@ -54,6 +59,8 @@ log = logging.getLogger("stribeck.service")
 #: starts the request's task (which keeps a copy of it).
 CURRENT_CONNECTION: ContextVar["GuardedConnection | None"] = ContextVar("stribeck_connection", default=None)
 
+#: How long a WebSocket session has, after the server's shutdown began, to close itself (1001).
+SHUTDOWN_GRACE_SECONDS = 5.0
 #: Descriptors kept for everything else a worker opens (models, logs, metrics files, job store).
 RESERVED_DESCRIPTORS = 256
 
@@ -123,7 +130,8 @@ class GuardedConnection:
     (``request`` set; the app enforces ``deadline`` on the body, then clears it), *idle*.
     """
 
-    __slots__ = ("guard", "transport", "loop", "deadline", "timer", "request", "early_data", "over_bound")
+    __slots__ = ("guard", "transport", "loop", "deadline", "timer", "request", "early_data", "over_bound",
+                 "on_shutdown")
 
     def __init__(self, guard: ConnectionGuard, transport: asyncio.Transport, loop: asyncio.AbstractEventLoop) -> None:
         self.guard = guard
@@ -134,6 +142,7 @@ class GuardedConnection:
         self.request: object | None = None  # the token of the request in the app
         self.early_data = False  # bytes of a next request arrived while one was in the app
         self.over_bound = False  # answered 503 on its first request
+        self.on_shutdown = None  # a WebSocket session's callback when the server shuts down
 
     # --- protocol side ---
     def begin_request(self) -> None:
@@ -194,10 +203,31 @@ class GuardedConnection:
             self.begin_request()
 
 
-class GuardedHttpProtocol(AutoHTTPProtocol):
-    """uvicorn's HTTP protocol with :class:`GuardedConnection` deadlines and the connection bounds."""
+class _CountedConnection:
+    """What both guarded protocols do with their :class:`GuardedConnection`: make it the app's
+    (:data:`CURRENT_CONNECTION`, seen by the tasks uvicorn starts from ``data_received``), and
+    uncount it when the connection is lost."""
 
     stribeck_connection: GuardedConnection | None = None
+
+    def data_received(self, data: bytes) -> None:
+        token = CURRENT_CONNECTION.set(self.stribeck_connection)
+        try:
+            super().data_received(data)
+        finally:
+            CURRENT_CONNECTION.reset(token)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        connection = self.stribeck_connection
+        if connection is not None:
+            self.stribeck_connection = None
+            connection.closed()
+            connection.guard.open_connections -= 1
+        super().connection_lost(exc)
+
+
+class GuardedHttpProtocol(_CountedConnection, AutoHTTPProtocol):
+    """uvicorn's HTTP protocol with :class:`GuardedConnection` deadlines and the connection bounds."""
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
@@ -214,21 +244,47 @@ class GuardedHttpProtocol(AutoHTTPProtocol):
         connection.begin_request()
 
     def data_received(self, data: bytes) -> None:
-        connection = self.stribeck_connection
-        if connection is None:
-            super().data_received(data)
-            return
-        connection.data_arrived()
-        token = CURRENT_CONNECTION.set(connection)
-        try:
-            super().data_received(data)
-        finally:
-            CURRENT_CONNECTION.reset(token)
+        if self.stribeck_connection is not None:
+            self.stribeck_connection.data_arrived()
+        super().data_received(data)
 
-    def connection_lost(self, exc: Exception | None) -> None:
+    def handle_websocket_upgrade(self, *event) -> None:
+        """Hand the connection, still counted, to the WebSocket protocol uvicorn switches to (this
+        protocol never hears of it again); its header deadline ends here: the upgrade is in."""
         connection = self.stribeck_connection
+        self.stribeck_connection = None
         if connection is not None:
-            self.stribeck_connection = None
             connection.closed()
-            connection.guard.open_connections -= 1
-        super().connection_lost(exc)
+        GuardedWebSocketProtocol.adopted = connection
+        try:
+            super().handle_websocket_upgrade(*event)
+        finally:
+            GuardedWebSocketProtocol.adopted = None
+
+
+class GuardedWebSocketProtocol(_CountedConnection, AutoWebSocketsProtocol):
+    """uvicorn's WebSocket protocol for a connection upgraded by :class:`GuardedHttpProtocol`: the
+    connection stays counted until it closes, and a server shutdown lets the session close itself.
+
+    uvicorn's shutdown closes every WebSocket at once with code 1012. A session that asked to hear
+    of the shutdown (``GuardedConnection.on_shutdown``, set by :mod:`service.streams`) is told
+    instead, answers the step in flight and closes with 1001; uvicorn's close follows after
+    :data:`SHUTDOWN_GRACE_SECONDS` if it has not.
+    """
+
+    #: The connection of the upgrade being handed over (set around uvicorn's synchronous switch).
+    adopted: GuardedConnection | None = None
+
+    def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
+        self.stribeck_connection = GuardedWebSocketProtocol.adopted
+        super().connection_made(transport)
+
+    def shutdown(self) -> None:
+        connection = self.stribeck_connection
+        notify = connection.on_shutdown if connection is not None else None
+        if notify is None:
+            super().shutdown()
+            return
+        connection.on_shutdown = None
+        notify()
+        asyncio.get_running_loop().call_later(SHUTDOWN_GRACE_SECONDS, super().shutdown)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-from solvers.limits import VelocityBounds, velocity_bounds
 from solvers.model import FreeFloatingModel
 from solvers.robot import LIMIT_KINDS, JointLimits, LimitLooseningError, RobotDescriptionError
 
@@ -38,9 +37,3 @@ def request_limits(model: FreeFloatingModel, overrides, field_prefix: str = "") 
         kind = next((k for k in LIMIT_KINDS if k in str(exc)), None)
         field = f"{field_prefix}limits" + (f".{kind}" if kind else "")
         raise ServiceError(422, str(exc), field=field, code="invalid_limits") from None
-
-
-def request_bounds(model: FreeFloatingModel, request, q, field_prefix: str = "") -> VelocityBounds:
-    """The velocity box at the request's ``q`` over its ``control_period``."""
-    limits = request_limits(model, request.limits, field_prefix)
-    return velocity_bounds(limits, q, request.control_period, request.position_limit_gain)

@@ -17,6 +17,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
+from starlette.websockets import WebSocket
 
 from schemas.problems import PROBLEM_MEDIA_TYPE, Problem
 
@@ -54,10 +55,9 @@ def _message(error: dict) -> str:
     return msg.removeprefix("Value error, ")
 
 
-def problem_response(
-    status: int, detail: str, instance: str | None, errors: list[dict] | None = None, headers: dict | None = None
-) -> Response:
-    body = {
+def problem_body(status: int, detail: str, instance: str | None, errors: list[dict] | None = None) -> dict:
+    """The problem-details document (:class:`schemas.problems.Problem`) as a dict."""
+    return {
         "type": "about:blank",
         "title": HTTPStatus(status).phrase,
         "status": status,
@@ -65,20 +65,62 @@ def problem_response(
         "instance": instance,
         "errors": errors or [],
     }
-    return Response(orjson.dumps(body), status_code=status, media_type=PROBLEM_MEDIA_TYPE, headers=headers)
 
 
-async def _validation_handler(request: Request, exc: RequestValidationError) -> Response:
-    raw = exc.errors()
+def problem_response(
+    status: int, detail: str, instance: str | None, errors: list[dict] | None = None, headers: dict | None = None
+) -> Response:
+    return _send(problem_body(status, detail, instance, errors), headers)
+
+
+def validation_problem(raw: list[dict], instance: str | None) -> dict:
+    """The problem of a body that failed validation (pydantic's ``errors()``, located as the
+    client wrote it): 400 for malformed JSON, else 422 naming every field."""
     if any(e.get("type") == "json_invalid" for e in raw):
         reason = next((e.get("ctx", {}).get("error", "") for e in raw if e.get("type") == "json_invalid"), "")
         detail = f"body: malformed JSON ({reason})" if reason else "body: malformed JSON"
-        return problem_response(400, detail, request.url.path, [{"field": "body", "message": detail, "type": "json_invalid"}])
+        return problem_body(400, detail, instance, [{"field": "body", "message": detail, "type": "json_invalid"}])
     errors = [{"field": field_name(e.get("loc", ())), "message": _message(e), "type": str(e.get("type", ""))} for e in raw]
     detail = "; ".join(f"{e['field'] or 'body'}: {e['message']}" for e in errors[:10])
     if len(errors) > 10:
         detail += f"; ... ({len(errors)} errors)"
-    return problem_response(422, detail, request.url.path, errors)
+    return problem_body(422, detail, instance, errors)
+
+
+def service_problem(exc: ServiceError, instance: str | None) -> dict:
+    """The problem of a :class:`ServiceError`."""
+    detail = f"{exc.field}: {exc.detail}" if exc.field else exc.detail
+    return problem_body(exc.status, detail, instance, [{"field": exc.field, "message": exc.detail, "type": exc.code}])
+
+
+def busy_problem(reason: str, detail: str, instance: str | None, retry_after: int,
+                 close: bool = False) -> tuple[dict, dict]:
+    """503 + ``Retry-After`` (+ ``Connection: close``): the server sheds this request or upgrade."""
+    headers = {"Retry-After": str(retry_after)}
+    if close:
+        headers["Connection"] = "close"
+    message = f"server busy: {detail}; retry later"
+    return problem_body(503, message, instance, [{"field": "", "message": message, "type": f"too_many_{reason}"}]), headers
+
+
+def _send(problem: dict, headers: dict | None = None) -> Response:
+    return Response(orjson.dumps(problem), status_code=problem["status"], media_type=PROBLEM_MEDIA_TYPE,
+                    headers=headers)
+
+
+async def send_problem(scope, receive, send, problem: dict, headers: dict | None = None) -> None:
+    """Answer an HTTP request with ``problem``, or refuse a WebSocket upgrade with it (the
+    WebSocket Denial Response extension: the client gets the HTTP status and the body, no
+    session), from a pure ASGI middleware or a route."""
+    response = _send(problem, headers)
+    if scope["type"] == "websocket":
+        await WebSocket(scope, receive, send).send_denial_response(response)
+    else:
+        await response(scope, receive, send)
+
+
+async def _validation_handler(request: Request, exc: RequestValidationError) -> Response:
+    return _send(validation_problem(exc.errors(), request.url.path))
 
 
 async def _http_handler(request: Request, exc: StarletteHTTPException) -> Response:
@@ -91,9 +133,7 @@ async def _http_handler(request: Request, exc: StarletteHTTPException) -> Respon
 
 
 async def _service_handler(request: Request, exc: ServiceError) -> Response:
-    detail = f"{exc.field}: {exc.detail}" if exc.field else exc.detail
-    errors = [{"field": exc.field, "message": exc.detail, "type": exc.code}]
-    return problem_response(exc.status, detail, request.url.path, errors, exc.headers)
+    return _send(service_problem(exc, request.url.path), exc.headers)
 
 
 async def _unexpected_handler(request: Request, exc: Exception) -> Response:

@@ -23,7 +23,7 @@ import time
 
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from .problems import problem_response
+from .problems import problem_body, send_problem
 from .security import API_KEY_STATE
 
 
@@ -36,47 +36,61 @@ class TokenBucket:
         self.tokens = float(burst)
         self.stamp = now
 
-    def take(self, now: float) -> float:
-        """Take one token: 0.0 when there was one, else the seconds until there is."""
+    def take(self, now: float, count: int = 1) -> float:
+        """Take ``count`` tokens: 0.0 when there were that many, else the seconds until there are
+        (nothing is taken then)."""
         self.tokens = min(self.burst, self.tokens + self.rate * (now - self.stamp))
         self.stamp = now
-        if self.tokens >= 1.0:
-            self.tokens -= 1.0
+        if self.tokens >= count:
+            self.tokens -= count
             return 0.0
-        return (1.0 - self.tokens) / self.rate
+        return (count - self.tokens) / self.rate
 
 
-class RateLimitMiddleware:
-    """Pure ASGI middleware, just inside the API key check; requests without a key pass untouched."""
+class RateLimiter:
+    """One :class:`TokenBucket` per API key (its position among the configured keys), shared by
+    the HTTP middleware and the streaming sessions (a stream's step counts as one request)."""
 
-    def __init__(self, app: ASGIApp, rate: float, burst: int, count_limited=lambda: None,
-                 clock=time.monotonic) -> None:
-        self.app = app
+    def __init__(self, rate: float, burst: int, count_limited=lambda: None, clock=time.monotonic) -> None:
         self.rate = rate
         self.burst = burst
         self.count_limited = count_limited
         self.clock = clock
         self.buckets: dict[int, TokenBucket] = {}
 
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        key = scope.get("state", {}).get(API_KEY_STATE) if scope["type"] == "http" else None
+    def refusal(self, key: int | None, instance: str | None, count: int = 1) -> tuple[dict, dict] | None:
+        """None when ``key`` (None: no key, not limited) may make ``count`` more requests now; else
+        the 429 problem body and its headers (``Retry-After``)."""
         if key is None:
-            await self.app(scope, receive, send)
-            return
+            return None
         now = self.clock()
         bucket = self.buckets.get(key)
         if bucket is None:
             bucket = self.buckets[key] = TokenBucket(self.rate, self.burst, now)
-        wait = bucket.take(now)
+        wait = bucket.take(now, count)
         if wait == 0.0:
-            await self.app(scope, receive, send)
-            return
+            return None
         self.count_limited()
         retry_after = max(1, math.ceil(wait))
         message = f"rate limit of this API key exceeded ({self.rate:g} requests/s, burst {self.burst}); retry in {retry_after} s"
-        response = problem_response(
-            429, f"Authorization: {message}", scope.get("path"),
-            [{"field": "Authorization", "message": message, "type": "rate_limited"}],
-            headers={"Retry-After": str(retry_after)},
-        )
-        await response(scope, receive, send)
+        problem = problem_body(429, f"Authorization: {message}", instance,
+                               [{"field": "Authorization", "message": message, "type": "rate_limited"}])
+        return problem, {"Retry-After": str(retry_after)}
+
+
+class RateLimitMiddleware:
+    """Pure ASGI middleware, just inside the API key check; requests without a key pass untouched.
+    A WebSocket upgrade counts as one request."""
+
+    def __init__(self, app: ASGIApp, limiter: RateLimiter) -> None:
+        self.app = app
+        self.limiter = limiter
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        key = scope.get("state", {}).get(API_KEY_STATE) if scope["type"] in ("http", "websocket") else None
+        refused = self.limiter.refusal(key, scope.get("path"))
+        if refused is None:
+            await self.app(scope, receive, send)
+            return
+        problem, headers = refused
+        await send_problem(scope, receive, send, problem, headers)

@@ -1,5 +1,5 @@
-"""Optional API keys on every /v1 route (``STRIBECK_API_KEY``, ``STRIBECK_API_KEYS``); health
-endpoints stay open.
+"""Optional API keys on every /v1 route (``STRIBECK_API_KEY``, ``STRIBECK_API_KEYS``), the
+WebSocket ``/v1/stream`` included (the key goes on the upgrade request); health endpoints stay open.
 
 A pure ASGI middleware, so the check costs one header scan and no per-route dependency. The key
 may come as ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``; it is compared in constant
@@ -16,7 +16,7 @@ from fastapi import Security
 from fastapi.security import APIKeyHeader, HTTPBearer
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from .problems import problem_response
+from .problems import problem_body, send_problem
 
 PROTECTED_PREFIX = "/v1"
 #: ``scope["state"]`` entry: the position of the configured key a request carried.
@@ -43,7 +43,7 @@ class ApiKeyMiddleware:
         self.expected = api_keys
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or not scope["path"].startswith(PROTECTED_PREFIX):
+        if scope["type"] not in ("http", "websocket") or not scope["path"].startswith(PROTECTED_PREFIX):
             await self.app(scope, receive, send)
             return
         bearer = header_key = None
@@ -64,9 +64,7 @@ class ApiKeyMiddleware:
             await self.app(scope, receive, send)
             return
         message = "missing or wrong API key; send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'"
-        response = problem_response(
-            401, f"Authorization: {message}", scope["path"],
-            [{"field": "Authorization", "message": message, "type": "unauthorized"}],
-            headers={"WWW-Authenticate": "Bearer"},
-        )
-        await response(scope, receive, send)
+        # A WebSocket upgrade is refused the same way: 401 with this body, no session.
+        problem = problem_body(401, f"Authorization: {message}", scope["path"],
+                               [{"field": "Authorization", "message": message, "type": "unauthorized"}])
+        await send_problem(scope, receive, send, problem, {"WWW-Authenticate": "Bearer"})

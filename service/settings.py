@@ -99,6 +99,13 @@ class Settings(BaseSettings):
     max_requests_in_flight: int = Field(
         128, ge=1, description="Requests received and not yet answered, per worker; one more gets 503 + Retry-After.",
     )
+    max_streams: int = Field(
+        64, ge=1, le=100_000,
+        description="Open /v1/stream sessions per worker; one more upgrade gets 503 + Retry-After.",
+    )
+    stream_idle_seconds: float = Field(
+        60.0, gt=0, le=86_400, description="A /v1/stream session with no frame for this long is closed (code 1001).",
+    )
     rate_limit_per_second: float | None = Field(
         None, gt=0, description="Per-API-key token bucket refill rate (requests/s); unset: no rate limit.",
     )

@@ -16,9 +16,10 @@ import pinocchio as pin
 
 from schemas.kinematics import KinematicsRequest
 from solvers.model import FreeFloatingModel
-from solvers.resolvers import ResolveResult, resolve
+from solvers.resolvers import ResolveResult
+from solvers.stepping import CommandStepper, StepSettings
 
-from .joint_limits import request_bounds
+from .joint_limits import request_limits
 from .problems import ServiceError
 from .resolvers import detail_blocks, fallback_count, resolver_for
 
@@ -56,21 +57,30 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float | list[float]
     }
 
 
+def step_settings(model: FreeFloatingModel, request, field_prefix: str = "") -> StepSettings:
+    """The stepper settings of a resolve request or a stream's opening frame: v_s, the joint
+    limits (the robot's, tightened by ``limits``), ``control_period`` and ``position_limit_gain``."""
+    return StepSettings(stribeck_velocity_of(model, request.stribeck_velocity),
+                        request_limits(model, request.limits, field_prefix), request.control_period,
+                        request.position_limit_gain)
+
+
+def step_command(stepper: CommandStepper, model: FreeFloatingModel, state) -> ResolveResult:
+    """One command of ``stepper`` for a state (a resolve request or a stream step: ``q``, ``dq``,
+    ``base``, ``twist``, ``window_weight``, ``window_active``): J* at the state, then the step."""
+    jacobian = model.generalized_jacobian(configuration(model, state.q, state.base))
+    weight = state.window_weight if state.window_active else 0.0
+    return stepper.step(jacobian, np.asarray(state.twist, dtype=float), state.q, np.asarray(state.dq, dtype=float),
+                        weight)
+
+
 def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_limit: float | None = None) -> ResolveResult:
-    """One resolve (``request``: a variant of :data:`schemas.resolve.ResolveChoice`): J* at the
-    request's state, then the chosen resolver through ``resolve``."""
+    """One resolve (``request``: a variant of :data:`schemas.resolve.ResolveChoice`): one step of a
+    stepper without history (:mod:`solvers.stepping`), the simulator's per-step logic for one
+    independent state."""
     resolver = resolver_for(request, field_prefix, time_limit)
-    bounds = request_bounds(model, request, request.q, field_prefix)
-    jacobian = model.generalized_jacobian(configuration(model, request.q, request.base))
-    return resolve(
-        resolver,
-        jacobian,
-        np.asarray(request.twist, dtype=float),
-        np.asarray(request.dq, dtype=float),
-        stribeck_velocity_of(model, request.stribeck_velocity),
-        optimise=request.window_active,
-        bounds=bounds,
-    )
+    stepper = CommandStepper(resolver, step_settings(model, request, field_prefix), model.dof, history=False)
+    return step_command(stepper, model, request)
 
 
 def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float | list[float]:

@@ -179,16 +179,16 @@ def test_resolve_builds_no_model_opens_no_file_and_logs_nothing(client, monkeypa
 
 
 def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monkeypatch):
-    from service import translate
+    from solvers import stepping
 
     seen = []
-    real = translate.resolve
+    real = stepping.resolve
 
     def spy(resolver, *args, **kwargs):
         seen.append(resolver.parameters)
         return real(resolver, *args, **kwargs)
 
-    monkeypatch.setattr(translate, "resolve", spy)
+    monkeypatch.setattr(stepping, "resolve", spy)
     client.post("/v1/resolve", json=resolve_body("qp"))
     client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 0.5}))
     assert [p.time_limit_s for p in seen] == [0.02, 0.5]
