@@ -1,8 +1,8 @@
 """The synchronous :class:`Client` and the asynchronous :class:`AsyncClient`, over httpx.
 
 Both have every method of :class:`stribeck_client._calls.Endpoints` (``resolve``, ``simulate``,
-``submit_compare``, ``create_sweep``, ...), plus ``wait_job`` and ``wait_sweep``; the async one's
-methods are awaited. Answers are the project's wire models (:mod:`schemas`); any failure raises
+``submit_compare``, ``create_sweep``, ...), plus ``wait_job``, ``wait_sweep`` and ``stream`` (a
+WebSocket session, :mod:`stribeck_client.stream`); the async one's methods are awaited. Answers are the project's wire models (:mod:`schemas`); any failure raises
 :class:`stribeck_client.StribeckError`.
 """
 
@@ -20,6 +20,7 @@ from schemas.sweeps import SweepStatus
 
 from ._calls import DEFAULT_TIMEOUT, DEFAULT_URL, Call, Endpoints, Retry, answer, finished, headers_for, job_result
 from .errors import StribeckError
+from .stream import AsyncStream, Stream
 
 Progress = Callable[[Any], None]
 
@@ -34,6 +35,12 @@ class _Deadline:
         if self.end is not None and time.monotonic() >= self.end:
             raise StribeckError(None, "timeout", f"{self.what} {status.id} still {status.state} after {self.timeout:g} s "
                                 "(it goes on on the server; cancel it or wait again)", job=status)
+
+
+def _auth_headers(http) -> dict[str, str]:
+    """The headers the upgrade request carries: the client's own (its API key among them)."""
+    return {name: value for name, value in http.headers.items()
+            if name.lower() not in ("accept", "accept-encoding", "connection", "user-agent")}
 
 
 def _timeout_of(call: Call):
@@ -100,6 +107,14 @@ class Client(Endpoints):
         status = sweep if isinstance(sweep, SweepStatus) else self.sweep(sweep)
         return self._wait(self.sweep, status, _Deadline("sweep", timeout), poll, on_progress)
 
+    def stream(self, opening: Mapping[str, Any] | None = None, /, *, open_timeout: float = 10.0,
+               **fields: Any) -> Stream:
+        """A streaming session on ``/v1/stream`` (:class:`stribeck_client.stream.Stream`): the
+        opening frame is ``opening`` and/or ``fields`` (``resolver``, its block, ``robot``,
+        ``control_period``, ``stribeck_velocity``, ``limits``); use it as a context manager."""
+        return Stream(str(self._http.base_url), {**(opening or {}), **fields}, _auth_headers(self._http),
+                      open_timeout)
+
     def close(self) -> None:
         self._http.close()
 
@@ -155,6 +170,12 @@ class AsyncClient(Endpoints):
         """As :meth:`Client.wait_sweep`."""
         status = sweep if isinstance(sweep, SweepStatus) else await self.sweep(sweep)
         return await self._wait(self.sweep, status, _Deadline("sweep", timeout), poll, on_progress)
+
+    def stream(self, opening: Mapping[str, Any] | None = None, /, *, open_timeout: float = 10.0,
+               **fields: Any) -> AsyncStream:
+        """As :meth:`Client.stream`: ``async with client.stream(resolver="qp") as stream: ...``."""
+        return AsyncStream(str(self._http.base_url), {**(opening or {}), **fields}, _auth_headers(self._http),
+                           open_timeout)
 
     async def aclose(self) -> None:
         await self._http.aclose()

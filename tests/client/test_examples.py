@@ -47,3 +47,11 @@ def test_ab_compare_names_the_bad_field(keyed_server):
     done = run_example("ab_compare.py", "--url", keyed_server.url, "--api-key", API_KEY, "--duration", "4",
                        "--control-period", "0.3")
     assert done.returncode == 1 and "control_period" in done.stderr
+
+
+def test_stream_loop_runs_a_session_at_1_khz(keyed_server):
+    done = run_example("stream_loop.py", "--url", keyed_server.url, "--api-key", API_KEY, "--cycles", "2000",
+                       "--sign-policy", "preview")
+    assert done.returncode == 0, done.stdout + done.stderr
+    summary = done.stdout.splitlines()[-1]
+    assert summary.startswith("2000 answers") and summary.endswith("0 errors"), summary
