@@ -26,13 +26,14 @@ def _wait_for(condition, timeout: float = 10.0) -> None:
 
 def test_connections_beyond_the_bound_get_a_fast_503_then_service_resumes():
     with LocalServer(SETTINGS) as server:
-        # WebSocket upgrade attempts are ordinary requests: they leave nothing counted behind.
+        # WebSocket upgrades of a path that is no WebSocket route are refused (403, no session) and
+        # leave nothing counted behind: the upgraded connection is uncounted when it closes.
         for _ in range(BOUND + 4):
             upgrade = KeepAliveClient(server.port)
             status, _, _ = upgrade.request("GET", "/healthz", headers={
                 "Connection": "Upgrade", "Upgrade": "websocket", "Sec-WebSocket-Version": "13",
                 "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="})
-            assert status == 200
+            assert status == 403
             upgrade.close()
         time.sleep(0.5)
 
