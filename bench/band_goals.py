@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.slew_floor import run_with_slew_floor  # noqa: E402
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
+from solvers.parameters.fields import build  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
 
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     model = FreeFloatingModel()
     base = Scenario(control_period=args.control_period)
     configs = args.qp or [{}]
-    parameters = [QpParameters(**c) for c in configs]
+    parameters = [build(QpParameters, c) for c in configs]
     slewed = [args.slew_floor and p.max_acceleration is not None for p in parameters]
     rows, slews = [], []
     print("goal | pinv | " + " | ".join(f"qp{i}" for i in range(len(configs))) + " | floor (pairs) | infeasible (samples)")

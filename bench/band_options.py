@@ -47,7 +47,6 @@ from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.resolvers.qp.intervals import speed_bounds  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
 from solvers.simulation.metrics import window_mask  # noqa: E402
-from solvers.stepping import window_weights  # noqa: E402
 
 
 def holds(normal, particular, lower, upper, floor: float) -> bool:
@@ -92,15 +91,14 @@ def analyse(model, scenario, parameters: QpParameters):
     h = scenario.control_period
     t = result.series["t"]
     window = window_mask(t, scenario.window, h)
-    blend = parameters.window_blend
-    steps = np.flatnonzero(window_weights(t, scenario.window, blend, scenario.control_period) > 0.0)
+    steps = np.flatnonzero(result.series["window_weight"] > 0.0)  # the optimised steps of the run
     floor = scenario.stribeck_velocity * (1.0 - FLOOR_TOLERANCE)
     infeasible = held = 0
     errors = []
     for step, task in zip(steps.tolist(), recorder.tasks):
         if not window[step] or task.pinv.null_vector is None:
             continue
-        lower, upper = speed_bounds(task, parameters)
+        lower, upper = speed_bounds(task)
         band = line_intervals(task.pinv.null_vector, task.particular, floor, upper, lower)
         if band.feasible:
             continue

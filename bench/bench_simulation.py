@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from solvers.friction import friction_series  # noqa: E402
 from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
+from solvers.parameters.fields import build  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
@@ -114,7 +115,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = parser.parse_args(argv)
     resolvers = [(name, make_resolver(name)) for name in args.resolvers]
-    resolvers += [(f"qp{json.dumps(fields)}", make_resolver("qp", QpParameters(**fields))) for fields in args.qp]
+    resolvers += [(f"qp{json.dumps(fields)}", make_resolver("qp", build(QpParameters, fields))) for fields in args.qp]
 
     model = FreeFloatingModel()
     base = Scenario(control_period=args.control_period, friction=FrictionParameters(mode=args.friction))

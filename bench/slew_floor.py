@@ -5,7 +5,7 @@ step's task (J^+ x_dot, ker J and the joint limits' velocity box, as the resolve
 them), then gives those states to ``solvers.band.slew_limited_floor`` with reach
 a_max h / max_i |n_i| per step (no joint's null-space rate changes by more than a_max h, a_max
 the resolver's own ``max_acceleration``), counting the window samples (t1 <= t <= t2) and
-starting from pinv (z = 0) at the first optimised step (``window_blend`` before t1). The answer
+starting from pinv (z = 0) at the first optimised step (the window ramp before t1). The answer
 is a resolver knowing the whole path in advance: an estimate of the floor at bounded
 acceleration (the task's own change per step is not charged to the slew, z is on a grid), not
 a proof. Used by bench/band_preview.py (the paper's path) and bench/band_goals.py (random goals).
@@ -21,8 +21,6 @@ from solvers.resolvers.base import FLOOR_TOLERANCE
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import simulate
 from solvers.simulation.metrics import window_mask
-from solvers.simulation.runner import window_blend
-from solvers.stepping import window_weights
 
 
 class RecordingResolver:
@@ -51,9 +49,8 @@ def run_with_slew_floor(model, scenario, parameters: QpParameters, **simulate_op
     h, tasks = scenario.control_period, recorder.tasks
     t = result.series["t"]
     window = window_mask(t, scenario.window, h)
-    blend = window_blend(recorder)
-    # the steps the resolver was asked to optimise: the runner's own rule (weight > 0)
-    steps = np.flatnonzero(window_weights(t, scenario.window, blend, scenario.control_period) > 0.0)
+    # the steps the resolver was asked to optimise: the run's own window weights above 0
+    steps = np.flatnonzero(result.series["window_weight"] > 0.0)
     if len(steps) != len(tasks):
         raise RuntimeError(f"{len(tasks)} recorded tasks for {len(steps)} optimised steps")
     normals = np.array([task.pinv.null_vector for task in tasks])

@@ -11,6 +11,8 @@ from typing import Literal
 
 from pydantic import Field, RootModel, ValidationInfo, create_model, field_validator
 
+from solvers.parameters.notes import NOTE_CODES
+
 from .catalog import DEFAULT_ROBOT
 from .common import (
     BasePose,
@@ -119,6 +121,15 @@ _DetailBlocks = create_model(
 ResolverName = Literal[tuple(wire_resolvers())]
 
 
+class ResolveNote(WireModel):
+    """One note of an answer."""
+
+    code: Literal[tuple(NOTE_CODES)] = Field(description="What happened (stable; docs/api.md lists them): "
+                                             + "; ".join(f"'{code}': {meaning}" for code, meaning in NOTE_CODES.items()))
+    joints: list[int] = Field(description="0-based joints the note is about (empty: the whole answer).")
+    message: str = Field(description="The same in words, with the numbers.")
+
+
 class ResolveDiagnostics(_DetailBlocks):
     """Common diagnostics of every resolver, plus the details block of the resolver that ran."""
 
@@ -128,7 +139,8 @@ class ResolveDiagnostics(_DetailBlocks):
     min_abs_dq: float = Field(description="min_i |theta_dot_i|, rad/s.")
     joints_below_stribeck: list[int] = Field(description="Indices (0-based) of joints with |theta_dot_i| < v_s.")
     solve_time_us: float = Field(description="Resolver wall time, microseconds (J* excluded).")
-    notes: list[str] = Field(description="Why the status is not 'ok', when it is not.")
+    notes: list[ResolveNote] = Field(description="Why the status is not 'ok', when it is not: a code to branch on, "
+                                     "the joints it is about and the same in words.")
     limited_joints: list[int] = Field(
         description="Indices (0-based) of joints whose command a joint limit changed: scaled into the "
         "limits, or held at a bound by the qp (empty: no limit acted)."

@@ -130,6 +130,12 @@ class ScenarioOverrides(WireModel):
         description=f"[t1, t2], s: where the resolver optimises (plain pinv elsewhere). Default {list(_PAPER.window)} "
         f"of {_PAPER.duration:g} s, scaled in proportion when only duration is given.",
     )
+    window_blend: float | None = Field(
+        None, ge=0.0, le=1e3, allow_inf_nan=False,
+        description="Ramp, s, over which the resolver's answer is blended in before t1 and out after t2 (the "
+        "command w theta_dot_opt + (1 - w) J*^+ x_dot, w smoothstep; series.window_weight); 0 switches at t1 and t2, "
+        "as the paper does. Default: the resolver's own (qp 2 s; pinv and gpm 0).",
+    )
     q0: JointAngles | None = Field(None, description="Initial joint angles, rad. Default: the paper's theta_ini.")
     base: BasePose | None = Field(None, description="Initial base pose; default origin, identity attitude.")
     target_pose: list[bounded(1e6)] | None = Field(

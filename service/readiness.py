@@ -38,9 +38,9 @@ def _status(model: FreeFloatingModel, resolver) -> str:
     except Exception as exc:  # readiness reports any failure, it never raises
         return f"error: {type(exc).__name__}"
     if result.status is Status.FAILED:
-        return "failed: " + "; ".join(result.diagnostics.notes)
+        return "failed: " + "; ".join(note.message for note in result.diagnostics.notes)
     if fallback_count(result.details):  # the variant itself did not answer
-        return "fell back: " + "; ".join(result.diagnostics.notes)
+        return "fell back: " + "; ".join(note.message for note in result.diagnostics.notes)
     return "ok"
 
 

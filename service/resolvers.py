@@ -1,18 +1,13 @@
-"""The resolver registry of the application layer: the numeric entry and the wire entry, bound by name.
+"""Resolvers for requests: a wire choice becomes a resolver, a resolver's details become JSON.
 
-A resolver has two halves that must not know of each other: its numerics
-(:class:`solvers.resolvers.ResolverSpec`: parameter dataclass, factory, details dataclass) and its
-wire models (:class:`schemas.resolvers.WireResolver`: request block, details block). The built-in
-resolvers register each half where it lives; :func:`register_resolver` registers a new one in one
-call. Everything the service does per resolver is generic over this pair, by convention:
+One registry (:mod:`solvers.parameters.registry`) names every resolver with its parameter and
+details dataclasses; the wire blocks are derived from those dataclasses (:mod:`schemas.resolvers`),
+so a block's fields are the dataclass's fields and ``build(spec.parameters, block)`` turns one
+into the other (nested blocks into nested dataclasses). Everything here is generic over the
+registry: no per-resolver code.
 
-* a wire block's fields are the parameter dataclass's fields, so ``spec.parameters(**block)``
-  builds the parameters (a ``time_limit_s`` field left null takes the server's resolve limit);
-* a details dataclass's fields are the wire details block's fields (under their wire aliases), so
-  the dataclass leaves as JSON as it is (orjson serialises dataclasses; non-finite floats become
-  null, as the wire models allow).
-
-:func:`check_bindings` (called when the app is built) refuses a resolver with only one half.
+:func:`check_bindings` (called when the app is built) refuses a resolver registered after the
+request models were built: the routes would not accept it.
 """
 
 from __future__ import annotations
@@ -20,33 +15,27 @@ from __future__ import annotations
 import dataclasses
 from functools import lru_cache
 
-from schemas.resolvers import WireResolver, register_wire, wire_resolver, wire_resolvers
-from solvers.resolvers import ParameterError, Resolver, ResolverSpec, register, resolver_names, resolver_spec
+from schemas.resolvers import wire_resolver, wire_resolvers
+from solvers.parameters import ParameterError, resolver_names, resolver_spec
+from solvers.parameters.fields import build
+from solvers.resolvers import Resolver
 
 from .problems import ServiceError
 
-#: The parameter field that the service fills with its own limit on /v1/resolve when left null.
+#: The parameter field that the service fills with its own limit on its routes when left null.
 TIME_LIMIT_FIELD = "time_limit_s"
 
 
-def register_resolver(spec: ResolverSpec, wire: WireResolver) -> None:
-    """Add a resolver to the numerics and to the wire (before the request models are built)."""
-    if spec.name != wire.name:
-        raise ValueError(f"numeric entry {spec.name!r} and wire entry {wire.name!r} must have the same name")
-    register_wire(wire)
-    register(spec)
-
-
 def check_bindings() -> None:
-    """Every wire resolver has a numeric one, and the other way round (raises ``RuntimeError``)."""
-    wire, numeric = set(wire_resolvers()), set(resolver_names())
-    if wire != numeric:
-        raise RuntimeError(f"resolvers registered on one side only: wire {sorted(wire - numeric)}, "
-                           f"numerics {sorted(numeric - wire)}")
+    """Every registered resolver is on the wire (raises ``RuntimeError``)."""
+    late = set(resolver_names()) - set(wire_resolvers())
+    if late:
+        raise RuntimeError(f"resolvers registered after the request models were built: {sorted(late)}; register "
+                           "them before importing schemas.resolve or schemas.simulation")
 
 
 @lru_cache(maxsize=64)
-def _takes_time_limit(spec: ResolverSpec) -> bool:
+def _takes_time_limit(spec) -> bool:
     return any(f.name == TIME_LIMIT_FIELD for f in dataclasses.fields(spec.parameters))
 
 
@@ -60,7 +49,7 @@ def parameters_of(name: str, block, time_limit: float | None = None):
         values[TIME_LIMIT_FIELD] = time_limit
     if block is None and not values:
         return None
-    return spec.parameters(**values)
+    return build(spec.parameters, values)
 
 
 def block_of(choice):
@@ -130,7 +119,7 @@ def details_to_wire(name: str, details):
     return values
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=1)
 def _no_details() -> dict:
     return {name: None for name, entry in wire_resolvers().items() if entry.details is not None}
 

@@ -95,7 +95,18 @@ def _pair(item: str, option: str) -> tuple[str, Any]:
 
 
 def _pairs(items: Sequence[str] | None, option: str) -> dict[str, Any]:
-    return dict(_pair(item, option) for item in items or ())
+    """KEY=VALUE pairs as a block; a dotted key fills a nested block (``preview.horizon=2``)."""
+    block: dict[str, Any] = {}
+    for item in items or ():
+        key, value = _pair(item, option)
+        *parents, name = key.split(".")
+        target = block
+        for parent in parents:
+            target = target.setdefault(parent, {})
+            if not isinstance(target, dict):
+                raise ScenarioError(option, f"{key}: {parent} is a value, not a block")
+        target[name] = value
+    return block
 
 
 class _Variant(argparse.Action):
@@ -254,7 +265,7 @@ def build_resolver(entry: CompareEntry):
     try:
         return resolver_for(entry)
     except ServiceError as exc:
-        raise ScenarioError("resolver" if exc.status == 503 else "param", f"{entry.resolver}: {exc.detail}") from None
+        raise ScenarioError("resolver" if exc.status == 503 else "param", f"{exc.field or entry.resolver}: {exc.detail}") from None
 
 
 def _entries(args: argparse.Namespace) -> list[CompareEntry]:
@@ -427,8 +438,9 @@ def _replaced_when_written(path: Path):
         partial.unlink(missing_ok=True)
 
 
-PARAM_HELP = ("resolver parameter by its HTTP name, e.g. lambda=-2 or factor=sun (gpm), dq_max=1.0 or "
-              "backend=osqp (qp); values are JSON where they parse (numbers, true, null, lists); repeatable")
+PARAM_HELP = ("resolver parameter by its HTTP name, e.g. lambda=-2 or factor=sun (gpm), margin=0.2, backend=osqp or "
+              "preview.horizon=2 (qp; a dot names a field of a nested block); values are JSON where they parse "
+              "(numbers, true, null, lists); repeatable")
 
 
 def _add_one_run_options(parser) -> None:

@@ -43,7 +43,7 @@ def result_to_wire(result: ResolveResult, stribeck_velocity: float | list[float]
         "min_abs_dq": d.min_abs_dq,
         "joints_below_stribeck": list(d.joints_below_stribeck),
         "solve_time_us": d.solve_time_us,
-        "notes": list(d.notes),
+        "notes": [note.to_wire() for note in d.notes],
         "limited_joints": list(d.limited_joints),
         "limit_scale": d.limit_scale,
         **detail_blocks(result.resolver, result.details),
@@ -117,7 +117,7 @@ def scenario_for(model: FreeFloatingModel, overrides) -> "Scenario":
 
     # A duration without a window scales the window: Scenario.with_changes's rule, also the CLI's.
     changes: dict[str, Any] = {}
-    for name in ("duration", "control_period", "window", "q0", "target_pose", "orientation_convention",
+    for name in ("duration", "control_period", "window", "window_blend", "q0", "target_pose", "orientation_convention",
                  "task", "clik_gain", "stribeck_velocity", "seed", "plant", "physics_step", "friction_scale",
                  "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
         value = getattr(overrides, name)

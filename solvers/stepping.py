@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .parameters.notes import Note
 from .limits import DEFAULT_CONTROL_PERIOD, DEFAULT_POSITION_GAIN, velocity_bounds
 from .resolvers.base import ResolveResult, Status, command_diagnostics, resolve
 from .robot import JointLimits
@@ -109,7 +110,8 @@ class CommandStepper:
 def blend(optimised: ResolveResult, plain: ResolveResult, weight: float, jacobian, twist,
           stribeck_velocity) -> ResolveResult:
     """``weight`` theta_dot_opt + (1 - weight) J^+ x_dot, with the diagnostics of that command."""
-    notes = (*optimised.diagnostics.notes, *(f"pinv: {note}" for note in plain.diagnostics.notes))
+    notes = (*optimised.diagnostics.notes,
+             *(Note(note.code, f"pinv: {note.message}", note.joints) for note in plain.diagnostics.notes))
     failed = Status.FAILED in (optimised.status, plain.status)
     if failed:
         dq = np.zeros_like(optimised.dq)

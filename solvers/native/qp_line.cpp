@@ -425,7 +425,7 @@ double slew_core(double z, double z_now, const ConstVectorMap& normal, const Con
 // (lo, hi, signs list, z_now, z, inside, count).
 py::object choose_interval(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
                            const InArray& lower_in, const InArray& upper_in, double stribeck_velocity, double floor,
-                           double continuity_weight, double hysteresis, double reach) {
+                           double continuity_weight, double reach) {
     constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
     const auto normal = vector_arg(normal_in, "normal", -1);
     const auto n = normal.size();
@@ -437,7 +437,7 @@ py::object choose_interval(const InArray& normal_in, const InArray& particular_i
     if (intervals.empty()) return py::none();
     double z_now = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) z_now += normal(i) * (current(i) - particular(i));
-    // the pattern of theta_dot_now's sides (keep's reading): its interval is kept within hysteresis
+    // the pattern of theta_dot_now's sides (keep's reading): its interval is kept when it is nearest too
     auto own_pattern = [&](const Interval& interval) {
         const double middle = point_in(interval);
         for (Eigen::Index i = 0; i < n; ++i) {
@@ -461,7 +461,7 @@ py::object choose_interval(const InArray& normal_in, const InArray& particular_i
             kept_distance = distance;
         }
     }
-    const Interval chosen = (kept != nullptr && kept_distance <= nearest_distance + hysteresis) ? *kept : *nearest;
+    const Interval chosen = (kept != nullptr && kept_distance <= nearest_distance) ? *kept : *nearest;
     const double middle = point_in(chosen);
     py::list signs(static_cast<size_t>(n));
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -494,6 +494,6 @@ void register_qp_line(pybind11::module_& m) {
           py::arg("residual_tolerance"));
     m.def("choose_interval", &choose_interval, py::arg("normal"), py::arg("particular"), py::arg("current"),
           py::arg("lower"), py::arg("upper"), py::arg("stribeck_velocity"), py::arg("floor"),
-          py::arg("continuity_weight"), py::arg("hysteresis"), py::arg("reach"),
+          py::arg("continuity_weight"), py::arg("reach"),
           "Compiled twin of solvers.resolvers.qp.intervals.choose_interval.");
 }

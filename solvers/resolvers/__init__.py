@@ -1,20 +1,21 @@
 """Redundancy resolvers behind one interface, selected by name through one registry.
 
 ``pinv`` (J^+ x_dot, the baseline), ``gpm`` (the paper, eqs. 8-11) and ``qp`` (slack QP) are
-registered here (:mod:`.registry`). Build one with :func:`make_resolver` and run it through
+registered with their parameters and details in :mod:`solvers.parameters` (the registry lives
+there, importable without numerics). Build one with :func:`make_resolver` and run it through
 :func:`resolve`, which adds the common diagnostics. A new resolver is one module (parameters,
-details, resolver class) and one :func:`register` call; docs/resolvers.md shows one.
+details, resolver class) and one :func:`register` call: CONTRIBUTING.md has the recipe.
 """
 
 from __future__ import annotations
 
-from .base import Diagnostics, Resolution, ResolveResult, Resolver, Status, VelocityTask, resolve
-from .gpm import GpmDetails, GpmParameters, GpmResolver
-from .pinv import PinvParameters, PinvResolver
-from .qp import QpDetails, QpParameters, QpResolver
-from .qp.backends import BACKENDS
-from .registry import (
+from ..parameters import (
+    GpmDetails,
+    GpmParameters,
     ParameterError,
+    PinvParameters,
+    QpDetails,
+    QpParameters,
     ResolverSpec,
     UnknownResolverError,
     make_resolver,
@@ -23,19 +24,13 @@ from .registry import (
     resolver_spec,
     unregister,
 )
-
-
-def _qp_readiness() -> dict[str, QpParameters]:
-    """One variant per installed QP backend, fallbacks disabled: the named backend itself must answer."""
-    return {f"qp/{backend}": QpParameters(backend=backend, fallbacks=()) for backend in BACKENDS}
-
-
-register(ResolverSpec("pinv", PinvParameters, PinvResolver))
-register(ResolverSpec("gpm", GpmParameters, GpmResolver, GpmDetails))
-register(ResolverSpec("qp", QpParameters, QpResolver, QpDetails, readiness=_qp_readiness))
+from .base import Diagnostics, Resolution, ResolveResult, Resolver, Status, VelocityTask, resolve
+from .gpm import GpmResolver
+from .pinv import PinvResolver
+from .qp import QpResolver
 
 #: The built-in resolvers (the registry may hold more: :func:`resolver_names`).
-RESOLVER_NAMES = resolver_names()
+RESOLVER_NAMES = ("pinv", "gpm", "qp")
 
 __all__ = [
     "Diagnostics", "GpmDetails", "GpmParameters", "GpmResolver", "ParameterError", "PinvParameters", "PinvResolver",

@@ -22,6 +22,7 @@ import numpy as np
 from .. import _native
 from ..limits import VelocityBounds, scale_into
 from ..linalg import minimum_norm_solution
+from ..parameters.notes import Note
 
 #: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
 #: it, and rounding must not count them as crawling.
@@ -103,7 +104,7 @@ class Resolution:
     dq: np.ndarray
     status: Status = Status.OK
     details: Any = None
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
     #: joints a limit held back (a bounded resolver's active bounds); ``resolve`` adds its own
     limited: tuple[int, ...] = ()
     #: factor a bounded resolver applied to the twist to make it feasible within the limits
@@ -129,7 +130,8 @@ class Diagnostics:
         min_abs_dq: min_i |theta_dot_i|, rad/s.
         joints_below_stribeck: indices i with |theta_dot_i| < v_s (1 - FLOOR_TOLERANCE).
         solve_time_us: wall time of the resolver call (pseudo-inverse included, J* excluded), us.
-        notes: why the status is not ``ok``, if it is not.
+        notes: why the status is not ``ok``, if it is not (:class:`~solvers.parameters.notes.Note`: a code,
+            the joints, a message).
         limited_joints: joints whose command a joint limit changed: scaled into the limits by the
             safety layer, or held at a bound by the QP (empty when no limit acted).
         limit_scale: the uniform factor s in [0, 1] the safety layer applied (1: none).
@@ -141,7 +143,7 @@ class Diagnostics:
     min_abs_dq: float
     joints_below_stribeck: tuple[int, ...]
     solve_time_us: float
-    notes: tuple[str, ...] = ()
+    notes: tuple[Note, ...] = ()
     limited_joints: tuple[int, ...] = ()
     limit_scale: float = 1.0
 
@@ -193,95 +195,138 @@ def resolve(
                                           preview)
     active = resolver if optimise else _pinv_resolver()
     start = time.perf_counter_ns()
+    task, resolution = _guarded_call(active, jacobian, twist, dq_now, stribeck_velocity, period, bounds,
+                                     preview if optimise else None, optimise)
+    elapsed_us = (time.perf_counter_ns() - start) * 1e-3
+    if task is None:  # the task could not even be formed: nothing about it is trustworthy
+        return _untrustworthy(active.name, resolution, _joint_count(dq_now), elapsed_us)
+    answer = _checked(resolution, task, bounds)
+    if bounds is not None and answer.dq is not None:
+        _safety_layer(answer, task, bounds)
+    _status_policy(answer, task)
+    diagnostics = Diagnostics(
+        task_residual=answer.residual, sigma_min=task.pinv.sigma_min, damping=task.pinv.damping,
+        min_abs_dq=answer.min_abs_dq, joints_below_stribeck=answer.below, solve_time_us=elapsed_us,
+        notes=tuple(answer.notes), limited_joints=answer.limited, limit_scale=answer.limit_scale,
+    )
+    return ResolveResult(resolver=active.name, dq=answer.dq, status=answer.status, diagnostics=diagnostics,
+                         details=resolution.details)
+
+
+def _guarded_call(active: Resolver, jacobian, twist, dq_now, stribeck_velocity: float, period, bounds, preview,
+                  optimise: bool) -> tuple[VelocityTask | None, Resolution]:
+    """(the task, the resolver's resolution); the task is None when it could not be formed. A
+    state outside the position limits is not solved from; a numeric error is a failed resolution."""
     task = None
     try:
-        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period, bounds, preview if optimise else None)
+        task = VelocityTask(jacobian, twist, dq_now, stribeck_velocity, period, bounds, preview)
         if bounds is not None and bounds.outside:  # no safe box here: stop, do not solve
-            resolution = Resolution(dq=None, status=Status.FAILED, notes=[bounds.outside_note()],
-                                    limited=bounds.outside)
-        else:
-            resolution = active.resolve(task)
-            if optimise and active.name != "pinv" and task.pinv.null_rows.shape[0] == 0:
-                # e.g. a 6-joint arm on a 6-D task: the answer is J^+ x_dot whatever the resolver
-                resolution.notes = [*resolution.notes, f"no null space (rank {task.pinv.rank} task on {task.dof} "
-                                    f"joints): {active.name} returns the pseudo-inverse solution"]
+            return task, Resolution(dq=None, status=Status.FAILED, limited=bounds.outside,
+                                    notes=[Note("outside_position_limits", bounds.outside_note(), bounds.outside)])
+        resolution = active.resolve(task)
+        if optimise and active.name != "pinv" and task.pinv.null_rows.shape[0] == 0:
+            # e.g. a 6-joint arm on a 6-D task: the answer is J^+ x_dot whatever the resolver
+            resolution.notes = [*resolution.notes, Note("no_null_space", f"no null space (rank {task.pinv.rank} task "
+                                                        f"on {task.dof} joints): {active.name} returns the "
+                                                        "pseudo-inverse solution")]
+        return task, resolution
     except _NUMERIC_ERRORS as exc:
-        resolution = Resolution(dq=None, status=Status.FAILED, notes=[f"resolver error: {exc}"])
-    elapsed_us = (time.perf_counter_ns() - start) * 1e-3
+        return task, Resolution(dq=None, status=Status.FAILED, notes=[Note("resolver_error", f"resolver error: {exc}")])
 
-    status, notes, dq = resolution.status, resolution.notes, resolution.dq
-    limited = resolution.limited
+
+def _untrustworthy(name: str, resolution: Resolution, joints: int, elapsed_us: float) -> ResolveResult:
+    """The failed answer to a call whose task could not be formed (v_s unknown: the zero command
+    counts as below any positive v_s)."""
+    diagnostics = Diagnostics(task_residual=_LARGEST, sigma_min=0.0, damping=0.0, min_abs_dq=0.0,
+                              joints_below_stribeck=tuple(range(joints)), solve_time_us=elapsed_us,
+                              notes=tuple(Note.of(note) for note in resolution.notes))
+    return ResolveResult(resolver=name, dq=np.zeros(joints), status=Status.FAILED, diagnostics=diagnostics,
+                         details=resolution.details)
+
+
+@dataclass(slots=True)
+class _Answer:
+    """The answer being checked: the command (None: withheld) and what is known of it."""
+
+    dq: np.ndarray | None
+    status: Status
+    notes: list[Note]
+    limited: tuple[int, ...]
+    limit_scale: float
+    floor: float
+    residual: float = 0.0
+    min_abs_dq: float = 0.0
+    below: tuple[int, ...] = ()
+
+    def refuse(self, note: Note) -> None:
+        """Withhold the command, saying why unless the resolver already failed."""
+        if self.status is not Status.FAILED:
+            self.notes.append(note)
+        self.dq = None
+
+
+def _checked(resolution: Resolution, task: VelocityTask, bounds: VelocityBounds | None) -> _Answer:
+    """The resolution's command with its shape and finiteness checked and its diagnostics (one
+    compiled pass, solvers/native/diagnostics.cpp: finiteness, ||J dq - x_dot||, speeds)."""
     limit_scale = 0.0 if bounds is not None and bounds.outside else resolution.limit_scale
-    joints = task.dof if task is not None else _joint_count(dq_now)
-    if dq is not None:
-        dq = np.asarray(dq, dtype=float)
-        if dq.shape != (joints,):
-            if status is not Status.FAILED:
-                notes = [*notes, f"resolver returned {dq.shape} joint velocities for {joints} joints"]
-            dq = None
-    if task is None:  # the task could not even be formed: nothing about it is trustworthy
-        status = Status.FAILED
-        dq = np.zeros(joints)
-        residual, sigma_min, damping = _LARGEST, 0.0, 0.0
-        # v_s unknown; the zero command is below any positive v_s
-        min_abs_dq, below = 0.0, tuple(range(joints))
+    answer = _Answer(None, resolution.status, [Note.of(note) for note in resolution.notes], resolution.limited,
+                     limit_scale, task.stribeck_velocity * _FLOOR)
+    if resolution.dq is None:
+        return answer
+    dq = np.asarray(resolution.dq, dtype=float)
+    if dq.shape != (task.dof,):
+        answer.refuse(Note("wrong_shape", f"resolver returned {dq.shape} joint velocities for {task.dof} joints"))
+        return answer
+    finite, answer.residual, answer.min_abs_dq, answer.below = _native.diagnose(task.jacobian, task.twist, dq,
+                                                                                answer.floor)
+    answer.dq = dq
+    if not finite:
+        answer.refuse(Note("non_finite", "resolver produced non-finite joint velocities"))
+    return answer
+
+
+def _safety_layer(answer: _Answer, task: VelocityTask, bounds: VelocityBounds) -> None:
+    """Scale a command outside the joint limits' box uniformly into it (:func:`solvers.limits.scale_into`);
+    a command that only stopping makes safe is withheld. A QP answer verified on a bound to
+    FLOOR_TOLERANCE v_s is clipped there, not scaled (rounding)."""
+    scaling = scale_into(answer.dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
+    answer.dq = scaling.dq
+    if scaling.scale >= 1.0:
+        return
+    answer.limit_scale *= scaling.scale
+    answer.limited = tuple(sorted(set(answer.limited).union(scaling.limited)))
+    _, answer.residual, answer.min_abs_dq, answer.below = _native.diagnose(task.jacobian, task.twist, answer.dq,
+                                                                           answer.floor)
+    joints = tuple(scaling.limited)
+    if scaling.scale > 0.0:
+        if answer.status is Status.OK:
+            answer.status = Status.DEGRADED
+        answer.notes.append(Note("joint_limit_scaled", f"joint velocities scaled by {scaling.scale:.3g} into the joint "
+                                 f"limits (direction kept, twist followed {scaling.scale:.3g}x as fast): "
+                                 f"{bounds.describe(joints)}", joints))
     else:
-        floor = task.stribeck_velocity * _FLOOR
-        if dq is not None:
-            # one compiled pass (solvers/native/diagnostics.cpp): finiteness, ||J dq - x_dot||, speeds
-            finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
-            if not finite:
-                if status is not Status.FAILED:
-                    notes = [*notes, "resolver produced non-finite joint velocities"]
-                dq = None
-            elif bounds is not None:
-                # rounding: a QP answer verified on a bound to FLOOR_TOLERANCE v_s is clipped, not scaled
-                scaling = scale_into(dq, bounds, FLOOR_TOLERANCE * task.stribeck_velocity)
-                dq = scaling.dq
-                if scaling.scale < 1.0:  # the safety layer acted: the command sent is the scaled one
-                    limit_scale *= scaling.scale
-                    limited = tuple(sorted(set(limited).union(scaling.limited)))
-                    finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
-                    if scaling.scale > 0.0:
-                        if status is Status.OK:
-                            status = Status.DEGRADED
-                        notes = [*notes, f"joint velocities scaled by {scaling.scale:.3g} into the joint limits "
-                                 f"(direction kept, twist followed {scaling.scale:.3g}x as fast): "
-                                 f"{bounds.describe(scaling.limited)}"]
-                    elif status is not Status.FAILED:
-                        notes = [*notes, "no motion along this command is within the joint limits: "
-                                 f"{bounds.describe(scaling.limited)} at its limit; zero command"]
-                        dq = None
-            if (limited or limit_scale < 1.0) and status is Status.OK:  # a bounded resolver's limits acted
-                status = Status.DEGRADED
-        if status is Status.OK and task.pinv.damping > 0.0:
-            status = Status.DEGRADED
-            notes = [*notes, f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): damped pseudo-inverse"]
-        if dq is not None and not residual <= _LARGEST:  # overflow or NaN (a non-finite twist)
-            if status is not Status.FAILED:  # the answer cannot be checked: do not send it
-                notes = [*notes, "task residual is not representable (overflow): joint velocities withheld"]
-            dq = None
-        if dq is None:
-            status = Status.FAILED
-            dq = np.zeros(joints)
-            finite, residual, min_abs_dq, below = _native.diagnose(task.jacobian, task.twist, dq, floor)
-            if not residual <= _LARGEST:
-                residual = _LARGEST
-        sigma_min, damping = task.pinv.sigma_min, task.pinv.damping
-    diagnostics = Diagnostics(
-        task_residual=residual,
-        sigma_min=sigma_min,
-        damping=damping,
-        min_abs_dq=min_abs_dq,
-        joints_below_stribeck=below,
-        solve_time_us=elapsed_us,
-        notes=tuple(notes),
-        limited_joints=limited,
-        limit_scale=limit_scale,
-    )
-    return ResolveResult(
-        resolver=active.name, dq=dq, status=status, diagnostics=diagnostics, details=resolution.details,
-    )
+        answer.refuse(Note("joint_limit_stop", "no motion along this command is within the joint limits: "
+                           f"{bounds.describe(joints)} at its limit; zero command", joints))
+
+
+def _status_policy(answer: _Answer, task: VelocityTask) -> None:
+    """``degraded`` when a limit acted or J* was damped; ``failed`` with the zero command when the
+    command was withheld, or cannot be checked (an overflowing residual)."""
+    if (answer.limited or answer.limit_scale < 1.0) and answer.status is Status.OK:  # a bounded resolver's limits acted
+        answer.status = Status.DEGRADED
+    if answer.status is Status.OK and task.pinv.damping > 0.0:
+        answer.status = Status.DEGRADED
+        answer.notes.append(Note("near_singular", f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): "
+                                 "damped pseudo-inverse"))
+    if answer.dq is not None and not answer.residual <= _LARGEST:  # overflow or NaN (a non-finite twist)
+        answer.refuse(Note("residual_overflow", "task residual is not representable (overflow): joint velocities "
+                           "withheld"))
+    if answer.dq is None:
+        answer.status = Status.FAILED
+        answer.dq = np.zeros(task.dof)
+        _, residual, answer.min_abs_dq, answer.below = _native.diagnose(task.jacobian, task.twist, answer.dq,
+                                                                        answer.floor)
+        answer.residual = residual if residual <= _LARGEST else _LARGEST
 
 
 def command_diagnostics(jacobian, twist, dq, stribeck_velocity) -> tuple[float, float, tuple[int, ...]]:
@@ -325,7 +370,8 @@ def _resolve_with_joint_floors(resolver, jacobian, twist, dq_now, floors, optimi
     result = resolve(resolver, jacobian * scale, twist, dq_now / scale, reference, optimise=optimise, period=period,
                      bounds=bounds, preview=preview)
     dq = result.dq * scale
-    note = "per-joint Stribeck velocities: solved in floor-scaled joint rates theta_dot_i v_min / v_i"
+    note = Note("per_joint_floors", "per-joint Stribeck velocities: solved in floor-scaled joint rates "
+                "theta_dot_i v_min / v_i")
     diagnostics = replace(result.diagnostics, min_abs_dq=float(np.abs(dq).min()),
                           notes=(*result.diagnostics.notes, note))
     return ResolveResult(result.resolver, dq, result.status, diagnostics, result.details)

@@ -32,71 +32,13 @@ null-space term, so this GPM tends to chatter; the simulator's metrics show it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal, get_args
 
 import numpy as np
 
 from .. import _native
 from ..linalg import vector_norm
+from ..parameters.gpm import FACTORS, GpmDetails, GpmParameters
 from .base import Resolution, VelocityTask
-
-Factor = Literal["balanced", "sun", "constant"]
-FACTORS: tuple[str, ...] = get_args(Factor)
-
-
-@dataclass(frozen=True)
-class GpmParameters:
-    """Parameters of eqs. 8-11.
-
-    Attributes:
-        lambda_: amplification factor lambda (signed; negative descends H), dimensionless for
-            ``balanced`` and ``sun``; for ``constant`` it is k itself, in (rad/s) per unit of
-            grad H ((rad/s)^-5), so it must be tiny (grad H is ~1e11 near 2 v_s for v_s = 0.2 deg/s).
-        rho: the constant rational factor of eq. 11 (paper: 1e-4), rad/s; keeps k_m finite.
-        factor: ``balanced`` (eq. 11), ``sun`` (eq. 1) or ``constant``.
-        pole_guard: relative guard on |theta_dot_i^2 - v_s^2| near the pole of eq. 9: the gap is
-            held at least ``pole_guard * v_s^2`` in magnitude, 0 < pole_guard < 1.
-
-    Raises ``ValueError`` naming the field when a value is out of range.
-    """
-
-    lambda_: float = -1.0
-    rho: float = 1e-4
-    factor: Factor = "balanced"
-    pole_guard: float = 1e-6
-
-    def __post_init__(self) -> None:
-        if not math.isfinite(self.lambda_):
-            raise ValueError(f"lambda_ must be finite, got {self.lambda_}")
-        if not (math.isfinite(self.rho) and self.rho >= 0.0):
-            raise ValueError(f"rho must be finite and >= 0, got {self.rho}")
-        if self.factor not in FACTORS:
-            raise ValueError(f"factor must be one of {', '.join(FACTORS)}, got {self.factor!r}")
-        if not 0.0 < self.pole_guard < 1.0:
-            raise ValueError(f"pole_guard must be in (0, 1), got {self.pole_guard}")
-
-
-@dataclass(slots=True)
-class GpmDetails:
-    """What the gradient projection did (eqs. 8-11), in ``Resolution.details``.
-
-    Attributes:
-        k_m: proportional factor used (0 when gated off by gamma).
-        lambda_: amplification factor used (0 when gamma >= 0); ``lambda`` on the wire.
-        gamma: motion optimisation parameter, the first-order change of H along the step.
-        H: performance index of eq. 9 at theta_dot_now, (rad/s)^-4.
-        null_space_gradient_norm: ||(I - J^+ J) grad H||.
-        factor: proportional factor kind (``balanced``, ``sun`` or ``constant``).
-    """
-
-    k_m: float
-    lambda_: float
-    gamma: float
-    H: float
-    null_space_gradient_norm: float
-    factor: str
-
 
 def performance_index(dq: np.ndarray, stribeck_velocity: float, pole_guard: float = 1e-6):
     """H (eq. 9) and dH/dtheta_dot (n,) at ``dq``, with the pole at |dq_i| = v_s guarded.
@@ -197,4 +139,5 @@ class GpmResolver:
             task.dq_now, task.particular, task.pinv.null_rows, task.stribeck_velocity, p.pole_guard, p.lambda_,
             p.rho, self._factor,
         )
-        return Resolution(dq=dq, details=GpmDetails(k_used, lam_used, gamma, h_value, projected_norm, p.factor))
+        return Resolution(dq=dq, details=GpmDetails(k_m=k_used, lambda_=lam_used, gamma=gamma, H=h_value,
+                                                  null_space_gradient_norm=projected_norm, factor=p.factor))

@@ -2,14 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from ..parameters.pinv import PinvParameters
 from .base import Resolution, VelocityTask
-
-
-@dataclass(frozen=True)
-class PinvParameters:
-    """The baseline has no parameters."""
 
 
 class PinvResolver:

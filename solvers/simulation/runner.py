@@ -60,11 +60,6 @@ def band_speed_limit(limits: JointLimits):
     return None if np.all(np.isinf(velocity)) else velocity
 
 
-def window_blend(resolver) -> float:
-    """Seconds over which ``resolver`` is ramped in before t1 and out after t2 (0: a switch)."""
-    return float(getattr(getattr(resolver, "parameters", None), "window_blend", 0.0) or 0.0)
-
-
 class _Recorder:
     """The per-sample arrays of one run of ``samples`` samples, written one control step at a time."""
 
@@ -134,7 +129,7 @@ def simulate(
     t = np.arange(samples) * h
     stepper = CommandStepper(resolver, StepSettings(scenario.stribeck_velocity, limits, h, scenario.position_limit_gain),
                              model.dof)
-    weights = window_weights(t, scenario.window, window_blend(resolver), h)
+    weights = window_weights(t, scenario.window, scenario.window_blend_for(getattr(resolver, "name", "")), h)
     start = model.kinematics(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
     goal_position = np.asarray(scenario.target_pose[:3])
     goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)

@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..parameters import UnknownResolverError, resolver_spec
 from ..friction import PARAMETER_RANGES, FieldValueError, FrictionParameterError, FrictionParameters
 from ..limits import DEFAULT_POSITION_GAIN, MIN_CONTROL_PERIOD  # 1e-5 s: also keeps theta_ddot = delta theta_dot / h finite
 from ..robot import PAPER_STRIBECK_VELOCITY
@@ -45,6 +46,8 @@ TASKS = ("pose", "position")
 MAX_PHYSICS_STEPS = 4_000_000
 #: Shortest physics step, s.
 MIN_PHYSICS_STEP = 1e-6
+#: Longest window ramp, s.
+MAX_WINDOW_BLEND = 1e3
 #: Accepted v_s, rad/s: below ~1e-6 the resolvers' scaled problems (and g of the friction) overflow.
 STRIBECK_VELOCITY_RANGE = PARAMETER_RANGES["stribeck_velocity"]
 
@@ -62,6 +65,9 @@ class Scenario:
         control_period: resolver period h, s; must divide ``duration`` (paper's t_0 = 0.1 s).
         window: [t1, t2], s: where the resolver optimises (elsewhere plain pinv) and the metrics
             apply. None (the default): the paper's [3, 37] s of 40 s, scaled to ``duration``.
+        window_blend: the ramp, s, over which the resolver's answer is blended in before t1 and out
+            after t2 (:func:`solvers.stepping.window_weights`); 0 switches at t1 and t2, as the
+            paper does. None (the default): each resolver's own (:meth:`window_blend_for`).
         q0: initial joint angles, rad (theta_ini).
         base_position: initial base position, m.
         base_orientation: initial base attitude, quaternion xyzw.
@@ -97,6 +103,7 @@ class Scenario:
     duration: float = PAPER_DURATION
     control_period: float = 0.1
     window: tuple[float, float] | None = None
+    window_blend: float | None = None
     q0: tuple[float, ...] = PAPER_Q0
     base_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     base_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
@@ -147,6 +154,10 @@ class Scenario:
         t1, t2 = self.window
         if not 0.0 <= t1 <= t2 <= self.duration:
             raise ScenarioError("window", f"must satisfy 0 <= t1 <= t2 <= duration, got {self.window}")
+        if self.window_blend is not None:
+            _number("window_blend", self.window_blend)
+            if not 0.0 <= self.window_blend <= MAX_WINDOW_BLEND:
+                raise ScenarioError("window_blend", f"must be in [0, {MAX_WINDOW_BLEND:g}] s, got {self.window_blend!r}")
         for name, values in (("base_position", self.base_position), ("target_pose", self.target_pose[:3])):
             if max(abs(v) for v in values) > MAX_POSITION:
                 raise ScenarioError(name, f"positions must be within +-{MAX_POSITION:g} m, got {values}")
@@ -188,6 +199,17 @@ class Scenario:
         except FrictionParameterError as exc:
             raise ScenarioError(f"friction.{exc.field}", exc.reason) from None
         self._check_plant()
+
+    def window_blend_for(self, resolver_name: str) -> float:
+        """The window ramp of a run with ``resolver_name``, s: :attr:`window_blend`, else the
+        resolver's registered one (:attr:`solvers.parameters.ResolverSpec.window_blend`: the qp
+        ramps over 2 s; pinv and the paper's gpm switch at t1 and t2)."""
+        if self.window_blend is not None:
+            return self.window_blend
+        try:
+            return resolver_spec(resolver_name).window_blend
+        except UnknownResolverError:
+            return 0.0
 
     def _check_plant(self) -> None:
         """The plant, its physics step and run size, the servo block and the friction scale."""

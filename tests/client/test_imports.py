@@ -1,5 +1,6 @@
 """stribeck_client needs httpx and the wire models only: it imports, sends requests and reads
-answers in a process where the solvers, the server and the numerics cannot be imported."""
+answers in a process where the solvers, the server and the numerics cannot be imported (the wire
+models read the resolvers' parameter definitions, :mod:`solvers.parameters`, which import none)."""
 
 import subprocess
 import sys
@@ -8,15 +9,23 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 BLOCKED = ("solvers", "service", "numpy", "pinocchio", "scipy", "fastapi", "uvicorn")
+#: What of a blocked package may load: the package itself and its light parameter definitions.
+ALLOWED = ("solvers", "solvers.parameters")
 
 SCRIPT = """
 import importlib.abc, json, sys
 
 BLOCKED = BLOCKED_NAMES
+ALLOWED = ALLOWED_NAMES
+
+def blocked(name):
+    allowed = any(name == a or name.startswith(a + ".parameters") or (a != "solvers" and name.startswith(a + "."))
+                  for a in ALLOWED) if name.startswith("solvers") else False
+    return name.split(".")[0] in BLOCKED and not allowed
 
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in BLOCKED:
+        if blocked(name):
             raise ImportError(f"blocked for this test: {name}")
         return None
 
@@ -51,10 +60,10 @@ with Client("http://stribeck.invalid", api_key="k", transport=httpx.MockTranspor
         raise AssertionError("no StribeckError")
     assert client.job("j1").state == "queued"
 
-loaded = sorted({name.split(".")[0] for name in sys.modules} & set(BLOCKED))
+loaded = sorted(name for name in sys.modules if blocked(name))
 assert not loaded, loaded
 print("ok")
-""".replace("BLOCKED_NAMES", repr(BLOCKED))
+""".replace("BLOCKED_NAMES", repr(BLOCKED)).replace("ALLOWED_NAMES", repr(ALLOWED))
 
 
 def test_client_imports_and_works_without_solvers_server_or_numerics():

@@ -34,39 +34,3 @@ def test_goal_tolerance_defaults_match_the_simulator():
     scenario = Scenario()
     assert wire._PAPER.goal_position_tolerance == scenario.goal_position_tolerance
     assert wire._PAPER.goal_orientation_tolerance == scenario.goal_orientation_tolerance
-
-
-def test_the_smallest_dq_max_matches_the_qp_parameters():
-    import pytest
-    from pydantic import ValidationError
-
-    from schemas.resolvers import MIN_DQ_MAX, QpParams
-    from solvers.resolvers import ParameterError
-    from solvers.resolvers.qp import QpParameters
-    from solvers.resolvers.qp import parameters
-
-    assert MIN_DQ_MAX == parameters.MIN_DQ_MAX
-    QpParameters(dq_max=MIN_DQ_MAX)
-    QpParams(dq_max=MIN_DQ_MAX)
-    with pytest.raises(ParameterError, match="dq_max"):
-        QpParameters(dq_max=5e-324)  # subnormal: dq_max / v_s underflows to 0
-    with pytest.raises(ValidationError, match="dq_max"):
-        QpParams(dq_max=5e-324)
-
-
-def test_the_shortest_preview_step_matches_the_qp_parameters():
-    import pytest
-    from pydantic import ValidationError
-
-    from schemas.resolvers import MIN_PREVIEW_STEP, QpParams
-    from solvers.resolvers import ParameterError
-    from solvers.resolvers.qp import QpParameters
-    from solvers.resolvers.qp import parameters
-
-    assert MIN_PREVIEW_STEP == parameters.MIN_PREVIEW_STEP
-    QpParameters(sign_policy="preview", preview_step=MIN_PREVIEW_STEP)
-    QpParams(preview_step=MIN_PREVIEW_STEP)
-    with pytest.raises(ParameterError, match="preview_step"):
-        QpParameters(preview_step=MIN_PREVIEW_STEP / 2)
-    with pytest.raises(ValidationError, match="preview_step"):
-        QpParams(preview_step=MIN_PREVIEW_STEP / 2)

@@ -10,11 +10,13 @@ from pydantic import TypeAdapter, ValidationError
 from schemas import catalog
 from schemas.common import BasePose
 from schemas.resolve import ResolveRequest, ResolverChoice
-from schemas.resolvers import QP_BACKENDS, QP_SIGN_POLICIES, GpmParams, QpParams, client_errors, wire_resolvers
+from schemas.resolvers import GpmParams, QpParams, client_errors, wire_model, wire_resolvers
 from schemas.simulation import CompareRequest, SimulateRequest
-from solvers.resolvers import resolver_names, resolver_spec
-from solvers.resolvers.gpm import GpmParameters
-from solvers.resolvers.qp import BACKEND_NAMES, SIGN_POLICIES, QpParameters
+from solvers.parameters import (AdvancedQp, GpmParameters, ParameterError, PreviewSettings, QpParameters, resolver_names,
+                                resolver_spec)
+from solvers.parameters.fields import build, declared
+from solvers.parameters.qp import QP_BACKENDS, SIGN_POLICIES
+from solvers.resolvers.qp import BACKEND_NAMES
 
 BODY = {"resolver": "pinv", "q": [0.0] * 7, "dq": [0.0] * 7, "twist": [0.0] * 6}
 
@@ -78,27 +80,85 @@ def test_strings_and_booleans_are_not_numbers():
                 % ('"0.1"' if bad == "0.1" else "true"))
 
 
-def test_every_wire_resolver_mirrors_its_solver_entry():
-    """The wire states its own defaults (schemas import no numerics): they must be the solver's."""
+def _wire_fields(cls) -> set[str]:
+    return {f.name for f, spec, _ in declared(cls) if spec.wire}
+
+
+def _wire_defaults(instance) -> dict:
+    """The dataclass's values as the wire holds them: wire fields only, tuples as lists."""
+    values = {}
+    for f, spec, _ in declared(type(instance)):
+        value = getattr(instance, f.name)
+        if not spec.wire:
+            continue
+        if dataclasses.is_dataclass(value):
+            value = _wire_defaults(value)
+        values[f.name] = list(value) if isinstance(value, tuple) else value
+    return values
+
+
+def test_every_wire_block_is_derived_from_its_dataclass():
+    """One definition: the wire block has the dataclass's wire fields, defaults and descriptions."""
     assert tuple(wire_resolvers()) == resolver_names()
     for name, wire in wire_resolvers().items():
         spec = resolver_spec(name)
-        fields = {f.name for f in dataclasses.fields(spec.parameters)}
         if wire.parameters is None:
-            assert not fields, name
+            assert not _wire_fields(spec.parameters), name
         else:
-            assert fields == set(wire.parameters.model_fields), name
-            assert wire.parameters().model_dump() == dataclasses.asdict(spec.parameters()), name
+            assert set(wire.parameters.model_fields) == _wire_fields(spec.parameters), name
+            assert wire.parameters().model_dump() == _wire_defaults(spec.parameters()), name
+            assert build(spec.parameters, wire.parameters().model_dump()) == spec.parameters(), name
+            for f, declared_spec, _ in declared(spec.parameters):
+                if declared_spec.wire:
+                    assert wire.parameters.model_fields[f.name].description == declared_spec.description
         if wire.details is None:
             assert spec.details is None, name
         else:
-            assert {f.name for f in dataclasses.fields(spec.details)} == set(wire.details.model_fields), name
+            assert set(wire.details.model_fields) == {f.name for f in dataclasses.fields(spec.details)}, name
+
+
+def _just_outside(spec) -> list[float]:
+    """A value just past each bound a field declares (an open bound's own value is past it)."""
+    values = []
+    if spec.ge is not None:
+        values.append(spec.ge - 1e-9 * max(1.0, abs(spec.ge)))
+    if spec.le is not None:
+        values.append(spec.le + 1e-9 * max(1.0, abs(spec.le)))
+    values += [bound for bound in (spec.gt, spec.lt) if bound is not None]
+    return values
+
+
+@pytest.mark.parametrize("cls", [GpmParameters, QpParameters, PreviewSettings, AdvancedQp])
+def test_the_wire_and_the_dataclass_refuse_the_same_values(cls):
+    """Every bound is one declaration: just past it the dataclass raises ParameterError naming the
+    field, and the wire block a ValidationError at the same field."""
+    model = wire_model(cls)
+    checked = 0
+    for f, spec, _ in declared(cls):
+        for bad in _just_outside(spec) if spec.wire else ():
+            with pytest.raises(ParameterError) as refused:
+                cls(**{f.name: bad})
+            assert refused.value.field == f.name
+            with pytest.raises(ValidationError) as invalid:
+                model.model_validate({spec.alias or f.name: bad})
+            assert invalid.value.errors()[0]["loc"] == (spec.alias or f.name,)
+            checked += 1
+    assert checked >= 2
+
+
+def test_a_nested_block_names_its_field_from_the_top():
+    with pytest.raises(ParameterError) as refused:
+        build(QpParameters, {"preview": {"horizon": 0.05, "step": 0.1}})
+    assert refused.value.field == "preview.horizon"
+    with pytest.raises(ValidationError) as invalid:
+        QpParams.model_validate({"preview": {"step": 0.001}})
+    assert invalid.value.errors()[0]["loc"] == ("preview", "step")
 
 
 def test_parameter_blocks_take_the_wire_names():
     assert GpmParams.model_validate({"lambda": -2.0}).lambda_ == -2.0
-    assert QpParams().model_dump() == dataclasses.asdict(QpParameters())
-    assert GpmParams().model_dump() == dataclasses.asdict(GpmParameters())
+    assert build(GpmParameters, GpmParams.model_validate({"lambda": -2.0}).model_dump()).lambda_ == -2.0
+    assert len(QpParams.model_fields) <= 10  # the qp block a user needs
 
 
 def test_block_must_match_the_resolver():
@@ -131,7 +191,7 @@ def test_the_openapi_schema_shows_the_discriminator():
 def test_qp_backend_and_sign_policy_choices_are_the_solvers():
     schema = QpParams.model_json_schema()
     assert tuple(schema["properties"]["backend"]["enum"]) == QP_BACKENDS == BACKEND_NAMES
-    assert QP_SIGN_POLICIES == SIGN_POLICIES
+    assert tuple(schema["properties"]["sign_policy"]["enum"]) == SIGN_POLICIES
 
 
 def test_the_paper_defaults_shown_are_the_scenarios():
@@ -149,3 +209,23 @@ def test_simulation_requests_bound_their_size():
         SimulateRequest.model_validate({"resolver": "pinv", "control_period": 1e-6})
     with pytest.raises(ValidationError):
         CompareRequest(resolvers=[{"resolver": "pinv"}] * 9)
+
+
+def test_every_note_code_a_resolver_emits_is_defined_and_documented():
+    """Notes are branched on by clients: each code in the solvers' source is in NOTE_CODES, the wire's
+    enum, and docs/api.md's table."""
+    import re
+    from pathlib import Path
+
+    from schemas.resolve import ResolveNote
+    from solvers.parameters.notes import NOTE_CODES
+
+    root = Path(__file__).resolve().parents[2]
+    emitted = {code for path in (root / "solvers").rglob("*.py")
+               for code in re.findall(r'Note\(\s*"(\w+)"', path.read_text())}
+    emitted |= {code for path in (root / "solvers").rglob("*.py")
+                for code in re.findall(r'Note\("(\w+)" if', path.read_text())}
+    assert emitted and emitted <= set(NOTE_CODES), emitted - set(NOTE_CODES)
+    assert set(ResolveNote.model_json_schema()["properties"]["code"]["enum"]) == set(NOTE_CODES)
+    api = (root / "docs" / "api.md").read_text()
+    assert [code for code in NOTE_CODES if f"`{code}`" not in api] == []

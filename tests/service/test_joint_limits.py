@@ -31,7 +31,7 @@ def test_a_1000_m_per_s_twist_is_degraded_and_within_limits(client, resolver):
     assert body["status"] == "degraded", body["diagnostics"]["notes"]
     assert max(abs(v) for v in body["dq"]) <= PAPER_SPEED * (1 + 1e-12)
     d = body["diagnostics"]
-    assert d["limited_joints"] and any("limit" in note for note in d["notes"])
+    assert d["limited_joints"] and any(note["code"].startswith("joint_limit") for note in d["notes"])
     if resolver != "qp":  # scaled uniformly: the path is kept, followed ~1500x more slowly
         assert 0.0 < d["limit_scale"] < 1e-3
 
@@ -49,7 +49,8 @@ def test_q_of_100_rad_is_failed_with_a_note_naming_the_joint(client, resolver):
     body = client.post("/v1/resolve", json=resolve_body(resolver, q=q)).json()
     assert body["status"] == "failed" and body["dq"] == [0.0] * 7
     assert body["diagnostics"]["limited_joints"] == [2]
-    assert any("joint 2" in note and "position limits" in note for note in body["diagnostics"]["notes"])
+    assert any(note["code"] == "outside_position_limits" and note["joints"] == [2] and "position limits" in note["message"]
+               for note in body["diagnostics"]["notes"])
 
 
 def test_a_request_may_tighten_the_velocity_limit(client):

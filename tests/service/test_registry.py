@@ -1,5 +1,6 @@
-"""The resolver registry: a resolver added through it alone is served over HTTP by the normal
-routes, and the wire models import no numerics.
+"""The resolver registry: a resolver added by the recipe (its module, one register call) is on
+every surface (/v1/resolve and its batch, /v1/stream, /v1/compare, the simulator, the CLI, the
+OpenAPI document, readiness), and the wire models import no numerics.
 
 Both run in a fresh interpreter: the request models are built from the registry when
 :mod:`schemas.resolve` is first imported, so a new resolver is registered before that (and
@@ -20,7 +21,7 @@ import os
 import numpy as np
 from tests.service import toy_resolver
 
-toy_resolver.register()  # before anything builds the request models
+toy_resolver.register_toy()  # before anything builds the request models
 
 from fastapi.testclient import TestClient
 from service.app import create_app
@@ -37,13 +38,32 @@ with TestClient(create_app(Settings()), raise_server_exceptions=False) as client
     compare = client.post("/v1/compare", json={"duration": 2.0, "resolvers": [{"resolver": "null_step"}, {"resolver": "pinv"}]})
     openapi = client.get("/openapi.json").json()
     ready = client.get("/readyz")
+    with client.websocket_connect("/v1/stream") as ws:
+        ws.send_text(json.dumps({"resolver": "null_step", "null_step": {"step": 0.01}}))
+        opened = ws.receive_json()
+        ws.send_text(json.dumps({key: resolve_body()[key] for key in ("q", "dq", "twist")}))
+        streamed = ws.receive_json()
     out = {
         "toy": [toy.status_code, toy.json()], "pinv": pinv.json(), "batch": [batch.status_code, batch.json()],
         "bad": [bad.status_code, bad.json()], "other_block": [other_block.status_code, other_block.json()],
         "compare": [compare.status_code, compare.json()],
         "mapping": openapi["components"]["schemas"]["ResolveRequest"]["discriminator"]["mapping"],
         "ready": [ready.status_code, ready.json()],
+        "stream": [opened, streamed],
     }
+
+# the simulator and the CLI, in process
+from solvers.model import FreeFloatingModel
+from solvers.parameters import make_resolver
+from solvers.simulation import Scenario, simulate
+import tempfile, pathlib
+from service.cli import main
+
+run = simulate(FreeFloatingModel(), Scenario(duration=2.0), make_resolver("null_step", toy_resolver.NullStepParameters(0.01)))
+out["simulated"] = [run.resolver, run.summary["statuses"]]
+path = pathlib.Path(tempfile.mkdtemp()) / "run.json"
+out["cli"] = [main(["simulate", "--resolver", "null_step", "--param", "step=0.01", "--quiet",
+                    "--json", str(path)]), json.loads(path.read_text())["resolver"] if path.exists() else None]
 print(json.dumps(out))
 """
 
@@ -87,6 +107,11 @@ def test_a_resolver_added_through_the_registry_alone_is_served_over_http():
     assert set(out["mapping"]) == {"pinv", "gpm", "qp", "null_step"}
     status, ready = out["ready"]
     assert status == 200 and ready["resolvers"]["null_step"] == "ok", ready
+    opened, streamed = out["stream"]
+    assert opened["opened"]["resolver"] == "null_step" and opened["opened"]["parameters"] == {"step": 0.01}
+    assert streamed["k"] == 0 and streamed["dq"] == toy["dq"]
+    assert out["simulated"][0] == "null_step" and out["simulated"][1]["failed"] == 0
+    assert out["cli"] == [0, "null_step"]
 
 
 def test_importing_the_schemas_loads_no_numerics():

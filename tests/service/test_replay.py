@@ -21,7 +21,7 @@ import pytest
 from service.resolvers import parameters_of
 from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
-from solvers.resolvers.qp.parameters import KEEP_SIGNS
+from solvers.parameters.qp import KEEP_SIGNS
 from solvers.simulation import Scenario, simulate
 from solvers.sweep.plan import reachable_pose
 from tests.service.conftest import REPO, make_client

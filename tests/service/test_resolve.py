@@ -144,15 +144,18 @@ def test_qp_fallbacks_are_reported_and_counted(client):
     def fallbacks_total(text):
         return sum(float(l.rsplit(" ", 1)[1]) for l in text.splitlines() if l.startswith("stribeck_resolver_fallbacks_total{"))
 
-    before = fallbacks_total(client.get("/metrics").text)
-    # A time limit no backend can meet: every answer is rejected and the chain ends at pinv.
-    data = client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 1e-9})).json()
+    # A time limit no backend can meet (the server's, on its routes): every answer is rejected and
+    # the chain ends at pinv.
+    with make_client(resolve_qp_time_limit_seconds=1e-9) as strict:
+        before = fallbacks_total(strict.get("/metrics").text)
+        data = strict.post("/v1/resolve", json=resolve_body("qp")).json()
+        after = fallbacks_total(strict.get("/metrics").text)
     ResolveResponse.model_validate(data)
     details = data["diagnostics"]["qp"]
     assert data["status"] == "degraded" and data["diagnostics"]["notes"]
     assert [f["backend"] for f in details["fallbacks"]] == list(DEFAULT_CHAIN)  # the default chain, in order
     assert all(f["reason"] for f in details["fallbacks"])
-    assert fallbacks_total(client.get("/metrics").text) == before + len(DEFAULT_CHAIN)
+    assert after == before + len(DEFAULT_CHAIN)
 
 
 def test_resolve_builds_no_model_opens_no_file_and_logs_nothing(client, monkeypatch, caplog):
@@ -190,8 +193,10 @@ def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monke
 
     monkeypatch.setattr(stepping, "resolve", spy)
     client.post("/v1/resolve", json=resolve_body("qp"))
-    client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 0.5}))
-    assert [p.time_limit_s for p in seen] == [0.02, 0.5]
+    client.post("/v1/resolve", json=resolve_body("qp", qp={"margin": 0.2}))
+    assert [p.time_limit_s for p in seen] == [0.02, 0.02]
+    refused = client.post("/v1/resolve", json=resolve_body("qp", qp={"time_limit_s": 0.5}))
+    assert refused.status_code == 422  # the server's limit, not a request's: not on the wire
 
 
 def test_a_request_without_parameters_reuses_its_resolver_without_building_parameters(monkeypatch):

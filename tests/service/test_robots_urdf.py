@@ -155,7 +155,7 @@ def test_the_figure_of_per_joint_floors_plots_each_joint_over_its_own_floor(tmp_
 
     from service.plots import plot_run
     from solvers.model import FreeFloatingModel
-    from solvers.resolvers.registry import resolver_spec
+    from solvers.parameters import resolver_spec
     from solvers.robot import load_robot
     from solvers.simulation import Scenario, simulate
 

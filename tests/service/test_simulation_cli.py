@@ -103,7 +103,9 @@ def test_param_uses_the_wire_names_and_the_wire_checks(capsys):
     from service.simulation_cli import build_resolver, compare_entry
 
     assert build_resolver(compare_entry("gpm", {"lambda": -2, "factor": "sun"})).parameters.lambda_ == -2.0
-    assert build_resolver(compare_entry("qp", {"dq_max": 1.5})).parameters.dq_max == 1.5
+    assert build_resolver(compare_entry("qp", {"margin": 0.2})).parameters.margin == 0.2
+    assert main(["simulate", "--param", "preview.horizon=0.01", "--quiet"]) == EXIT_INVALID
+    assert "preview.horizon" in capsys.readouterr().err
     # the wire's bounds, not only the solver's: |lambda| <= 1e3 on the wire
     assert main(["simulate", "--resolver", "gpm", "--param", "lambda=5000", "--quiet"]) == EXIT_INVALID
     assert "invalid input: param: gpm lambda:" in capsys.readouterr().err

@@ -1,40 +1,38 @@
-"""A toy resolver added through the registry alone, for tests/service/test_registry.py.
+"""A toy resolver added by the recipe of CONTRIBUTING.md, for tests/service/test_registry.py.
 
 It moves along the null space of J by a fixed amount on top of the baseline:
 
     theta_dot = J^+ x_dot + step * n,     n a unit vector of ker J (the paper's 1-D kernel),
 
 so ``J theta_dot = x_dot`` still holds and ``|theta_dot - J^+ x_dot| = |step|``: both are checked
-over HTTP. It is one module (parameters, details, resolver, wire models) and one
-:func:`service.resolvers.register_resolver` call; nothing else in the project names it.
+over HTTP. It is one module (parameters, details, resolver) and one :func:`register` call: the
+wire block, the details block, the routes, the stream, the simulator and the CLI all follow.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from pydantic import Field
-
-from schemas.common import WireModel
-from schemas.resolvers import WireResolver
-from service.resolvers import register_resolver
-from solvers.resolvers import ParameterError, Resolution, ResolverSpec, Status, VelocityTask
+from solvers.parameters import ResolverSpec, check, detail, parameter, register
+from solvers.resolvers import Resolution, Status, VelocityTask
 
 
 @dataclass(frozen=True)
 class NullStepParameters:
-    step: float = 0.0  # rad/s along the unit null vector
+    """A fixed step along the null space of J."""
+
+    step: float = parameter(0.0, "Step along ker J, rad/s.", ge=-1.0, le=1.0)
 
     def __post_init__(self):
-        if not math.isfinite(self.step):
-            raise ParameterError("step", f"must be finite, got {self.step}", "NullStepParameters")
+        check(self)
 
 
 @dataclass(slots=True)
 class NullStepDetails:
-    step: float
-    kernel_dimension: int
+    """What the null step did."""
+
+    step: float = detail("Step taken along ker J, rad/s.")
+    kernel_dimension: int = detail("Dimension of ker J.")
 
 
 class NullStepResolver:
@@ -48,20 +46,9 @@ class NullStepResolver:
         if normal is None:
             return Resolution(dq=None, status=Status.FAILED, notes=["null_step needs a 1-D kernel"])
         step = self.parameters.step
-        return Resolution(dq=task.particular + step * normal, details=NullStepDetails(step, 1))
+        return Resolution(dq=task.particular + step * normal, details=NullStepDetails(step=step, kernel_dimension=1))
 
 
-class NullStepParams(WireModel):
-    step: float = Field(0.0, ge=-1.0, le=1.0, allow_inf_nan=False, description="Step along ker J, rad/s.")
-
-
-class NullStepWireDetails(WireModel):
-    step: float = Field(description="Step taken along ker J, rad/s.")
-    kernel_dimension: int = Field(description="Dimension of ker J.")
-
-
-def register() -> None:
-    register_resolver(
-        ResolverSpec("null_step", NullStepParameters, NullStepResolver, NullStepDetails),
-        WireResolver("null_step", "A fixed step along the null space of J.", NullStepParams, NullStepWireDetails),
-    )
+def register_toy() -> None:
+    register(ResolverSpec("null_step", "A fixed step along the null space of J.", NullStepParameters,
+                          NullStepResolver, NullStepDetails))

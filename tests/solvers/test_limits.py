@@ -200,7 +200,7 @@ def test_qp_floor_against_a_position_limit_the_limit_wins():
     dq_now = np.full(7, 2 * VS)  # keep policy: every floor on the + side
     result = resolve(make_resolver("qp"), jacobian, np.zeros(6), dq_now, VS, bounds=bounds)
     assert _within(result.dq, bounds) and result.status is Status.DEGRADED
-    assert any("the limits win" in note and "2" in note for note in result.diagnostics.notes)
+    assert any(note.code == "floor_beyond_limits" and 2 in note.joints for note in result.diagnostics.notes)
 
 
 def test_outside_the_position_limits_is_failed_with_the_zero_command():
@@ -212,7 +212,7 @@ def test_outside_the_position_limits_is_failed_with_the_zero_command():
         result = resolve(make_resolver(name, parameters), jacobian, np.full(6, 0.01), np.zeros(7), VS,
                          bounds=velocity_bounds(model.limits, q))
         assert result.status is Status.FAILED and np.all(result.dq == 0.0)
-        assert result.diagnostics.limited_joints == (1,) and "joint 1" in result.diagnostics.notes[0]
+        assert result.diagnostics.limited_joints == (1,) and "joint 1" in result.diagnostics.notes[0].message
 
 
 def test_a_joint_at_its_limit_driven_further_stops_the_command_as_failed():

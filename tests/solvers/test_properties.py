@@ -158,14 +158,18 @@ def test_any_valid_state_on_the_wire_is_answered_on_task(client, data, name, off
 def test_qp_answers_without_the_pinv_fallback_up_to_the_wire_weight_limit(seed, weights, backend, singular, twist_scale,
                                                                           rate_scale):
     """Regression: at 1e12 (the old wire limit) no backend's answer verified at some states."""
-    from schemas.resolvers import QP_WEIGHT_LIMIT
+    from solvers.parameters import AdvancedQp
+    from solvers.parameters.qp import QP_WEIGHT_LIMIT
 
     assert max(weights.values()) <= QP_WEIGHT_LIMIT
     model = shared_paper_model()
     rng = np.random.default_rng(seed)
     q = SINGULAR_Q if singular else rng.uniform(-np.pi, np.pi, 7)
     jacobian = model.generalized_jacobian(model.configuration(q))
-    parameters = QpParameters(backend=backend, slack_quadratic_weight=weights["slack_linear_weight"], **weights)
+    advanced = AdvancedQp(slack_linear_weight=weights["slack_linear_weight"],
+                          slack_quadratic_weight=weights["slack_linear_weight"],
+                          task_slack_weight=weights["task_slack_weight"])
+    parameters = QpParameters(backend=backend, continuity_weight=weights["continuity_weight"], advanced=advanced)
     result = resolve(make_resolver("qp", parameters), jacobian, rng.normal(size=6) * twist_scale,
                      rng.normal(size=7) * rate_scale, VS)
     assert result.details.backend != "pinv", result.diagnostics.notes

@@ -403,7 +403,7 @@ def test_unknown_keys_in_a_dh_file_are_errors(mutate, message):
 
 
 def test_a_prismatic_arm_joint_is_named_so_and_its_run_says_so(tmp_path):
-    from solvers.resolvers.registry import resolver_spec
+    from solvers.parameters import resolver_spec
     from solvers.simulation import Scenario, simulate
 
     robot = load_robot(write_urdf(tmp_path))

@@ -21,7 +21,7 @@ import pytest
 from solvers.limits import velocity_bounds
 from solvers.model import FreeFloatingModel
 from solvers.resolvers import RESOLVER_NAMES, resolve
-from solvers.resolvers.registry import resolver_spec
+from solvers.parameters import resolver_spec
 from solvers.robot import RobotDescriptionError, load_robot
 from solvers.simulation import Scenario, simulate
 
@@ -147,7 +147,7 @@ def test_every_resolver_answers_finite_values_with_honest_statuses(arm, resolver
             pinv = resolve(resolver_spec("pinv").build(), jacobian, twist, np.zeros(dof), model.robot.stribeck_velocity,
                            bounds=bounds)
             assert np.allclose(result.dq, pinv.dq, atol=1e-9)
-            assert any("no null space" in note for note in result.diagnostics.notes)
+            assert "no_null_space" in [note.code for note in result.diagnostics.notes]
 
 
 def test_the_urdf_velocity_limits_bound_every_command(arm):
@@ -309,7 +309,7 @@ def test_per_joint_floors_hold_each_joint_above_its_own_floor(tmp_path, rng):
         below = tuple(np.flatnonzero(np.abs(qp.dq) < floors * (1 - 1e-6)))
         assert qp.diagnostics.joints_below_stribeck == below
         reached += not below
-        assert any("per-joint Stribeck" in note for note in qp.diagnostics.notes)
+        assert "per_joint_floors" in [note.code for note in qp.diagnostics.notes]
     assert reached >= 8, "with a 2-D null space the QP clears every floor at most states"
 
 

@@ -96,7 +96,7 @@ def test_the_fast_lane_applies_the_keep_policy():
     """solve_line with no signs given chooses them by the keep policy: the twin's answer."""
     rng = np.random.default_rng(5)
     from solvers.resolvers.qp.line import solve_line
-    from solvers.resolvers.qp.parameters import QpParameters
+    from solvers.parameters import QpParameters
 
     for _ in range(50):
         jac, twist, dq_now = random_arm_state(rng, speed=1.0)

@@ -9,9 +9,8 @@ intervals that exist:
 
 1. ``z_now = n . (theta_dot_now - p)``, where the current velocity sits on this step's line;
 2. the interval containing z_now, if any: no switch without need;
-3. otherwise the nearest interval to z_now, except that the interval with theta_dot_now's own
-   sign pattern is kept while it is within ``hysteresis`` (rad/s) of the nearest one, so two
-   nearly equidistant intervals do not alternate from step to step;
+3. otherwise the nearest interval to z_now (the one with theta_dot_now's own sign pattern when
+   two are as near);
 4. z = the minimiser of the QP objective (c / a, see :mod:`.line`) clipped into the chosen
    interval and, when ``max_acceleration`` and the call period are known, into
    ``|theta_dot_i - theta_dot_now,i| <= a_max h`` for every joint (:func:`slew`): a switch
@@ -23,7 +22,7 @@ intervals that exist:
 
 The joint limits are per joint and may be asymmetric (position limits near a stop): the clear
 set of joint i is v_s (1 + margin) <= theta_dot_i <= upper_i or lower_i <= theta_dot_i <=
--v_s (1 + margin), with dq_max folded into both bounds.
+-v_s (1 + margin).
 
 When no band-free interval exists at all, the ``keep`` signs and the slack stage's minimiser
 (the smallest floor violations for that pattern) are used, under the same slew bound.
@@ -114,13 +113,13 @@ def null_coordinate(normal, current, particular) -> float:
 
 
 def choose_interval(normal, particular, current, lower, upper, stribeck_velocity: float, floor: float,
-                    continuity_weight: float, hysteresis: float, reach: float):
+                    continuity_weight: float, reach: float):
     """The :class:`IntervalChoice` of the module docstring, or None when no interval exists.
 
     ``normal``, ``particular``, ``current`` are lists of floats (n, p, theta_dot_now, rad/s);
     ``lower``, ``upper`` the per-joint speed bounds (rad/s, -inf / inf where none); ``floor``
-    v_s (1 + margin); ``continuity_weight`` w_c, ``hysteresis`` (rad/s along ker J) and
-    ``reach`` = max_acceleration x period (inf: no slew bound) as in :class:`.QpParameters`.
+    v_s (1 + margin); ``continuity_weight`` w_c and ``reach`` = max_acceleration x period (inf:
+    no slew bound) as in :class:`~solvers.parameters.QpParameters`.
     """
     band = line_intervals(normal, particular, floor, upper, lower)
     if not band.feasible:
@@ -137,7 +136,7 @@ def choose_interval(normal, particular, current, lower, upper, stribeck_velocity
         if [p_i + n_i * middle >= 0.0 for n_i, p_i in zip(normal, particular)] == own:
             kept = (lo, hi, distance)
     lo, hi = nearest
-    if kept is not None and kept[2] <= nearest_distance + hysteresis:
+    if kept is not None and kept[2] <= nearest_distance:
         lo, hi = kept[0], kept[1]
     middle = _point_in(lo, hi)
     signs = [1.0 if p_i + n_i * middle >= 0.0 else -1.0 for n_i, p_i in zip(normal, particular)]
@@ -161,24 +160,21 @@ def _box(normal, particular, lower, upper) -> tuple[float, float]:
     return lo, hi
 
 
-def speed_bounds(task, parameters):
-    """Per-joint (lower, upper) speed bounds (n,) arrays, rad/s: the task's joint-limit box and
-    dq_max together (-inf / inf where neither)."""
-    n = task.dq_now.shape[0]
+def speed_bounds(task):
+    """Per-joint (lower, upper) speed bounds (n,) arrays, rad/s: the task's joint-limit box
+    (-inf / inf without one)."""
     if task.bounds is None:
-        cap = math.inf if parameters.dq_max is None else parameters.dq_max
-        return np.full(n, -cap), np.full(n, cap)
-    if parameters.dq_max is None:
-        return task.bounds.lower, task.bounds.upper
-    return np.maximum(task.bounds.lower, -parameters.dq_max), np.minimum(task.bounds.upper, parameters.dq_max)
+        n = task.dq_now.shape[0]
+        return np.full(n, -math.inf), np.full(n, math.inf)
+    return task.bounds.lower, task.bounds.upper
 
 
 def interval_for_task(task, parameters, period: float | None) -> IntervalChoice | None:
     """:func:`choose_interval` for a :class:`~solvers.resolvers.base.VelocityTask` with a 1-D
     kernel, by the compiled twin (the same arguments; arrays are taken as they are)."""
-    lower, upper = speed_bounds(task, parameters)
+    lower, upper = speed_bounds(task)
     vs = task.stribeck_velocity
     answer = _native.choose_interval(task.pinv.null_vector, task.particular, task.dq_now, lower, upper, vs,
                                      vs * (1.0 + parameters.margin), parameters.continuity_weight,
-                                     parameters.hysteresis, slew_reach(parameters, period))
+                                     slew_reach(parameters, period))
     return None if answer is None else IntervalChoice(*answer)

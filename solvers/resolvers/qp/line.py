@@ -49,10 +49,11 @@ STILL_JOINT = 1e-12
 
 
 def line_parameters(stribeck_velocity: float, parameters) -> tuple:
-    """The kernel's parameter tuple for v_s and a :class:`.QpParameters` (dq_max None -> inf)."""
-    return (stribeck_velocity, parameters.margin, math.inf if parameters.dq_max is None else parameters.dq_max,
-            parameters.slack_linear_weight, parameters.slack_quadratic_weight, parameters.continuity_weight,
-            ZERO_FRACTION, STILL_JOINT)
+    """The kernel's parameter tuple for v_s and a :class:`.QpParameters`. Its uniform speed cap
+    is unbounded: the joint limits' box (per joint) is applied by the lanes around the kernel."""
+    advanced = parameters.advanced
+    return (stribeck_velocity, parameters.margin, math.inf, advanced.slack_linear_weight,
+            advanced.slack_quadratic_weight, parameters.continuity_weight, ZERO_FRACTION, STILL_JOINT)
 
 
 def solve_line(normal, particular, current, signs, stribeck_velocity: float, parameters, stage=None):

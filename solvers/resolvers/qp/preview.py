@@ -5,7 +5,7 @@ the unit null vector, z in rad/s). The ``interval`` policy (:mod:`.intervals`) c
 present step alone: it learns that its band-free interval is closing only when it has closed, and
 with a bounded acceleration it then crosses the band on its way to the next one. ``preview``
 plans z by dynamic programming over a horizon of predicted tasks j = 0 (this call), 1 .. H
-(``preview_step`` = Delta apart, H = preview_horizon / preview_step):
+(``preview.step`` = Delta apart, H = preview.horizon / preview.step):
 
     minimise   sum_j c_j(z_j),
     c_j(z) = #{i : |theta_i| < v_s}
@@ -29,7 +29,7 @@ candidate nearest the QP's own minimiser (the continuity target c / a of :mod:`.
 ``solvers._native.plan_null_path`` (solvers/native/preview.cpp, same arguments, tested against it).
 
 Predicted tasks (:class:`PathPreview`): p and n extrapolated linearly in time at their rate over
-the last ``preview_step`` of calls; the speed bounds held at this call's.
+the last ``preview.step`` of calls; the speed bounds held at this call's.
 
 How the plan is used depends on the call period h:
 
@@ -69,9 +69,9 @@ BEYOND_LIMITS = 1e6
 #: Grid cells per step reach: the plan's resolution in z is reach / GRID_CELLS_PER_REACH.
 GRID_CELLS_PER_REACH = 8
 #: At most this many grid cells (a coarser grid beyond): the plan's work and memory stay bounded
-#: whatever the reaches (a tiny preview_step beside a wide slew window would ask for billions).
+#: whatever the reaches (a tiny preview.step beside a wide slew window would ask for billions).
 MAX_GRID_CELLS = 1024
-#: A call period at least this fraction of ``preview_step`` plans at every call.
+#: A call period at least this fraction of ``preview.step`` plans at every call.
 EVERY_CALL = 0.75
 #: Costs equal within this count as a tie (the costs are counts plus multiples of 1e-4 weights).
 _TIE = 1e-9
@@ -267,7 +267,7 @@ def preview_for_task(task, parameters):
     if preview is None or not period or accel is None:
         return None
     normal, particular, current = task.pinv.null_vector, task.particular, task.dq_now
-    lower, upper = speed_bounds(task, parameters)
+    lower, upper = speed_bounds(task)
     vs = task.stribeck_velocity
     floor = vs * (1.0 + parameters.margin)
     n_list, p_list, now_list = normal.tolist(), particular.tolist(), current.tolist()

@@ -29,7 +29,7 @@ from enum import StrEnum
 import numpy as np
 
 from ..base import VelocityTask
-from .parameters import QpParameters
+from ...parameters.qp import QpParameters
 from .intervals import interval_for_task
 from .signs import choose_signs
 
@@ -146,7 +146,6 @@ class SlackQp:
         reference: u_ref = J^+ x_dot / v_s (n,).
         current: u_now = theta_dot_now / v_s (n,).
         floor: 1 + margin.
-        bound: dq_max / v_s, or None.
         joint_lower, joint_upper: the joint limits' velocity box (task.bounds, :mod:`solvers.limits`)
             / v_s, (n,) each, or None when the task carries no limits.
         cache: per-problem memo (standard forms per stage, a backend's precomputations), so that
@@ -162,7 +161,6 @@ class SlackQp:
     reference: np.ndarray
     current: np.ndarray
     floor: float
-    bound: float | None
     joint_lower: np.ndarray | None = None
     joint_upper: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False)
@@ -188,18 +186,15 @@ class SlackQp:
             reference=task.particular / scale,
             current=task.dq_now / scale,
             floor=1.0 + parameters.margin,
-            bound=None if parameters.dq_max is None else parameters.dq_max / scale,
             joint_lower=None if box is None else box.lower / scale,
             joint_upper=None if box is None else box.upper / scale,
         )
 
     def velocity_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds lb <= u <= ub (n,) of every stage: dq_max and the joint limits together, scaled."""
-        bound = np.inf if self.bound is None else self.bound
-        lower, upper = np.full(self.n, -bound), np.full(self.n, bound)
-        if self.joint_lower is not None:
-            lower, upper = np.maximum(lower, self.joint_lower), np.minimum(upper, self.joint_upper)
-        return lower, upper
+        """Bounds lb <= u <= ub (n,) of every stage: the joint limits' box, scaled (+-inf without one)."""
+        if self.joint_lower is None:
+            return np.full(self.n, -np.inf), np.full(self.n, np.inf)
+        return self.joint_lower, self.joint_upper
 
     @property
     def n(self) -> int:
@@ -242,8 +237,9 @@ class SlackQp:
         p = self.parameters
         tracking, continuity = u - self.reference, u - self.current
         value = 0.5 * float(tracking @ tracking) + 0.5 * p.continuity_weight * float(continuity @ continuity)
+        advanced = p.advanced
         if s is not None:
-            value += p.slack_linear_weight * float(s.sum()) + 0.5 * p.slack_quadratic_weight * float(s @ s)
+            value += advanced.slack_linear_weight * float(s.sum()) + 0.5 * advanced.slack_quadratic_weight * float(s @ s)
         if t is not None:
-            value += 0.5 * p.task_slack_weight * float(t @ t)
+            value += 0.5 * advanced.task_slack_weight * float(t @ t)
         return value

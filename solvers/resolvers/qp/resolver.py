@@ -32,20 +32,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...limits import feasible_task_scale, held_at_bounds
+from ...parameters.notes import Note
 from ..base import Resolution, Status, VelocityTask
 from . import backends
 from .backends import QpSolution, SolverSettings
 from .backends.nullspace import first_feasible_stage, solve_nullspace
-from .details import QpDetails, QpFallback
+from ...parameters.qp import QpDetails, QpFallback
 from ...band import line_intervals
 from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_bounds, slew_reach, speed_bounds
 from .line import fast_lane, line_answer, solve_line
-from .parameters import QpParameters
+from ...parameters.qp import QpParameters
 from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
 from .relaxation import objective as relaxation_objective
 from .relaxation import relaxed_velocity, returning_velocity
-from .signs import choose_signs
 from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
 
 
@@ -69,9 +69,9 @@ class QpResolver:
     def __init__(self, parameters: QpParameters | None = None):
         if parameters is not None and not isinstance(parameters, QpParameters):
             raise TypeError(f"QpResolver expects QpParameters, got {type(parameters).__name__}")
-        self.parameters = parameters or QpParameters()
-        self.settings = SolverSettings(self.parameters.tolerance, self.parameters.time_limit_s, self.parameters.solver)
-        self.chain = self.parameters.chain
+        self.parameters = parameters = parameters or QpParameters()
+        self.chain = backends.chain_of(parameters)  # raises UnknownBackendError for a backend not installed
+        self.settings = SolverSettings(parameters.advanced.tolerance, parameters.time_limit_s, parameters.solver)
         self._fast = self.chain[0] == "nullspace"
 
     def path_preview(self) -> PathPreview | None:
@@ -79,7 +79,7 @@ class QpResolver:
         None when this configuration does not preview (sign_policy other than ``preview``)."""
         if self.parameters.sign_policy != "preview":
             return None
-        return PathPreview(self.parameters.preview_horizon, self.parameters.preview_step)
+        return PathPreview(self.parameters.preview.horizon, self.parameters.preview.step)
 
     def resolve(self, task: VelocityTask) -> Resolution:
         if task.preview is not None and task.pinv.null_vector is not None:
@@ -99,7 +99,8 @@ class QpResolver:
                               task.bounds)
         resolution = self._resolve(slower, scaled=True)
         resolution.limit_scale = scale
-        resolution.notes.append(f"twist infeasible within the joint limits: followed {scale:.3g}x as fast (same direction)")
+        resolution.notes.append(Note("twist_scaled", f"twist infeasible within the joint limits: followed {scale:.3g}x "
+                                     "as fast (same direction)"))
         return resolution
 
     def _resolve(self, task: VelocityTask, scaled: bool = False) -> Resolution | None:
@@ -162,10 +163,8 @@ class QpResolver:
             interval = self._interval_lane(task, normal, vs)
             if interval is not None:
                 return interval
-        signs = None  # keep: read inside the kernel's pass
-        if parameters.sign_policy not in ("keep", "interval", "preview"):
-            signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, vs)
-        answer = fast_lane(task.jacobian, task.twist, normal, task.particular, task.dq_now, signs, vs, parameters)
+        # keep's signs, read inside the kernel's pass (the fallback of every policy, .signs)
+        answer = fast_lane(task.jacobian, task.twist, normal, task.particular, task.dq_now, None, vs, parameters)
         if answer is None:
             return None
         stage, dq, slack, signs, objective = answer
@@ -181,10 +180,9 @@ class QpResolver:
         if stage is Stage.SLACK:
             active = [i for i, value in enumerate(slack) if value > 0.0]
             if active:
-                notes.append(f"floor slack active at joints {active}")
+                notes.append(_floor_slack(active))
         limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
-        details = QpDetails("nullspace", "closed_form", 0, stage.value, slack, signs, objective, [], True,
-                            (1.0 + parameters.margin) * vs, 0.0)
+        details = _lane_details("closed_form", stage.value, slack, signs, objective, (1.0 + parameters.margin) * vs)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     def _interval_lane(self, task: VelocityTask, normal: np.ndarray, vs: float) -> Resolution | None:
@@ -237,11 +235,12 @@ class QpResolver:
                     return returning
         if active:
             doing = "following the preview plan" if planned else "moving between band-free intervals"
-            notes.append(f"{doing}: floor slack at joints {active}")
+            notes.append(Note("following_plan" if planned else "slewing", f"{doing}: floor slack at joints {active}",
+                              tuple(active)))
         signs = [1 if v > 0 else -1 for v in choice.signs]
         limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
-        details = QpDetails("nullspace", "preview" if planned else "interval", 0, stage.value, slack, signs, objective,
-                            [], True, (1.0 + parameters.margin) * vs, 0.0)
+        details = _lane_details("preview" if planned else "interval", stage.value, slack, signs, objective,
+                                (1.0 + parameters.margin) * vs)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
     def _relaxed(self, task: VelocityTask, normal: np.ndarray, exact: np.ndarray, vs: float) -> Resolution | None:
@@ -250,7 +249,7 @@ class QpResolver:
         chose the band there is not overruled), or no answer clears the band within
         ``task_tolerance``."""
         parameters = self.parameters
-        lower, upper = speed_bounds(task, parameters)
+        lower, upper = speed_bounds(task)
         floor = vs * (1.0 + parameters.margin)
         reach = slew_reach(parameters, task.period)
         n_list, p_list, now_list = normal.tolist(), task.particular.tolist(), task.dq_now.tolist()
@@ -265,8 +264,8 @@ class QpResolver:
         dq, error = found
         if not (np.all(np.isfinite(dq)) and np.all(np.abs(dq) >= floor * (1.0 - FLOOR_TOLERANCE))):
             return None
-        notes = [f"task relaxed within task_tolerance: ||J theta_dot - x_dot|| = {error:.3g} "
-                 f"(tolerance {parameters.task_tolerance:.3g}) to keep every joint clear of the band"]
+        notes = [Note("task_relaxed", f"task relaxed within task_tolerance: ||J theta_dot - x_dot|| = {error:.3g} "
+                 f"(tolerance {parameters.task_tolerance:.3g}) to keep every joint clear of the band")]
         return self._relaxation_answer(task, dq, exact, error, [0.0] * dq.shape[0], notes)
 
     def _returning(self, task: VelocityTask, exact: np.ndarray, vs: float, reach: float) -> Resolution | None:
@@ -275,27 +274,28 @@ class QpResolver:
         or the way back would leave a task error beyond ``task_tolerance``."""
         if float(np.linalg.norm(task.jacobian @ task.dq_now - task.twist)) <= RESIDUAL_TOLERANCE:
             return None
-        lower, upper = speed_bounds(task, self.parameters)
+        lower, upper = speed_bounds(task)
         dq, error = returning_velocity(task.jacobian, task.twist, exact, task.dq_now, lower, upper, reach)
         if not (np.all(np.isfinite(dq)) and error <= self.parameters.task_tolerance):
             # beyond the tolerance (e.g. a measured theta_dot_now far off the task: a servo's
             # error, not a relaxation to leave): the exact answer stands
             return None
-        notes = [f"returning to the task after a relaxation at the slew bound: ||J theta_dot - x_dot|| = {error:.3g}"]
+        notes = [Note("task_returning", "returning to the task after a relaxation at the slew bound: "
+                      f"||J theta_dot - x_dot|| = {error:.3g}")]
         slack = np.maximum(vs * (1.0 + self.parameters.margin) - np.abs(dq), 0.0)
         slack = np.where(slack > FLOOR_TOLERANCE * vs, slack, 0.0).tolist()
         return self._relaxation_answer(task, dq, exact, error, slack, notes)
 
     def _relaxation_answer(self, task: VelocityTask, dq: np.ndarray, exact: np.ndarray, error: float, slack: list,
-                           notes: list[str]) -> Resolution:
+                           notes: list[Note]) -> Resolution:
         """A relaxed or returning theta_dot as the QP's ``degraded`` answer, stage ``relaxed``."""
         vs = task.stribeck_velocity
         floor = vs * (1.0 + self.parameters.margin)
         signs = [1 if v >= 0 else -1 for v in dq.tolist()]
         held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
         limited = _limit_notes(task, held, signs, floor, notes)
-        details = QpDetails("nullspace", "relaxation", 0, Stage.RELAXED.value, slack, signs,
-                            relaxation_objective(dq, error, exact, vs), [], True, floor, error)
+        details = _lane_details("relaxation", Stage.RELAXED.value, slack, signs,
+                                relaxation_objective(dq, error, exact, vs), floor, error)
         return Resolution(dq, _DEGRADED, details, notes, limited)
 
     # -- one backend, all its stages ------------------------------------------------------------
@@ -371,21 +371,21 @@ class QpResolver:
     def _answer(self, problem: SlackQp, accepted: _Accepted, fallbacks) -> Resolution:
         notes = []
         if fallbacks:
-            notes.append("fallback: " + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks))
+            notes.append(Note("fallback", "fallback: " + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks)))
         slack = accepted.slack.tolist()
         active = [i for i, value in enumerate(slack) if value > 0.0]
         if active:
-            notes.append(f"floor slack active at joints {active}")
+            notes.append(_floor_slack(active))
         if accepted.stage is Stage.RELAXED:
-            notes.append("task equality relaxed (near-singular J*, or infeasible within dq_max and the joint limits)")
+            notes.append(Note("task_equality_relaxed", "task equality relaxed (near-singular J*): least-squares task error"))
         signs = _sign_list(problem)
         task = problem.task
         held = () if task.bounds is None else held_at_bounds(accepted.dq, task.bounds, FLOOR_TOLERANCE * problem.scale)[0]
         limited = _limit_notes(task, held, signs, problem.floor * problem.scale, notes)
         details = QpDetails(
-            accepted.backend, accepted.solution.status, accepted.iterations, str(accepted.stage), slack,
-            signs, accepted.objective, fallbacks, True, problem.floor * problem.scale,
-            _norm(accepted.task_slack),
+            backend=accepted.backend, solver_status=accepted.solution.status, iterations=accepted.iterations,
+            stage=str(accepted.stage), slack=slack, signs=signs, objective=accepted.objective,
+            floor=problem.floor * problem.scale, fallbacks=fallbacks, task_slack_norm=_norm(accepted.task_slack),
         )
         return Resolution(dq=accepted.dq, status=Status.DEGRADED if notes else Status.OK, details=details, notes=notes,
                           limited=limited)
@@ -397,21 +397,27 @@ class QpResolver:
         finite = bool(np.all(np.isfinite(dq)))
         residual = float(np.linalg.norm(task.jacobian @ dq - task.twist)) if finite else float("inf")
         slack = np.maximum(problem.floor * problem.scale - problem.signs * dq, 0.0) if finite else np.zeros(problem.n)
-        notes = ["every QP backend failed; answered with pinv: " + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks)]
+        notes = [Note("all_backends_failed", "every QP backend failed; answered with pinv: "
+                      + "; ".join(f"{f.backend}: {f.reason}" for f in fallbacks))]
         if task.pinv.damped:  # resolve() adds its damping note only to an ``ok`` answer
-            notes.append(f"near-singular Jacobian: damped pseudo-inverse (mu={task.pinv.damping:.3g}), "
-                         f"task residual {residual:.3g}")
+            notes.append(Note("near_singular", f"near-singular Jacobian: damped pseudo-inverse "
+                              f"(mu={task.pinv.damping:.3g}), task residual {residual:.3g}"))
         objective = problem.objective(dq / problem.scale, slack / problem.scale) if finite else 0.0
         details = QpDetails(
-            "pinv", "pinv", 0, "pinv", slack.tolist(), _sign_list(problem), objective, fallbacks,
-            finite and residual <= RESIDUAL_TOLERANCE, problem.floor * problem.scale, 0.0,
+            backend="pinv", solver_status="pinv", iterations=0, stage="pinv", slack=slack.tolist(),
+            signs=_sign_list(problem), objective=objective, floor=problem.floor * problem.scale, fallbacks=fallbacks,
+            verified=finite and residual <= RESIDUAL_TOLERANCE,
         )
         if not finite:
             return Resolution(dq=None, status=Status.FAILED, details=details, notes=notes)
         return Resolution(dq=dq, status=Status.DEGRADED, details=details, notes=notes)
 
 
-def _limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, notes: list[str]) -> tuple[int, ...]:
+def _floor_slack(active: list[int]) -> Note:
+    return Note("floor_slack", f"floor slack active at joints {active}", tuple(active))
+
+
+def _limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, notes: list[Note]) -> tuple[int, ...]:
     """The joints the limits held at a bound (``held``), with notes saying so (appended to ``notes``).
 
     Where a joint's floor side lies beyond its limits (sigma_i = +1 and upper_i < floor, or
@@ -422,11 +428,12 @@ def _limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float,
     if bounds is None:
         return ()
     if held:
-        notes.append(f"joint limits hold the answer at a bound: {bounds.describe(held)}")
+        notes.append(Note("joint_limit_bound", f"joint limits hold the answer at a bound: {bounds.describe(held)}", held))
     beyond = [i for i, (sign, low, high) in enumerate(zip(signs, bounds.lower.tolist(), bounds.upper.tolist()))
               if (sign > 0 and high < floor) or (sign < 0 and low > -floor)]
     if beyond:
-        notes.append(f"Stribeck floor beyond the joint limits at joints {beyond}: the limits win (floor slack)")
+        notes.append(Note("floor_beyond_limits", f"Stribeck floor beyond the joint limits at joints {beyond}: the limits "
+                          "win (floor slack)", tuple(beyond)))
     return held
 
 
@@ -438,6 +445,14 @@ def _unless_numeric_error(answer, *arguments):
         return answer(*arguments)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         return None
+
+
+def _lane_details(lane: str, stage: str, slack, signs, objective: float, floor: float,
+                  task_slack_norm: float = 0.0) -> QpDetails:
+    """The details of an answer of the null-space lanes (closed form, interval, preview,
+    relaxation): checked in the same pass, no backend iterations, no fallbacks."""
+    return QpDetails(backend="nullspace", solver_status=lane, iterations=0, stage=stage, slack=slack, signs=signs,
+                     objective=objective, floor=floor, task_slack_norm=task_slack_norm)
 
 
 def _sign_list(problem: SlackQp) -> list[int]:
@@ -452,3 +467,9 @@ def _norm(vector: np.ndarray | None) -> float:
 #: feasible set within the limits is not a single point (rounding would then call it infeasible)
 _SCALE_BACKOFF = 1.0 - 1e-6
 _OK, _DEGRADED = Status.OK, Status.DEGRADED
+
+
+def readiness_variants() -> dict[str, QpParameters]:
+    """One variant per installed QP backend, fallbacks disabled: the named backend itself must
+    answer (the readiness probe's list, :meth:`solvers.parameters.ResolverSpec.readiness_variants`)."""
+    return {f"qp/{backend}": QpParameters(backend=backend, fallbacks=()) for backend in backends.BACKENDS}

@@ -3,13 +3,10 @@
 The floor is the union of two half-lines; fixing sigma_i turns it into the convex constraint
 sigma_i theta_dot_i >= v_s (1 + margin). Policies:
 
-* ``keep`` (default): the sign of theta_dot_now,i when |theta_dot_now,i| >= v_s (a joint that is
+* ``keep``: the sign of theta_dot_now,i when |theta_dot_now,i| >= v_s (a joint that is
   already clear of the band stays on its side: no reversal through zero), otherwise the sign of
   the particular solution (J^+ x_dot)_i, and +1 when that is ~0.
-* ``reference``: always the sign of (J^+ x_dot)_i (+1 when ~0): follow the minimum-norm motion,
-  accepting reversals.
-* ``current``: always the sign of theta_dot_now,i (then of (J^+ x_dot)_i, then +1, when ~0).
-* ``interval``: the signs of a band-free interval of ker J, chosen for continuity
+* ``interval`` (default): the signs of a band-free interval of ker J, chosen for continuity
   (:mod:`.intervals`); with a null space other than a line, or no band-free interval, ``keep``.
 * ``preview``: the null-space motion chosen by looking ahead along the path (:mod:`.preview`),
   when the caller gives a preview (the simulator); otherwise exactly ``interval``.
@@ -19,14 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-SIGN_POLICIES = ("keep", "reference", "current", "interval", "preview")
+from ...parameters.qp import SIGN_POLICIES
 
 #: |x| below this fraction of v_s counts as "~0" when reading a sign.
 ZERO_FRACTION = 1e-6
-
-
-def _sign_or(values: np.ndarray, fallback: np.ndarray, zero: float) -> np.ndarray:
-    return np.where(np.abs(values) > zero, np.sign(values), fallback)
 
 
 def keep_signs(dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float,
@@ -45,13 +38,9 @@ def keep_signs(dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: fl
 
 
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
-    """sigma (n,) of +-1.0 for ``policy``; ``particular`` is J^+ x_dot (rad/s)."""
-    if policy in ("keep", "interval", "preview"):  # keep is their fallback; .intervals / .preview decide
-        return keep_signs(dq_now, particular, stribeck_velocity)
-    zero = ZERO_FRACTION * stribeck_velocity
-    reference = _sign_or(particular, 1.0, zero)
-    if policy == "reference":
-        return reference
-    if policy == "current":
-        return _sign_or(dq_now, reference, zero)
-    raise ValueError(f"sign_policy: unknown policy {policy!r}; choose one of {', '.join(SIGN_POLICIES)}")
+    """sigma (n,) of +-1.0 for ``policy`` (one of :data:`SIGN_POLICIES`); ``particular`` is J^+ x_dot
+    (rad/s). Every policy starts from ``keep``'s signs: ``interval`` and ``preview`` replace them
+    where a band-free interval or a plan decides (:mod:`.intervals`, :mod:`.preview`)."""
+    if policy not in SIGN_POLICIES:
+        raise ValueError(f"sign_policy: unknown policy {policy!r}; choose one of {', '.join(SIGN_POLICIES)}")
+    return keep_signs(dq_now, particular, stribeck_velocity)

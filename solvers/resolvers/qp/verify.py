@@ -46,17 +46,10 @@ def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray
         reasons.append(f"task residual {residual:.3g} > {RESIDUAL_TOLERANCE:g}")
     # seven joints: plain floats are cheaper than numpy reductions; NaN fails every comparison
     floor = problem.floor * v_s - tolerance
-    limit = math.inf if problem.bound is None else problem.parameters.dq_max + tolerance
-    short, fast = [], []
-    for i, (d, s, sign) in enumerate(zip(dq.tolist(), slack.tolist(), problem.signs.tolist())):
-        if not (sign * d + s >= floor and s >= -tolerance):
-            short.append(i)
-        if not abs(d) <= limit:
-            fast.append(i)
+    short = [i for i, (d, s, sign) in enumerate(zip(dq.tolist(), slack.tolist(), problem.signs.tolist()))
+             if not (sign * d + s >= floor and s >= -tolerance)]
     if short:
         reasons.append(f"floor violated beyond the reported slack (or non-finite slack) at joints {short}")
-    if fast:
-        reasons.append(f"|dq| exceeds dq_max at joints {fast}")
     outside = outside_joint_limits(problem, dq, tolerance)
     if outside:
         reasons.append(f"dq outside the joint limits at joints {outside}")

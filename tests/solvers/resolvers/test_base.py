@@ -96,7 +96,7 @@ def test_output_is_finite_and_status_honest_on_any_state(seed, name, twist_scale
         assert np.array_equal(result.dq, np.zeros(7)) and result.diagnostics.notes
     elif damped:
         assert result.status is Status.DEGRADED and result.diagnostics.damping > 0.0
-        assert any("near-singular" in note for note in result.diagnostics.notes)
+        assert "near_singular" in [note.code for note in result.diagnostics.notes]
     else:
         assert result.status is Status.OK
     if twist_scale <= 1e6 and not damped:
@@ -111,8 +111,7 @@ def test_overflowing_twist_fails_safely_with_zero_command():
     assert result.status is Status.FAILED and np.array_equal(result.dq, np.zeros(7))
     assert result.diagnostics.task_residual == np.finfo(float).max
     # J^+ x_dot itself overflows (QR route) or only the residual does: either note says so
-    note = result.diagnostics.notes[-1]
-    assert "residual is not representable" in note or "non-finite joint velocities" in note
+    assert result.diagnostics.notes[-1].code in ("residual_overflow", "non_finite")
 
 
 def test_huge_representable_twist_is_solved_exactly():
@@ -130,7 +129,7 @@ def test_resolver_exception_becomes_failed_status(error):
     result = resolve(Raising(error), jac, twist, dq_now, VS)
     assert result.status is Status.FAILED
     assert np.array_equal(result.dq, np.zeros(7))
-    assert result.diagnostics.notes == (f"resolver error: {error}",)
+    assert [(n.code, n.message) for n in result.diagnostics.notes] == [("resolver_error", f"resolver error: {error}")]
     assert result.diagnostics.task_residual == pytest.approx(np.linalg.norm(twist))
     assert result.diagnostics.joints_below_stribeck == tuple(range(7))
 
@@ -147,7 +146,7 @@ def test_bad_resolver_output_becomes_failed_status(dq, note):
     jac, twist, dq_now = random_arm_state(np.random.default_rng(5))
     result = resolve(Returning(dq), jac, twist, dq_now, VS)
     assert result.status is Status.FAILED and np.array_equal(result.dq, np.zeros(7))
-    assert note in result.diagnostics.notes[-1]
+    assert note in result.diagnostics.notes[-1].message
 
 
 def test_huge_but_finite_output_is_not_mistaken_for_non_finite():
@@ -157,9 +156,8 @@ def test_huge_but_finite_output_is_not_mistaken_for_non_finite():
     result = resolve(Returning(np.full(7, 1e308)), jac, twist, dq_now, VS)
     assert result.status is Status.FAILED
     # J^+ x_dot itself overflows (QR route) or only the residual does: either note says so
-    note = result.diagnostics.notes[-1]
-    assert "residual is not representable" in note or "non-finite joint velocities" in note
-    assert not any("non-finite" in note for note in result.diagnostics.notes)
+    assert result.diagnostics.notes[-1].code in ("residual_overflow", "non_finite")
+    assert "non_finite" not in [note.code for note in result.diagnostics.notes]
 
 
 @pytest.mark.parametrize(
@@ -176,7 +174,7 @@ def test_malformed_task_is_rejected_naming_the_field(args, field):
     with pytest.raises(ValueError, match=field):
         VelocityTask(*args)
     result = resolve(make_resolver("gpm"), *args)
-    assert result.status is Status.FAILED and field in result.diagnostics.notes[0]
+    assert result.status is Status.FAILED and field in result.diagnostics.notes[0].message
     assert np.all(result.dq == 0.0)
 
 
@@ -185,7 +183,7 @@ def test_non_finite_jacobian_fails_with_a_note():
     jac[1, 2] = np.nan
     result = resolve(make_resolver("gpm"), jac, twist, dq_now, VS)
     assert result.status is Status.FAILED and np.all(result.dq == 0.0)
-    assert "SVD" in result.diagnostics.notes[0]
+    assert "SVD" in result.diagnostics.notes[0].message
 
 
 def test_degraded_status_keeps_the_resolver_notes():

@@ -159,7 +159,7 @@ def test_a_pole_guard_that_underflows_fails_instead_of_answering_with_an_infinit
     jac, twist, _ = random_arm_state(np.random.default_rng(7))
     result = resolve(GpmResolver(), jac, twist, np.zeros(7), 1e-170)
     assert result.status is Status.FAILED and np.array_equal(result.dq, np.zeros(7))
-    assert "pole" in result.diagnostics.notes[0]
+    assert "pole" in result.diagnostics.notes[0].message
 
 
 def test_pole_guard_bounds_the_gap():

@@ -58,7 +58,7 @@ def _honest(result) -> list[str]:
         problems.append(f"status ok although stage={d.stage} fallbacks={d.fallbacks}")
     if result.status is Status.OK and result.diagnostics.notes:
         problems.append("ok with notes")
-    if d.fallbacks and not any("fallback" in n or "failed" in n for n in result.diagnostics.notes):
+    if d.fallbacks and not {"fallback", "all_backends_failed"} & {n.code for n in result.diagnostics.notes}:
         problems.append("fallback not mentioned in the notes")
     return problems
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,6 @@ from solvers.robot import JointLimits
 from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
 from solvers.simulation import Scenario, simulate
-from solvers.simulation import runner
 
 #: rad/s: above the paper path's peak pinv speed (0.088 rad/s), so the task fits within it.
 LIMIT = 0.1
@@ -18,14 +19,12 @@ LIMIT = 0.1
 
 @pytest.fixture(scope="module")
 def limited_runs(paper_model):
-    patch = pytest.MonkeyPatch()
-    patch.setattr(runner, "band_speed_limit", lambda model: LIMIT)
-    try:
-        scenario = Scenario()
-        return {name: simulate(paper_model, scenario, make_resolver(name, parameters))
-                for name, parameters in (("pinv", None), ("qp", QpParameters(dq_max=LIMIT)))}
-    finally:
-        patch.undo()
+    # every command within the speed limit (the joint limits' velocities, tightened to LIMIT), and
+    # the band-free floor computed with the same limit
+    limits = dataclasses.replace(paper_model.limits, velocity=(LIMIT,) * paper_model.dof)
+    scenario = Scenario()
+    return {name: simulate(paper_model, scenario, make_resolver(name, parameters), limits=limits)
+            for name, parameters in (("pinv", None), ("qp", QpParameters()))}
 
 
 def test_no_resolver_beats_the_floor(limited_runs):

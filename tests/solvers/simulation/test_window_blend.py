@@ -34,10 +34,9 @@ def _steps_at_window_edges(result):
 def test_ramp_removes_the_step_at_t1_and_t2(paper_model, period):
     scenario = Scenario(control_period=period)
     threshold = scenario.velocity_jump_threshold
-    band_free = QpParameters(window_blend=0.0, max_acceleration=None)  # interval signs, switched at t1, t2
-    switched = simulate(paper_model, scenario, make_resolver("qp", band_free))
-    smooth = QpParameters()  # the default: 2 s ramps, slew bounded at 0.05 rad/s^2
-    ramped = simulate(paper_model, scenario, make_resolver("qp", smooth))
+    band_free = QpParameters(max_acceleration=None)  # interval signs, switched at t1, t2
+    switched = simulate(paper_model, scenario.with_changes(window_blend=0.0), make_resolver("qp", band_free))
+    ramped = simulate(paper_model, scenario, make_resolver("qp"))  # the default: 2 s ramps, slew at 0.05 rad/s^2
     assert _steps_at_window_edges(switched) > threshold  # the switch is a step (the test can fail)
     assert _steps_at_window_edges(ramped) <= threshold
     # the ramp leaves the task to the resolver's answers: both ends meet it

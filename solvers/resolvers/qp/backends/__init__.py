@@ -27,6 +27,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ....parameters.fields import ParameterError
+from ....parameters.qp import QP_BACKENDS
+
 if TYPE_CHECKING:  # the backend modules import the problem, which imports the parameters, which read this package
     from ..problem import SlackQp, Stage, StandardQp
 
@@ -118,7 +121,7 @@ BACKEND_MODULES = {
     "osqp": "osqp_",
     "qpsolvers": "qpsolvers_",
 }
-BACKEND_NAMES = tuple(BACKEND_MODULES)
+BACKEND_NAMES = QP_BACKENDS  # the parameters' list: BACKEND_MODULES has one module for each
 #: Backends tried when ``QpParameters.fallbacks`` is None: every installed one but ``qpsolvers``,
 #: which calls the same solvers again through a generic interface (it is there to be chosen).
 EXCLUDED_FROM_DEFAULT_CHAIN = ("qpsolvers",)
@@ -145,7 +148,31 @@ BACKENDS, UNAVAILABLE = _load()
 #: The chain when ``QpParameters.fallbacks`` is None, in order.
 DEFAULT_CHAIN = tuple(name for name in BACKEND_NAMES if name in BACKENDS and name not in EXCLUDED_FROM_DEFAULT_CHAIN)
 
+
+class UnknownBackendError(ParameterError):
+    """A backend (or the qpsolvers ``solver``) the parameters name is not installed here."""
+
+
+def chain_of(parameters) -> tuple[str, ...]:
+    """The backends a :class:`~solvers.parameters.QpParameters` tries, in order: ``backend``, then
+    ``fallbacks`` (None: :data:`DEFAULT_CHAIN`). Raises :class:`UnknownBackendError` naming the field
+    when one of them, or the qpsolvers ``solver``, is not installed."""
+    for field, names in (("backend", (parameters.backend,)), ("fallbacks", parameters.fallbacks or ())):
+        for name in names:
+            if name in UNAVAILABLE:
+                raise UnknownBackendError(field, f"backend {name!r} is {UNAVAILABLE[name]}; installed: "
+                                          f"{', '.join(BACKENDS)}", "QpParameters")
+    if parameters.solver is not None:
+        from .qpsolvers_ import available_solvers
+
+        installed = available_solvers()
+        if parameters.solver not in installed:
+            raise UnknownBackendError("solver", f"qpsolvers has no solver {parameters.solver!r} installed; "
+                                      f"installed: {', '.join(installed) or 'none'}", "QpParameters")
+    rest = parameters.fallbacks if parameters.fallbacks is not None else DEFAULT_CHAIN
+    return (parameters.backend,) + tuple(name for name in rest if name != parameters.backend)
+
 __all__ = [
     "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
-    "UNAVAILABLE", "trivially_infeasible",
+    "UNAVAILABLE", "UnknownBackendError", "chain_of", "trivially_infeasible",
 ]

@@ -80,8 +80,8 @@ def _solve_small_qp(problem, stage, basis, a, c, settings) -> QpSolution:
         bound_lo = bound_hi = np.zeros(0)
     else:
         p = problem.parameters
-        hessian = np.diag(np.concatenate([np.full(n, p.slack_quadratic_weight), np.full(k, a)]))
-        linear = np.concatenate([np.full(n, p.slack_linear_weight), -c])
+        hessian = np.diag(np.concatenate([np.full(n, p.advanced.slack_quadratic_weight), np.full(k, a)]))
+        linear = np.concatenate([np.full(n, p.advanced.slack_linear_weight), -c])
         floors = np.hstack([np.eye(n), problem.signs[:, None] * basis])
         box = np.hstack([np.zeros((n, n)), basis])
         rows = np.vstack([floors, box])

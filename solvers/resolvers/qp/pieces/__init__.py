@@ -15,7 +15,6 @@ from .floor import StribeckFloor
 from .joint_limits import JointLimitBounds
 from .task import TaskEquality
 from .tracking import ReferenceTracking
-from .velocity_limit import VelocityLimit
 
 
 class Piece(Protocol):
@@ -28,14 +27,12 @@ def pieces_for(problem: SlackQp, stage: Stage) -> list[Piece]:
     pieces: list[Piece] = [
         ReferenceTracking(problem.reference),
         ContinuityTerm(problem.current, p.continuity_weight),
-        TaskEquality(problem.jacobian, problem.target, p.task_slack_weight),
-        StribeckFloor(problem.signs, problem.floor, p.slack_linear_weight, p.slack_quadratic_weight),
+        TaskEquality(problem.jacobian, problem.target, p.advanced.task_slack_weight),
+        StribeckFloor(problem.signs, problem.floor, p.advanced.slack_linear_weight, p.advanced.slack_quadratic_weight),
     ]
-    if problem.bound is not None:
-        pieces.append(VelocityLimit(problem.bound))
     if problem.joint_lower is not None:
         pieces.append(JointLimitBounds(problem.joint_lower, problem.joint_upper))
     return pieces
 
 
-__all__ = ["ContinuityTerm", "JointLimitBounds", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "VelocityLimit", "pieces_for"]
+__all__ = ["ContinuityTerm", "JointLimitBounds", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "pieces_for"]

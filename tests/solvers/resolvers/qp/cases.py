@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from solvers.limits import velocity_bounds
 from solvers.resolvers import VelocityTask
+from solvers.robot import JointLimits
 from tests.conftest import PAPER_Q0
 
 V_S = np.deg2rad(0.2)  # the paper's Stribeck velocity, 3.4907e-3 rad/s
@@ -30,6 +32,22 @@ def random_task(model, rng, speed: float, rows=slice(None)) -> VelocityTask:
     twist *= speed * V_S * np.sqrt(model.dof) / np.linalg.norm(np.linalg.pinv(jacobian) @ twist)
     dq_now = rng.normal(size=model.dof) * speed * V_S
     return VelocityTask(jacobian, twist, dq_now, V_S)
+
+
+def speed_box(n: int, dq_max: float):
+    """The joint limits' box of a joint speed limit |theta_dot_i| <= dq_max alone (rad/s, no
+    position limits), for ``n`` joints."""
+    inf = float("inf")
+    return velocity_bounds(JointLimits((-inf,) * n, (inf,) * n, (dq_max,) * n, (inf,) * n, (inf,) * n), np.zeros(n))
+
+
+def speed_limited(task: VelocityTask, dq_max: float | None) -> VelocityTask:
+    """``task`` with the joint speed limit |theta_dot_i| <= dq_max (rad/s) as its joint-limit box;
+    None: unchanged."""
+    if dq_max is None:
+        return task
+    return VelocityTask(task.jacobian, task.twist, task.dq_now, task.stribeck_velocity, task.period,
+                        speed_box(task.dof, dq_max))
 
 
 def feasible_task(model, rng, speed: float, margin: float = 0.01, rows=slice(None)):
@@ -68,7 +86,8 @@ def kkt_violations(task: VelocityTask, parameters, signs, dq, slack, hard: bool,
     Stationarity is checked by finding multipliers with the right signs (equality: free; floor:
     [0, w_1] where the slack is zero, w_1 + w_2 s_i where it is positive, 0 where the floor is
     inactive; speed limit: >= 0 where active) by bounded least squares; complementary slackness
-    by requiring a positive slack only on an active floor; primal feasibility directly.
+    by requiring a positive slack only on an active floor; primal feasibility directly. The box
+    is the task's joint-limit bounds (none: unbounded).
     """
     p = parameters
     v_s = task.stribeck_velocity
@@ -84,8 +103,10 @@ def kkt_violations(task: VelocityTask, parameters, signs, dq, slack, hard: bool,
     gap = signs * u + s - b
     if np.any(gap < -tol) or np.any(s < -tol):
         problems.append("floor/slack feasibility")
-    bound = None if p.dq_max is None else p.dq_max / v_s
-    if bound is not None and np.any(np.abs(u) > bound + tol):
+    box = task.bounds
+    lower_u = np.full(len(u), -np.inf) if box is None else box.lower / v_s
+    upper_u = np.full(len(u), np.inf) if box is None else box.upper / v_s
+    if np.any(u > upper_u + tol) or np.any(u < lower_u - tol):
         problems.append("speed limit")
     # complementary slackness: positive slack only where the floor is active
     if np.any((s > tol) & (gap > tol)):
@@ -93,16 +114,17 @@ def kkt_violations(task: VelocityTask, parameters, signs, dq, slack, hard: bool,
     # stationarity: g = J^T lambda + sum sigma_i mu_i e_i - sum kappa_i e_i (box)
     g = (u - u_ref) + p.continuity_weight * (u - u_now)
     active = gap <= tol
-    known = np.where(s > tol, p.slack_linear_weight + p.slack_quadratic_weight * s, 0.0)
+    weights = p.advanced
+    known = np.where(s > tol, weights.slack_linear_weight + weights.slack_quadratic_weight * s, 0.0)
     free_floor = active & (s <= tol)
     columns, lower, upper = [J.T], [np.full(J.shape[0], -np.inf)], [np.full(J.shape[0], np.inf)]
     idx = np.flatnonzero(free_floor)
     columns.append(np.eye(len(u))[:, idx] * signs[idx])
     lower.append(np.zeros(idx.size))
-    upper.append(np.full(idx.size, np.inf if hard else p.slack_linear_weight))
-    if bound is not None:
-        top = np.flatnonzero(u >= bound - tol)
-        bottom = np.flatnonzero(u <= -bound + tol)
+    upper.append(np.full(idx.size, np.inf if hard else weights.slack_linear_weight))
+    if box is not None:
+        top = np.flatnonzero(u >= upper_u - tol)
+        bottom = np.flatnonzero(u <= lower_u + tol)
         columns += [-np.eye(len(u))[:, top], np.eye(len(u))[:, bottom]]
         lower += [np.zeros(top.size), np.zeros(bottom.size)]
         upper += [np.full(top.size, np.inf), np.full(bottom.size, np.inf)]

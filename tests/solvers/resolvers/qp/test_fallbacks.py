@@ -72,7 +72,7 @@ def test_a_failing_backend_falls_back_to_the_next(monkeypatch, task, primary, fa
     (fallback,) = result.details.fallbacks
     assert fallback.backend == primary and reason in fallback.reason
     assert result.diagnostics.task_residual <= 1e-8 and result.details.slack == [0.0] * 7
-    assert any(primary in note for note in result.diagnostics.notes)
+    assert any(primary in note.message for note in result.diagnostics.notes if note.code == "fallback")
 
 
 def test_the_null_space_path_falls_back_too(monkeypatch, task):
@@ -112,7 +112,7 @@ def test_a_damped_pinv_fallback_that_misses_the_task_is_not_verified(monkeypatch
     assert result.details.backend == "pinv" and result.status is Status.DEGRADED
     assert result.diagnostics.task_residual > 1e-3  # the 0.01 component outside the range of J
     assert result.details.verified is False
-    assert any("damped" in note for note in result.diagnostics.notes)
+    assert any(note.code == "near_singular" and "damped" in note.message for note in result.diagnostics.notes)
 
 
 def test_when_even_pinv_fails_the_status_is_failed(monkeypatch, task):

@@ -17,6 +17,8 @@ from solvers.resolvers import Status, resolve
 from solvers.resolvers.qp import QpParameters, QpResolver
 from solvers.resolvers.qp.intervals import choose_interval
 
+from .cases import speed_box
+
 V_S = 3.5e-3
 
 
@@ -32,8 +34,7 @@ def _reference(normal, particular, dq_now, parameters, lower, upper, reach=math.
     lower = [lower] * n if np.isscalar(lower) else list(lower)
     upper = [upper] * n if np.isscalar(upper) else list(upper)
     return choose_interval(list(map(float, normal)), list(map(float, particular)), list(map(float, dq_now)),
-                           lower, upper, V_S, V_S * (1 + parameters.margin), parameters.continuity_weight,
-                           parameters.hysteresis, reach)
+                           lower, upper, V_S, V_S * (1 + parameters.margin), parameters.continuity_weight, reach)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -41,20 +42,20 @@ def test_chosen_interval_is_a_non_empty_band_free_interval(seed):
     """Over random states: whenever a band-free interval exists the choice is one of them, its
     signs make the floors feasible (the hard stage), and the answer is ok with every joint clear."""
     rng = np.random.default_rng(seed)
-    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.05)
+    parameters = QpParameters(sign_policy="interval", margin=0.01)
     resolver = QpResolver(parameters)
     feasible = 0
     for _ in range(60):
         jacobian, twist, dq_now = _state(rng, rng.choice([1e-3, 5e-3, 2e-2]))
         pinv, particular = minimum_norm_solution(jacobian, twist)
-        band = line_intervals(pinv.null_vector, particular, V_S * (1 + parameters.margin), parameters.dq_max)
+        band = line_intervals(pinv.null_vector, particular, V_S * (1 + parameters.margin), 0.05)
         choice = _reference(pinv.null_vector, particular, dq_now, parameters, -0.05, 0.05)
-        result = resolve(resolver, jacobian, twist, dq_now, V_S)
-        if result.details.stage != "relaxed":  # relaxed: dq_max cannot hold with the task (degraded)
+        result = resolve(resolver, jacobian, twist, dq_now, V_S, bounds=speed_box(7, 0.05))
+        if result.diagnostics.limit_scale == 1.0:
             assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
-        else:
+        else:  # the speed limit cannot hold with the task: followed more slowly, degraded
             assert result.status is Status.DEGRADED
-        assert np.all(np.abs(result.dq) <= parameters.dq_max * (1 + 1e-6))
+        assert np.all(np.abs(result.dq) <= 0.05 * (1 + 1e-6))
         if not band.feasible:
             assert choice is None
             continue
@@ -71,7 +72,7 @@ def test_stays_in_the_interval_holding_theta_dot_now():
     """No switch without need: when theta_dot_now's z lies in an interval, that one is chosen,
     even when another interval holds the minimum-norm point."""
     rng = np.random.default_rng(11)
-    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.1)
+    parameters = QpParameters(sign_policy="interval", margin=0.01)
     checked = 0
     for _ in range(200):
         jacobian, twist, _ = _state(rng, 5e-3)
@@ -91,14 +92,14 @@ def test_stays_in_the_interval_holding_theta_dot_now():
 
 def test_slew_is_bounded_by_max_acceleration_times_period():
     rng = np.random.default_rng(4)
-    parameters = QpParameters(sign_policy="interval", margin=0.01, dq_max=0.1, max_acceleration=0.05)
+    parameters = QpParameters(sign_policy="interval", margin=0.01, max_acceleration=0.05)
     resolver = QpResolver(parameters)
     slews = 0
     for _ in range(200):
         jacobian, twist, dq_now = _state(rng, 1e-2)
         pinv, particular = minimum_norm_solution(jacobian, twist)
-        result = resolve(resolver, jacobian, twist, dq_now, V_S, period=0.1)
-        if result.details.stage == "relaxed":
+        result = resolve(resolver, jacobian, twist, dq_now, V_S, period=0.1, bounds=speed_box(7, 0.1))
+        if result.diagnostics.limit_scale < 1.0:  # the speed limit cannot hold with the task
             continue
         assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-8
         step = float(pinv.null_vector @ (result.dq - dq_now))
@@ -112,9 +113,9 @@ def test_slew_is_bounded_by_max_acceleration_times_period():
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_twin_equals_the_reference(seed):
     """_native.choose_interval gives the reference's choice on random states, asymmetric bounds
-    (some one-sided: a joint near a position limit), hysteresis and slew bounds."""
+    (some one-sided: a joint near a position limit) and slew bounds."""
     rng = np.random.default_rng(100 + seed)
-    parameters = QpParameters(sign_policy="interval", hysteresis=float(rng.choice([0.0, 1e-3])))
+    parameters = QpParameters(sign_policy="interval")
     compared = infeasible = 0
     for _ in range(150):
         jacobian, twist, dq_now = _state(rng, rng.choice([1e-3, 5e-3, 2e-2]))
@@ -127,8 +128,7 @@ def test_compiled_twin_equals_the_reference(seed):
         reach = float(rng.choice([math.inf, 1e-3, 5e-3]))
         reference = _reference(pinv.null_vector, particular, dq_now, parameters, lower, upper, reach)
         twin = _native.choose_interval(pinv.null_vector, particular, dq_now, lower, upper, V_S,
-                                       V_S * (1 + parameters.margin), parameters.continuity_weight,
-                                       parameters.hysteresis, reach)
+                                       V_S * (1 + parameters.margin), parameters.continuity_weight, reach)
         if reference is None:
             assert twin is None
             infeasible += 1

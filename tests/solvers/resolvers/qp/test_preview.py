@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from solvers.resolvers import ParameterError, Status, make_resolver, resolve
-from solvers.resolvers.qp import QpParameters, QpResolver
+from solvers.parameters.fields import build
+from solvers.resolvers.qp import PreviewSettings, QpParameters, QpResolver
 from solvers.resolvers.qp.preview import (
     GRID_CELLS_PER_REACH,
     MAX_GRID_CELLS,
@@ -19,6 +20,8 @@ from solvers.resolvers.qp.preview import (
     plan_null_path,
     stage_costs,
 )
+
+from .cases import speed_box
 
 V_S = 3.5e-3
 
@@ -169,13 +172,13 @@ def _closing_sequence(steps, h):
 
 
 def _run(policy, sequence, h, preview=True):
-    parameters = QpParameters(sign_policy=policy, margin=0.1, max_acceleration=0.02, dq_max=0.03)
+    parameters = QpParameters(sign_policy=policy, margin=0.1, max_acceleration=0.02)
     resolver = QpResolver(parameters)
     state = resolver.path_preview() if preview else None
     dq = np.zeros(3)
     answers = []
     for jacobian, twist in sequence:
-        result = resolve(resolver, jacobian, twist, dq, V_S, period=h, preview=state)
+        result = resolve(resolver, jacobian, twist, dq, V_S, period=h, bounds=speed_box(3, 0.03), preview=state)
         assert result.status is not Status.FAILED
         assert np.linalg.norm(jacobian @ result.dq - twist) <= 1e-10
         dq = result.dq
@@ -193,21 +196,21 @@ def test_without_a_preview_the_answers_are_the_interval_policys():
 
 def test_only_the_preview_policy_makes_a_preview():
     assert QpResolver(QpParameters()).path_preview() is None
-    state = QpResolver(QpParameters(sign_policy="preview", preview_horizon=2.0, preview_step=0.25)).path_preview()
+    state = QpResolver(QpParameters(sign_policy="preview", preview=PreviewSettings(horizon=2.0, step=0.25))).path_preview()
     assert isinstance(state, PathPreview) and state.steps == 8
     assert QpResolver(QpParameters(sign_policy="preview")).path_preview() is not state  # fresh per run
 
 
 @pytest.mark.parametrize("changes, field", [
-    ({"preview_horizon": 0.05, "preview_step": 0.1}, "preview_horizon"),
-    ({"preview_horizon": 20.0, "preview_step": 0.1}, "preview_horizon"),
-    ({"preview_step": 0.0}, "preview_step"),
-    ({"preview_step": 0.005, "preview_horizon": 0.1}, "preview_step"),
-    ({"preview_horizon": math.inf}, "preview_horizon"),
+    ({"horizon": 0.05, "step": 0.1}, "preview.horizon"),
+    ({"horizon": 20.0, "step": 0.1}, "preview.horizon"),
+    ({"step": 0.0}, "preview.step"),
+    ({"step": 0.005, "horizon": 0.1}, "preview.step"),
+    ({"horizon": math.inf}, "preview.horizon"),
 ])
 def test_preview_parameters_are_checked(changes, field):
     with pytest.raises(ParameterError) as error:
-        QpParameters(sign_policy="preview", **changes)
+        build(QpParameters, {"sign_policy": "preview", "preview": changes})
     assert error.value.field == field
 
 

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from solvers.resolvers.qp import QpParameters, SlackQp, Stage
+from solvers.resolvers.qp import AdvancedQp, QpParameters, SlackQp, Stage
 
-from .cases import random_task
+from .cases import random_task, speed_limited
 
 
-def _problem(paper_model, rng, **parameters):
-    task = random_task(paper_model, rng, speed=5.0)
+def _problem(paper_model, rng, dq_max=None, **parameters):
+    task = speed_limited(random_task(paper_model, rng, speed=5.0), dq_max)
     return SlackQp.from_task(task, QpParameters(**parameters))
 
 
@@ -22,7 +22,8 @@ def _split(problem, stage, x):
 
 @pytest.mark.parametrize("stage", list(Stage))
 def test_objective_equals_the_issue_objective_up_to_a_constant(paper_model, rng, stage):
-    problem = _problem(paper_model, rng, continuity_weight=0.7, slack_linear_weight=3.0, slack_quadratic_weight=2.0)
+    problem = _problem(paper_model, rng, continuity_weight=0.7,
+                       advanced=AdvancedQp(slack_linear_weight=3.0, slack_quadratic_weight=2.0))
     qp = problem.standard_form(stage)
     offsets = []
     for _ in range(5):
@@ -37,8 +38,8 @@ def _issue_feasible(problem, stage, x, tol=1e-9):
     ok = np.linalg.norm(residual) <= tol
     slack = np.zeros_like(u) if s is None else s
     ok &= np.all(problem.signs * u + slack >= problem.floor - tol) and np.all(slack >= -tol)
-    if problem.bound is not None:
-        ok &= np.all(np.abs(u) <= problem.bound + tol)
+    if problem.joint_lower is not None:  # the speed limit, as the joint limits' box
+        ok &= np.all(u <= problem.joint_upper + tol) and np.all(u >= problem.joint_lower - tol)
     return bool(ok)
 
 

@@ -12,6 +12,8 @@ from solvers.band import line_intervals
 from solvers.linalg import minimum_norm_solution
 from solvers.resolvers import ParameterError, Status, make_resolver, resolve
 from solvers.resolvers.qp import QpParameters, QpResolver
+
+from .cases import speed_box
 from solvers.resolvers.qp.relaxation import PULL, relaxed_velocity, returning_velocity
 
 V_S = 3.5e-3
@@ -92,13 +94,14 @@ def test_returning_velocity_moves_towards_the_task_within_the_slew():
 
 def test_a_resolver_with_a_tolerance_relaxes_only_where_the_exact_task_leaves_joints_in_the_band():
     rng = np.random.default_rng(5)
-    parameters = QpParameters(margin=0.5, dq_max=0.05)
+    parameters = QpParameters(margin=0.5)
+    tolerant = QpParameters(margin=0.5, task_tolerance=0.05)
+    box = speed_box(7, 0.05)
     floor = V_S * 1.5
     relaxed_count = 0
     for jacobian, twist, pinv, particular in _infeasible_states(rng, 8, floor, 0.05):
-        exact = resolve(QpResolver(parameters), jacobian, twist, particular, V_S)
-        relaxed = resolve(QpResolver(QpParameters(margin=0.5, dq_max=0.05, task_tolerance=0.05)), jacobian, twist,
-                          particular, V_S)
+        exact = resolve(QpResolver(parameters), jacobian, twist, particular, V_S, bounds=box)
+        relaxed = resolve(QpResolver(tolerant), jacobian, twist, particular, V_S, bounds=box)
         assert exact.status is Status.DEGRADED and exact.diagnostics.task_residual <= 1e-8
         if relaxed.details.stage == "relaxed":
             relaxed_count += 1
@@ -106,7 +109,7 @@ def test_a_resolver_with_a_tolerance_relaxes_only_where_the_exact_task_leaves_jo
             assert 1e-8 < relaxed.diagnostics.task_residual <= 0.05
             assert relaxed.details.task_slack_norm == pytest.approx(relaxed.diagnostics.task_residual)
             assert np.all(np.abs(relaxed.dq) >= floor * (1 - 1e-6))
-            assert any("task relaxed" in note for note in relaxed.diagnostics.notes)
+            assert "task_relaxed" in [note.code for note in relaxed.diagnostics.notes]
         else:  # no pattern within the tolerance: the exact answer, unchanged
             assert np.array_equal(relaxed.dq, exact.dq)
     assert relaxed_count > 0
@@ -115,9 +118,8 @@ def test_a_resolver_with_a_tolerance_relaxes_only_where_the_exact_task_leaves_jo
     twist = rng.normal(size=6) * 2e-2
     pinv, particular = minimum_norm_solution(jacobian, twist)
     if line_intervals(pinv.null_vector, particular, floor, 0.05).feasible:
-        a = resolve(QpResolver(parameters), jacobian, twist, particular, V_S)
-        b = resolve(QpResolver(QpParameters(margin=0.5, dq_max=0.05, task_tolerance=0.05)), jacobian, twist,
-                    particular, V_S)
+        a = resolve(QpResolver(parameters), jacobian, twist, particular, V_S, bounds=box)
+        b = resolve(QpResolver(tolerant), jacobian, twist, particular, V_S, bounds=box)
         assert np.array_equal(a.dq, b.dq)
 
 

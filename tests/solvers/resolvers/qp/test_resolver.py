@@ -13,18 +13,21 @@ from hypothesis import strategies as st
 
 from solvers.resolvers import Status, VelocityTask, make_resolver, resolve
 from solvers.resolvers.qp import BACKENDS as REGISTRY
-from solvers.resolvers.qp import QpParameters, SlackQp, SolverSettings, Stage
+from solvers.resolvers.qp import AdvancedQp, QpParameters, SlackQp, SolverSettings, Stage
 
-from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task, singular_task
+from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task, singular_task, speed_limited
 
 SPEEDS = [1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
 DETAIL_KEYS = {"backend", "solver_status", "iterations", "slack", "signs", "objective", "fallbacks", "verified"}
 seeds = st.integers(0, 2**32 - 1)
 
 
-def _run(task: VelocityTask, **parameters):
+def _run(task: VelocityTask, dq_max: float | None = None, **parameters):
+    """The keep-signs qp on ``task`` through resolve(), with the joint speed limit dq_max (rad/s)
+    as the joint limits' box when given."""
     resolver = make_resolver("qp", QpParameters.keep_signs(**parameters))
-    return resolve(resolver, task.jacobian, task.twist, task.dq_now, task.stribeck_velocity)
+    task = speed_limited(task, dq_max)
+    return resolve(resolver, task.jacobian, task.twist, task.dq_now, task.stribeck_velocity, bounds=task.bounds)
 
 
 def _assert_floors_where_slack_is_zero(result):
@@ -98,7 +101,7 @@ def test_a_fixed_linear_weight_alone_is_not_exact_at_high_speed(paper_model):
     leaked = 0
     for _ in range(20):
         task, _, _ = feasible_task(paper_model, rng, 1000.0)
-        problem = SlackQp.from_task(task, QpParameters.keep_signs(slack_linear_weight=1.0))
+        problem = SlackQp.from_task(task, QpParameters.keep_signs(advanced=AdvancedQp(slack_linear_weight=1.0)))
         solution = REGISTRY["daqp"](problem, Stage.SLACK, SolverSettings())
         assert solution.found
         leaked += bool(np.any(solution.x[7:] > 1e-6))
@@ -141,14 +144,16 @@ def test_speed_limit_is_respected(paper_model, rng, backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_speed_limit_the_task_cannot_meet_relaxes_the_equality(paper_model, rng, backend):
+def test_a_twist_the_speed_limit_cannot_follow_is_followed_more_slowly(paper_model, rng, backend):
     task = random_task(paper_model, rng, speed=50.0)
     dq_max = 0.1 * float(np.abs(task.particular).max())
     result = _run(task, backend=backend, dq_max=dq_max)
     assert result.status is Status.DEGRADED
-    assert result.details.stage == "relaxed"
+    scale = result.diagnostics.limit_scale
+    assert 0.0 < scale < 1.0
     assert np.all(np.abs(result.dq) <= dq_max * (1 + 1e-9))
-    assert result.diagnostics.task_residual > 1e-6  # honestly not met
+    # the direction of the twist is kept: J theta_dot = scale x_dot
+    assert np.linalg.norm(task.jacobian @ result.dq - scale * task.twist) <= 1e-8 * np.linalg.norm(task.twist)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -257,7 +262,7 @@ def test_details_are_plain_json(paper_model, rng):
 
 @settings(max_examples=100, deadline=None)
 @given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]),
-       policy=st.sampled_from(["keep", "reference", "current"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]),
+       policy=st.sampled_from(["keep"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]),
        weights=st.sampled_from([(1e3, 1.0), (1.0, 5.0), (1e6, 1e-3)]))
 def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, feasible, limit, policy, continuity,
                                                   weights):
@@ -271,8 +276,10 @@ def test_fast_lane_gives_the_general_paths_answer(paper_model, seed, log_speed, 
     speed = 10**log_speed
     task = feasible_task(paper_model, rng, speed)[0] if feasible else random_task(paper_model, rng, speed)
     dq_max = None if limit is None else limit * speed * V_S
-    parameters = QpParameters.keep_signs(dq_max=dq_max, sign_policy=policy, continuity_weight=continuity,
-                              slack_linear_weight=weights[0], slack_quadratic_weight=weights[1])
+    parameters = QpParameters.keep_signs(sign_policy=policy, continuity_weight=continuity,
+                                         advanced=AdvancedQp(slack_linear_weight=weights[0],
+                                                             slack_quadratic_weight=weights[1]))
+    task = speed_limited(task, dq_max)
     fast = make_resolver("qp", parameters).resolve(task)
     with mock.patch.dict(REGISTRY, {"nullspace": lambda *args: solve_nullspace(*args)}):
         general = make_resolver("qp", parameters).resolve(task)
@@ -299,7 +306,7 @@ def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rn
     assert resolver.resolve(position).details.solver_status == "reduced_daqp"
 
 
-@pytest.mark.parametrize("policy", ["keep", "reference", "current"])
+@pytest.mark.parametrize("policy", ["keep"])
 @settings(max_examples=40, deadline=None)
 @given(seed=seeds, log_speed=st.floats(-1.0, 3.0))
 def test_fast_lane_signs_are_the_policys(paper_model, policy, seed, log_speed):
@@ -367,7 +374,7 @@ def _fast_lane_against_generic(task, **common) -> str | None:
 
 @settings(max_examples=100, deadline=None)
 @given(seed=seeds, log_speed=st.floats(0.0, 3.0), feasible=st.booleans(), limit=st.sampled_from([None, 0.5, 3.0]),
-       policy=st.sampled_from(["keep", "reference", "current"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]))
+       policy=st.sampled_from(["keep", "interval"]), continuity=st.sampled_from([0.0, 0.3, 1.0, 10.0]))
 def test_fast_lane_matches_the_generic_qp_solver(paper_model, seed, log_speed, feasible, limit, policy, continuity):
     rng = np.random.default_rng(seed)
     speed = 10**log_speed

@@ -12,11 +12,13 @@ def test_keep_uses_the_current_side_when_clear_of_the_band_else_the_reference():
     assert choose_signs("keep", dq_now, reference, V_S).tolist() == [1, -1, -1, 1, 1, 1]
 
 
-def test_reference_and_current_policies():
+def test_every_policy_starts_from_keeps_signs_and_an_unknown_one_is_refused():
     dq_now = np.array([2 * V_S, -0.1 * V_S, 0.0, 0.0])
     reference = np.array([-1.0, 1.0, -1.0, 1e-12])
-    assert choose_signs("reference", dq_now, reference, V_S).tolist() == [-1, 1, -1, 1]
-    assert choose_signs("current", dq_now, reference, V_S).tolist() == [1, -1, -1, 1]
+    for policy in SIGN_POLICIES:
+        assert choose_signs(policy, dq_now, reference, V_S).tolist() == [1, 1, -1, 1]
+    with pytest.raises(ValueError, match="sign_policy"):
+        choose_signs("reference", dq_now, reference, V_S)
 
 
 def test_signs_are_always_plus_or_minus_one():

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from solvers.resolvers.qp import BACKENDS, QpParameters, QpSolution, SlackQp, SolverSettings, Stage
 from solvers.resolvers.qp.backends.nullspace import first_feasible_stage
 
-from ..cases import GENERIC, V_S, feasible_task, random_task
+from ..cases import GENERIC, V_S, feasible_task, random_task, speed_limited
 
 AGREEMENT = 1e-7  # rad/s
 
@@ -59,7 +59,7 @@ def test_first_order_backends_answer_most_stages(paper_model):
 @pytest.mark.parametrize("stage", [Stage.SLACK, Stage.RELAXED])
 def test_backends_agree_on_slack_and_relaxed_stages(paper_model, rng, stage):
     for _ in range(10):
-        problem = SlackQp.from_task(random_task(paper_model, rng, 10.0), QpParameters.keep_signs(dq_max=0.2))
+        problem = SlackQp.from_task(speed_limited(random_task(paper_model, rng, 10.0), 0.2), QpParameters.keep_signs())
         solutions = _solve_all(problem, stage)
         layout = problem.layout(stage)
         found = _assert_agree(solutions, problem, layout)
@@ -84,7 +84,7 @@ def test_generic_backends_report_a_known_infeasible_hard_stage(paper_model, rng)
 
 
 def test_speed_limit_below_the_floor_is_infeasible_without_calling_a_solver(paper_model, rng):
-    problem = SlackQp.from_task(random_task(paper_model, rng, 1.0), QpParameters.keep_signs(dq_max=0.5 * V_S))
+    problem = SlackQp.from_task(speed_limited(random_task(paper_model, rng, 1.0), 0.5 * V_S), QpParameters.keep_signs())
     for name in GENERIC:
         solution = BACKENDS[name](problem, Stage.HARD, SolverSettings())
         assert solution.infeasible and solution.status == "infeasible bounds"

@@ -6,10 +6,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from solvers.resolvers import VelocityTask
-from solvers.resolvers.qp import BACKENDS, QpParameters, SlackQp, SolverSettings, Stage
+from solvers.resolvers.qp import BACKENDS, AdvancedQp, QpParameters, SlackQp, SolverSettings, Stage
 from solvers.resolvers.qp.backends.nullspace import first_feasible_stage
 
-from ..cases import V_S, feasible_task, random_task
+from ..cases import V_S, feasible_task, random_task, speed_limited
 
 POSITION = slice(0, 3)  # the 3-D position task: a 4-D null space, solved as a tiny DAQP QP
 
@@ -39,7 +39,7 @@ def test_reduced_path_matches_the_generic_qp(paper_model, rows, stage, seed, log
             else random_task(paper_model, rng, speed, rows=rows))
     assume(not task.pinv.damped)  # near-singular: the equality is relaxed, not reducible
     dq_max = limit * speed * V_S
-    problem = SlackQp.from_task(task, QpParameters.keep_signs(continuity_weight=continuity, dq_max=dq_max))
+    problem = SlackQp.from_task(speed_limited(task, dq_max), QpParameters.keep_signs(continuity_weight=continuity))
     _compare(problem, stage)
 
 
@@ -54,7 +54,7 @@ def test_both_outcomes_of_the_hard_stage_are_exercised(paper_model, rng):
 def test_slack_stage_breakpoints_are_exact(paper_model, rng):
     """Slack stage at low speed (many floors cross): the closed form equals the generic optimum."""
     for _ in range(30):
-        problem = SlackQp.from_task(random_task(paper_model, rng, 0.5), QpParameters.keep_signs(slack_quadratic_weight=5.0))
+        problem = SlackQp.from_task(random_task(paper_model, rng, 0.5), QpParameters.keep_signs(advanced=AdvancedQp(slack_quadratic_weight=5.0)))
         solution = _compare(problem, Stage.SLACK, atol=1e-9)
         assert np.any(solution.x[7:] > 0)
 

@@ -9,6 +9,7 @@ import pytest
 
 from solvers.resolvers import Status, make_resolver
 from solvers.resolvers.qp import QpParameters, QpResolver, UnknownBackendError
+from solvers.resolvers.qp.backends import chain_of
 from solvers.resolvers.qp.backends.qpsolvers_ import available_solvers
 from solvers.simulation import Scenario, simulate
 
@@ -31,7 +32,7 @@ class Recording:
 @pytest.fixture(scope="module")
 def paper_tasks(paper_model):
     recording = Recording(make_resolver("qp"))
-    simulate(paper_model, Scenario(), recording)
+    simulate(paper_model, Scenario(window_blend=0.0), recording)  # the paper's switch at t1 and t2
     assert len(recording.tasks) > 300  # [3, 37] s at 0.1 s
     return recording.tasks
 
@@ -60,7 +61,7 @@ def test_default_solver_is_an_installed_one(paper_tasks):
 
 def test_unknown_or_uninstalled_solver_names_the_field():
     with pytest.raises(UnknownBackendError, match=r"QpParameters\.solver.*'gurobi'.*installed: ") as caught:
-        QpParameters.keep_signs(backend="qpsolvers", solver="gurobi")
+        QpResolver(QpParameters.keep_signs(backend="qpsolvers", solver="gurobi"))
     assert caught.value.field == "solver"
     with pytest.raises(ValueError, match=r"QpParameters\.solver: only the 'qpsolvers' backend") as caught:
         QpParameters.keep_signs(solver="osqp")
@@ -68,5 +69,5 @@ def test_unknown_or_uninstalled_solver_names_the_field():
 
 
 def test_qpsolvers_is_not_in_the_default_chain_but_may_be_named():
-    assert "qpsolvers" not in QpParameters.keep_signs().chain
-    assert QpParameters.keep_signs(backend="daqp", fallbacks=("qpsolvers",)).chain == ("daqp", "qpsolvers")
+    assert "qpsolvers" not in chain_of(QpParameters.keep_signs())
+    assert chain_of(QpParameters.keep_signs(backend="daqp", fallbacks=("qpsolvers",))) == ("daqp", "qpsolvers")
