@@ -1,7 +1,7 @@
 # Two commands do all set-up on a fresh machine with Python 3.11 and g++:
 #   make serve   - create .venv, install the service (runtime dependencies only), run it on 127.0.0.1:8000
-#   make test    - create .venv, install with the test and benchmark extras (and Debian's chromium for
-#                  the browser tests, when missing), run the test suite
+#   make test    - create .venv, install with every extra (all: plots, parquet; test, bench, ray; and
+#                  Debian's chromium for the browser tests, when missing), run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -35,7 +35,7 @@ $(RUNTIME_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
 	touch $@
 
 $(FULL_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
-	$(BIN)/pip install -c docker/constraints.txt -e '.[test,bench,ray]'
+	$(BIN)/pip install -c docker/constraints.txt -e '.[all,test,bench,ray]'
 	touch $@ $(RUNTIME_MARKER)
 
 venv: $(FULL_MARKER)

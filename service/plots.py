@@ -2,7 +2,8 @@
 each joint reverses.
 
 Headless (matplotlib's Agg backend, no display needed). ``out`` is a path or a binary file object;
-the format is PNG. Both functions also return the matplotlib ``Figure``.
+the format is PNG. Both functions also return the matplotlib ``Figure``. matplotlib comes with the
+``plots`` extra (``stribeck[plots]``) and is imported at the first figure (:func:`new_figure`).
 
 Each run is one column of three panels, each with its own legend and units:
 
@@ -25,16 +26,16 @@ The optimisation window [t1, t2] is a pair of dashed lines in every panel, named
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # headless: servers and CI have no display
+from solvers.simulation import SimulationResult
 
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+from .extras import import_extra
 
-from solvers.simulation import SimulationResult  # noqa: E402
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 DPI = 110
 #: Style of the sampled series: one small dot per control sample (module docstring).
@@ -130,13 +131,24 @@ def _symlog(velocity_axis, torque_axis, band: float) -> None:
     torque_axis.set_yscale("symlog", linthresh=1.0)
 
 
+def new_figure(**options) -> Figure:
+    """A new headless matplotlib ``Figure`` (no pyplot: no global figure registry, no display).
+
+    matplotlib is the ``plots`` extra: it is imported here, at the first figure, not with this
+    module, so it costs nothing until a figure is asked for, and its absence raises
+    :class:`service.extras.MissingExtra` (a 501, or one line from the CLI), not an ImportError."""
+    matplotlib = import_extra("plots")
+    matplotlib.use("Agg")  # headless: servers and CI have no display
+    return import_extra("plots", "matplotlib.figure").Figure(**options)
+
+
 def _save(figure: Figure, out) -> None:
     figure.savefig(out, format="png", dpi=DPI)
 
 
 def plot_run(result: SimulationResult, out) -> Figure:
     """One run: joint velocities (with the +-v_s band and [t1, t2]), joint torques, reversals."""
-    figure = Figure(figsize=(8, 8.5), layout="constrained")
+    figure = new_figure(figsize=(8, 8.5), layout="constrained")
     velocity_axis, torque_axis, reversal_axis = figure.subplots(
         3, 1, sharex=True, gridspec_kw={"height_ratios": (3, 3, 2)})
     band = _draw(result, velocity_axis, torque_axis, reversal_axis, f"{result.resolver} ({result.scenario.friction.mode} friction)")
@@ -152,7 +164,7 @@ def plot_compare(results: Sequence[SimulationResult], out, labels: Sequence[str]
     labels = list(labels) if labels is not None else [r.resolver for r in results]
     if len(labels) != len(results):
         raise ValueError("labels: need one label per result")
-    figure = Figure(figsize=(4.6 * len(results), 8.5), layout="constrained")
+    figure = new_figure(figsize=(4.6 * len(results), 8.5), layout="constrained")
     axes = figure.subplots(3, len(results), sharex=True, sharey="row", squeeze=False,
                            gridspec_kw={"height_ratios": (3, 3, 2)})
     for column, (result, label) in enumerate(zip(results, labels)):

@@ -39,6 +39,7 @@ from solvers.resolvers import RESOLVER_NAMES
 from solvers.robot import RobotDescriptionError, builtin_robots, load_robot
 from solvers.simulation import Scenario, ScenarioError, SimulationResult, compare
 
+from .extras import MissingExtra, installed
 from .problems import ServiceError
 from .translate import compare_labels, resolver_for
 from .version import package_version
@@ -351,6 +352,8 @@ def check_outputs(args: argparse.Namespace, labels: Sequence[str]) -> None:
     """Fail before the run, naming the flag, when an output file could not be written."""
     if args.max_points is not None and args.max_points < 2:
         raise ScenarioError("--max-points", f"must be >= 2, got {args.max_points}")
+    if args.plot is not None and not installed("plots"):
+        raise ScenarioError("--plot", MissingExtra("plots").detail)
     outputs = [("--json", args.json), ("--plot", args.plot)]
     if args.csv is not None:
         outputs += [("--csv", path) for path in _csv_paths(args.csv, labels)]
@@ -391,8 +394,6 @@ def _run(args: argparse.Namespace, console: Console) -> list[str]:
 
 def _write_outputs(args: argparse.Namespace, results: list[SimulationResult], labels: list[str],
                    console: Console) -> None:
-    from .plots import plot_compare, plot_run  # matplotlib only when a figure is asked for
-
     if args.json is not None:
         payload = [r.to_json_dict(args.max_points) for r in results]
         if len(payload) > 1:
@@ -406,6 +407,8 @@ def _write_outputs(args: argparse.Namespace, results: list[SimulationResult], la
                 (result.decimate(args.max_points) if args.max_points else result).to_csv(partial)
             console.print(f"wrote {path}", markup=False, highlight=False)
     if args.plot is not None:
+        from .plots import plot_compare, plot_run  # matplotlib only when a figure is asked for
+
         with _replaced_when_written(args.plot) as partial:
             if len(results) == 1:
                 plot_run(results[0], partial)

@@ -5,7 +5,9 @@ committed to ``DIR/sweep.sqlite`` as they finish (one transaction per batch, the
 server uses), so an interrupted sweep (Ctrl-C, SIGTERM, SIGKILL, a crash) is resumed by the same
 command, which runs only the missing runs. At the end the command writes ``DIR/rows.csv``,
 ``DIR/rows.parquet``, ``DIR/statistics.json`` and ``DIR/plot-METRIC.png``, and prints the paired
-statistics. Exit status: 0 done, 2 invalid input (the message names the field), 1 failed or
+statistics. The Parquet file needs the ``parquet`` extra and the figures the ``plots`` extra; without
+one, the command says so before running (``--no-parquet`` and ``--no-plots`` skip them). Exit
+status: 0 done, 2 invalid input (the message names the field) or a missing extra, 1 failed or
 interrupted (rerun to resume).
 """
 
@@ -35,6 +37,7 @@ from rich.table import Table
 
 from schemas.sweeps import SweepSpec
 
+from .extras import MissingExtra, installed
 from .job_store import JobStore
 from .problems import ServiceError, field_name
 from .sweep_engines import ENGINES, EngineUnavailable, make_engine
@@ -57,14 +60,15 @@ def register(subparsers) -> None:
     sweep.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     sweep.add_argument("--batch-size", type=int, default=1, help="runs per task and per commit (default 1)")
     sweep.add_argument("--ray-address", help="Ray cluster address (default: RAY_ADDRESS, else a local Ray instance)")
-    sweep.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    sweep.add_argument("--no-plots", action="store_true", help="skip the PNG figures (which need stribeck[plots])")
+    sweep.add_argument("--no-parquet", action="store_true", help="skip rows.parquet (which needs stribeck[parquet])")
     sweep.add_argument("--markdown", action="store_true", help="print the statistics table as Markdown")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=sweep_command)
 
 
 def _invalid(err: Console, message: str) -> int:
-    err.print(f"invalid input: {message}", markup=False, highlight=False)
+    err.print(f"invalid input: {message}", markup=False, highlight=False, soft_wrap=True)  # one line, however long
     return EXIT_INVALID
 
 
@@ -82,6 +86,10 @@ def sweep_command(args: argparse.Namespace) -> int:
         return _invalid(err, "--workers: must be >= 1")
     if args.batch_size < 1:
         return _invalid(err, "--batch-size: must be >= 1")
+    # Outputs whose library is an absent extra are refused before the runs, not after them.
+    for extra, needed, flag in (("plots", not args.no_plots, "--no-plots"), ("parquet", not args.no_parquet, "--no-parquet")):
+        if needed and not installed(extra):
+            return _invalid(err, f"{MissingExtra(extra).detail} (or {flag})")
     from .robots import RobotRegistry
 
     try:
@@ -142,14 +150,16 @@ def sweep_command(args: argparse.Namespace) -> int:
 
     job = store.get(job_id)
     statistics = job.result["statistics"]
-    write_outputs(args.out, store.rows(job_id), statistics, plan.labels, plots=not args.no_plots)
+    write_outputs(args.out, store.rows(job_id), statistics, plan.labels, plots=not args.no_plots,
+                  parquet=not args.no_parquet)
     if args.markdown:
         console.print(statistics_markdown(statistics, TABLE_METRICS), markup=False, highlight=False, soft_wrap=True)
     else:
         console.print(statistics_table(statistics, TABLE_METRICS))
     failed = sum(1 for row in store.rows(job_id) if row["error"])
-    console.print(f"{state}: {job.runs_done} runs ({failed} failed) -> {args.out}/rows.csv, rows.parquet, "
-                  "statistics.json" + ("" if args.no_plots else ", plot-*.png"))
+    console.print(f"{state}: {job.runs_done} runs ({failed} failed) -> {args.out}/rows.csv, "
+                  + ("" if args.no_parquet else "rows.parquet, ") + "statistics.json"
+                  + ("" if args.no_plots else ", plot-*.png"))
     return 0 if state == "done" else EXIT_FAILED
 
 

@@ -1,16 +1,15 @@
-"""Figures of a sweep: per metric, the distribution of each variant over the scenarios (ECDFs)."""
+"""Figures of a sweep: per metric, the distribution of each variant over the scenarios (ECDFs).
+
+matplotlib (the ``plots`` extra) is imported at the first figure (:func:`service.plots.new_figure`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
 
-import matplotlib
+from solvers.sweep import metric_values
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from solvers.sweep import metric_values  # noqa: E402
+from .plots import new_figure
 
 #: Axis labels with units.
 METRIC_LABELS = {
@@ -31,17 +30,15 @@ METRIC_LABELS = {
 
 def plot_metric(rows: Sequence[dict[str, Any]], labels: Sequence[str], metric: str, out) -> None:
     """ECDF of ``metric`` over the scenarios, one line per variant, written as PNG to ``out``."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
-    try:
-        for label in labels:
-            values = [metric_values(r["summary"])[metric] for r in rows if r["label"] == label and r["summary"] is not None]
-            if values:
-                ax.ecdf(values, label=f"{label} (n={len(values)})")
-        ax.set_xlabel(METRIC_LABELS.get(metric, metric))
-        ax.set_ylabel("share of scenarios <= x")
-        ax.set_title(f"{metric} over the sweep's scenarios")
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.savefig(out, format="png", dpi=100)
-    finally:
-        plt.close(fig)
+    fig = new_figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.subplots()
+    for label in labels:
+        values = [metric_values(r["summary"])[metric] for r in rows if r["label"] == label and r["summary"] is not None]
+        if values:
+            ax.ecdf(values, label=f"{label} (n={len(values)})")
+    ax.set_xlabel(METRIC_LABELS.get(metric, metric))
+    ax.set_ylabel("share of scenarios <= x")
+    ax.set_title(f"{metric} over the sweep's scenarios")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.savefig(out, format="png", dpi=100)

@@ -35,6 +35,7 @@ from solvers.sweep import (
     paired_statistics,
 )
 
+from .extras import import_extra
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
@@ -230,18 +231,22 @@ def _json(value) -> str:
     return json.dumps(value, allow_nan=False, separators=(",", ":"))
 
 
-def rows_table(rows: Sequence[dict[str, Any]]):
-    """The rows as a pyarrow Table: run identity, the varied values, one column per statistic
-    metric plus statuses and timings, and the full scenario and summary as JSON text."""
-    import pyarrow as pa
+#: Columns of the rows' tables that are not text: the rest (label, resolver, error, scenario,
+#: summary) is text, and each ``varied.NAME`` column takes the type of its values.
+_INT_COLUMNS = ("run_index", "scenario_index", "statuses_ok", "statuses_degraded", "statuses_failed",
+                "velocity_jumps", "sign_changes")
+_METRIC_COLUMNS = (*STATISTIC_METRICS, "statuses_ok", "statuses_degraded", "statuses_failed",
+                   "solve_time_us_p50", "solve_time_us_p99", "wall_time_s")
 
+
+def rows_columns(rows: Sequence[dict[str, Any]]) -> dict[str, list]:
+    """The rows as columns: run identity, the varied values, one column per statistic metric plus
+    statuses and timings, and the full scenario and summary as JSON text."""
     varied_names = sorted({name for row in rows for name in row["varied"]})
     columns: dict[str, list] = {name: [] for name in ("run_index", "scenario_index", "label", "resolver", "error")}
     for name in varied_names:
         columns[f"varied.{name}"] = []
-    metric_columns = [*STATISTIC_METRICS, "statuses_ok", "statuses_degraded", "statuses_failed",
-                      "solve_time_us_p50", "solve_time_us_p99", "wall_time_s"]
-    for name in metric_columns:
+    for name in _METRIC_COLUMNS:
         columns[name] = []
     columns["scenario"], columns["summary"] = [], []
     for row in rows:
@@ -257,39 +262,52 @@ def rows_table(rows: Sequence[dict[str, Any]]):
             values.update({f"statuses_{k}": summary["statuses"][k] for k in ("ok", "degraded", "failed")})
             values.update({"solve_time_us_p50": summary["solve_time_us"]["p50"],
                            "solve_time_us_p99": summary["solve_time_us"]["p99"], "wall_time_s": summary["wall_time_s"]})
-        for name in metric_columns:
+        for name in _METRIC_COLUMNS:
             columns[name].append(values.get(name))
         columns["scenario"].append(_json(row["scenario"]))
         columns["summary"].append(_json(summary) if summary is not None else None)
-    types = {name: pa.float64() for name in metric_columns}
-    types.update({"run_index": pa.int64(), "scenario_index": pa.int64(), "label": pa.string(), "resolver": pa.string(),
-                  "error": pa.string(), "scenario": pa.string(), "summary": pa.string()})
-    for name in ("statuses_ok", "statuses_degraded", "statuses_failed", "velocity_jumps", "sign_changes"):
-        types[name] = pa.int64()
-    arrays = {name: pa.array(values, type=types.get(name)) for name, values in columns.items()}
-    return pa.table(arrays)
+    return columns
+
+
+def _csv_field(value) -> str:
+    """RFC 4180: text quoted (inner quotes doubled), numbers bare, a missing value empty."""
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return '"' + value.replace('"', '""') + '"'
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> bytes:
-    import pyarrow.csv as pacsv
-
-    out = io.BytesIO()
-    pacsv.write_csv(rows_table(rows), out)
-    return out.getvalue()
+    """The rows' table as CSV, written with the standard library (no extra needed). A count the
+    summary holds as a float (a sum over joints) is written as the integer of the Parquet column."""
+    columns = rows_columns(rows)
+    for name in _INT_COLUMNS:
+        columns[name] = [int(v) if isinstance(v, float) and v.is_integer() else v for v in columns[name]]
+    lines = [",".join(_csv_field(name) for name in columns)]
+    lines += [",".join(_csv_field(values[i]) for values in columns.values()) for i in range(len(rows))]
+    return ("\n".join(lines) + "\n").encode()
 
 
 def rows_parquet(rows: Sequence[dict[str, Any]]) -> bytes:
-    import pyarrow.parquet as pq
-
+    """The rows' table as Parquet: pyarrow, the ``parquet`` extra (:class:`service.extras.MissingExtra`
+    when it is absent)."""
+    pa = import_extra("parquet")
+    pq = import_extra("parquet", "pyarrow.parquet")
+    types = {name: pa.float64() for name in _METRIC_COLUMNS}
+    types.update({name: pa.int64() for name in _INT_COLUMNS})
+    types.update({name: pa.string() for name in ("label", "resolver", "error", "scenario", "summary")})
+    table = pa.table({name: pa.array(values, type=types.get(name)) for name, values in rows_columns(rows).items()})
     out = io.BytesIO()
-    pq.write_table(rows_table(rows), out)
+    pq.write_table(table, out)
     return out.getvalue()
 
 
 def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: list[dict[str, Any]],
-                  labels: Sequence[str], plots: bool = True) -> list[Path]:
-    """``rows.csv``, ``rows.parquet``, ``statistics.json`` and one ``plot-METRIC.png`` per metric,
-    each written beside and renamed into place (never half-written)."""
+                  labels: Sequence[str], plots: bool = True, parquet: bool = True) -> list[Path]:
+    """``rows.csv``, ``rows.parquet`` (unless ``parquet`` is false), ``statistics.json`` and one
+    ``plot-METRIC.png`` per metric (unless ``plots`` is false), each written beside and renamed into
+    place (never half-written)."""
     written = []
 
     def put(name: str, data: bytes) -> None:
@@ -300,7 +318,8 @@ def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: lis
         written.append(path)
 
     put("rows.csv", rows_csv(rows))
-    put("rows.parquet", rows_parquet(rows))
+    if parquet:
+        put("rows.parquet", rows_parquet(rows))
     put("statistics.json", json.dumps({"labels": list(labels), "statistics": statistics}, indent=1,
                                       allow_nan=False).encode())
     if plots:

@@ -11,6 +11,7 @@ from starlette.responses import Response
 from schemas.simulation import CompareRequest, CompareResponse, SimulateRequest, SimulateResponse
 
 from ..body import json_body, parse_body
+from ..extras import require
 from ..problems import problem_responses
 from ..responses import json_response
 from ..simulation_runs import (
@@ -44,7 +45,8 @@ def _negotiate(request: Request, requested: str | None, allowed: tuple[str, ...]
     response_model=SimulateResponse,
     summary="Simulate a scenario with one resolver (paper section 4 by default)",
     responses={200: {"content": {"text/csv": {}, "image/png": {}},
-                     "description": "JSON summary and series, or the series as CSV, or a PNG figure"}},
+                     "description": "JSON summary and series, or the series as CSV, or a PNG figure"},
+               **problem_responses(501)},  # PNG on a server without the plots extra (matplotlib)
     openapi_extra=json_body(SimulateRequest),
 )
 async def simulate_run(
@@ -58,6 +60,8 @@ async def simulate_run(
 ) -> Response:
     body = await parse_body(request, SimulateRequest)
     kind = _negotiate(request, format, ("json", "csv", "png"))
+    if kind == "png":
+        require("plots", field="format")
     run = prepare_simulate(request.app.state, body, kind, max_points)
     payload = await _job(request, "simulate", run)
     if kind == "json":
@@ -70,7 +74,8 @@ async def simulate_run(
     "/compare",
     response_model=CompareResponse,
     summary="Run one scenario with several resolvers; summaries in order, or a side-by-side PNG",
-    responses={200: {"content": {"image/png": {}}, "description": "Summaries (JSON) or a compare figure (PNG)"}},
+    responses={200: {"content": {"image/png": {}}, "description": "Summaries (JSON) or a compare figure (PNG)"},
+               **problem_responses(501)},  # PNG on a server without the plots extra (matplotlib)
     openapi_extra=json_body(CompareRequest),
 )
 async def compare_runs(
@@ -81,6 +86,8 @@ async def compare_runs(
 ) -> Response:
     body = await parse_body(request, CompareRequest)
     kind = _negotiate(request, format, ("json", "png"))
+    if kind == "png":
+        require("plots", field="format")
     run = with_series(request.app.state, prepare_compare(request.app.state, body, kind), max_points if series else None)
     payload = await _job(request, "compare", run)
     if kind == "png":

@@ -17,6 +17,7 @@ from starlette.responses import Response
 from schemas.sweeps import SweepRow, SweepSpec, SweepStatus
 from solvers.sweep import STATISTIC_METRICS
 
+from ..extras import require
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
 from ..sweeps import rows_csv, rows_parquet, status_of
@@ -50,7 +51,8 @@ def cancel_sweep(sweep_id: str, request: Request) -> Response:
     "/{sweep_id}/rows",
     response_model=list[SweepRow],
     summary="The finished rows, in run order: JSON (default), CSV or Parquet",
-    responses={200: {"content": {"text/csv": {}, "application/vnd.apache.parquet": {}}}},
+    # 501: Parquet on a server without the parquet extra (pyarrow)
+    responses={200: {"content": {"text/csv": {}, "application/vnd.apache.parquet": {}}}, **problem_responses(501)},
 )
 def sweep_rows(
     sweep_id: str,
@@ -59,6 +61,8 @@ def sweep_rows(
 ) -> Response:
     manager = request.app.state.sweeps
     manager.get(sweep_id)
+    if format == "parquet":
+        require("parquet", field="format")
     rows = manager.store.rows(sweep_id)
     if format == "json":
         return json_response(rows)
@@ -71,7 +75,8 @@ def sweep_rows(
 @router.get(
     "/{sweep_id}/plots/{metric}.png",
     summary="ECDF of one metric per variant over the finished runs",
-    responses={200: {"content": {"image/png": {}}}},
+    # 501: a server without the plots extra (matplotlib)
+    responses={200: {"content": {"image/png": {}}}, **problem_responses(501)},
 )
 def sweep_plot(sweep_id: str, metric: str, request: Request) -> Response:
     if metric not in STATISTIC_METRICS:
@@ -79,6 +84,7 @@ def sweep_plot(sweep_id: str, metric: str, request: Request) -> Response:
                            code="unknown_metric")
     manager = request.app.state.sweeps
     job = manager.get(sweep_id)
+    require("plots")
     from ..sweep_plots import plot_metric  # matplotlib only when drawing
 
     out = io.BytesIO()

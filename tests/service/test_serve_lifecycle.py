@@ -154,7 +154,7 @@ def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_
     (venv / "bin" / ".installed-runtime").touch()
     assert "pip install" not in plan("serve")
     served_then_tested = plan("test")
-    assert "-e '.[test,bench,ray]'" in served_then_tested and "-m venv" not in served_then_tested
+    assert "-e '.[all,test,bench,ray]'" in served_then_tested and "-m venv" not in served_then_tested
     # As `make test` leaves it: both markers. Serving installs nothing more.
     (venv / "bin" / ".installed").touch()
     assert "pip install" not in plan("serve") and "pip install" not in plan("test")
