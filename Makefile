@@ -1,12 +1,11 @@
 # Two commands do all set-up on a fresh machine with Python 3.11 and g++:
 #   make serve   - create .venv, install the service (runtime dependencies only), run it on 127.0.0.1:8000
+#                  (HOST and PORT, else STRIBECK_HOST and STRIBECK_PORT, choose another address)
 #   make test    - create .venv, install with every extra (all: plots, parquet; test, bench, ray; and
 #                  Debian's chromium for the browser tests, when missing), run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-HOST   ?= 127.0.0.1
-PORT   ?= 8000
 
 .PHONY: serve test venv browser bench container-test clean
 
@@ -43,8 +42,11 @@ venv: $(FULL_MARKER)
 # exec: the server replaces the recipe's shell, so SIGTERM sent to the server (or Ctrl-C) ends
 # it after its graceful drain with status 0, and make then exits 0 too. (A SIGTERM sent to make
 # itself ends make with 143 by make's own rule; the server still drains.)
+# The address: HOST and PORT (`make serve PORT=9000`, or from the environment, as hosting
+# platforms set PORT) become flags; without them the service reads STRIBECK_HOST and
+# STRIBECK_PORT itself, and defaults to 127.0.0.1:8000.
 serve: $(RUNTIME_MARKER)
-	exec $(BIN)/stribeck serve --host $(HOST) --port $(PORT)
+	exec $(BIN)/stribeck serve $(if $(HOST),--host $(HOST)) $(if $(PORT),--port $(PORT))
 
 # The browser tests (tests/ui) drive Debian's chromium through Playwright (Playwright's own
 # browser download is not used). As root with apt-get (CI), the test set-up installs it when missing.

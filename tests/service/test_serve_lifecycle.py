@@ -160,6 +160,43 @@ def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_
     assert "pip install" not in plan("serve") and "pip install" not in plan("test")
 
 
+#: Variables that choose make serve's address, and make's own, which an outer make (make test)
+#: passes down: none of them may leak into the runs below from the test's environment.
+ADDRESS_VARIABLES = ("HOST", "PORT", "STRIBECK_HOST", "STRIBECK_PORT", "MAKEFLAGS", "MFLAGS", "MAKELEVEL")
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+@pytest.mark.parametrize("given, listens", [
+    ({"HOST": "127.0.0.2", "PORT": "a"}, ("127.0.0.2", "a")),
+    ({"STRIBECK_HOST": "127.0.0.3", "STRIBECK_PORT": "a"}, ("127.0.0.3", "a")),
+    ({"PORT": "a", "STRIBECK_PORT": "b", "STRIBECK_HOST": "127.0.0.2"}, ("127.0.0.2", "a")),
+], ids=["HOST+PORT", "STRIBECK_HOST+STRIBECK_PORT", "PORT wins over STRIBECK_PORT"])
+def test_make_serve_listens_where_the_environment_says(given, listens, tmp_path):
+    """Environment variables only (as a hosting platform sets PORT): the server answers on that
+    address and nowhere else on loopback. Ports "a" and "b" stand for two free ports."""
+    ports = {"a": str(free_port()), "b": str(free_port())}
+    env = {k: v for k, v in os.environ.items() if k not in ADDRESS_VARIABLES}
+    env.update({name: ports.get(value, value) for name, value in given.items()})
+    host, port = listens[0], ports[listens[1]]
+    log = tmp_path / "make.log"
+    with log.open("wb") as out:
+        make = subprocess.Popen(_make("serve", f"VENV={_fake_venv(tmp_path)}"), env=env, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        _wait_for_line(log.read_text, f"listening on http://{host}:{port} — docs at /docs")
+        assert httpx.get(f"http://{host}:{port}/healthz", timeout=5).status_code == 200
+        if host != "127.0.0.1":
+            with pytest.raises(httpx.ConnectError):
+                httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=5)
+    finally:
+        os.killpg(make.pid, signal.SIGTERM)
+        try:
+            make.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(make.pid, signal.SIGKILL)
+            make.wait()
+
+
 def _catches_sigterm(pid: int) -> bool:
     """Whether the process has a SIGTERM handler installed (Linux /proc: the SigCgt mask)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
