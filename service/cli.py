@@ -106,6 +106,15 @@ def _serve(args: argparse.Namespace) -> int:
             where = f"{_setting_source(args, field)}: " if field else ""  # "": a rule across settings
             print(f"stribeck serve: {where}{error['msg']}", file=sys.stderr)
         return 2
+    if settings.robot_files:
+        # Read here, before uvicorn imports the app, so that a bad file is one line and status 2,
+        # not the traceback of the app's import (the app reads the files again: a few ms).
+        from .robots import robot_file_problem
+
+        problem = robot_file_problem(settings.robot_files)
+        if problem is not None:
+            print(f"stribeck serve: STRIBECK_ROBOT_FILES: {problem}", file=sys.stderr)
+            return 2
 
     import uvicorn
 

@@ -27,12 +27,30 @@ def _check_defaults(robot: RobotDescription, file_name: str) -> None:
         raise RobotDescriptionError(f"{file_name}: {exc}") from None
 
 
+def load_robot_file(path: str | Path) -> RobotDescription:
+    """One extra robot file, read and checked (its ``[defaults]`` too). Raises
+    :class:`RobotDescriptionError` with a message that starts with the file's name and names the key."""
+    robot = load_robot(Path(path))
+    _check_defaults(robot, Path(path).name)
+    return robot
+
+
+def robot_file_problem(paths: list[str] | tuple[str, ...]) -> str | None:
+    """The first bad robot file's error as one line, or None when every file loads: what ``stribeck
+    serve`` prints before starting (the app would raise the same error with a traceback)."""
+    for path in paths:
+        try:
+            load_robot_file(path)
+        except RobotDescriptionError as exc:
+            return " ".join(str(exc).split())
+    return None
+
+
 class RobotRegistry:
     def __init__(self, default: str, extra_files: list[str] | tuple[str, ...] = ()):
         descriptions: dict[str, RobotDescription] = dict(builtin_robots())
         for path in extra_files:
-            robot = load_robot(Path(path))
-            _check_defaults(robot, Path(path).name)
+            robot = load_robot_file(path)
             descriptions[robot.name] = robot
         if default not in descriptions:
             raise ValueError(f"default robot {default!r} is not among {sorted(descriptions)}")

@@ -197,6 +197,28 @@ def test_make_serve_listens_where_the_environment_says(given, listens, tmp_path)
             make.wait()
 
 
+PAPER_ARM = (REPO / "solvers" / "robots" / "paper_arm.toml").read_text()
+
+
+@pytest.mark.parametrize("change, names", [
+    (("stribeck_velocity = 3.4906585039886593e-3", "stribeck_velocity = -1.0"), "stribeck_velocity must be positive"),
+    (("[base]\nmass = 1.0e5", "[base]\nmas = 1.0e5"), "base: unknown key 'mas'"),
+    (('name = "paper_arm"', 'name = "paper_arm'), "invalid TOML"),
+], ids=["bad value", "misspelt key", "bad TOML"])
+def test_a_bad_robot_file_at_start_up_is_one_line_naming_file_and_key_and_status_2(change, names, tmp_path):
+    old, new = change
+    assert old in PAPER_ARM
+    robot = tmp_path / "broken_arm.toml"
+    robot.write_text(PAPER_ARM.replace(old, new).replace('name = "paper_arm"', 'name = "broken_arm"'))
+    done = subprocess.run([str(STRIBECK), "serve", "--port", str(free_port())], cwd=REPO, capture_output=True, text=True,
+                          env={**os.environ, "STRIBECK_ROBOT_FILES": f"{REPO / 'tests/robots/panda.toml'},{robot}"},
+                          timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stdout == "" and "Traceback" not in done.stderr
+    (line,) = done.stderr.splitlines()
+    assert line.startswith("stribeck serve: STRIBECK_ROBOT_FILES: broken_arm.toml: ") and names in line, line
+
+
 def _catches_sigterm(pid: int) -> bool:
     """Whether the process has a SIGTERM handler installed (Linux /proc: the SigCgt mask)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
