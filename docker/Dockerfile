@@ -21,26 +21,32 @@ FROM ${BASE_IMAGE} AS runtime-base
 # exact pin would break the build on the next security update. Python packages are pinned.
 # $packages is split into words on purpose (SC2086).
 # hadolint ignore=DL3008,SC2086
+# apt-get clean: the downloaded packages and apt's caches (84 MB) would otherwise stay in this
+# layer, which the final image keeps.
 RUN set -eux; \
     packages="libgomp1 libquadmath0"; \
     command -v python3 >/dev/null || packages="$packages python3"; \
     apt-get update; \
     apt-get install -y --no-install-recommends $packages; \
+    apt-get clean; \
     rm -rf /var/lib/apt/lists/*; \
     python3 -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version'
 
 # ---------------------------------------------------------------- dependencies
-# A self-contained venv in /opt/venv with the pinned dependencies only. It changes only when
-# pyproject.toml or docker/constraints.txt do, so source edits rebuild in seconds.
+# A self-contained venv in /opt/venv with the pinned runtime dependencies only (pyproject.toml's
+# `dependencies`: no extras, so no matplotlib or pyarrow; PNG and Parquet answer 501). It changes
+# only when pyproject.toml or docker/constraints.txt do, so source edits rebuild in seconds.
 FROM runtime-base AS dependencies
+# binutils: strip, for docker/trim_venv.py (this stage only; the runtime stage copies the venv).
 # Debian's python3 needs python3-venv (ensurepip) to make a venv; the python image has it.
-# hadolint ignore=DL3008
+# $packages is split into words on purpose (SC2086).
+# hadolint ignore=DL3008,SC2086
 RUN set -eux; \
-    if ! python3 -c 'import ensurepip' 2>/dev/null; then \
-        apt-get update; \
-        apt-get install -y --no-install-recommends python3-venv; \
-        rm -rf /var/lib/apt/lists/*; \
-    fi; \
+    packages="binutils"; \
+    python3 -c 'import ensurepip' 2>/dev/null || packages="$packages python3-venv"; \
+    apt-get update; \
+    apt-get install -y --no-install-recommends $packages; \
+    rm -rf /var/lib/apt/lists/*; \
     python3 -m venv /opt/venv
 
 # Package-index settings are build arguments (never literals, never in the final stage).
@@ -104,20 +110,34 @@ COPY schemas schemas
 COPY service service
 COPY stribeck_client stribeck_client
 RUN pip wheel --no-deps --no-build-isolation --wheel-dir /wheels .
+# The wheel installed (regular, not editable) into /opt/overlay, a tree that mirrors the venv's
+# paths, so the runtime stage merges it into the pip-less venv with one COPY. pip check proves the
+# pins consistent with the project (seen through PYTHONPATH); the bytecode names the venv's paths.
+RUN set -eu; \
+    site="$(python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"; \
+    pip install --no-deps --no-index --no-compile --target "/opt/overlay$site" /wheels/*.whl; \
+    mkdir -p /opt/overlay/opt/venv; \
+    mv "/opt/overlay$site/bin" /opt/overlay/opt/venv/bin; \
+    PYTHONPATH="/opt/overlay$site" pip check; \
+    python -m compileall -q -d "$site" "/opt/overlay$site"
+
+# ---------------------------------------------------------------- runtime-venv
+# The dependencies' venv without the installers: pip, setuptools and wheel are build tools (the
+# one runtime dependency that declares setuptools, osqp, needs it only to compile generated code).
+FROM dependencies AS runtime-venv
+RUN pip uninstall --yes --quiet wheel setuptools \
+    && python -m pip uninstall --yes --quiet pip \
+    && python -c 'import importlib.util as u, sys; sys.exit(any(u.find_spec(m) for m in ("pip", "setuptools", "wheel")))'
 
 # ---------------------------------------------------------------- runtime
 FROM runtime-base AS runtime
 RUN useradd --uid 10001 --user-group --no-create-home \
         --home-dir /tmp --shell /usr/sbin/nologin stribeck
-COPY --from=dependencies /opt/venv /opt/venv
-COPY --from=project-wheel /wheels /tmp/wheels
-# Regular (non-editable) install, byte-compiled by pip; pip check proves the pins are consistent.
-RUN /opt/venv/bin/pip install --no-deps --no-index --no-cache-dir /tmp/wheels/*.whl \
-    && /opt/venv/bin/pip check \
-    && rm -rf /tmp/wheels
+COPY --from=runtime-venv /opt/venv /opt/venv
+COPY --from=project-wheel /opt/overlay/ /
 COPY docker/healthcheck.py /opt/venv/share/stribeck/healthcheck.py
 
-# HOME and MPLCONFIGDIR point into /tmp, the one writable place with a read-only root.
+# HOME points into /tmp, the one writable place with a read-only root.
 # Bytecode was compiled at build time; do not try to write it at run time.
 # The graceful-shutdown limit (service default 30 s) sits below `docker stop`'s / `podman stop`'s
 # default 10 s, so uvicorn finishes its own shutdown and exits 0 before the runtime's SIGKILL.
@@ -125,7 +145,6 @@ ENV PATH=/opt/venv/bin:$PATH \
     PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1 \
     HOME=/tmp \
-    MPLCONFIGDIR=/tmp/matplotlib \
     STRIBECK_SHUTDOWN_GRACE_SECONDS=8
 
 USER 10001:10001

@@ -27,6 +27,7 @@ import urllib.request
 
 import numpy as np
 
+from schemas.resolvers import QP_BACKENDS
 from solvers.model import FreeFloatingModel
 
 PAPER_Q0 = np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0])  # paper section 4.1
@@ -142,6 +143,16 @@ def check_resolvers(checks: Checks, base_url: str, auth: dict[str, str]) -> None
                          f"{np.abs(dq).min() / stribeck_velocity:.4f})",
                          bool(np.all(np.abs(dq) >= floor)), f"dq={dq.tolist()}")
 
+    # Every QP backend is a compiled library of its own (the image strips their symbol tables).
+    for backend in QP_BACKENDS:
+        body = {"resolver": "qp", "q": PROBE_Q.tolist(), "dq": dq_now.tolist(), "twist": twist.tolist(),
+                "stribeck_velocity": stribeck_velocity, "qp": {"backend": backend}}
+        status, answer = request(base_url, "POST", "/v1/resolve", body, auth)
+        ran = status == 200 and answer["diagnostics"]["qp"]["backend"] == backend
+        residual = float(np.linalg.norm(jacobian @ np.asarray(answer["dq"]) - twist)) if ran else float("nan")
+        checks.check(f"/v1/resolve qp backend {backend}: ran it, ||J* dq - x_dot|| = {residual:.1e}",
+                     ran and residual <= TASK_RESIDUAL_TOL, f"got {status}: {answer}")
+
 
 def check_simulate(checks: Checks, base_url: str, auth: dict[str, str]) -> None:
     """A 2 s run; its samples must conserve zero momentum (eq. 3) under the host's mass matrix."""
@@ -169,6 +180,21 @@ def check_simulate(checks: Checks, base_url: str, auth: dict[str, str]) -> None:
         worst = max(worst, float(np.linalg.norm(momentum)) / scale)
     checks.check(f"/v1/simulate: zero momentum (eq. 3) at every sample (worst relative {worst:.1e} <= 1e-9)",
                  worst <= 1e-9)
+
+
+def check_runtime_only(checks: Checks, base_url: str, auth: dict[str, str]) -> None:
+    """The image holds the runtime without the optional extras: a PNG figure is a 501 problem naming
+    the plots extra, while CSV, the OpenAPI document and the dashboard are served."""
+    body = {"resolver": "pinv", "duration": 1.0, "control_period": 0.1}
+    status, answer = request(base_url, "POST", "/v1/simulate?format=png", body, auth)
+    checks.check("/v1/simulate?format=png: 501 naming stribeck[plots] (no matplotlib in the image)",
+                 status == 501 and "stribeck[plots]" in (answer or {}).get("detail", ""), f"got {status}: {answer}")
+    status, answer = request(base_url, "POST", "/v1/simulate?format=csv", body, auth)
+    checks.check("/v1/simulate?format=csv: 200 (needs no extra)", status == 200 and answer["raw"].startswith("t_s,"),
+                 f"got {status}: {answer}")
+    for page in ("/openapi.json", "/ui"):
+        status, _ = request(base_url, "GET", page, headers=auth)
+        checks.check(f"{page}: 200", status == 200, f"got {status}")
 
 
 def check_api_key(checks: Checks, base_url: str, api_key: str) -> None:
@@ -209,6 +235,7 @@ def main(base_url: str, api_key: str) -> int:
     checks.check("/readyz: 200", status == 200, f"got {status}: {answer}")
     check_api_key(checks, base_url, api_key)
     check_offline_docs(checks, base_url)
+    check_runtime_only(checks, base_url, auth)
     check_resolvers(checks, base_url, auth)
     started = time.monotonic()
     check_simulate(checks, base_url, auth)

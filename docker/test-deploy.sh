@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Containerized deployment test of the stribeck service (issue 5), with rootful podman.
+# Containerized deployment test of the stribeck service, with rootful podman.
 #
 # On a fresh Debian machine this installs podman/runc/debootstrap/curl, makes a local bookworm
 # base image (no registry is reachable here; docker/base-image.sh), builds docker/Dockerfile,
@@ -7,9 +7,10 @@
 # and an API key from the environment, then checks for real:
 #   /healthz within the start-up limit, /readyz, /v1/resolve for pinv/gpm/qp against maths
 #   computed on the host (docker/check_deployment.py), a short /v1/simulate, 401 without the key
-#   and 200 with it, PID 1 runs as a non-root uid, writes outside /tmp fail, the image's
-#   HEALTHCHECK passes (and fails without libgomp1), and `podman stop` during a long simulation
-#   ends the service with exit code 0 within 10 s.
+#   and 200 with it, a PNG answered 501 (the image has no extras), the image is at most 600 MB,
+#   PID 1 runs as a non-root uid, writes outside /tmp fail, the image's HEALTHCHECK passes (and
+#   fails without libgomp1), and `podman stop` during a long simulation ends the service with
+#   exit code 0 within 10 s.
 # Everything it starts is removed on exit (trap); on any failure it prints the container's logs
 # and exits non-zero. Images are kept on purpose: the cached base and build layers make a rerun
 # take seconds.
@@ -30,6 +31,7 @@ build_limit_s=1800     # a cold build takes 1.5-5 min here; anything near this i
 healthy_limit_s=30     # give up waiting for /healthz after this (the target is <= 2 s)
 checks_limit_s=300     # the HTTP checks take a few seconds
 stop_limit_s=10        # `podman stop` must end the service within this, with exit code 0
+size_limit_mb=600      # the image ships the runtime only (no extras, no pip): docs/container.md
 
 log() { printf '[test-deploy] %s\n' "$*" >&2; }
 fail() { log "FAIL: $*"; exit 1; }
@@ -120,6 +122,11 @@ fi
 build_s="$(seconds_since "$started")"
 image_bytes="$(podman image inspect --format '{{.Size}}' "$image")"
 log "built in ${build_s} s (base image included); image size $((image_bytes / 1000000)) MB"
+# What the venv holds, per distribution (docs/container.md keeps the table of a measured build).
+podman run --rm -i --network none --read-only --entrypoint python "$image" - \
+    < "$repo/docker/image_sizes.py" > "$work/sizes.md" 2>"$work/sizes.err" \
+    || { cat "$work/sizes.err" >&2; fail "docker/image_sizes.py failed in the image"; }
+log "largest distributions in /opt/venv (MB): $(awk -F'|' 'NR > 2 && NR <= 10 { gsub(/ /, "", $2); gsub(/ /, "", $3); printf "%s %s, ", $2, $3 }' "$work/sizes.md")..."
 
 # ------------------------------------------------------------------ run
 api_key="$(head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n')"
@@ -160,6 +167,7 @@ if ! (cd "$repo" && timeout "$checks_limit_s" "$python" docker/check_deployment.
 fi
 
 log "container checks"
+check "image size $((image_bytes / 1000000)) MB <= $size_limit_mb MB" test "$image_bytes" -le "$((size_limit_mb * 1000000))"
 pid1_uids="$(podman exec "$container" awk '/^Uid:/ { print $2, $3, $4, $5 }' /proc/1/status)"
 check "PID 1 runs as non-root (real/effective/saved/fs uid: $pid1_uids)" \
     awk -v u="$pid1_uids" 'BEGIN { n = split(u, a, " "); for (i = 1; i <= n; i++) if (a[i] == 0) exit 1; exit n != 4 }'
