@@ -231,8 +231,9 @@ def _json(value) -> str:
     return json.dumps(value, allow_nan=False, separators=(",", ":"))
 
 
-#: Columns of the rows' tables that are not text: the rest (label, resolver, error, scenario,
-#: summary) is text, and each ``varied.NAME`` column takes the type of its values.
+#: The integer columns of the rows' tables, and the metric columns (floats, but for the counts among
+#: them); label, resolver, error, scenario and summary are text, and each ``varied.NAME`` column
+#: takes the type of its values.
 _INT_COLUMNS = ("run_index", "scenario_index", "statuses_ok", "statuses_degraded", "statuses_failed",
                 "velocity_jumps", "sign_changes")
 _METRIC_COLUMNS = (*STATISTIC_METRICS, "statuses_ok", "statuses_degraded", "statuses_failed",
