@@ -154,10 +154,69 @@ def test_make_serve_installs_the_runtime_only_and_make_test_adds_the_extras(tmp_
     (venv / "bin" / ".installed-runtime").touch()
     assert "pip install" not in plan("serve")
     served_then_tested = plan("test")
-    assert "-e '.[test,bench,ray]'" in served_then_tested and "-m venv" not in served_then_tested
+    assert "-e '.[all,test,bench,ray]'" in served_then_tested and "-m venv" not in served_then_tested
     # As `make test` leaves it: both markers. Serving installs nothing more.
     (venv / "bin" / ".installed").touch()
     assert "pip install" not in plan("serve") and "pip install" not in plan("test")
+
+
+#: Variables that choose make serve's address, and make's own, which an outer make (make test)
+#: passes down: none of them may leak into the runs below from the test's environment.
+ADDRESS_VARIABLES = ("HOST", "PORT", "STRIBECK_HOST", "STRIBECK_PORT", "MAKEFLAGS", "MFLAGS", "MAKELEVEL")
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+@pytest.mark.parametrize("given, listens", [
+    ({"HOST": "127.0.0.2", "PORT": "a"}, ("127.0.0.2", "a")),
+    ({"STRIBECK_HOST": "127.0.0.3", "STRIBECK_PORT": "a"}, ("127.0.0.3", "a")),
+    ({"PORT": "a", "STRIBECK_PORT": "b", "STRIBECK_HOST": "127.0.0.2"}, ("127.0.0.2", "a")),
+], ids=["HOST+PORT", "STRIBECK_HOST+STRIBECK_PORT", "PORT wins over STRIBECK_PORT"])
+def test_make_serve_listens_where_the_environment_says(given, listens, tmp_path):
+    """Environment variables only (as a hosting platform sets PORT): the server answers on that
+    address and nowhere else on loopback. Ports "a" and "b" stand for two free ports."""
+    ports = {"a": str(free_port()), "b": str(free_port())}
+    env = {k: v for k, v in os.environ.items() if k not in ADDRESS_VARIABLES}
+    env.update({name: ports.get(value, value) for name, value in given.items()})
+    host, port = listens[0], ports[listens[1]]
+    log = tmp_path / "make.log"
+    with log.open("wb") as out:
+        make = subprocess.Popen(_make("serve", f"VENV={_fake_venv(tmp_path)}"), env=env, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        _wait_for_line(log.read_text, f"listening on http://{host}:{port} — docs at /docs")
+        assert httpx.get(f"http://{host}:{port}/healthz", timeout=5).status_code == 200
+        if host != "127.0.0.1":
+            with pytest.raises(httpx.ConnectError):
+                httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=5)
+    finally:
+        os.killpg(make.pid, signal.SIGTERM)
+        try:
+            make.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(make.pid, signal.SIGKILL)
+            make.wait()
+
+
+PAPER_ARM = (REPO / "solvers" / "robots" / "paper_arm.toml").read_text()
+
+
+@pytest.mark.parametrize("change, names", [
+    (("stribeck_velocity = 3.4906585039886593e-3", "stribeck_velocity = -1.0"), "stribeck_velocity must be positive"),
+    (("[base]\nmass = 1.0e5", "[base]\nmas = 1.0e5"), "base: unknown key 'mas'"),
+    (('name = "paper_arm"', 'name = "paper_arm'), "invalid TOML"),
+], ids=["bad value", "misspelt key", "bad TOML"])
+def test_a_bad_robot_file_at_start_up_is_one_line_naming_file_and_key_and_status_2(change, names, tmp_path):
+    old, new = change
+    assert old in PAPER_ARM
+    robot = tmp_path / "broken_arm.toml"
+    robot.write_text(PAPER_ARM.replace(old, new).replace('name = "paper_arm"', 'name = "broken_arm"'))
+    done = subprocess.run([str(STRIBECK), "serve", "--port", str(free_port())], cwd=REPO, capture_output=True, text=True,
+                          env={**os.environ, "STRIBECK_ROBOT_FILES": f"{REPO / 'tests/robots/panda.toml'},{robot}"},
+                          timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stdout == "" and "Traceback" not in done.stderr
+    (line,) = done.stderr.splitlines()
+    assert line.startswith("stribeck serve: STRIBECK_ROBOT_FILES: broken_arm.toml: ") and names in line, line
 
 
 def _catches_sigterm(pid: int) -> bool:
