@@ -68,14 +68,11 @@ class StreamSession:
         }}
 
     def answer(self, text: str) -> str:
-        """The answer frame to one client frame (one step, or several)."""
+        """The answer frame to one client frame (one step, or several), validated in one pass from
+        its text (a step frame holds no string that could read ``"steps"``: it is a frame of steps)."""
+        many = '"steps"' in text
         try:
-            frame = orjson.loads(text)
-        except orjson.JSONDecodeError as exc:
-            return _error(validation_problem([{"type": "json_invalid", "ctx": {"error": str(exc)}}], STREAM_PATH))
-        many = isinstance(frame, dict) and "steps" in frame
-        try:
-            steps = (StreamSteps if many else StreamStep).model_validate(frame, context=self.context)
+            steps = (StreamSteps if many else StreamStep).model_validate_json(text, context=self.context)
         except ValidationError as exc:
             return _error(validation_problem(client_errors(exc.errors(include_url=False, include_input=False), False),
                                              STREAM_PATH))
