@@ -1,4 +1,4 @@
-"""Robot descriptions (solvers/robot.py): the paper's tables as data, other DH tables, URDF robots."""
+"""Robot descriptions (solvers/robot/): the paper's tables as data, other DH tables, URDF robots."""
 
 import math
 import textwrap
