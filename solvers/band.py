@@ -216,6 +216,8 @@ def _milp_most_clear(basis: np.ndarray, particular: np.ndarray, floor: float, li
     when that is infeasible, within +-B only, B far beyond any limit and |p| (the big-M
     constants need a box; no optimum needs a speed anywhere near it).
     """
+    # scipy.optimize is imported on first use: only a kernel of dimension > 1 needs the MILP, and the
+    # import costs about a third of solvers.resolvers' own import time (python -X importtime)
     from scipy.optimize import Bounds, LinearConstraint, milp
 
     joints, k = basis.shape

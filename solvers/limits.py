@@ -237,7 +237,9 @@ def feasible_task_scale(particular: np.ndarray, null_basis: np.ndarray, lower: n
         return float(min(1.0, max(0.0, caps.min())))
     if k == 1:
         return _polygon_top(a, b)
-    from scipy.optimize import linprog  # only for a task meeting its limits with a larger kernel
+    # scipy.optimize on first use: only a larger kernel needs the LP, and the import costs about a
+    # third of solvers.resolvers' own import time (python -X importtime)
+    from scipy.optimize import linprog
 
     cost = np.zeros(k + 1)
     cost[0] = -1.0

@@ -38,7 +38,7 @@ import numpy as np
 from .. import _native
 from ..linalg import vector_norm
 from ..parameters.gpm import FACTORS, GpmDetails, GpmParameters
-from .base import Resolution, VelocityTask
+from .task import Resolution, VelocityTask
 
 def performance_index(dq: np.ndarray, stribeck_velocity: float, pole_guard: float = 1e-6):
     """H (eq. 9) and dH/dtheta_dot (n,) at ``dq``, with the pole at |dq_i| = v_s guarded.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..parameters.pinv import PinvParameters
-from .base import Resolution, VelocityTask
+from .task import Resolution, VelocityTask
 
 
 class PinvResolver:

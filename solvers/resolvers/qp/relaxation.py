@@ -92,7 +92,7 @@ def objective(dq: np.ndarray, error: float, exact: np.ndarray, stribeck_velocity
 
 def _least_squares(jacobian, twist, exact, lo, hi):
     """min |J x - x_dot|^2 + PULL^2 |x - exact|^2 over lo <= x <= hi: ``(x, |J x - x_dot|)``."""
-    from scipy.optimize import lsq_linear
+    from scipy.optimize import lsq_linear  # on first use: a large import, and only a relaxed step needs it
 
     system = np.vstack([jacobian, PULL * np.eye(exact.shape[0])])
     solution = lsq_linear(system, np.concatenate([twist, PULL * exact]), bounds=_strict(lo, hi), method="bvls")

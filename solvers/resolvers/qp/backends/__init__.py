@@ -23,15 +23,13 @@ import importlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ....parameters.fields import ParameterError
 from ....parameters.qp import QP_BACKENDS
-
-if TYPE_CHECKING:  # the backend modules import the problem, which imports the parameters, which read this package
-    from ..problem import SlackQp, Stage, StandardQp
+from ..problem import SlackQp, Stage, StandardQp
 
 
 @dataclass(frozen=True)
@@ -163,6 +161,8 @@ def chain_of(parameters) -> tuple[str, ...]:
                 raise UnknownBackendError(field, f"backend {name!r} is {UNAVAILABLE[name]}; installed: "
                                           f"{', '.join(BACKENDS)}", "QpParameters")
     if parameters.solver is not None:
+        # imported here, as _load imports every backend: the module needs qpsolvers, an optional
+        # package (absent: the backend is in UNAVAILABLE), and it imports this package's types
         from .qpsolvers_ import available_solvers
 
         installed = available_solvers()
