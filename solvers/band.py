@@ -399,7 +399,7 @@ def slew_limited_floor(normals, particulars, lower, upper, floor: float, reach, 
         if k > 0:  # the best cost reachable within reach[k]: a sliding minimum over the grid
             width = int(reach[k] / dz)
             if width > 0:
-                cost = _sliding_minimum(cost, width)
+                cost = sliding_minimum(cost, width)
         speeds = particulars[k][None, :] + z[:, None] * normals[k][None, :]
         outside = ((speeds < lower[k] - 1e-12) | (speeds > upper[k] + 1e-12)).any(axis=1)
         if counted[k]:
@@ -409,8 +409,13 @@ def slew_limited_floor(normals, particulars, lower, upper, floor: float, reach, 
     return int(best) if math.isfinite(best) else -1
 
 
-def _sliding_minimum(values: np.ndarray, width: int) -> np.ndarray:
-    """min over values[i - width .. i + width] at each i (inf beyond the ends)."""
+def sliding_minimum(values: np.ndarray, width: int) -> np.ndarray:
+    """min of values[i - width .. i + width] at each i, the window cut at the ends (beyond the grid
+    is no better); ``values`` itself when ``width <= 0``."""
+    if width <= 0:
+        return values
+    # scipy.ndimage on first use: a large import (python -X importtime), and only the look-ahead
+    # estimates here and the preview policy's Python reference (qp/preview.py) need it
     from scipy.ndimage import minimum_filter1d
 
     return minimum_filter1d(values, 2 * width + 1, mode="constant", cval=np.inf)

@@ -27,8 +27,10 @@ __all__ = [
     "command_diagnostics", "resolve",
 ]
 
-#: Relative tolerance below v_s that still counts as "at the floor": QP solutions sit exactly on
-#: it, and rounding must not count them as crawling.
+#: Relative tolerance of the floor |theta_dot_i| >= v_s and of the limits, as a fraction of v_s: a
+#: speed within FLOOR_TOLERANCE v_s below the floor still counts as "at the floor" (QP solutions sit
+#: exactly on it, and rounding must not count them as crawling), and the qp's verification allows
+#: floor and limit violations of this size (:mod:`.qp.verify`).
 FLOOR_TOLERANCE = 1e-6
 
 

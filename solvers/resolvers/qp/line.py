@@ -42,10 +42,9 @@ import math
 from ... import _native
 from .problem import Stage
 from .signs import ZERO_FRACTION
-from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE
-
-#: |n_i| below this: the null space does not move joint i (n is a unit vector; rounding is ~1e-16).
-STILL_JOINT = 1e-12
+from ...band import STILL_JOINT
+from ..base import FLOOR_TOLERANCE
+from .verify import RESIDUAL_TOLERANCE
 
 
 def line_parameters(stribeck_velocity: float, parameters) -> tuple:

@@ -57,6 +57,7 @@ import numpy as np
 
 from ... import _native
 from ...band import limit_box, line_intervals
+from ...band import sliding_minimum as _sliding_minimum
 from .intervals import IntervalChoice, null_coordinate, slew_bounds, speed_bounds
 
 #: Weight of the margin shortfall per joint and step (module docstring).
@@ -146,15 +147,6 @@ def plan_null_path(window: tuple[float, float], target: float, normals, particul
     now = particulars[0] + z * normals[0]
     following = now if steps == 0 else particulars[1] + next_z[pick] * normals[1]
     return PlannedStep(z, now, following, float(least))
-
-
-def _sliding_minimum(values: np.ndarray, width: int) -> np.ndarray:
-    """min of values[i - width .. i + width] at each i (the ends repeat: beyond the grid is no better)."""
-    if width <= 0:
-        return values
-    from scipy.ndimage import minimum_filter1d
-
-    return minimum_filter1d(values, 2 * width + 1, mode="nearest")
 
 
 class PathPreview:

@@ -46,7 +46,8 @@ from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
 from .relaxation import objective as relaxation_objective
 from .relaxation import relaxed_velocity, returning_velocity
-from .verify import FLOOR_TOLERANCE, RESIDUAL_TOLERANCE, violations
+from ..base import FLOOR_TOLERANCE
+from .verify import RESIDUAL_TOLERANCE, violations
 
 
 @dataclass(slots=True)

@@ -13,12 +13,11 @@ import math
 import numpy as np
 from scipy.linalg import blas
 
+from ..base import FLOOR_TOLERANCE
 from .problem import SlackQp, Stage
 
 #: ||J theta_dot - x_dot|| allowed for an exact-task answer (mixed m/s, rad/s, as the twist).
 RESIDUAL_TOLERANCE = 1e-8
-#: floor and limit violations allowed, as a fraction of v_s (base.FLOOR_TOLERANCE's order).
-FLOOR_TOLERANCE = 1e-6
 
 
 

@@ -32,6 +32,11 @@ from ....parameters.qp import QP_BACKENDS
 from ..problem import SlackQp, Stage, StandardQp
 
 
+#: DAQP's "no bound": it takes no inf and reads a bound of this magnitude as absent (the daqp and
+#: nullspace backends clip their bounds to it).
+DAQP_INFINITY = 1e30
+
+
 @dataclass(frozen=True)
 class SolverSettings:
     """Accuracy and time budget passed to every backend.
@@ -173,6 +178,6 @@ def chain_of(parameters) -> tuple[str, ...]:
     return (parameters.backend,) + tuple(name for name in rest if name != parameters.backend)
 
 __all__ = [
-    "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
+    "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DAQP_INFINITY", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
     "UNAVAILABLE", "UnknownBackendError", "chain_of", "trivially_infeasible",
 ]

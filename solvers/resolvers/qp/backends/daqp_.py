@@ -11,9 +11,9 @@ import daqp
 import numpy as np
 
 from ..problem import SlackQp, Stage
+from . import DAQP_INFINITY as _INFINITY
 from . import QpSolution, SolverSettings, trivially_infeasible
 
-_INFINITY = 1e30
 _EQUALITY = 5
 #: DAQP exit flags: 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
 #: -4 iteration limit, -5 non-convex, -6 overdetermined initial active set.

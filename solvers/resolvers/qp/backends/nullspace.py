@@ -32,9 +32,8 @@ except ImportError:  # the paper's 1-D kernel needs no solver; larger kernels th
 
 from ..line import solve_line
 from ..problem import SlackQp, Stage
+from . import DAQP_INFINITY as _INFINITY
 from . import QpSolution, SolverSettings
-
-_INFINITY = 1e30
 
 
 def _joint_bounds(problem: SlackQp, stage: Stage) -> tuple[np.ndarray, np.ndarray]:
