@@ -105,6 +105,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # operationId = the route function's name: generated clients get resolve_one(), simulate_run(), ...
         generate_unique_id_function=lambda route: route.name,
     )
+    guard = _build_state(app, settings)
+    problems.install(app)
+    _include_routes(app)
+    _add_middleware(app, settings, guard)
+    _openapi_with_body_schemas(app)
+    return app
+
+
+def _build_state(app: FastAPI, settings: Settings) -> ConnectionGuard:
+    """What the routes read from ``app.state``: settings, metrics, robots, job pool and queue, API
+    keys and their rate limiter, stream sessions. Returns the served process's connection guard."""
     metrics = ServiceMetrics()
     app.state.settings = settings
     app.state.metrics = metrics
@@ -122,8 +133,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),
         settings.retry_after_seconds, metrics.count_timeout, metrics.count_refused,
     )
+    return guard
 
-    problems.install(app)
+
+def _include_routes(app: FastAPI) -> None:
+    """Every router, the docs pages and the dashboard."""
     # With a key, the /v1 routes declare it, so the OpenAPI document shows it; ApiKeyMiddleware
     # checks it (before routing: unknown /v1 paths need it too, and reveal nothing).
     v1 = OPENAPI_SECURITY if app.state.api_keys else []
@@ -137,10 +151,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     docs.install(app)
     ui.install(app)  # the dashboard at /ui: a static page over this API
 
-    # add_middleware wraps what is there: the last added runs first. Order on the way in:
-    # metrics -> admission (connection bound, whole body within the deadline and the size limit,
-    # in-flight bound: service.admission) -> CORS (answers preflights) -> API key -> rate limit per
-    # key -> routes.
+
+def _add_middleware(app: FastAPI, settings: Settings, guard: ConnectionGuard) -> None:
+    """The cross-cutting layers, each once.
+
+    add_middleware wraps what is there: the last added runs first. Order on the way in:
+    metrics -> admission (connection bound, whole body within the deadline and the size limit,
+    in-flight bound: service.admission) -> CORS (answers preflights) -> API key -> rate limit per
+    key -> routes.
+    """
     if app.state.api_keys:
         if app.state.rate_limiter is not None:
             app.add_middleware(RateLimitMiddleware, limiter=app.state.rate_limiter)
@@ -154,9 +173,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     app.add_middleware(AdmissionMiddleware, guard=guard, max_body_bytes=settings.max_body_bytes,
                        max_requests_in_flight=settings.max_requests_in_flight)
-    app.add_middleware(MetricsMiddleware, metrics=metrics)
-    _openapi_with_body_schemas(app)
-    return app
+    app.add_middleware(MetricsMiddleware, metrics=app.state.metrics)
 
 
 def _include_simulation(app: FastAPI, dependencies: list) -> None:

@@ -87,17 +87,7 @@ def _exit_normally_on_stop_signals() -> None:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    overrides = {
-        "STRIBECK_HOST": args.host,
-        "STRIBECK_PORT": args.port,
-        "STRIBECK_WORKERS": args.workers,
-        "STRIBECK_LOG_LEVEL": args.log_level,
-    }
-    for name, value in overrides.items():
-        if value is not None:
-            os.environ[name] = str(value)
-    if args.access_log:
-        os.environ["STRIBECK_ACCESS_LOG"] = "true"
+    _flags_into_environment(args)
     try:
         settings = Settings()
     except ValidationError as exc:
@@ -106,15 +96,10 @@ def _serve(args: argparse.Namespace) -> int:
             where = f"{_setting_source(args, field)}: " if field else ""  # "": a rule across settings
             print(f"stribeck serve: {where}{error['msg']}", file=sys.stderr)
         return 2
-    if settings.robot_files:
-        # Read here, before uvicorn imports the app, so that a bad file is one line and status 2,
-        # not the traceback of the app's import (the app reads the files again: a few ms).
-        from .robots import robot_file_problem
-
-        problem = robot_file_problem(settings.robot_files)
-        if problem is not None:
-            print(f"stribeck serve: STRIBECK_ROBOT_FILES: {problem}", file=sys.stderr)
-            return 2
+    problem = _robot_files_problem(settings)
+    if problem is not None:
+        print(f"stribeck serve: STRIBECK_ROBOT_FILES: {problem}", file=sys.stderr)
+        return 2
 
     import uvicorn
 
@@ -135,24 +120,7 @@ def _serve(args: argparse.Namespace) -> int:
                                  name="stribeck-announce", daemon=True)
     announcer.start()
     try:
-        uvicorn.run(
-            "service.app:app",
-            host=settings.host,
-            port=settings.port,
-            workers=settings.workers,
-            log_config=_logging_config(settings),
-            access_log=settings.access_log,
-            timeout_graceful_shutdown=settings.shutdown_grace_seconds,
-            timeout_keep_alive=settings.keep_alive_timeout_seconds,
-            # uvicorn's protocol with the request deadline and the connection bound (service.connections);
-            # uvicorn's limit_concurrency stays off: service.admission answers 503 with Retry-After.
-            http="service.connections:GuardedHttpProtocol",
-            # /v1/stream: uvicorn's WebSocket protocol, keeping the upgraded connection counted
-            # (service.connections); a frame is bounded like a request body.
-            ws="service.connections:GuardedWebSocketProtocol",
-            ws_max_size=settings.max_body_bytes,
-            server_header=False,
-        )
+        _run_uvicorn(uvicorn, settings)
     except SystemExit as exc:
         if exc.code not in (0, None):  # uvicorn's own start-up failure (status 3)
             raise
@@ -163,6 +131,54 @@ def _serve(args: argparse.Namespace) -> int:
             os.environ.pop(METRICS_DIR_ENV, None)
     log.info("stopped: drained, exit status 0")
     return 0
+
+
+def _flags_into_environment(args: argparse.Namespace) -> None:
+    """The flags given, written into the ``STRIBECK_*`` variables that :class:`Settings` reads."""
+    overrides = {
+        "STRIBECK_HOST": args.host,
+        "STRIBECK_PORT": args.port,
+        "STRIBECK_WORKERS": args.workers,
+        "STRIBECK_LOG_LEVEL": args.log_level,
+    }
+    for name, value in overrides.items():
+        if value is not None:
+            os.environ[name] = str(value)
+    if args.access_log:
+        os.environ["STRIBECK_ACCESS_LOG"] = "true"
+
+
+def _robot_files_problem(settings: Settings) -> str | None:
+    """What is wrong with the configured robot files, in one line, or None. Read here, before
+    uvicorn imports the app, so that a bad file is one line and status 2, not the traceback of the
+    app's import (the app reads the files again: a few ms)."""
+    if not settings.robot_files:
+        return None
+    from .robots import robot_file_problem  # the robot files need the solver stack, which the flags do not
+
+    return robot_file_problem(settings.robot_files)
+
+
+def _run_uvicorn(uvicorn, settings: Settings) -> None:
+    """Serve ``service.app:app`` until a stop signal, with the settings' address, workers and limits."""
+    uvicorn.run(
+        "service.app:app",
+        host=settings.host,
+        port=settings.port,
+        workers=settings.workers,
+        log_config=_logging_config(settings),
+        access_log=settings.access_log,
+        timeout_graceful_shutdown=settings.shutdown_grace_seconds,
+        timeout_keep_alive=settings.keep_alive_timeout_seconds,
+        # uvicorn's protocol with the request deadline and the connection bound (service.connections);
+        # uvicorn's limit_concurrency stays off: service.admission answers 503 with Retry-After.
+        http="service.connections:GuardedHttpProtocol",
+        # /v1/stream: uvicorn's WebSocket protocol, keeping the upgraded connection counted
+        # (service.connections); a frame is bounded like a request body.
+        ws="service.connections:GuardedWebSocketProtocol",
+        ws_max_size=settings.max_body_bytes,
+        server_header=False,
+    )
 
 
 #: serve's flags, by the Settings field each one sets

@@ -72,24 +72,69 @@ def _invalid(err: Console, message: str) -> int:
     return EXIT_INVALID
 
 
+class _InvalidInput(Exception):
+    """What :func:`sweep_command` reports as invalid input (exit status 2), in one line."""
+
+
 def sweep_command(args: argparse.Namespace) -> int:
     console, err = Console(), Console(stderr=True)
     try:
+        spec = _checked_spec(args)
+        plan, engine = _plan_and_engine(spec, args)
+    except _InvalidInput as exc:
+        return _invalid(err, str(exc))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with open(args.out / ".lock", "w") as lock:  # held until the command ends: one sweep per directory
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return _invalid(err, f"--out: another stribeck sweep is running in {args.out}")
+        try:
+            store, job_id, owner = _open_job(args.out, spec, plan)
+        except _InvalidInput as exc:
+            return _invalid(err, str(exc))
+        resumed = len(store.done_indices(job_id))
+        if resumed:
+            console.print(f"resuming: {resumed} of {plan.runs_total} runs already in {args.out}")
+        try:
+            state = _run(args, store, job_id, plan, engine, spec, owner, resumed, console)
+        except KeyboardInterrupt:
+            store.finish(job_id, "cancelled", result=None)
+            err.print(f"interrupted: {store.get(job_id).runs_done} of {plan.runs_total} runs are kept in {args.out}; "
+                      "rerun the same command to finish")
+            return EXIT_FAILED
+        except EngineUnavailable as exc:
+            return _invalid(err, f"engine: {exc}")
+        except Exception as exc:
+            err.print(f"failed: {exc}", markup=False, highlight=False)
+            return EXIT_FAILED
+        _report(args, store, job_id, plan, state, console)
+        return 0 if state == "done" else EXIT_FAILED
+
+
+def _checked_spec(args: argparse.Namespace) -> SweepSpec:
+    """The spec file validated, with the flags over it; the flags checked, and the extras the
+    outputs need installed (refused before the runs, not after them)."""
+    try:
         spec = SweepSpec.model_validate_json(args.spec.read_bytes())
     except OSError as exc:
-        return _invalid(err, f"spec: cannot read {args.spec}: {exc}")
+        raise _InvalidInput(f"spec: cannot read {args.spec}: {exc}") from None
     except ValidationError as exc:
-        return _invalid(err, "; ".join(f"{field_name(e['loc']) or 'spec'}: {e['msg']}" for e in exc.errors()))
+        raise _InvalidInput("; ".join(f"{field_name(e['loc']) or 'spec'}: {e['msg']}" for e in exc.errors())) from None
     if args.engine is not None:
         spec = spec.model_copy(update={"engine": args.engine})
     if args.workers is not None and args.workers < 1:
-        return _invalid(err, "--workers: must be >= 1")
+        raise _InvalidInput("--workers: must be >= 1")
     if args.batch_size < 1:
-        return _invalid(err, "--batch-size: must be >= 1")
-    # Outputs whose library is an absent extra are refused before the runs, not after them.
+        raise _InvalidInput("--batch-size: must be >= 1")
     for extra, needed, flag in (("plots", not args.no_plots, "--no-plots"), ("parquet", not args.no_parquet, "--no-parquet")):
         if needed and not installed(extra):
-            return _invalid(err, f"{MissingExtra(extra).detail} (or {flag})")
+            raise _InvalidInput(f"{MissingExtra(extra).detail} (or {flag})")
+    return spec
+
+
+def _plan_and_engine(spec: SweepSpec, args: argparse.Namespace):
+    """The sweep's plan (every grid point translated and checked) and the engine that runs it."""
     from .robots import RobotRegistry
 
     try:
@@ -97,21 +142,20 @@ def sweep_command(args: argparse.Namespace) -> int:
         plan = plan_for(spec, registry.get)
         engine = make_engine(spec.engine, args.workers, ray_address=args.ray_address)
     except ServiceError as exc:
-        return _invalid(err, f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+        raise _InvalidInput(f"{exc.field}: {exc.detail}" if exc.field else exc.detail) from None
     except EngineUnavailable as exc:
-        return _invalid(err, f"engine: {exc}")
+        raise _InvalidInput(f"engine: {exc}") from None
+    return plan, engine
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    lock = open(args.out / ".lock", "w")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return _invalid(err, f"--out: another stribeck sweep is running in {args.out}")
-    store = JobStore(args.out / "sweep.sqlite")
+
+def _open_job(out: Path, spec: SweepSpec, plan) -> tuple[JobStore, str, str]:
+    """(the store, the job id, this command's owner name): the job of ``spec`` in ``out``'s store,
+    created or reopened to resume, and claimed. A store holding another spec's job is refused."""
+    store = JobStore(out / "sweep.sqlite")
     job_id = spec_id(spec)
     others = [job for job in store.jobs(KIND) if job.id != job_id]
     if others:
-        return _invalid(err, f"--out: {args.out} holds the results of a different spec; use another directory")
+        raise _InvalidInput(f"--out: {out} holds the results of a different spec; use another directory")
     known = {job.id: job for job in store.jobs(KIND)}
     if job_id not in known:
         store.create(KIND, spec.model_dump(mode="json"), plan.runs_total, job_id)
@@ -119,12 +163,13 @@ def sweep_command(args: argparse.Namespace) -> int:
         store.reopen(job_id)
     owner = f"cli-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     store.claim(job_id, owner)
-    resumed = len(store.done_indices(job_id))
-    if resumed:
-        console.print(f"resuming: {resumed} of {plan.runs_total} runs already in {args.out}")
+    return store, job_id, owner
 
-    # SIGTERM interrupts like Ctrl-C (KeyboardInterrupt): the job is marked interrupted and the pool
-    # shut down, nothing half-written is left.
+
+def _run(args, store: JobStore, job_id: str, plan, engine, spec: SweepSpec, owner: str, resumed: int,
+         console: Console) -> str:
+    """Run the missing runs with a progress bar; the job's final state. SIGTERM interrupts like
+    Ctrl-C (KeyboardInterrupt): the caller marks the job interrupted and nothing half-written is left."""
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
@@ -132,22 +177,15 @@ def sweep_command(args: argparse.Namespace) -> int:
         with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
                       TextColumn("ETA"), TimeRemainingColumn(), console=console, disable=args.quiet) as bar:
             task = bar.add_task("sweep", total=plan.runs_total, completed=resumed)
-            state = run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=owner,
-                              batch_size=args.batch_size, progress=lambda done, total: bar.update(task, completed=done))
-    except KeyboardInterrupt:
-        store.finish(job_id, "cancelled", result=None)
-        err.print(f"interrupted: {store.get(job_id).runs_done} of {plan.runs_total} runs are kept in {args.out}; "
-                  "rerun the same command to finish")
-        return EXIT_FAILED
-    except EngineUnavailable as exc:
-        return _invalid(err, f"engine: {exc}")
-    except Exception as exc:
-        err.print(f"failed: {exc}", markup=False, highlight=False)
-        return EXIT_FAILED
+            return run_sweep(store, job_id, plan, engine, robot=spec.scenario.robot, owner=owner,
+                             batch_size=args.batch_size, progress=lambda done, total: bar.update(task, completed=done))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
+
+def _report(args, store: JobStore, job_id: str, plan, state: str, console: Console) -> None:
+    """Write the outputs (rows, statistics, figures) and print the statistics table and a summary line."""
     job = store.get(job_id)
     statistics = job.result["statistics"]
     write_outputs(args.out, store.rows(job_id), statistics, plan.labels, plots=not args.no_plots,
@@ -160,7 +198,6 @@ def sweep_command(args: argparse.Namespace) -> int:
     console.print(f"{state}: {job.runs_done} runs ({failed} failed) -> {args.out}/rows.csv, "
                   + ("" if args.no_parquet else "rows.parquet, ") + "statistics.json"
                   + ("" if args.no_plots else ", plot-*.png"))
-    return 0 if state == "done" else EXIT_FAILED
 
 
 COLUMNS = ("metric", "b - a", "n", "mean", "95 % CI", "median", "win rate of b")

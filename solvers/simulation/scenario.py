@@ -125,6 +125,16 @@ class Scenario:
     goal_orientation_tolerance: float = 1e-2
 
     def __post_init__(self) -> None:
+        """Normalise the vectors and check every field, naming the first bad one (:class:`ScenarioError`)."""
+        self._normalise()
+        self._check_timing()
+        self._check_poses()
+        self._check_loop()
+        self._check_friction()
+        self._check_plant()
+
+    def _normalise(self) -> None:
+        """The default window scaled to the duration; vectors as tuples of floats; numbers finite."""
         if self.window is None:
             _number("duration", self.duration)
             object.__setattr__(self, "window", _scaled_window(PAPER_WINDOW, PAPER_DURATION, self.duration))
@@ -138,6 +148,9 @@ class Scenario:
                      "friction_substep", "physics_step",
                      "position_limit_gain", "goal_position_tolerance", "goal_orientation_tolerance"):
             _number(name, getattr(self, name))
+
+    def _check_timing(self) -> None:
+        """The duration, a control period dividing it (within the step bounds), the window and its ramp."""
         if self.duration <= 0:
             raise ScenarioError("duration", f"must be > 0, got {self.duration!r}")
         steps = self.duration / self.control_period if self.control_period > 0 else math.nan
@@ -158,6 +171,9 @@ class Scenario:
             _number("window_blend", self.window_blend)
             if not 0.0 <= self.window_blend <= MAX_WINDOW_BLEND:
                 raise ScenarioError("window_blend", f"must be in [0, {MAX_WINDOW_BLEND:g}] s, got {self.window_blend!r}")
+
+    def _check_poses(self) -> None:
+        """The base and goal positions within range, q0 not empty, the base attitude, the goal's convention."""
         for name, values in (("base_position", self.base_position), ("target_pose", self.target_pose[:3])):
             if max(abs(v) for v in values) > MAX_POSITION:
                 raise ScenarioError(name, f"positions must be within +-{MAX_POSITION:g} m, got {values}")
@@ -169,6 +185,9 @@ class Scenario:
             raise ScenarioError(
                 "orientation_convention", f"must be one of {', '.join(ORIENTATION_CONVENTIONS)}, got {self.orientation_convention!r}"
             )
+
+    def _check_loop(self) -> None:
+        """The task, a stable CLIK gain, v_s in range, the limit gain and the positive tolerances."""
         if self.task not in TASKS:
             raise ScenarioError("task", f"must be one of {', '.join(TASKS)}, got {self.task!r}")
         if self.clik_gain < 0 or self.clik_gain * self.control_period >= 2.0:
@@ -185,6 +204,9 @@ class Scenario:
         for name in ("velocity_jump_threshold", "friction_substep", "goal_position_tolerance", "goal_orientation_tolerance"):
             if getattr(self, name) <= 0:
                 raise ScenarioError(name, f"must be > 0, got {getattr(self, name)!r}")
+
+    def _check_friction(self) -> None:
+        """The friction sub-steps of the run within bounds, the seed, and the friction block."""
         if self.steps * self.friction_substeps > MAX_FRICTION_SUBSTEPS:
             raise ScenarioError(
                 "friction_substep",
@@ -198,7 +220,6 @@ class Scenario:
             self.friction.check()
         except FrictionParameterError as exc:
             raise ScenarioError(f"friction.{exc.field}", exc.reason) from None
-        self._check_plant()
 
     def window_blend_for(self, resolver_name: str) -> float:
         """The window ramp of a run with ``resolver_name``, s: :attr:`window_blend`, else the

@@ -127,48 +127,17 @@ class JointServo:
         Returns the generalized displacement ``[J_bm delta_theta; delta_theta]`` (b+n) to integrate
         the configuration with, and the base twist ``J_bm theta_dot`` at the end (b).
         """
-        mass, bias = np.asarray(mass, dtype=float), np.asarray(bias, dtype=float)
-        n = self.n
-        size = mass.shape[0]
-        b = size - n
-        if mass.ndim != 2 or mass.shape[1] != size or b < 0 or bias.shape != (size,):
-            raise ValueError(f"mass must be (b+n, b+n) and bias (b+n,) with n = {n}")
-        cmd0, cmd_rate = np.asarray(cmd0, dtype=float), np.asarray(cmd_rate, dtype=float)
-        if cmd0.shape != (n,) or cmd_rate.shape != (n,):
-            raise ValueError("commands must have n entries")
-        if steps < 0 or not dt > 0.0:
-            raise ValueError("steps must be >= 0 and dt > 0")
-
-        # Base elimination (eq. 7 with zero momentum).
-        coupling = np.linalg.solve(mass[:b, :b], mass[:b, b:]) if b else np.zeros((0, n))  # X
-        inertia = mass[b:, b:] - mass[b:, :b] @ coupling  # H*
-        inertia = 0.5 * (inertia + inertia.T)
-        coriolis = bias[b:] - coupling.T @ bias[:b]  # c*
-        base_jacobian = -coupling  # J_bm
-
-        slope = np.zeros(n)
-        if self.has_friction:
-            constants = [lugre.parameters for lugre in self.lugre]
-            slope = np.array([p.sigma1 + p.sigma2 + dt * p.sigma0 for p in constants])
+        mass, bias, cmd0, cmd_rate = self._checked_inputs(mass, bias, cmd0, cmd_rate, steps, dt)
+        inertia, coriolis, base_jacobian = _eliminate_base(mass, bias, self.n)
+        slope = self._implicit_slope(dt)
         implicit = inertia + dt * np.diag(slope)
-
         dq, z, xi = self._dq.copy(), self._z.copy(), self._xi.copy()
-        displacement = np.zeros(n)
+        displacement = np.zeros(self.n)
         for step in range(steps):
             command = cmd0 + (step * dt) * cmd_rate
             error = command - dq
-            friction = self._friction_torques(z, dq) if self.has_friction else np.zeros(n)
-            demand = self.gain * (error + xi / self.integral_time)
-            if self.model_feedforward:
-                demand = demand + cmd_rate
-            u = inertia @ demand
-            if self.model_feedforward:
-                u = u + coriolis
-            if self.friction_feedforward and self.has_friction:
-                u = u + self._steady_friction(command)
-            saturated = np.abs(u) > self.limit
-            tau = np.where(saturated, np.copysign(self.limit, u), u)
-            integrating = ~(saturated & (error * u > 0.0))  # conditional integration (anti-windup)
+            friction = self._friction_torques(z, dq) if self.has_friction else np.zeros(self.n)
+            tau, integrating = self._servo_torque(command, cmd_rate, error, xi, inertia, coriolis)
             xi = xi + np.where(integrating, dt * error, 0.0)
             rate = np.linalg.solve(implicit, inertia @ dq + dt * (tau - coriolis - friction + slope * dq))
             self._ddq = (rate - dq) / dt
@@ -180,5 +149,54 @@ class JointServo:
             if self.has_friction:
                 z = self._bristle_step(z, dq, dt)
         self._dq, self._z, self._xi = dq, z, xi
-        self._friction = self._friction_torques(z, dq) if self.has_friction else np.zeros(n)
+        self._friction = self._friction_torques(z, dq) if self.has_friction else np.zeros(self.n)
         return np.concatenate([base_jacobian @ displacement, displacement]), base_jacobian @ dq
+
+    def _checked_inputs(self, mass, bias, cmd0, cmd_rate, steps, dt):
+        """M (b+n, b+n), c (b+n,) and the command's start and rate (n,) as float arrays; a
+        ``ValueError`` as the compiled class raises for a wrong shape, steps < 0 or dt <= 0."""
+        mass, bias = np.asarray(mass, dtype=float), np.asarray(bias, dtype=float)
+        n = self.n
+        size = mass.shape[0]
+        b = size - n
+        if mass.ndim != 2 or mass.shape[1] != size or b < 0 or bias.shape != (size,):
+            raise ValueError(f"mass must be (b+n, b+n) and bias (b+n,) with n = {n}")
+        cmd0, cmd_rate = np.asarray(cmd0, dtype=float), np.asarray(cmd_rate, dtype=float)
+        if cmd0.shape != (n,) or cmd_rate.shape != (n,):
+            raise ValueError("commands must have n entries")
+        if steps < 0 or not dt > 0.0:
+            raise ValueError("steps must be >= 0 and dt > 0")
+        return mass, bias, cmd0, cmd_rate
+
+    def _implicit_slope(self, dt):
+        """D's diagonal, sigma1 + sigma2 + sigma0 dt per joint (zeros without friction)."""
+        if not self.has_friction:
+            return np.zeros(self.n)
+        constants = [lugre.parameters for lugre in self.lugre]
+        return np.array([p.sigma1 + p.sigma2 + dt * p.sigma0 for p in constants])
+
+    def _servo_torque(self, command, cmd_rate, error, xi, inertia, coriolis):
+        """(tau, the joints whose integrator runs): the PI demand on H* with the feed-forwards,
+        saturated at tau_max, and conditional integration (anti-windup)."""
+        demand = self.gain * (error + xi / self.integral_time)
+        if self.model_feedforward:
+            demand = demand + cmd_rate
+        u = inertia @ demand
+        if self.model_feedforward:
+            u = u + coriolis
+        if self.friction_feedforward and self.has_friction:
+            u = u + self._steady_friction(command)
+        saturated = np.abs(u) > self.limit
+        tau = np.where(saturated, np.copysign(self.limit, u), u)
+        return tau, ~(saturated & (error * u > 0.0))
+
+
+def _eliminate_base(mass, bias, n):
+    """(H*, c*, J_bm) of eq. 7 with zero momentum: X = M_bb^{-1} M_bm, H* = M_mm - M_mb X
+    (symmetrised), c* = c_m - X^T c_b, J_bm = -X."""
+    b = mass.shape[0] - n
+    coupling = np.linalg.solve(mass[:b, :b], mass[:b, b:]) if b else np.zeros((0, n))  # X
+    inertia = mass[b:, b:] - mass[b:, :b] @ coupling  # H*
+    inertia = 0.5 * (inertia + inertia.T)
+    coriolis = bias[b:] - coupling.T @ bias[:b]  # c*
+    return inertia, coriolis, -coupling
