@@ -1,5 +1,5 @@
-"""What hold-at-zero and bounded task relaxation could buy, measured before building them, and
-what the joints' reversals cost at the acceleration bound.
+"""Upper bounds of what hold-at-zero and bounded task relaxation can buy, from the recorded tasks
+alone (no resolver built on them is run), and what the joints' reversals cost at the acceleration bound.
 
     python bench/band_options.py [--goals 20] [--control-period 0.1] [--policy interval|preview]
 

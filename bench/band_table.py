@@ -1,4 +1,4 @@
-"""The README's band table: pinv, gpm, the old qp, the band-free qp, its preview and task-relaxation variants and the floor, at two periods.
+"""The README's band table: pinv, gpm, the keep-signs qp, the band-free qp, its preview and task-relaxation variants and the floor, at two periods.
 
     python bench/band_table.py [--periods 0.1 0.001] [--plant kinematic|servo] [--figure docs/img/qp_band_velocities.png]
         [--preview-figure docs/img/qp_preview_velocities.png]

@@ -24,8 +24,8 @@ are one call into the compiled kernel (:mod:`solvers._native`, Eigen):
   threshold, never inverted. Anything else takes the SVD route.
 * :func:`pseudoinverse`: Eigen's JacobiSVD (full V, thin U).
 
-Both routes are faster than the LAPACK SVD call they replaced; docs/benchmarks.md has the
-measurements and the command to repeat them.
+Both routes are faster than LAPACK's SVD (``dgelss`` through scipy) on the paper's 6x7 J*:
+docs/resolvers.md has the times, docs/benchmarks.md the measurements and the command to repeat them.
 """
 
 from __future__ import annotations

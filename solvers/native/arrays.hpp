@@ -3,8 +3,8 @@
 // Each concept file (model.cpp, linalg.cpp, gpm.cpp, qp_line.cpp, diagnostics.cpp, ...) defines
 // one `void register_<concept>(pybind11::module_& m)`; module.cpp holds PYBIND11_MODULE and calls
 // them. Every function checks its argument shapes and raises ValueError naming the argument;
-// numerical failure throws LinAlgError, which module.cpp turns into numpy.linalg.LinAlgError, as
-// the numpy code these functions replaced raised.
+// numerical failure throws LinAlgError, which module.cpp turns into numpy.linalg.LinAlgError, the
+// error the Python references (the same equations in numpy) raise, so a caller handles both alike.
 
 #pragma once
 

@@ -149,9 +149,9 @@ def _cli_command(out: Path) -> list[str]:
 @pytest.mark.parametrize("fraction", [0.55, 0.7, 0.8, 0.88, 0.94, 0.98])
 def test_sigterm_during_the_cli_leaves_no_half_written_file(tmp_path, cli_run_seconds, fraction):
     # The outputs are written in the last part of the run; these fractions land before, during and
-    # between the three writes (the exact split varies with machine load). Before the fix a
-    # SIGTERM here left a truncated PNG (matplotlib writes it progressively); now every file is
-    # written beside its name and renamed when complete, and SIGTERM interrupts like Ctrl-C.
+    # between the three writes (the exact split varies with machine load). matplotlib writes a PNG
+    # progressively, so a file written in place could be left truncated: every file is written
+    # beside its name and renamed when complete, and SIGTERM interrupts like Ctrl-C.
     process = subprocess.Popen(_cli_command(tmp_path), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     time.sleep(fraction * cli_run_seconds)
     process.send_signal(signal.SIGTERM)

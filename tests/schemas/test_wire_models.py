@@ -50,7 +50,8 @@ def test_unknown_robot_is_reported_once_not_as_length_errors():
 
 
 def test_invalid_robot_does_not_check_joint_lengths_against_the_default_robot():
-    # Review finding 5: q/dq of a 3-joint robot misspelled were checked against paper_arm's 7 joints.
+    # An unknown robot's joint count is unknown: q and dq are not checked against the default
+    # robot's 7 joints (which would add two misleading errors to the one that names ``robot``).
     short = {**BODY, "q": [0.0] * 3, "dq": [0.0] * 3}
     for robot in ("test_thre_joint", 5):
         with pytest.raises(ValidationError) as error:
@@ -65,7 +66,7 @@ def test_invalid_robot_does_not_check_joint_lengths_against_the_default_robot():
 
 
 def test_qp_signs_are_documented_as_the_two_directions_emitted():
-    # The floor |theta_dot_i| >= v_s picks a side per joint; 0 is never emitted (finding 9).
+    # The floor |theta_dot_i| >= v_s picks a side per joint, so a sign is -1 or +1, never 0.
     from schemas.resolvers import QpDetails
 
     description = QpDetails.model_fields["signs"].description

@@ -54,7 +54,7 @@ def test_deadline_stops_a_job_with_503():
 
 
 def test_module_doc_quotes_the_default_switch_interval():
-    # Review finding 9: the docstring said 5 ms (Python's default) while the server sets 0.5 ms.
+    # The module's docstring quotes the switch interval the server sets, not Python's default (5 ms).
     import service.jobs
     from service.settings import Settings
 

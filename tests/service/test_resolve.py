@@ -200,8 +200,8 @@ def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monke
 
 
 def test_a_request_without_parameters_reuses_its_resolver_without_building_parameters(monkeypatch):
-    # Review finding 3: the hot path built QpParams and QpParameters for every block-less qp
-    # request only to form the cache key. Once built, the default resolver is a plain lookup.
+    # The hot path: a request without a parameter block must not build QpParams and QpParameters
+    # only to form the cache key. Once built, the default resolver is a plain lookup.
     from service import resolvers
 
     request = ResolveRequest.model_validate(resolve_body("qp")).root
@@ -218,7 +218,7 @@ def test_a_request_without_parameters_reuses_its_resolver_without_building_param
 
 
 def test_batch_past_its_deadline_answers_503_instead_of_finishing():
-    # Review finding 2: the batch job ignored should_stop, so a deadline could not stop it.
+    # The batch job checks should_stop between requests, so the job deadline stops it.
     with make_client(job_timeout_seconds=1e-9) as timed_out:
         response = timed_out.post("/v1/resolve/batch", json={"requests": [resolve_body("qp")] * 64})
     assert response.status_code == 503, response.text

@@ -77,7 +77,7 @@ def test_compare_png(client):
 
 
 def test_max_points_is_capped_by_the_server_setting(client):
-    # Review finding 1: up to 200,001 samples (~300 MB to build) were accepted per request.
+    # The series a request may ask for is capped (200,001 samples would take ~300 MB to build).
     long_run = {"resolver": "pinv", "duration": 4000.0}  # 40001 samples; refused before it runs
     response = client.post("/v1/simulate?max_points=20001", json=long_run)
     assert response.status_code == 422, response.text[:300]

@@ -56,7 +56,7 @@ def test_compare_takes_the_plant(client):
         ({"physics_step": 0.5}, "physics_step"),
         ({"physics_step": 0.0}, "physics_step"),
         ({"friction_scale": [1.0, 1.0]}, "friction_scale"),
-        ({"plant": "servo", "friction_scale": [1.0] * 6 + [0.0]}, "friction_scale"),  # a 500 before: sigma0 = 0
+        ({"plant": "servo", "friction_scale": [1.0] * 6 + [0.0]}, "friction_scale"),  # sigma0 = 0: no bristle dynamics
     ],
 )
 def test_bad_servo_fields_are_422_naming_the_field(client, fields, field):

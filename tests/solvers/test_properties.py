@@ -157,7 +157,8 @@ def test_any_valid_state_on_the_wire_is_answered_on_task(client, data, name, off
 )
 def test_qp_answers_without_the_pinv_fallback_up_to_the_wire_weight_limit(seed, weights, backend, singular, twist_scale,
                                                                           rate_scale):
-    """Regression: at 1e12 (the old wire limit) no backend's answer verified at some states."""
+    """Up to QP_WEIGHT_LIMIT every backend's answer verifies, at any state drawn here; beyond it (at
+    1e12) some states have no verified answer, which is why the wire bounds the weights there."""
     from solvers.parameters import AdvancedQp
     from solvers.parameters.qp import QP_WEIGHT_LIMIT
 

@@ -154,8 +154,8 @@ def test_pole_guard_keeps_everything_finite_at_and_around_the_pole(factor, dq_no
 
 def test_a_pole_guard_that_underflows_fails_instead_of_answering_with_an_infinite_h():
     """v_s so small that pole_guard * v_s^2 underflows to 0: at theta_dot_now = 0 (a pole of eq. 9)
-    no finite H exists. The step must fail with a note, not report ok with H = inf, gamma = NaN
-    (found in review of the compiled gpm_line; the numpy version failed by ZeroDivisionError)."""
+    no finite H exists. The step must fail with a note: neither report ok with H = inf and
+    gamma = NaN nor raise (a division by the zero guard would be a ZeroDivisionError)."""
     jac, twist, _ = random_arm_state(np.random.default_rng(7))
     result = resolve(GpmResolver(), jac, twist, np.zeros(7), 1e-170)
     assert result.status is Status.FAILED and np.array_equal(result.dq, np.zeros(7))

@@ -3,8 +3,8 @@
 That file forces one fault per backend. Here the backends *lie* in ways chosen by hypothesis
 (answers perturbed from the true optimum by 1e-15 to 1e3 v_s, NaN, inf, wrong sizes, "solved"
 with garbage), fail only in one stage, fail intermittently, raise exotic exceptions or overrun
-the time limit, and every answer is checked from outside the resolver against the constraints of
-issue 2 (J* theta_dot = x_dot, sigma_i theta_dot_i + s_i >= v_s (1 + margin), s >= 0):
+the time limit, and every answer is checked from outside the resolver against the slack QP's
+constraints (docs/qp.md: J* theta_dot = x_dot, sigma_i theta_dot_i + s_i >= v_s (1 + margin), s >= 0):
 the resolver must never return an answer it has not verified, and its status must be honest
 (``degraded`` whenever a fallback ran or something was relaxed).
 """

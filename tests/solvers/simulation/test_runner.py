@@ -172,7 +172,8 @@ def test_every_resolver_plugs_in_and_tracks_the_task(default_runs, qp_run):
 
 
 def test_optimising_resolvers_lower_the_time_below_stribeck(default_runs, qp_run):
-    """The issue's claim on the default scenario (a property of the resolvers, measured here)."""
+    """What the optimising resolvers are for, on the default scenario: fewer (joint, sample) pairs below
+    v_s than pinv (a property of the resolvers, measured here)."""
     baseline = default_runs["pinv"].summary["low_speed_fraction"]
     assert baseline > 0.1  # pinv really crawls: ~19 % of (joint, sample) pairs
     assert default_runs["gpm"].summary["low_speed_fraction"] < baseline

@@ -1,10 +1,10 @@
 """ProxQP (ProxSuite's dense solver) through its own API, persistent per thread and shape.
 
-Issue 2 measured that ProxQP through qpsolvers falsely reported "primal infeasible" on 18 % of
-this arm's steps of a (feasible) slack QP; used directly it needs ``eps_primal_inf = 1e-12`` and
-``check_duality_gap = True``: set here. On a *genuinely* infeasible hard stage ProxQP with 1e-12
-then runs to its iteration limit (measured: 10 000 outer iterations, 47 ms; with the default inner
-limit one call took 28 s), and it certified 3 of 32 feasible but thin hard stages infeasible; so
+At its default settings (as qpsolvers calls it) ProxQP reports "primal infeasible" on 18 % of this
+arm's steps of a feasible slack QP; it needs ``eps_primal_inf = 1e-12`` and
+``check_duality_gap = True``: set here. With 1e-12, on a *genuinely* infeasible hard stage it runs
+to its iteration limit (10 000 outer iterations, 47 ms; with the default inner limit, 28 s for one
+call), and it certifies some feasible but thin hard stages infeasible (3 of 32 tried); so
 the resolver decides stage feasibility exactly itself and hands ProxQP feasible stages only, with
 ``primal_infeasibility_solving`` on (those 3 then came back "solved closest primal feasible",
 within 4e-7 v_s of DAQP; the answer is verified like any other), and the iterations are capped
@@ -56,7 +56,7 @@ def solve_proxsuite(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
         s.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
         _SOLVERS.put(key, solver)
     # init, not update: update keeps the previous call's preconditioner and proximal parameters,
-    # which made later solves history-dependent (misses at 1000 v_s after other tasks); init on
+    # which makes later solves history-dependent (a miss at 1000 v_s after other tasks); init on
     # the kept object still saves the allocation.
     solver.init(*data)
     solver.solve()

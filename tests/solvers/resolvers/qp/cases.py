@@ -1,7 +1,7 @@
 """Random states of the paper arm for the QP tests, and an independent KKT check.
 
-Nothing here calls the resolver's own problem assembly: the KKT check is written from the
-issue's formulation (objective, equality, floors, slack, speed limit) with numpy/scipy only.
+Nothing here calls the resolver's own problem assembly: the KKT check is written from the slack
+QP's formulation in docs/qp.md (objective, equality, floors, slack, speed limit) with numpy/scipy only.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def singular_task(model, rng) -> VelocityTask:
 
 
 def kkt_violations(task: VelocityTask, parameters, signs, dq, slack, hard: bool, tol: float = 1e-6) -> list[str]:
-    """Independent KKT check of (dq, slack) for the issue's slack QP (scaled by v_s).
+    """Independent KKT check of (dq, slack) for the slack QP of docs/qp.md (scaled by v_s).
 
     ``hard``: the floors were hard constraints (no slack variables; floor multipliers >= 0).
     Stationarity is checked by finding multipliers with the right signs (equality: free; floor:

@@ -1,4 +1,5 @@
-"""The standard form assembled from the pieces is the issue's QP: same objective, same feasible set."""
+"""The standard form assembled from the pieces is the slack QP as docs/qp.md states it (``SlackQp.objective``
+and the constraints written out here): same objective, same feasible set."""
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ def _split(problem, stage, x):
 
 
 @pytest.mark.parametrize("stage", list(Stage))
-def test_objective_equals_the_issue_objective_up_to_a_constant(paper_model, rng, stage):
+def test_objective_equals_the_stated_objective_up_to_a_constant(paper_model, rng, stage):
     problem = _problem(paper_model, rng, continuity_weight=0.7,
                        advanced=AdvancedQp(slack_linear_weight=3.0, slack_quadratic_weight=2.0))
     qp = problem.standard_form(stage)
@@ -32,7 +33,7 @@ def test_objective_equals_the_issue_objective_up_to_a_constant(paper_model, rng,
     assert np.ptp(offsets) < 1e-9 * max(1.0, abs(offsets[0]))
 
 
-def _issue_feasible(problem, stage, x, tol=1e-9):
+def _feasible_as_stated(problem, stage, x, tol=1e-9):
     u, s, t = _split(problem, stage, x)
     residual = problem.jacobian @ u - problem.target - (0.0 if t is None else t)
     ok = np.linalg.norm(residual) <= tol
@@ -67,7 +68,7 @@ def test_feasible_sets_match(paper_model, rng, stage, dq_max):
             x[layout.t] = problem.jacobian @ x[layout.u] - problem.target
         if layout.s is not None and rng.random() < 0.5:
             x[layout.s] = np.abs(x[layout.s])
-        expected = _issue_feasible(problem, stage, x, tol=1e-7)
+        expected = _feasible_as_stated(problem, stage, x, tol=1e-7)
         assert _standard_feasible(qp, x, tol=1e-7) == expected
         seen[expected] += 1
     assert seen[False] > 0  # the check can fail
