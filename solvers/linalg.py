@@ -49,6 +49,12 @@ def vector_norm(vector: np.ndarray) -> float:
     return blas.dnrm2(vector)
 
 
+def _svd_factor(index: int, doc: str) -> property:
+    """A read-only property of :class:`Pseudoinverse`: SVD factor ``index`` of (V^T, the J^+ factors
+    of the singular values, U_r^T), computed on first use when the QR route built the object."""
+    return property(lambda self: self._factors()[index], doc=doc)
+
+
 class Pseudoinverse:
     """J^+ (n, m), an orthonormal null-space basis (n, n - r), and how they were obtained.
 
@@ -101,9 +107,9 @@ class Pseudoinverse:
             self._svd_factors = (right_t, inverse_sigma, left_t)
         return self._svd_factors
 
-    @property
-    def right_t(self) -> np.ndarray:
-        return self._factors()[0]
+    right_t = _svd_factor(0, "V^T (n, n): all n right singular vectors as rows.")
+    inverse_sigma = _svd_factor(1, "The r factors sigma_i / (sigma_i^2 + mu^2) of J^+ (1 / sigma_i when undamped).")
+    left_t = _svd_factor(2, "U_r^T (r, m), the transposed leading left singular vectors.")
 
     @property
     def right_vectors(self) -> np.ndarray:
@@ -115,18 +121,8 @@ class Pseudoinverse:
         return self.right_t[: self.rank].T
 
     @property
-    def left_t(self) -> np.ndarray:
-        """U_r^T (r, m), the transposed leading left singular vectors."""
-        return self._factors()[2]
-
-    @property
     def null_basis(self) -> np.ndarray:
         return self.null_rows.T
-
-    @property
-    def inverse_sigma(self) -> np.ndarray:
-        """The r factors sigma_i / (sigma_i^2 + mu^2) of J^+ (1 / sigma_i when undamped)."""
-        return self._factors()[1]
 
     @property
     def matrix(self) -> np.ndarray:

@@ -9,32 +9,18 @@ details, resolver class) and one :func:`register` call: CONTRIBUTING.md has the 
 
 from __future__ import annotations
 
-from ..parameters import (
-    GpmDetails,
-    GpmParameters,
-    ParameterError,
-    PinvParameters,
-    QpDetails,
-    QpParameters,
-    ResolverSpec,
-    UnknownResolverError,
-    make_resolver,
-    register,
-    resolver_names,
-    resolver_spec,
-    unregister,
-)
-from .base import Diagnostics, Resolution, ResolveResult, Resolver, Status, VelocityTask, resolve
+from .. import parameters
+from ..parameters import *  # noqa: F403 - the registry and the parameter types are this package's face too
+from .base import Diagnostics, ResolveResult, resolve
 from .gpm import GpmResolver
 from .pinv import PinvResolver
 from .qp import QpResolver
+from .task import Resolution, Resolver, Status, VelocityTask
 
 #: The built-in resolvers (the registry may hold more: :func:`resolver_names`).
 RESOLVER_NAMES = ("pinv", "gpm", "qp")
 
 __all__ = [
-    "Diagnostics", "GpmDetails", "GpmParameters", "GpmResolver", "ParameterError", "PinvParameters", "PinvResolver",
-    "QpDetails", "QpParameters", "QpResolver", "RESOLVER_NAMES", "Resolution", "ResolveResult", "Resolver",
-    "ResolverSpec", "Status", "UnknownResolverError", "VelocityTask", "make_resolver", "register", "resolve",
-    "resolver_names", "resolver_spec", "unregister",
+    *parameters.__all__, "Diagnostics", "GpmResolver", "PinvResolver", "QpResolver", "RESOLVER_NAMES", "Resolution",
+    "ResolveResult", "Resolver", "Status", "VelocityTask", "resolve",
 ]
