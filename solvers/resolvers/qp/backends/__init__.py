@@ -23,15 +23,18 @@ import importlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ....parameters.fields import ParameterError
 from ....parameters.qp import QP_BACKENDS
+from ..problem import SlackQp, Stage, StandardQp
 
-if TYPE_CHECKING:  # the backend modules import the problem, which imports the parameters, which read this package
-    from ..problem import SlackQp, Stage, StandardQp
+
+#: DAQP's "no bound": it takes no inf and reads a bound of this magnitude as absent (the daqp and
+#: nullspace backends clip their bounds to it).
+DAQP_INFINITY = 1e30
 
 
 @dataclass(frozen=True)
@@ -163,6 +166,8 @@ def chain_of(parameters) -> tuple[str, ...]:
                 raise UnknownBackendError(field, f"backend {name!r} is {UNAVAILABLE[name]}; installed: "
                                           f"{', '.join(BACKENDS)}", "QpParameters")
     if parameters.solver is not None:
+        # imported here, as _load imports every backend: the module needs qpsolvers, an optional
+        # package (absent: the backend is in UNAVAILABLE), and it imports this package's types
         from .qpsolvers_ import available_solvers
 
         installed = available_solvers()
@@ -173,6 +178,6 @@ def chain_of(parameters) -> tuple[str, ...]:
     return (parameters.backend,) + tuple(name for name in rest if name != parameters.backend)
 
 __all__ = [
-    "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
+    "BACKENDS", "BACKEND_MODULES", "BACKEND_NAMES", "DAQP_INFINITY", "DEFAULT_CHAIN", "Backend", "PerThreadSolvers", "QpSolution", "SolverSettings",
     "UNAVAILABLE", "UnknownBackendError", "chain_of", "trivially_infeasible",
 ]
