@@ -18,7 +18,9 @@ per control period ``h`` and wraps each call in the same per-step logic, which l
   box is convex;
 * the **history** a look-ahead resolver keeps (the qp's ``preview`` policy,
   :class:`~solvers.resolvers.qp.preview.PathPreview`): one per stepper, fed by every optimising
-  step, so a stepper is one sequence of commands.
+  step, so a stepper is one sequence of commands; or, for the qp's ``plan`` policy, the follower
+  of a plan of the whole manoeuvre (:class:`~solvers.planning.follower.PlanFollower`), told the
+  step index and the window weight of every step before the resolver is asked.
 
 The simulator's loop, the stateless ``/v1/resolve`` route (a stepper without history, one step)
 and a streaming session (one stepper per session) all call :meth:`CommandStepper.step`, so a
@@ -60,23 +62,26 @@ class CommandStepper:
 
     ``history=False`` makes a stepper for one independent step (``/v1/resolve``): a look-ahead
     resolver then has no history to extrapolate and answers as its history-free variant (the
-    qp's ``preview`` policy as ``interval``).
+    qp's ``preview`` policy as ``interval``). ``plan`` (a :class:`~solvers.planning.plan.Plan`)
+    makes the stepper follow it: its follower is the history the resolver is given.
 
     Attributes:
         resolver: the resolver of the optimising steps.
         settings: the :class:`StepSettings`.
-        preview: the look-ahead state this sequence feeds, or None.
+        preview: the look-ahead state this sequence feeds (or the plan's follower), or None.
         command: the last command, rad/s (zeros before the first step).
         steps: how many steps were taken.
     """
 
     __slots__ = ("resolver", "settings", "preview", "command", "steps")
 
-    def __init__(self, resolver, settings: StepSettings, dof: int, *, history: bool = True):
+    def __init__(self, resolver, settings: StepSettings, dof: int, *, history: bool = True, plan=None):
         self.resolver = resolver
         self.settings = settings
         path_preview = getattr(resolver, "path_preview", None) if history else None
         self.preview = path_preview() if callable(path_preview) else None
+        if plan is not None:
+            self.preview = plan.follower()
         self.command = np.zeros(dof)
         self.steps = 0
 
@@ -94,6 +99,9 @@ class CommandStepper:
         h = settings.control_period
         bounds = velocity_bounds(settings.limits, q, h, settings.position_gain)
         v_s = settings.stribeck_velocity
+        begin = getattr(self.preview, "begin", None)  # a plan's follower: which step, at which weight
+        if begin is not None:
+            begin(self.steps, window_weight)
         if window_weight > 0.0:
             result = resolve(self.resolver, jacobian, twist, dq_now, v_s, optimise=True, period=h, bounds=bounds,
                              preview=self.preview)

@@ -21,8 +21,9 @@ from .fields import ParameterError, check, detail, listed, parameter
 Backend = Literal["nullspace", "daqp", "proxsuite", "osqp", "qpsolvers"]
 QP_BACKENDS: tuple[str, ...] = get_args(Backend)
 #: Sign policies (:mod:`solvers.resolvers.qp.signs`): ``keep`` theta_dot_now's sides, ``interval``
-#: the band-free stretch of ker J nearest theta_dot_now, ``preview`` a plan over the next seconds.
-SignPolicy = Literal["keep", "interval", "preview"]
+#: the band-free stretch of ker J nearest theta_dot_now, ``preview`` a plan over the next seconds,
+#: ``plan`` a plan of the whole manoeuvre (:mod:`solvers.planning`).
+SignPolicy = Literal["keep", "interval", "preview", "plan"]
 SIGN_POLICIES: tuple[str, ...] = get_args(SignPolicy)
 #: Most predicted tasks per preview plan (horizon / step): the plan's cost grows with it.
 MAX_PREVIEW_STEPS = 100
@@ -91,7 +92,9 @@ class QpParameters:
         "interval", "Which side of the non-convex floor each joint takes: 'keep' theta_dot_now's; 'interval' the "
         "band-free stretch of ker J* nearest theta_dot_now; 'preview' the null-space motion planned over the "
         "next preview.horizon seconds from the sequence's history (a simulation or a /v1/stream session; "
-        "one /v1/resolve call has none and answers as 'interval').")
+        "one /v1/resolve call has none and answers as 'interval'); 'plan' the null-space motion of a plan of the "
+        "whole manoeuvre (simulate, compare and sweeps plan first; a /v1/stream session opened with a plan "
+        "follows it; /v1/resolve answers as 'interval'; needs max_acceleration).")
     max_acceleration: float | None = parameter(
         0.05, "The null-space motion changes each joint by at most this times the control period per step, "
         "rad/s^2, where the task allows; null for no bound ('interval' and 'preview').", gt=0.0, le=1e6)
@@ -113,12 +116,25 @@ class QpParameters:
         if self.solver is not None and "qpsolvers" not in (self.backend, *(self.fallbacks or ())):
             raise ParameterError("solver", "only the 'qpsolvers' backend calls a named solver; set backend (or a "
                                  "fallback) to 'qpsolvers'", "QpParameters")
+        if self.sign_policy == "plan":
+            _check_plan_policy(self.max_acceleration, self.task_tolerance)
 
     @classmethod
     def keep_signs(cls, **changes) -> QpParameters:
         """The slack QP with the ``keep`` sign policy, floors at 1.01 v_s and no slew bound
         (:data:`KEEP_SIGNS`), with ``changes`` (any fields) on top."""
         return cls(**{**KEEP_SIGNS, **changes})
+
+
+def _check_plan_policy(max_acceleration, task_tolerance) -> None:
+    """``plan`` bounds every step's change of the command by max_acceleration x period and its
+    commands meet the task exactly: it needs the one and cannot take the other."""
+    if max_acceleration is None:
+        raise ParameterError("max_acceleration", "sign_policy 'plan' needs a max_acceleration (the plan's bound on "
+                             "every joint's rate change), got None", "QpParameters")
+    if task_tolerance is not None:
+        raise ParameterError("task_tolerance", "sign_policy 'plan' follows a plan that meets the task exactly; "
+                             "leave task_tolerance null", "QpParameters")
 
 
 #: The fields that make :class:`QpParameters` the keep-signs slack QP (sitting on the floor at

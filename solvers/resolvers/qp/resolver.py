@@ -42,6 +42,7 @@ from ...band import line_intervals
 from .intervals import IntervalChoice, interval_for_task, null_coordinate, slew, slew_bounds, slew_reach, speed_bounds
 from .line import fast_lane, line_answer, solve_line
 from ...parameters.qp import QpParameters
+from .planned import planned_choice
 from .preview import PathPreview, preview_for_task
 from .problem import SlackQp, Stage
 from .relaxation import objective as relaxation_objective
@@ -160,7 +161,7 @@ class QpResolver:
             return None
         parameters = self.parameters
         vs = task.stribeck_velocity
-        if parameters.sign_policy in ("interval", "preview"):
+        if parameters.sign_policy in _LANE_POLICIES:
             interval = self._interval_lane(task, normal, vs)
             if interval is not None:
                 return interval
@@ -188,15 +189,16 @@ class QpResolver:
 
     def _interval_lane(self, task: VelocityTask, normal: np.ndarray, vs: float) -> Resolution | None:
         """The ``interval`` policy's answer (:mod:`.intervals`), or the ``preview`` policy's
-        (:mod:`.preview`) when the task carries a preview, checked by :func:`.line.line_answer`.
+        (:mod:`.preview`) when the task carries a preview, or the ``plan`` policy's (:mod:`.planned`)
+        when it carries a plan's follower, checked by :func:`.line.line_answer`.
 
         Where no band-free interval exists, keep's signs and the slack stage's minimiser, slewed.
         None when the slack stage is infeasible (dq_max with the task) or the check fails: the
         general path answers.
         """
         parameters = self.parameters
-        choice = preview_for_task(task, parameters) if parameters.sign_policy == "preview" else None
-        planned = choice is not None  # a point of the preview's plan, not an interval's
+        choice = _LOOK_AHEAD.get(parameters.sign_policy, _no_choice)(task, parameters)
+        planned = choice is not None  # a point of the preview's or the plan's path, not an interval's
         if choice is None:
             choice = interval_for_task(task, parameters, task.period)
         if choice is None:  # nowhere band-free: keep's signs, the slack stage's minimiser, slewed
@@ -223,7 +225,7 @@ class QpResolver:
         # not while a preview plan is followed between plans (a period shorter than its step):
         # relaxed steps and plan-following steps then alternate (measured at 1 kHz: 417x pinv's
         # torque variation on the paper path)
-        following = planned and task.preview.follows_plans(task.period)
+        following = planned and parameters.sign_policy == "preview" and task.preview.follows_plans(task.period)
         if active and parameters.task_tolerance is not None and not following:
             relaxed = _unless_numeric_error(self._relaxed, task, normal, dq, vs)
             if relaxed is not None:
@@ -235,12 +237,13 @@ class QpResolver:
                 if returning is not None:
                     return returning
         if active:
-            doing = "following the preview plan" if planned else "moving between band-free intervals"
+            doing = _FOLLOWING.get(parameters.sign_policy, "following the preview plan") if planned \
+                else "moving between band-free intervals"
             notes.append(Note("following_plan" if planned else "slewing", f"{doing}: floor slack at joints {active}",
                               tuple(active)))
         signs = [1 if v > 0 else -1 for v in choice.signs]
         limited = _limit_notes(task, held, signs, (1.0 + parameters.margin) * vs, notes)
-        details = _lane_details("preview" if planned else "interval", stage.value, slack, signs, objective,
+        details = _lane_details(parameters.sign_policy if planned else "interval", stage.value, slack, signs, objective,
                                 (1.0 + parameters.margin) * vs)
         return Resolution(dq, _DEGRADED if notes else _OK, details, notes, limited)
 
@@ -468,6 +471,17 @@ def _norm(vector: np.ndarray | None) -> float:
 #: feasible set within the limits is not a single point (rounding would then call it infeasible)
 _SCALE_BACKOFF = 1.0 - 1e-6
 _OK, _DEGRADED = Status.OK, Status.DEGRADED
+#: The sign policies the interval lane answers: ``interval`` itself, and those that choose a point
+#: of a path there (by their own function of the task, None where ``interval`` answers).
+_LANE_POLICIES = ("interval", "preview", "plan")
+
+
+def _no_choice(task, parameters) -> None:
+    return None
+
+
+_LOOK_AHEAD = {"preview": preview_for_task, "plan": planned_choice}
+_FOLLOWING = {"plan": "following the manoeuvre's plan"}
 
 
 def readiness_variants() -> dict[str, QpParameters]:

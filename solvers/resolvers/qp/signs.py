@@ -10,6 +10,8 @@ sigma_i theta_dot_i >= v_s (1 + margin). Policies:
   (:mod:`.intervals`); with a null space other than a line, or no band-free interval, ``keep``.
 * ``preview``: the null-space motion chosen by looking ahead along the path (:mod:`.preview`),
   when the caller gives a preview (the simulator); otherwise exactly ``interval``.
+* ``plan``: the null-space motion of a plan made for the whole manoeuvre (:mod:`.planned`,
+  :mod:`solvers.planning`), when the caller follows one; otherwise exactly ``interval``.
 """
 
 from __future__ import annotations
@@ -39,8 +41,8 @@ def keep_signs(dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: fl
 
 def choose_signs(policy: str, dq_now: np.ndarray, particular: np.ndarray, stribeck_velocity: float) -> np.ndarray:
     """sigma (n,) of +-1.0 for ``policy`` (one of :data:`SIGN_POLICIES`); ``particular`` is J^+ x_dot
-    (rad/s). Every policy starts from ``keep``'s signs: ``interval`` and ``preview`` replace them
-    where a band-free interval or a plan decides (:mod:`.intervals`, :mod:`.preview`)."""
+    (rad/s). Every policy starts from ``keep``'s signs: ``interval``, ``preview`` and ``plan`` replace
+    them where a band-free interval or a plan decides (:mod:`.intervals`, :mod:`.preview`, :mod:`.planned`)."""
     if policy not in SIGN_POLICIES:
         raise ValueError(f"sign_policy: unknown policy {policy!r}; choose one of {', '.join(SIGN_POLICIES)}")
     return keep_signs(dq_now, particular, stribeck_velocity)

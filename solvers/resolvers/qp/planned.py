@@ -1,0 +1,66 @@
+"""The ``plan`` sign policy: the null-space motion of a plan made for the whole manoeuvre.
+
+A plan (:mod:`solvers.planning`) fixes, for every control step k of a run, the optimising answer
+u_k (joint rates, rad/s) and the window weight w_k it was planned with; the command is then the
+stepper's blend (:mod:`solvers.stepping`)
+
+    theta_dot_k = w_k u_k + (1 - w_k) J^+ x_dot.
+
+The run's follower (:class:`solvers.planning.follower.PlanFollower`, passed as
+``VelocityTask.preview``) hands each call its (u_k, w_k). On this call's line theta_dot = p + z n
+(p = J^+ x_dot, n the unit null vector of the measured state) the answer is
+
+    z = n . (u_k - p),
+
+the planned answer projected on the line: on the plant the plan was made for (the kinematic one)
+the line is the plan's own and z is the planned value; on another plant the task is met at the
+measured state and the null-space motion is the plan's. z is then held to the two bounds every
+step of a plan obeys:
+
+* the **command** w z (in the coordinate zeta = w z of the blend) moves every joint by at most
+  a_max h from theta_dot_now (:func:`.intervals.slew_bounds`; h the call period, a_max the
+  ``max_acceleration``), the window ramps included;
+* the answer p + z n stays within the joint limits' box; the limits win
+  (:func:`.preview.slew_window`: the nearest point of the box when the two do not meet).
+
+Without a follower (a one-step caller: /v1/resolve), past the plan's last step, or without a period
+the policy answers exactly as ``interval``. The choice goes through the ``interval`` lane of the
+resolver like the preview's, so the checks, statuses and diagnostics are those of every answer.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ...band import limit_box
+from .intervals import IntervalChoice, null_coordinate, speed_bounds
+from .preview import slew_window
+
+
+def planned_choice(task, parameters) -> IntervalChoice | None:
+    """The ``plan`` policy's :class:`.intervals.IntervalChoice` for a task with a 1-D kernel, or
+    None where the ``interval`` policy answers (module docstring).
+
+    ``lo``/``hi`` of the choice are NaN (a point of a plan, not an interval), ``count`` 0,
+    ``z_now`` the null coordinate of theta_dot_now on this line; ``inside``: every joint of the
+    answer at or above the floor v_s (1 + margin).
+    """
+    follower, period, accel = task.preview, task.period, parameters.max_acceleration
+    if follower is None or not period or accel is None:
+        return None
+    target = follower.target()
+    if target is None:
+        return None
+    planned, weight = target
+    normal, particular = task.pinv.null_vector, task.particular
+    lower, upper = speed_bounds(task)
+    n_list, p_list, now_list = normal.tolist(), particular.tolist(), task.dq_now.tolist()
+    box_lo, box_hi = limit_box(n_list, p_list, upper.tolist(), lower.tolist())
+    zeta_now = null_coordinate(n_list, now_list, p_list)
+    lo, hi = slew_window(zeta_now, n_list, p_list, now_list, accel * period, (weight * box_lo, weight * box_hi))
+    zeta = weight * float(normal @ (planned - particular))
+    z = min(max(zeta, lo), hi) / weight
+    speeds = (particular + z * normal).tolist()
+    floor = task.stribeck_velocity * (1.0 + parameters.margin)
+    signs = [1.0 if v >= 0.0 else -1.0 for v in speeds]
+    return IntervalChoice(math.nan, math.nan, signs, zeta_now, z, all(abs(v) >= floor for v in speeds), 0)
