@@ -93,7 +93,7 @@ class _Recorder:
             self.limit_scale[k] = diagnostics.limit_scale
 
 
-def _commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
+def commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
     """CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (:func:`.trajectory.pose_error`),
     a fresh array each step (a resolver may keep a reference to its task)."""
     twist = np.empty(6)
@@ -113,28 +113,27 @@ def simulate(
     should_stop: Callable[[], bool] | None = None,
     band_limit=None,
     limits: JointLimits | None = None,
+    plan=None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here).
 
     ``limits``: the joint limits every command is kept within (default the robot's, ``model.limits``).
     ``band_limit``: the joint speed limits (rad/s, one or per joint) of the band-free floor; None
-    for the velocity limits of ``limits`` (:func:`band_speed_limit`).
+    for the velocity limits of ``limits`` (:func:`band_speed_limit`). ``plan``: the plan the run
+    follows (:class:`solvers.planning.Plan`); None: a resolver that follows plans (the qp's
+    ``plan`` sign policy) has one made first (:func:`solvers.planning.plan_for_resolver`).
     """
     started = time.perf_counter()
-    if len(scenario.q0) != model.dof:
-        raise ScenarioError("q0", f"must have {model.dof} entries (one per joint of {model.robot.name}), "
-                            f"got {len(scenario.q0)}")
+    check_joints(model, scenario)
     limits = model.limits if limits is None else limits
+    if plan is None:
+        plan, progress = _plan_first(model, scenario, resolver, limits, progress, should_stop)
     h, samples = scenario.control_period, scenario.steps + 1
     t = np.arange(samples) * h
     stepper = CommandStepper(resolver, StepSettings(scenario.stribeck_velocity, limits, h, scenario.position_limit_gain),
-                             model.dof)
+                             model.dof, plan=plan)
     weights = window_weights(t, scenario.window, scenario.window_blend_for(getattr(resolver, "name", "")), h)
-    start = model.kinematics(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
-    goal_position = np.asarray(scenario.target_pose[:3])
-    goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)
-    path = StraightLinePath(start.ee_position, start.ee_rotation, goal_position, goal_rot, scenario.duration)
-    desired = path.sample(t)  # the path does not depend on the motion: sampled once for the whole grid
+    start, desired, goal_position, goal_rot = scenario_path(model, scenario, t)
     recorder = _Recorder(model, samples, 3 if scenario.task == "position" else 6)
     plant = make_plant(model, scenario)
     plant.start(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
@@ -145,6 +144,37 @@ def simulate(
     summary = summarize(series, scenario, goal_position, goal_rot, time.perf_counter() - started)
     return SimulationResult(getattr(resolver, "name", type(resolver).__name__), scenario, summary, series,
                             model.joint_names, model.robot.joint_types)
+
+
+def check_joints(model: FreeFloatingModel, scenario: Scenario) -> None:
+    """:class:`ScenarioError` naming ``q0`` unless it has one angle per joint of ``model``."""
+    if len(scenario.q0) != model.dof:
+        raise ScenarioError("q0", f"must have {model.dof} entries (one per joint of {model.robot.name}), "
+                            f"got {len(scenario.q0)}")
+
+
+def scenario_path(model: FreeFloatingModel, scenario: Scenario, t: np.ndarray):
+    """``(start, desired, goal_position, goal_rotation)``: the kinematics at the scenario's initial
+    state, the path sampled at ``t`` (:meth:`.trajectory.StraightLinePath.sample`: position,
+    rotation, feed-forward twist, inertial frame) and the goal. The path does not depend on the
+    motion: it is sampled once for the whole grid."""
+    start = model.kinematics(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
+    goal_position = np.asarray(scenario.target_pose[:3])
+    goal_rot = goal_rotation(scenario.target_pose[3:], scenario.orientation_convention)
+    path = StraightLinePath(start.ee_position, start.ee_rotation, goal_position, goal_rot, scenario.duration)
+    return start, path.sample(t), goal_position, goal_rot
+
+
+def _plan_first(model, scenario, resolver, limits, progress, should_stop):
+    """``(plan, progress)``: the plan ``resolver`` follows, made here (None when it follows none),
+    and the progress callback of the run after it (planning reports the first half)."""
+    from ..planning import follows_plans, plan_for_resolver  # the planner rolls its plans out through here
+
+    if not follows_plans(resolver):
+        return None, progress
+    half = None if progress is None else (lambda fraction: progress(0.5 * fraction))
+    plan = plan_for_resolver(model, scenario, resolver, limits=limits, progress=half, should_stop=should_stop)
+    return plan, None if progress is None else (lambda fraction: progress(0.5 + 0.5 * fraction))
 
 
 def _control_loop(model, scenario, stepper: CommandStepper, plant, start, desired, weights, recorder: _Recorder,
@@ -165,7 +195,7 @@ def _control_loop(model, scenario, stepper: CommandStepper, plant, start, desire
                 start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian)
         else:  # the lean per-step variant of kinematics(): pose, J*, J_bm only (eqs. 2-4)
             position, rotation, jacobian, base_jacobian = model.step_kinematics(q_full)
-        twist = _commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
+        twist = commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
         dq_now = plant.dq if measured_dq_now else stepper.command
