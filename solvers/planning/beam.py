@@ -123,6 +123,7 @@ def _expand(problem: PlanProblem, settings: SearchSettings, k: int, alive: Candi
     coefficients = states.torque  # tau(zeta) = T0 + zeta T1 + zeta^2 T2 (.states)
     torques = coefficients[:, None, 0, :] + zeta[:, :, None] * coefficients[:, None, 1, :] \
         + (zeta * zeta)[:, :, None] * coefficients[:, None, 2, :]
+    torques = np.where(np.isfinite(torques), torques, 0.0)  # a broken state ranks by F alone
     terms = stage_terms(commands, torques, alive.torques, problem.floors, problem.speed_limits,
                         peak, bool(problem.inside[k]), bool(problem.steps_inside[k]), bad)
     if weight > 0.0:
@@ -137,6 +138,7 @@ def _select(problem: PlanProblem, settings: SearchSettings, alive: Candidates, c
     """The flat indices (parent x grid + j) of the children kept, best first (module docstring)."""
     count, grid = children.zeta.shape
     totals = (alive.terms.total(prices)[:, None] + children.terms.total(prices)).ravel()
+    totals = np.where(np.isnan(totals), np.inf, totals)  # a broken state ranks last
     zeta = children.zeta.ravel()
     order = np.arange(totals.size)
     if settings.cell > 0.0:

@@ -84,6 +84,9 @@ class PlanProblem:
         """The problem of ``scenario`` (any plant: the plan is made on the kinematic one; the window
         ramps are the qp's, :meth:`~solvers.simulation.Scenario.window_blend_for`)."""
         check_joints(model, scenario)
+        if model.dof != 7:
+            raise ScenarioError("robot", f"a plan needs a one-dimensional null space, a 7-joint arm on the 6-D pose task; "
+                                f"{model.robot.name!r} has {model.dof} joints")
         if scenario.task != "pose":
             raise ScenarioError("task", "a plan needs the 6-D pose task (its null space is the line it searches), "
                                 f"got {scenario.task!r}")

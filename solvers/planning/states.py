@@ -34,6 +34,9 @@ from ..simulation.dynamics import orbital_dynamics
 from ..simulation.runner import commanded_twist
 from .problem import PlanProblem
 
+#: What the kinematics of a state gone wrong may raise (a non-finite configuration or Jacobian).
+_NUMERIC_ERRORS = (np.linalg.LinAlgError, ValueError, FloatingPointError, ArithmeticError)
+
 
 @dataclass(frozen=True)
 class StepStates:
@@ -62,15 +65,21 @@ def evaluate(problem: PlanProblem, k: int, configurations: np.ndarray, normals: 
     gain = problem.scenario.clik_gain
     for i in range(count):
         q = configurations[i]
-        position, rotation, jacobian, base_jacobian = model.step_kinematics(q)
-        twist = commanded_twist(position_d, rotation_d, twist_d, position, rotation, gain)
-        pinv, particular = minimum_norm_solution(jacobian, twist)
-        normal = pinv.null_rows[0]
+        try:
+            position, rotation, jacobian, base_jacobian = model.step_kinematics(q)
+            twist = commanded_twist(position_d, rotation_d, twist_d, position, rotation, gain)
+            pinv, particular = minimum_norm_solution(jacobian, twist)
+            lower, upper = problem.box(q[7:])
+        except _NUMERIC_ERRORS:  # a state the kinematics cannot take: the candidate keeps no bound
+            out.particular[i], out.normal[i], out.base_jacobian[i] = commands[i], normals[i], 0.0
+            out.lower[i], out.upper[i], out.damped[i] = -np.inf, np.inf, True
+            continue
+        normal = pinv.null_rows[0] if pinv.null_rows.shape[0] else np.zeros(n)
         if k > 0 and float(normal @ normals[i]) < 0.0:
             normal = -normal
         out.particular[i], out.normal[i], out.base_jacobian[i] = particular, normal, base_jacobian
-        out.lower[i], out.upper[i] = problem.box(q[7:])
-        out.damped[i] = pinv.damped or pinv.null_rows.shape[0] != 1
+        out.lower[i], out.upper[i] = lower, upper
+        out.damped[i] = pinv.damped or pinv.null_rows.shape[0] != 1 or not np.all(np.isfinite(particular))
     out.torque[:] = _torque_coefficients(problem, k, configurations, out, commands)
     return out
 
@@ -87,8 +96,10 @@ def _torque_coefficients(problem: PlanProblem, k: int, configurations: np.ndarra
     if k > 0:
         a0[:, 6:] = (p - previous) / problem.period
         a1[:, 6:] = n / problem.period
-    forces = np.empty((p.shape[0], 3, v0.shape[1]))
+    forces = np.zeros((p.shape[0], 3, v0.shape[1]))
     for i, q in enumerate(configurations):
+        if states.damped[i] and not np.all(np.isfinite(q)):
+            continue  # a broken state (it keeps no bound, .objective's F): no torque to speak of
         forces[i, 0] = dynamics.generalized_forces(q, v0[i], a0[i])
         forces[i, 1] = dynamics.generalized_forces(q, v0[i] + v1[i], a0[i] + a1[i])
         forces[i, 2] = dynamics.generalized_forces(q, v0[i] - v1[i], a0[i] - a1[i])
