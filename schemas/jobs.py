@@ -10,12 +10,13 @@ from pydantic import Field
 from .common import WireModel
 
 JobState = Literal["queued", "running", "done", "failed", "cancelled"]
-JobKindName = Literal["simulate", "compare", "sweep"]
+JobKindName = Literal["simulate", "compare", "sweep", "plan"]
 
 
 class JobLinks(WireModel):
     self: str = Field(description="This job's status.")
     sweep: str | None = Field(None, description="A sweep's own status, rows and plots (sweeps only).")
+    plan: str | None = Field(None, description="The plan, once done: GET /v1/plan/{id} (plans only).")
 
 
 class JobStatus(WireModel):
@@ -30,7 +31,7 @@ class JobStatus(WireModel):
     result: dict[str, Any] | None = Field(
         None,
         description="Once done: the body the synchronous route answers (SimulateResponse for 'simulate', "
-        "CompareResponse for 'compare'); for a sweep, its statistics (also once cancelled).",
+        "CompareResponse for 'compare', PlanResponse for 'plan'); for a sweep, its statistics (also once cancelled).",
     )
     links: JobLinks
 

@@ -20,9 +20,23 @@ from .resolvers import choice_union
 
 #: Most steps one frame may carry.
 MAX_STEPS_PER_FRAME = 256
+#: A plan id as POST /v1/plan answers it (32 hex digits), bounded generously.
+PLAN_ID_LENGTH = 64
+
+
+class StreamSessionFields(StepSessionFields):
+    """The session's settings, and optionally the stored plan its steps follow."""
+
+    plan: str | None = Field(
+        None, min_length=1, max_length=PLAN_ID_LENGTH,
+        description="A plan_id of POST /v1/plan: the session follows that plan step by step from the states sent "
+        "(resolver 'qp', its sign_policy and max_acceleration the plan's; the robot and control_period must be the "
+        "plan's). Step k of the session is the plan's step k. An unknown id: error frame, close 1008.",
+    )
+
 
 #: The opening frame: the settings of the session and its resolver choice, one variant per resolver.
-StreamOpenChoice = choice_union(StepSessionFields, "StreamOpen")
+StreamOpenChoice = choice_union(StreamSessionFields, "StreamOpen")
 
 
 class StreamOpen(RootModel[StreamOpenChoice]):
@@ -40,7 +54,7 @@ class StreamSteps(WireModel):
                                     description=f"Steps, answered in order (at most {MAX_STEPS_PER_FRAME}).")
 
 
-class OpenedSettings(StepSessionFields):
+class OpenedSettings(StreamSessionFields):
     """What the session will use: every setting with its value (defaults filled in)."""
 
     resolver: str = Field(description="The resolver of the optimising steps.")

@@ -178,7 +178,8 @@ def _add_middleware(app: FastAPI, settings: Settings, guard: ConnectionGuard) ->
 
 def _include_simulation(app: FastAPI, dependencies: list) -> None:
     try:
-        from .routers import jobs, simulation, sweeps
+        from .plans import PlanJobs
+        from .routers import jobs, plans, simulation, sweeps
         from .simulation_runs import SimulationJobs
         from .sweeps import SweepManager
     except ModuleNotFoundError as exc:  # the simulator's own dependencies are not part of this install
@@ -188,6 +189,8 @@ def _include_simulation(app: FastAPI, dependencies: list) -> None:
     app.include_router(simulation.router, dependencies=dependencies)
     app.state.simulation_jobs = SimulationJobs(app.state, app.state.job_queue)
     app.include_router(jobs.router, dependencies=dependencies)
+    app.state.plan_jobs = PlanJobs(app.state, app.state.job_queue)
+    app.include_router(plans.router, dependencies=dependencies)
     app.state.sweeps = SweepManager(app.state.settings, app.state.robots, app.state.job_queue)
     app.include_router(sweeps.router, dependencies=dependencies)
 

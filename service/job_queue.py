@@ -264,6 +264,8 @@ def job_status(job: Job, base_url: str) -> dict[str, Any]:
     links = {"self": f"{base_url}/v1/jobs/{job.id}"}
     if job.kind == "sweep":
         links["sweep"] = f"{base_url}/v1/sweeps/{job.id}"
+    if job.kind == "plan":
+        links["plan"] = f"{base_url}/v1/plan/{job.id}"
     return {
         "id": job.id,
         "kind": job.kind,

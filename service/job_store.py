@@ -156,6 +156,19 @@ class JobStore:
             )
         return self.get(job_id)
 
+    def add_finished(self, kind: str, spec: dict[str, Any], result: dict[str, Any], job_id: str | None = None) -> Job:
+        """Store work done outside the queue (a synchronous plan) as a finished job, in one insert:
+        no driver ever sees it queued."""
+        job_id = job_id or uuid.uuid4().hex
+        now = time.time()
+        with self._transaction() as db:
+            db.execute(
+                "INSERT INTO jobs (id, kind, spec, state, runs_total, runs_done, created, started, finished, result, "
+                "progress) VALUES (?, ?, ?, 'done', 1, 1, ?, ?, ?, ?, 1.0)",
+                (job_id, kind, json.dumps(spec, allow_nan=False), now, now, now, json.dumps(result, allow_nan=False)),
+            )
+        return self.get(job_id)
+
     def get(self, job_id: str) -> Job:
         with self._connect() as db:
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()

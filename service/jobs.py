@@ -28,7 +28,7 @@ from .problems import ServiceError
 
 
 #: Request kinds that have a queued form (``POST /v1/KIND/jobs``), which the 429 points to.
-QUEUEABLE = ("simulate", "compare")
+QUEUEABLE = ("simulate", "compare", "plan")
 
 
 class StopReason:

@@ -71,6 +71,12 @@ class Settings(BaseSettings):
         "created on the first job.",
     )
     max_sweep_runs: int = Field(20_000, ge=1, description="Most runs (scenarios x variants) one sweep may have.")
+    max_plan_evaluations: int = Field(
+        3_000_000, ge=1, le=3_000_000,
+        description="Most candidate evaluations (beam width x control steps x passes) of one plan: /v1/plan and the "
+        "plan each simulate/compare/sweep run with the qp's 'plan' sign policy makes (~30 us each here; 3e6 is "
+        "the planner's own cap).",
+    )
     max_sweep_control_steps: int = Field(
         20_000_000, ge=1, description="Most control steps over all runs of one sweep (the physics work, e.g. 50,000 runs of 400 steps).",
     )

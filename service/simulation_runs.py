@@ -30,6 +30,7 @@ from solvers.simulation import ScenarioError, SimulationCancelled, compare, simu
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .joint_limits import request_limits
+from .plan_limits import check_followers
 from .problems import ServiceError
 from .translate import compare_labels, resolver_for, scenario_for, scenario_problem
 
@@ -43,7 +44,7 @@ STORE_PERIOD_SECONDS = 0.25
 Progress = Callable[[float], None]
 
 
-def _check_size(settings, scenario) -> None:
+def check_size(settings, scenario) -> None:
     limit = settings.max_simulation_steps
     if scenario.steps > limit:
         raise ServiceError(
@@ -105,11 +106,13 @@ def prepare_simulate(app_state, body, format: str = "json", max_points: int = DE
     """``body`` (a validated :class:`SimulateRequest` variant) checked into a run (422 naming the field)."""
     model = app_state.robots.get(body.robot)
     scenario = scenario_for(model, body)
-    _check_size(app_state.settings, scenario)
+    check_size(app_state.settings, scenario)
     if format != "png":  # a figure is drawn from the full series and ignores max_points
         _check_points(app_state.settings, scenario, max_points)
     limits = request_limits(model, body.limits)
-    return SimulateRun(model, scenario, resolver_for(body), body.resolver, format, max_points, limits)
+    resolver = resolver_for(body)
+    check_followers(app_state.settings, scenario, [resolver], [""])
+    return SimulateRun(model, scenario, resolver, body.resolver, format, max_points, limits)
 
 
 @dataclass(frozen=True)
@@ -180,8 +183,9 @@ def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> Co
                            code="too_many_resolvers")
     model = app_state.robots.get(body.robot)
     scenario = scenario_for(model, body)
-    _check_size(app_state.settings, scenario)
+    check_size(app_state.settings, scenario)
     resolvers = [resolver_for(entry, f"resolvers[{i}].") for i, entry in enumerate(body.resolvers)]
+    check_followers(app_state.settings, scenario, resolvers, [f"resolvers[{i}]." for i in range(len(resolvers))])
     limits = request_limits(model, body.limits)
     return CompareRun(model, scenario, resolvers, compare_labels(body.resolvers), format, limits)
 
@@ -222,35 +226,43 @@ class SimulationJobs:
         except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
             store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
             return
-        last_poll, last_progress = [0.0], [time.monotonic()]
-        cancelled = [False]
+        run_job(store, job, context, run)
 
-        def should_stop() -> bool:
-            if context.stopping():
-                return True
-            now = time.monotonic()
-            if now - last_poll[0] >= STORE_PERIOD_SECONDS:
-                last_poll[0] = now
-                cancelled[0] = store.cancel_requested(job.id)
-            return cancelled[0]
 
-        def progress(fraction: float) -> None:
-            now = time.monotonic()
-            if now - last_progress[0] >= STORE_PERIOD_SECONDS:
-                last_progress[0] = now
-                store.set_progress(job.id, fraction)
+def run_job(store: JobStore, job: Job, context: JobContext, run, answer: Callable[[Any], Any] = lambda result: result) -> None:
+    """Run a checked ``run(should_stop, progress)`` as ``job`` and finish it: done with
+    ``answer(result)``, failed with the problem, cancelled, or released back to the queue when the
+    server is shutting down. The cancel flag and the progress are read and written at most every
+    STORE_PERIOD_SECONDS."""
+    last_poll, last_progress = [0.0], [time.monotonic()]
+    cancelled = [False]
 
-        try:
-            result = run(should_stop, progress=progress)
-        except SimulationCancelled:
-            if cancelled[0]:
-                store.finish(job.id, "cancelled")
-            else:  # the server is shutting down: the run starts again after the restart
-                store.release(job.id)
-            return
-        except ServiceError as exc:
-            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
-            return
-        # Through orjson as the synchronous answer goes (a non-finite detail becomes null there too),
-        # so the stored result is that body exactly.
-        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)))
+    def should_stop() -> bool:
+        if context.stopping():
+            return True
+        now = time.monotonic()
+        if now - last_poll[0] >= STORE_PERIOD_SECONDS:
+            last_poll[0] = now
+            cancelled[0] = store.cancel_requested(job.id)
+        return cancelled[0]
+
+    def progress(fraction: float) -> None:
+        now = time.monotonic()
+        if now - last_progress[0] >= STORE_PERIOD_SECONDS:
+            last_progress[0] = now
+            store.set_progress(job.id, fraction)
+
+    try:
+        result = run(should_stop, progress=progress)
+    except SimulationCancelled:
+        if cancelled[0]:
+            store.finish(job.id, "cancelled")
+        else:  # the server is shutting down: the run starts again after the restart
+            store.release(job.id)
+        return
+    except ServiceError as exc:
+        store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+        return
+    # Through orjson as the synchronous answer goes (a non-finite detail becomes null there too),
+    # so the stored result is that body exactly.
+    store.finish(job.id, "done", result=orjson.loads(orjson.dumps(answer(result))))

@@ -2,7 +2,9 @@
 
 A session holds one :class:`solvers.stepping.CommandStepper`, the object the simulator steps, so
 a session's commands are the simulator's for the same states, the qp's ``preview`` policy
-included (its history is the session's own). It lives in the memory of the worker process that
+included (its history is the session's own). An opening with ``"plan": "<plan_id>"`` (a plan of
+``POST /v1/plan``, :mod:`service.plans`) makes the stepper follow that plan: step k of the session
+is the plan's step k, the task corrected from the state the client sends. It lives in the memory of the worker process that
 accepted the connection; nothing is shared between sessions.
 
 Frames (:mod:`schemas.stream`): the first client frame opens the session and is answered
@@ -22,6 +24,7 @@ limit is answered with a 429 problem and does not count.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 from contextlib import contextmanager
 
 import orjson
@@ -32,6 +35,7 @@ from schemas.resolvers import client_errors
 from schemas.stream import StreamOpen, StreamStep, StreamSteps
 from solvers.stepping import CommandStepper
 
+from .plans import following_resolver, stored_plan
 from .problems import ServiceError, busy_problem, send_problem, service_problem, validation_problem
 from .resolvers import block_of, resolver_for
 from .security import API_KEY_STATE
@@ -48,21 +52,29 @@ class StreamSession:
     def __init__(self, state, opening, api_key: int | None):
         self.state = state
         self.model = state.robots.get(opening.robot)
-        resolver = resolver_for(opening, time_limit=state.settings.resolve_qp_time_limit_seconds)
+        time_limit = state.settings.resolve_qp_time_limit_seconds
+        plan = stored_plan(state, opening)
+        resolver = resolver_for(opening, time_limit=time_limit) if plan is None else \
+            following_resolver(opening, plan, time_limit)
         self.settings = step_settings(self.model, opening)
-        self.stepper = CommandStepper(resolver, self.settings, self.model.dof)
+        self.stepper = CommandStepper(resolver, self.settings, self.model.dof, plan=plan)
         self.opening = opening
+        self.following = plan is not None
         self.api_key = api_key
         self.context = {"robot": opening.robot}
 
     def opened(self) -> dict:
-        """The ``opened`` frame: every setting the session uses."""
+        """The ``opened`` frame: every setting the session uses (a plan's follower: the qp
+        parameters with the plan's sign policy, max_acceleration and window_blend)."""
         opening = self.opening
         block = block_of(opening)
+        parameters = None if block is None else block.model_dump(mode="json", by_alias=True)
+        if self.following:
+            parameters = dataclasses.asdict(self.stepper.resolver.parameters)
         return {"opened": {
             **opening.model_dump(mode="json", exclude={"resolver", opening.resolver}, by_alias=True),
             "resolver": opening.resolver,
-            "parameters": None if block is None else block.model_dump(mode="json", by_alias=True),
+            "parameters": parameters,
             "stribeck_velocity": self.settings.stribeck_velocity,
             "idle_seconds": self.state.settings.stream_idle_seconds,
         }}

@@ -40,6 +40,7 @@ from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
 from .sweep_engines import EngineUnavailable, default_workers, make_engine
+from .plan_limits import check_followers
 from .resolvers import parameters_for, resolver_for
 from .translate import scenario_for
 
@@ -364,6 +365,9 @@ class SweepManager:
 
     def create(self, spec: SweepSpec) -> Job:
         plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+        followers = [resolver_for(entry) for entry in spec.variants]  # runs that plan first (qp 'plan' policy)
+        for scenario in plan.grid:
+            check_followers(self.settings, scenario, followers, [f"variants[{i}]." for i in range(len(followers))])
         if spec.engine not in self.settings.sweep_engines:
             raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
                                     "(sweep_engines)", field="engine", code="engine_unavailable")

@@ -20,12 +20,21 @@ from ..body import json_body, parse_body
 from ..job_queue import job_status
 from ..problems import problem_responses
 from ..responses import json_response
-from ..simulation_runs import COMPARE_MAX_POINTS_DESCRIPTION, COMPARE_SERIES_DESCRIPTION, DEFAULT_MAX_POINTS
+from ..simulation_runs import (
+    COMPARE_MAX_POINTS_DESCRIPTION,
+    COMPARE_SERIES_DESCRIPTION,
+    DEFAULT_MAX_POINTS,
+)
 
 router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
-def _accepted(request: Request, job) -> Response:
+async def queued(request: Request, model, submit, *options) -> Response:
+    """Validate the body as ``model``, queue it (``submit(body, raw_body, *options)``, off the
+    event loop) and answer 202 with the job's status and its Location."""
+    body = await parse_body(request, model)
+    raw = await request.body()
+    job = await anyio.to_thread.run_sync(submit, body, raw, *options)
     status = job_status(job, str(request.base_url).rstrip("/"))
     return json_response(status, status_code=202, headers={"Location": f"/v1/jobs/{job.id}"})
 
@@ -41,11 +50,7 @@ async def submit_simulate_job(
     request: Request,
     max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description="As in /v1/simulate: series decimated to about this many samples."),
 ) -> Response:
-    body = await parse_body(request, SimulateRequest)
-    raw = await request.body()
-    jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_simulate, body, raw, max_points)
-    return _accepted(request, job)
+    return await queued(request, SimulateRequest, request.app.state.simulation_jobs.submit_simulate, max_points)
 
 
 @router.post(
@@ -60,11 +65,8 @@ async def submit_compare_job(
     series: bool = Query(False, description=COMPARE_SERIES_DESCRIPTION),
     max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description=COMPARE_MAX_POINTS_DESCRIPTION),
 ) -> Response:
-    body = await parse_body(request, CompareRequest)
-    raw = await request.body()
-    jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_compare, body, raw, max_points if series else None)
-    return _accepted(request, job)
+    return await queued(request, CompareRequest, request.app.state.simulation_jobs.submit_compare,
+                        max_points if series else None)
 
 
 @router.get("/jobs/{job_id}", response_model=JobStatus, summary="State, progress 0-1, and the result once done")

@@ -8,6 +8,8 @@ from tests.reliability.server import LocalServer
 BOUNDED = {
     "STRIBECK_MAX_SIMULATION_STEPS": "2000",
     "STRIBECK_JOB_TIMEOUT_SECONDS": "30",
+    # plans of at most ~0.5 s here, so the fuzzer's valid plan requests stay within its time bound
+    "STRIBECK_MAX_PLAN_EVALUATIONS": "20000",
 }
 
 

@@ -34,3 +34,17 @@ def test_goal_tolerance_defaults_match_the_simulator():
     scenario = Scenario()
     assert wire._PAPER.goal_position_tolerance == scenario.goal_position_tolerance
     assert wire._PAPER.goal_orientation_tolerance == scenario.goal_orientation_tolerance
+
+
+def test_plan_caps_and_defaults_match_the_planner():
+    from schemas import plans as wire_plans
+    from solvers.planning import settings
+
+    assert (wire_plans.MAX_BEAM_WIDTH, wire_plans.MAX_GRID, wire_plans.MAX_PASSES) == (
+        settings.MAX_BEAM_WIDTH, settings.MAX_GRID, len(settings.TORQUE_PRICES))
+    defaults, search = settings.SearchSettings(), wire_plans.PlanSearch()
+    assert (search.beam_width, search.grid, search.passes, search.torque_ratio) == (
+        defaults.beam_width, defaults.grid, defaults.passes, defaults.torque_ratio)
+    from solvers.parameters.qp import QpParameters
+
+    assert wire_plans.PlanRequest().max_acceleration == QpParameters().max_acceleration

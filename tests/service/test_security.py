@@ -6,6 +6,7 @@ import pytest
 
 from service.security import _matches
 from tests.service.conftest import make_client, resolve_body
+from tests.service.test_plans import PLAN_ROUTES
 from tests.service.test_queued_jobs import JOB_ROUTES
 from tests.service.test_sweeps import SWEEP_ROUTES
 
@@ -18,6 +19,7 @@ V1_CALLS = [
     ("POST", "/v1/kinematics", {"q": resolve_body()["q"]}),
     ("POST", "/v1/simulate?format=json&max_points=3", {"resolver": "pinv", "duration": 1.0}),
     ("POST", "/v1/compare", {"resolvers": [{"resolver": "pinv"}], "duration": 1.0}),
+    ("POST", "/v1/plan", {"duration": 1.0, "search": {"beam_width": 2, "passes": 1}}),
 ]
 
 
@@ -29,7 +31,8 @@ def keyed():
 
 def test_every_v1_route_is_covered_here(keyed):
     paths = {p for p in keyed.get("/openapi.json").json()["paths"] if p.startswith("/v1")}
-    covered = {path.split("?")[0] for _, path, _ in V1_CALLS} | {"/v1/robots/{name}"} | set(SWEEP_ROUTES) | set(JOB_ROUTES)
+    covered = {path.split("?")[0] for _, path, _ in V1_CALLS} | {"/v1/robots/{name}"} | set(SWEEP_ROUTES) | set(JOB_ROUTES) \
+        | set(PLAN_ROUTES)
     assert paths <= covered
 
 
