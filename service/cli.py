@@ -219,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     try:
         from .simulation_cli import register
     except ImportError:
-        for name in ("simulate", "compare", "band"):
+        for name in ("simulate", "compare", "band", "plan"):
             subparsers.add_parser(name, help="(simulator not installed)").set_defaults(func=_simulation_unavailable)
     else:
         register(subparsers)

@@ -488,15 +488,19 @@ def register(subparsers) -> None:
                           help="the variant's name in the table, files and figure (default: the resolver; repeats get #2, #3)")
     _add_scenario_options(cmp_)
     cmp_.set_defaults(func=run_command, variants=None)
+    from .plan_cli import register as register_plan  # plan_cli builds on this module
+
+    register_plan(subparsers)
 
 
-def run_command(args: argparse.Namespace, console: Console | None = None) -> int:
-    """Run a parsed ``simulate``/``compare`` command; returns the exit status."""
+def run_command(args: argparse.Namespace, console: Console | None = None, body=None) -> int:
+    """Run a parsed ``simulate``/``compare`` command (or ``body(args, console)``, which returns the
+    goal misses, for another command of the same exit statuses); returns the exit status."""
     console = console or Console()
     err = Console(stderr=True)
     restore = _interrupt_on_sigterm()
     try:
-        misses = _run(args, console)
+        misses = (body or _run)(args, console)
     except ScenarioError as exc:
         err.print(f"invalid input: {exc}", markup=False, highlight=False, soft_wrap=True)
         return EXIT_INVALID
@@ -534,7 +538,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     subparsers = parser.add_subparsers(dest="command", required=True)
     register(subparsers)
     args = parser.parse_args(argv)
-    return run_command(args)
+    return args.func(args)
 
 
 if __name__ == "__main__":
