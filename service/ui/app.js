@@ -10,7 +10,7 @@
 
 import { ApiError, apiKey, call, getJson, resolverCatalog, setApiKey } from "./api.js";
 import { charts, renderCharts, resizeCharts, saveBlob } from "./charts.js";
-import { compareBody, queryFromState, randomBlock, RANDOM_FIELDS, SCENARIO_FIELDS, stateFromQuery } from "./state.js";
+import { compareBody, PLAN_VARIANT, queryFromState, randomBlock, RANDOM_FIELDS, SCENARIO_FIELDS, stateFromQuery } from "./state.js";
 import { downloadRows, progressText, renderStatistics, runSweep, showPlot, sweepSpec } from "./sweep.js";
 import { metricsCsv, renderMetrics } from "./table.js";
 
@@ -398,6 +398,7 @@ async function start() {
   }
   inputs.robot.addEventListener("change", () => describeRobot().catch((e) => showMessages(e.lines ? e.lines() : [String(e)])));
   $("#add-variant").addEventListener("click", () => addVariant({ resolver: Object.keys(catalog)[0] ?? "pinv" }));
+  $("#add-plan").addEventListener("click", () => addVariant(structuredClone(PLAN_VARIANT)));
   $("#joint").addEventListener("change", drawCharts);
   $("#download-json").addEventListener("click", downloadJson);
   $("#download-metrics-csv").addEventListener("click", downloadMetricsCsv);

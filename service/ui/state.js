@@ -24,6 +24,9 @@ export const RANDOM_FIELDS = { count: Number, seed: Number, goal_offset: Number 
 /** The compare run by /ui?run=1 and shown when the URL names no variant. */
 export const DEFAULT_VARIANTS = [{ resolver: "pinv" }, { resolver: "qp" }];
 
+/** The variant "Add plan variant" adds: the qp following a plan of the whole manoeuvre. */
+export const PLAN_VARIANT = { resolver: "qp", label: "plan", qp: { sign_policy: "plan" } };
+
 /**
  * State from a query string: {scenario: {name: text}, variants: [entry], run: bool}.
  * A `v` that is not a JSON object with a `resolver` is kept as an error message for the page.

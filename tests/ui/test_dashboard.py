@@ -271,3 +271,26 @@ def test_with_an_api_key_the_page_asks_for_it_and_then_works(browser, tmp_path):
             assert "ground-station-key" not in page.url  # the key is never part of the link
         finally:
             context.close()
+
+
+def test_a_plan_variant_runs_beside_the_others_with_the_api_numbers(page, ui_server, artifacts):
+    # the paper's manoeuvre at 5 Hz: the plan variant plans first (seconds), then follows its plan
+    page.goto(ui_server.url + "/ui?control_period=0.2")
+    page.wait_for_selector("body[data-state=idle]")
+    page.click("#add-plan")
+    row = page.locator(".variant").nth(2)
+    assert row.locator(".label").input_value() == "plan"
+    assert json.loads(row.locator(".params").input_value()) == {"sign_policy": "plan"}
+    with page.expect_request(lambda r: urlsplit(r.url).path == "/v1/compare/jobs") as sent:
+        page.click("#run")
+    page.wait_for_selector("body[data-state=done]", timeout=240_000)
+    assert sent.value.post_data_json["resolvers"][2] == {"resolver": "qp", "label": "plan", "qp": {"sign_policy": "plan"}}
+    answer = page.evaluate("() => stribeckDashboard.lastResponse()")
+    assert [r["label"] for r in answer["results"]] == ["pinv", "qp", "plan"]
+    table = table_cells(page)
+    joint_names = answer["results"][0]["joint_names"]
+    assert table["plan"] == flatten(answer["results"][2]["summary"], joint_names)
+    charts = page.eval_on_selector_all(".chart", "figures => figures.map(f => f.dataset.chart)")
+    assert {"velocity-2", "torque-2"} <= set(charts)
+    page.screenshot(path=str(artifacts / "dashboard-plan.png"), full_page=True)
+    assert page.console_errors == [] and page.offsite == []
