@@ -17,10 +17,10 @@ from .problems import ServiceError
 def check_plan_work(server, scenario, settings: SearchSettings, field: str) -> None:
     """422 naming ``field`` when a plan of ``scenario`` with ``settings`` would take more candidate
     evaluations than the server's ``max_plan_evaluations``."""
-    work = settings.beam_width * (scenario.steps + 1) * len(settings.prices)
+    work = settings.beam_width * (scenario.steps + 1) * settings.most_passes
     if work > server.max_plan_evaluations:
         raise ServiceError(422, f"planning {scenario.steps + 1} steps with a beam of {settings.beam_width} over "
-                           f"{len(settings.prices)} passes is {work} candidate evaluations, above this server's limit "
+                           f"{settings.most_passes} passes is {work} candidate evaluations, above this server's limit "
                            f"of {server.max_plan_evaluations} (max_plan_evaluations)", field=field,
                            code="plan_too_large")
 

@@ -7,8 +7,11 @@
    closed-loop beam over the whole run (:mod:`.beam`), then the simulator's run of the scenario on
    the kinematic plant following its answers (the qp's ``plan`` policy, through the same stepper
    as every run): the pass's measured peak, variation and share below v_s. The first pass within
-   the bounds ends the search.
-3. **Choice**: that pass; when none is within the bounds, the one closest to them (the least of
+   the bounds ends the ladder; when it spends more time below v_s than the pass at the price
+   before it (a cliff: a higher price smooths more than the bounds need), the price between the
+   two is bisected :data:`.settings.REFINEMENTS` times (geometric mean).
+3. **Choice**: the pass within the bounds with the least time below v_s (then the least torque
+   variation); when none is within them, the one closest to them (the least of
    max(peak / (r P_0), variation / (r V_0))), then the least time below v_s. Without bounds, the
    one pass at the lowest price.
 
@@ -33,7 +36,7 @@ from .follower import PlannedPath
 from .objective import PEAK_PRICE, Prices
 from .plan import PassReport, Plan, SearchReport
 from .problem import PlanProblem
-from .settings import PlanSettingsError, SearchSettings
+from .settings import REFINEMENTS, PlanSettingsError, SearchSettings
 
 #: Smallest P_0 and V_0 the prices divide by, N m (a motion with no torque at all).
 _TORQUE_FLOOR = 1e-3
@@ -74,14 +77,17 @@ def plan_manoeuvre(model, scenario: Scenario, *, max_acceleration: float = 0.05,
     bound = None if ratio is None else {"peak_tau": ratio * peak0, "torque_variation": ratio * variation0}
     follower = QpResolver(QpParameters(sign_policy="plan", max_acceleration=max_acceleration))
     runs, reports = [], []
-    for i, price in enumerate(settings.prices):
+
+    def run_pass(price: float) -> PassReport:
         prices = Prices(price / variation0, PEAK_PRICE / peak0, math.inf if bound is None else bound["peak_tau"])
-        scaled = None if progress is None else (lambda f, i=i: progress((i + f) / len(settings.prices)))
+        done = len(reports)
+        scaled = None if progress is None else (lambda f: progress(min(1.0, (done + f) / settings.most_passes)))
         run, report = _pass(problem, settings, prices, price, bound, follower, scaled, should_stop)
         runs.append(run)
         reports.append(report)
-        if report.within_bounds:
-            break
+        return report
+
+    _ladder(settings.prices, run_pass)
     chosen = _choose(reports, bound)
     search = SearchReport(settings.beam_width, settings.grid, settings.cell, ratio,
                           {"low_speed_fraction": reference["low_speed_fraction"], "peak_tau": peak0,
@@ -121,13 +127,36 @@ def _pass(problem: PlanProblem, settings: SearchSettings, prices: Prices, price:
     return (found.answers, result), report
 
 
+def _ladder(prices, run_pass: Callable[[float], PassReport]) -> None:
+    """The passes of the module docstring, step 2: the prices in rising order up to the first plan
+    within the bounds; then, when that plan spends more time below v_s than the pass below it (a
+    cliff between two prices), REFINEMENTS bisections of the price between them (geometric)."""
+    below = None
+    for price in prices:
+        report = run_pass(price)
+        if report.within_bounds:
+            break
+        below = report
+    else:
+        return
+    if below is None or report.low_speed_fraction <= below.low_speed_fraction:
+        return
+    low, high = below.price, report.price
+    for _ in range(REFINEMENTS):
+        middle = math.sqrt(low * high)
+        if run_pass(middle).within_bounds:
+            high = middle
+        else:
+            low = middle
+
+
 def _choose(reports: list[PassReport], bound) -> int:
     """The pass kept (module docstring, step 3)."""
     if bound is None:
         return 0
-    for i, report in enumerate(reports):
-        if report.within_bounds:
-            return i
+    within = [i for i, report in enumerate(reports) if report.within_bounds]
+    if within:
+        return min(within, key=lambda i: (reports[i].low_speed_fraction, reports[i].torque_variation, i))
 
     def distance(i: int):
         report = reports[i]

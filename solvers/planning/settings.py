@@ -28,7 +28,10 @@ MAX_PLAN_STEPS = 4001
 #: The torque prices tried, in order, in joint-samples per the pinv motion's own torque variation
 #: (:mod:`.objective`); ``passes`` takes the first ones.
 TORQUE_PRICES = (1.0, 3.0, 10.0, 30.0, 100.0)
-#: Most candidate evaluations of one plan (beam_width x steps x passes).
+#: Bisections of the torque price between the last pass over the bounds and the first within them,
+#: when the latter spends more time below v_s (:func:`.planner.plan_manoeuvre`).
+REFINEMENTS = 3
+#: Most candidate evaluations of one plan (beam_width x steps x passes, refinements included).
 MAX_EVALUATIONS = 3_000_000
 
 
@@ -44,8 +47,8 @@ class SearchSettings:
         beam_width: candidates kept per control step (1 .. MAX_BEAM_WIDTH).
         grid: children per candidate and step (2 .. MAX_GRID): equally spaced null-space rates
             across the step's window, its two ends included.
-        passes: torque prices tried at most (1 .. len(TORQUE_PRICES)); the planner stops at the
-            first plan within the torque bounds.
+        passes: torque prices of the ladder at most (1 .. len(TORQUE_PRICES)); the ladder stops
+            at the first plan within the torque bounds (then up to REFINEMENTS bisections).
         torque_ratio: the torque bounds, relative to the plain pinv motion of the same scenario:
             peak |tau| and the sum of |delta tau| over the window each at most this times pinv's
             (>= 1); None: no bounds (one pass, torque only priced).
@@ -71,8 +74,13 @@ class SearchSettings:
 
     @property
     def prices(self) -> tuple[float, ...]:
-        """The torque prices of the passes, in order (one when there are no torque bounds)."""
+        """The torque prices of the ladder, in order (one when there are no torque bounds)."""
         return TORQUE_PRICES[:1] if self.torque_ratio is None else TORQUE_PRICES[:self.passes]
+
+    @property
+    def most_passes(self) -> int:
+        """Passes a plan may take: the ladder's, and the refinements when there are bounds."""
+        return len(self.prices) + (0 if self.torque_ratio is None or self.passes < 2 else REFINEMENTS)
 
     def check_size(self, steps: int) -> None:
         """:class:`PlanSettingsError` when a plan of ``steps`` control steps (samples) would exceed
@@ -80,10 +88,10 @@ class SearchSettings:
         if steps > MAX_PLAN_STEPS:
             raise PlanSettingsError("duration", f"duration / control_period + 1 = {steps} steps exceeds the "
                                     f"planner's limit of {MAX_PLAN_STEPS}")
-        work = self.beam_width * steps * len(self.prices)
+        work = self.beam_width * steps * self.most_passes
         if work > MAX_EVALUATIONS:
             raise PlanSettingsError("beam_width", f"beam_width x steps x passes = {self.beam_width} x {steps} x "
-                                    f"{len(self.prices)} = {work} candidate evaluations exceeds the planner's limit "
+                                    f"{self.most_passes} = {work} candidate evaluations exceeds the planner's limit "
                                     f"of {MAX_EVALUATIONS}")
 
 
