@@ -20,7 +20,8 @@ per control period ``h`` and wraps each call in the same per-step logic, which l
   :class:`~solvers.resolvers.qp.preview.PathPreview`): one per stepper, fed by every optimising
   step, so a stepper is one sequence of commands; or, for the qp's ``plan`` policy, the follower
   of a plan of the whole manoeuvre (:class:`~solvers.planning.follower.PlanFollower`), told the
-  step index and the window weight of every step before the resolver is asked.
+  step index, the window weight and the previous command of every step before the resolver is
+  asked.
 
 The simulator's loop, the stateless ``/v1/resolve`` route (a stepper without history, one step)
 and a streaming session (one stepper per session) all call :meth:`CommandStepper.step`, so a
@@ -99,9 +100,9 @@ class CommandStepper:
         h = settings.control_period
         bounds = velocity_bounds(settings.limits, q, h, settings.position_gain)
         v_s = settings.stribeck_velocity
-        begin = getattr(self.preview, "begin", None)  # a plan's follower: which step, at which weight
+        begin = getattr(self.preview, "begin", None)  # a plan's follower: which step, weight, last command
         if begin is not None:
-            begin(self.steps, window_weight)
+            begin(self.steps, window_weight, self.command)
         if window_weight > 0.0:
             result = resolve(self.resolver, jacobian, twist, dq_now, v_s, optimise=True, period=h, bounds=bounds,
                              preview=self.preview)

@@ -2,9 +2,10 @@
 
 A :class:`PlanFollower` is made per run (or per streaming session) from a plan's answers u_k
 (rad/s, one row per control step; NaN where the plan's window weight is 0). The stepper tells it,
-before each step, which step k it is and at which window weight w the command will be blended
-(:meth:`PlanFollower.begin`); the qp's plan lane then asks :meth:`PlanFollower.target` for
-(u_k, w) and projects u_k on the line of the measured state
+before each step, which step k it is, at which window weight w the command will be blended and
+what the previous command was (:meth:`PlanFollower.begin`); the qp's plan lane then asks
+:meth:`PlanFollower.target` for (u_k, w, previous command) and projects u_k on the line of the
+measured state
 (:func:`solvers.resolvers.qp.planned.planned_choice`). Past the plan's last step, or at a step the
 plan has no answer for, there is no target and the lane answers as ``interval``.
 """
@@ -25,28 +26,31 @@ class PlanFollower:
         weight: its window weight.
     """
 
-    __slots__ = ("answers", "step", "weight")
+    __slots__ = ("answers", "step", "weight", "previous")
 
     def __init__(self, answers: np.ndarray):
         self.answers = np.asarray(answers, dtype=float)
         self.step: int | None = None
         self.weight = 0.0
+        self.previous: np.ndarray | None = None
 
-    def begin(self, step: int, window_weight: float) -> None:
-        """Step ``step`` (0-based) is answered next, its command blended at ``window_weight``."""
-        self.step, self.weight = int(step), float(window_weight)
+    def begin(self, step: int, window_weight: float, previous_command: np.ndarray) -> None:
+        """Step ``step`` (0-based) is answered next, its command blended at ``window_weight``;
+        ``previous_command`` is the sequence's last command (rad/s; zeros before the first)."""
+        self.step, self.weight, self.previous = int(step), float(window_weight), previous_command
 
     def observe(self, normal, particular, period: float) -> None:
         """Every task of the sequence passes here (the qp resolver's history hook); a plan needs
         none of them: its answers are fixed."""
 
-    def target(self) -> tuple[np.ndarray, float] | None:
-        """(u_k, w) for the step being answered, or None when the plan has no answer for it."""
+    def target(self) -> tuple[np.ndarray, float, np.ndarray] | None:
+        """(u_k, w, previous command) for the step being answered, or None when the plan has no
+        answer for it."""
         step = self.step
         if step is None or step >= self.answers.shape[0] or self.weight <= 0.0:
             return None
         answer = self.answers[step]
-        return None if not np.all(np.isfinite(answer)) else (answer, self.weight)
+        return None if not np.all(np.isfinite(answer)) else (answer, self.weight, self.previous)
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@
    closed-loop beam over the whole run (:mod:`.beam`), then the simulator's run of the scenario on
    the kinematic plant following its answers (the qp's ``plan`` policy, through the same stepper
    as every run): the pass's measured peak, variation and share below v_s. The first pass within
-   the bounds ends the ladder; when it spends more time below v_s than the pass at the price
-   before it (a cliff: a higher price smooths more than the bounds need), the price between the
-   two is bisected :data:`.settings.REFINEMENTS` times (geometric mean).
+   the bounds ends the ladder; when it spends more than :data:`CLIFF` times the time below v_s of
+   the pass at the price before it (a cliff: a higher price smooths more than the bounds need),
+   the price between the two is bisected :data:`.settings.REFINEMENTS` times (geometric mean).
 3. **Choice**: the pass within the bounds with the least time below v_s (then the least torque
    variation); when none is within them, the one closest to them (the least of
    max(peak / (r P_0), variation / (r V_0))), then the least time below v_s. Without bounds, the
@@ -38,6 +38,11 @@ from .plan import PassReport, Plan, SearchReport
 from .problem import PlanProblem
 from .settings import REFINEMENTS, PlanSettingsError, SearchSettings
 
+#: A first pass within the bounds is refined when it spends more than this times the time below
+#: v_s of the pass before it (measured on the paper path: 0.67 % within against 0.63 % over the
+#: bounds, 1.07x, is no cliff worth three more passes; goal 11 of bench/band_goals.py: 8.3 % against
+#: 2.9 %, refined to 4.65 % within the bounds).
+CLIFF = 1.25
 #: Smallest P_0 and V_0 the prices divide by, N m (a motion with no torque at all).
 _TORQUE_FLOOR = 1e-3
 
@@ -129,8 +134,9 @@ def _pass(problem: PlanProblem, settings: SearchSettings, prices: Prices, price:
 
 def _ladder(prices, run_pass: Callable[[float], PassReport]) -> None:
     """The passes of the module docstring, step 2: the prices in rising order up to the first plan
-    within the bounds; then, when that plan spends more time below v_s than the pass below it (a
-    cliff between two prices), REFINEMENTS bisections of the price between them (geometric)."""
+    within the bounds; then, when that plan spends more than CLIFF times the time below v_s of the
+    pass below it (a cliff between two prices), REFINEMENTS bisections of the price between them
+    (geometric)."""
     below = None
     for price in prices:
         report = run_pass(price)
@@ -139,7 +145,7 @@ def _ladder(prices, run_pass: Callable[[float], PassReport]) -> None:
         below = report
     else:
         return
-    if below is None or report.low_speed_fraction <= below.low_speed_fraction:
+    if below is None or report.low_speed_fraction <= CLIFF * below.low_speed_fraction:
         return
     low, high = below.price, report.price
     for _ in range(REFINEMENTS):

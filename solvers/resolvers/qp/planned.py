@@ -18,8 +18,12 @@ measured state and the null-space motion is the plan's. z is then held to the tw
 step of a plan obeys:
 
 * the **command** w z (in the coordinate zeta = w z of the blend) moves every joint by at most
-  a_max h from theta_dot_now (:func:`.intervals.slew_bounds`; h the call period, a_max the
-  ``max_acceleration``), the window ramps included;
+  a_max h from the sequence's previous command (:func:`.intervals.slew_bounds`; h the call period,
+  a_max the ``max_acceleration``), the window ramps included. The previous command, not
+  theta_dot_now: on the kinematic plant they are one, and on a servo plant whose measured rate
+  lags its command a bound around the measured rate pulled the commands off the plan (measured
+  on the paper path at 0.1 s: commands up to 0.16 rad/s from the plan's and 5.4 % below v_s,
+  against 0.009 rad/s and 2.2 % with the previous command);
 * the answer p + z n stays within the joint limits' box; the limits win
   (:func:`.preview.slew_window`: the nearest point of the box when the two do not meet).
 
@@ -42,8 +46,8 @@ def planned_choice(task, parameters) -> IntervalChoice | None:
     None where the ``interval`` policy answers (module docstring).
 
     ``lo``/``hi`` of the choice are NaN (a point of a plan, not an interval), ``count`` 0,
-    ``z_now`` the null coordinate of theta_dot_now on this line; ``inside``: every joint of the
-    answer at or above the floor v_s (1 + margin).
+    ``z_now`` the null coordinate of the previous command on this line; ``inside``: every joint of
+    the answer at or above the floor v_s (1 + margin).
     """
     follower, period, accel = task.preview, task.period, parameters.max_acceleration
     if follower is None or not period or accel is None:
@@ -51,10 +55,11 @@ def planned_choice(task, parameters) -> IntervalChoice | None:
     target = follower.target()
     if target is None:
         return None
-    planned, weight = target
+    planned, weight, previous = target
     normal, particular = task.pinv.null_vector, task.particular
     lower, upper = speed_bounds(task)
-    n_list, p_list, now_list = normal.tolist(), particular.tolist(), task.dq_now.tolist()
+    previous = task.dq_now if previous is None else previous
+    n_list, p_list, now_list = normal.tolist(), particular.tolist(), previous.tolist()
     box_lo, box_hi = limit_box(n_list, p_list, upper.tolist(), lower.tolist())
     zeta_now = null_coordinate(n_list, now_list, p_list)
     lo, hi = slew_window(zeta_now, n_list, p_list, now_list, accel * period, (weight * box_lo, weight * box_hi))
