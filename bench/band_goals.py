@@ -11,8 +11,8 @@ median and worst of (qp - floor) over the goals.
 
 ``--qp`` takes QpParameters fields as JSON (repeatable; default: the default qp). ``--slew-floor``
 also puts, beside each qp run with a ``max_acceleration``, the whole-path estimate of
-bench/slew_floor.py on that run's own states (the least share below v_s any resolver moving along
-ker J at that acceleration could reach, as bench/band_preview.py computes it; the speed bounds are
+bench/slew_floor.py on that run's own states (the least share below v_s a motion keeping those
+states, moving along ker J at that acceleration, could reach, as bench/band_preview.py computes it; the speed bounds are
 the run's joint limits' box, the robot's 10 deg/s and its position limits) and prints a Markdown
 table per such configuration: pinv, qp, the pointwise floors, the slew floor, qp - slew floor and
 slew floor - band_free_infeasible_fraction, then how many goals are within 3 pp of each. Exit 0.

@@ -1,5 +1,6 @@
-"""What bounded acceleration costs: the band-free qp against the least share below v_s that any
-resolver moving along ker J at that acceleration could have had, knowing the whole path.
+"""What bounded acceleration costs: the band-free qp against the least share below v_s that a
+motion along ker J at that acceleration could have had on the qp's own states, knowing the whole
+path (an estimate for those states only: bench/plan_table.py has the closed-loop planner).
 
     python bench/band_preview.py [--control-period 0.1] [--accelerations 0.02 0.05 0.08 0.2]
 
@@ -34,7 +35,7 @@ def main(argv=None) -> int:
     scenario = Scenario(control_period=args.control_period)
     h = scenario.control_period
     print(f"h = {h:g} s, kinematic plant")
-    print("| max_acceleration (rad/s²) | band-free qp below v_s | least possible at that acceleration (estimate) | "
+    print("| max_acceleration (rad/s²) | band-free qp below v_s | least on the qp's own states at that acceleration (estimate) | "
           "peak abs(τ) (N m) | Σ torque variation (N m) | jumps |")
     print("|---|---|---|---|---|---|")
     for accel in args.accelerations:

@@ -1,4 +1,6 @@
-"""One qp run and, on its own states, the least share below v_s reachable at its acceleration bound.
+"""One qp run and, on its own states, the least share below v_s reachable at its acceleration bound
+(for those states only: another null-space motion visits other states; bench/plan_table.py has
+the planner's closed-loop result beside it).
 
 :func:`run_with_slew_floor` runs a scenario with a qp resolver that records every optimised
 step's task (J^+ x_dot, ker J and the joint limits' velocity box, as the resolver received
@@ -6,9 +8,10 @@ them), then gives those states to ``solvers.band.slew_limited_floor`` with reach
 a_max h / max_i |n_i| per step (no joint's null-space rate changes by more than a_max h, a_max
 the resolver's own ``max_acceleration``), counting the window samples (t1 <= t <= t2) and
 starting from pinv (z = 0) at the first optimised step (the window ramp before t1). The answer
-is a resolver knowing the whole path in advance: an estimate of the floor at bounded
-acceleration (the task's own change per step is not charged to the slew, z is on a grid), not
-a proof. Used by bench/band_preview.py (the paper's path) and bench/band_goals.py (random goals).
+is a resolver knowing the whole path in advance *and keeping this run's states*: an estimate of
+the floor at bounded acceleration for these states (the task's own change per step is not
+charged to the slew, z is on a grid), not a proof, and not a floor for a motion that reaches
+other states. Used by bench/band_preview.py (the paper's path) and bench/band_goals.py (random goals).
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ from .version import package_version
 #: (summary key, label, how lists are reduced, format) of the printed table.
 TABLE_ROWS = (
     ("low_speed_fraction", "fraction below v_s", None, "{:.2%}"),
-    ("low_speed_fraction_floor", "  floor: least possible fraction below v_s", None, "{:.2%}"),
+    ("low_speed_fraction_floor", "  floor at this run's states (fraction below v_s)", None, "{:.2%}"),
     ("band_free_infeasible_fraction", "  samples with no band-free theta_dot", None, "{:.2%}"),
     ("low_speed_time_s", "time below v_s, sum over joints (s)", sum, "{:.1f}"),
     ("velocity_jumps", "velocity jumps (steps)", None, "{:d}"),
@@ -467,8 +467,8 @@ def register(subparsers) -> None:
         "band", help="the band-free floor along one run",
         description="Run one scenario with one resolver and print its share of samples below v_s against the "
         "physical floor: the samples at which no theta_dot meets the task with every joint at v_s <= |theta_dot_i| "
-        "<= theta_dot_max,i (the robot's velocity limits), and the least share below v_s any resolver could have "
-        "had at the run's states. --csv writes the series, forced_in_band among them.",
+        "<= theta_dot_max,i (the robot's velocity limits), and the least share below v_s a choice of theta_dot at each "
+        "of the run's own states could have had (for those states only). --csv writes the series, forced_in_band among them.",
     )
     _add_one_run_options(band)
     cmp_ = subparsers.add_parser(

@@ -380,7 +380,11 @@ def slew_limited_floor(normals, particulars, lower, upper, floor: float, reach, 
     samples that count (the window); ``start``: z at the first state. The answer is on a grid of
     ``grid`` z values over the bounds' range, so an answer is a resolver knowing the whole path
     in advance, moving in steps of at most reach: an estimate of the floor at bounded
-    acceleration (the task's own change of p per step is not charged to the slew), not a proof.
+    acceleration (the task's own change of p per step is not charged to the slew), not a proof,
+    and for these states only. A different null-space motion moves theta and the base
+    differently, and with them J*, p and n: the planner (:mod:`solvers.planning`), whose every
+    candidate carries its own states, reaches less on the paper path than this estimate on the
+    default qp's states (docs/qp.md).
     """
     normals = np.array(normals, dtype=float)
     particulars = np.asarray(particulars, dtype=float)

@@ -17,10 +17,13 @@ consecutive samples (k-1, k) with both in the window. Unless named otherwise, me
 * ``band_free_infeasible_fraction``: share of window samples at which no theta_dot meets the
   commanded task with every joint clear of the band, v_s <= |theta_dot_i| <= theta_dot_max,i
   (series ``forced_in_band`` > 0; :mod:`solvers.band`, exact for a 1-D null space). It is the
-  physical floor: at those samples some joint is in the band whatever the resolver does.
-* ``low_speed_fraction_floor``: the least ``low_speed_fraction`` any resolver could have had at
-  this run's states: sum over window samples of ``forced_in_band`` (the fewest joints that must
-  be in the band there), over (joints x samples).
+  floor at this run's states: at those samples some joint is in the band whatever theta_dot is
+  chosen there.
+* ``low_speed_fraction_floor``: the least ``low_speed_fraction`` a choice of theta_dot at each of
+  this run's own states could have had: sum over window samples of ``forced_in_band`` (the fewest
+  joints that must be in the band there), over (joints x samples). It holds for these states
+  only: another null-space motion reaches other states (other J*, tasks and limits), with other
+  floors, and can spend less time in the band (:mod:`solvers.planning`).
 
 Tracking and servo metrics (both plants; in the window). Joint rates ``dq`` are the *measured*
 ones (on the kinematic plant, the command itself), ``dq_cmd`` the resolver's:
