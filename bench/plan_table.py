@@ -1,6 +1,6 @@
 """What the planner reaches: the paper path on both plants, the 20 seeded goals, beside the floors.
 
-    python bench/plan_table.py [--control-period 0.1] [--goals 20] [--no-paper] [--no-servo]
+    python bench/plan_table.py [--control-period 0.1] [--goals 20] [--no-paper] [--no-servo] [--no-torque-bounds]
 
 Paper scenario (h = 0.1 s, a_max = 0.05 rad/s^2, the robot's limits): pinv, the default qp and the
 plan (``solvers.planning.plan_manoeuvre``, default search), kinematic plant: share below v_s,
@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.band_goals import OFFSET, goal_pose  # noqa: E402
 from bench.slew_floor import run_with_slew_floor  # noqa: E402
 from solvers.model import FreeFloatingModel  # noqa: E402
-from solvers.planning import plan_manoeuvre  # noqa: E402
+from solvers.planning import SearchSettings, plan_manoeuvre  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
@@ -78,7 +78,7 @@ def servo(model, period: float, plan) -> None:
           f"the qp's; final position error {followed['final_position_error']:.2e} m")
 
 
-def goals(model, period: float, count: int) -> None:
+def goals(model, period: float, count: int, settings: SearchSettings) -> None:
     base = Scenario(control_period=period)
     print(f"\n{count} seeded goals (bench/band_goals.py: offsets +-{OFFSET} rad), h = {period:g} s")
     print("| goal | pinv below v_s | qp below v_s | plan below v_s | plan peak abs(τ) / pinv's | "
@@ -90,7 +90,7 @@ def goals(model, period: float, count: int) -> None:
         scenario = base.with_changes(target_pose=goal_pose(model, base, offset))
         pinv, qp = (simulate(model, scenario, make_resolver(name)).summary for name in ("pinv", "qp"))
         started = time.perf_counter()
-        plan = plan_manoeuvre(model, scenario)
+        plan = plan_manoeuvre(model, scenario, settings=settings)
         wall = time.perf_counter() - started
         s = plan.summary
         ratios = [max(x["peak_tau"]) / max(pinv["peak_tau"]) for x in (s, qp)]
@@ -114,6 +114,7 @@ def main(argv=None) -> int:
     parser.add_argument("--goals", type=int, default=20)
     parser.add_argument("--no-paper", action="store_true")
     parser.add_argument("--no-servo", action="store_true")
+    parser.add_argument("--no-torque-bounds", action="store_true", help="goals: plan without torque bounds (one pass)")
     args = parser.parse_args(argv)
     model = FreeFloatingModel()
     if not args.no_paper:
@@ -121,7 +122,8 @@ def main(argv=None) -> int:
         if not args.no_servo:
             servo(model, args.control_period, plan)
     if args.goals:
-        goals(model, args.control_period, args.goals)
+        goals(model, args.control_period, args.goals,
+              SearchSettings(torque_ratio=None) if args.no_torque_bounds else SearchSettings())
     return 0
 
 

@@ -67,6 +67,7 @@ class PlanSeries(WireModel):
 
 class PlanPass(WireModel):
     price: float = Field(description="Torque price: joint-samples per the pinv motion's torque variation.")
+    grid: int = Field(description="Children per candidate and step this pass searched (the last pass: grid + 2).")
     objective: float = Field(description="The pass's objective (docs/qp.md).")
     band: float = Field(description="Joint-samples below v_s in the window, as the search counted them.")
     low_speed_fraction: float = Field(description="The simulator's share below v_s of the pass's plan.")

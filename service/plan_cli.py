@@ -41,7 +41,7 @@ from .simulation_cli import (
 
 #: (label, PassReport attribute, format) of the passes table.
 PASS_COLUMNS = (
-    ("price", "price", "{:g}"), ("band (joint-samples)", "band", "{:.0f}"), ("below v_s", "low_speed_fraction", "{:.2%}"),
+    ("price", "price", "{:.3g}"), ("grid", "grid", "{:d}"), ("band (joint-samples)", "band", "{:.0f}"), ("below v_s", "low_speed_fraction", "{:.2%}"),
     ("peak |tau| (N m)", "peak_tau", "{:.3g}"), ("torque variation (N m)", "torque_variation", "{:.4g}"),
     ("within bounds", "within_bounds", "{}"), ("slew violations", "slew_violations", "{:d}"),
     ("evaluations", "evaluations", "{:d}"), ("time (s)", "wall_time_s", "{:.2f}"),

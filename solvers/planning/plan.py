@@ -26,6 +26,7 @@ class PassReport:
 
     Attributes:
         price: c, joint-samples per the pinv motion's torque variation (:mod:`.objective`).
+        grid: the children per candidate and step this pass searched.
         objective: J of the pass's best candidate.
         band: its joint-samples below v_s, as the search counted them.
         low_speed_fraction, peak_tau, torque_variation: the run's (the simulator's summary:
@@ -39,6 +40,7 @@ class PassReport:
     """
 
     price: float
+    grid: int
     objective: float
     band: float
     low_speed_fraction: float

@@ -10,10 +10,14 @@
    the bounds ends the ladder; when it spends more than :data:`CLIFF` times the time below v_s of
    the pass at the price before it (a cliff: a higher price smooths more than the bounds need),
    the price between the two is bisected :data:`.settings.REFINEMENTS` times (geometric mean).
-3. **Choice**: the pass within the bounds with the least time below v_s (then the least torque
-   variation); when none is within them, the one closest to them (the least of
-   max(peak / (r P_0), variation / (r V_0))), then the least time below v_s. Without bounds, the
-   one pass at the lowest price.
+3. **A finer grid**: the price of the pass that step 4 would keep is tried once more with
+   ``grid + 2`` children per step (:attr:`.settings.SearchSettings.finer_grid`): the beam's
+   choices are discrete and another grid reaches another path (measured on the 20 goals of
+   bench/band_goals.py: 4.69 -> 3.90 % below v_s on goal 5, 5.28 -> 4.11 % on goal 16, within the
+   bounds; on others the first grid's plan stays the better).
+4. **Choice**: the pass within the bounds (every pass, without bounds) with the least time below
+   v_s, then the least torque variation; when none is within them, the one closest to them (the
+   least of max(peak / (r P_0), variation / (r V_0))), then the least time below v_s.
 
 The plan is deterministic for a given input: the beam breaks ties by order, nothing is random.
 """
@@ -23,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -83,16 +88,19 @@ def plan_manoeuvre(model, scenario: Scenario, *, max_acceleration: float = 0.05,
     follower = QpResolver(QpParameters(sign_policy="plan", max_acceleration=max_acceleration))
     runs, reports = [], []
 
-    def run_pass(price: float) -> PassReport:
+    def run_pass(price: float, grid: int = settings.grid) -> PassReport:
         prices = Prices(price / variation0, PEAK_PRICE / peak0, math.inf if bound is None else bound["peak_tau"])
         done = len(reports)
         scaled = None if progress is None else (lambda f: progress(min(1.0, (done + f) / settings.most_passes)))
-        run, report = _pass(problem, settings, prices, price, bound, follower, scaled, should_stop)
+        run, report = _pass(problem, replace(settings, grid=grid), prices, price, bound, follower, scaled,
+                            should_stop)
         runs.append(run)
         reports.append(report)
         return report
 
     _ladder(settings.prices, run_pass)
+    if settings.finer_grid is not None:  # the kept price once more, with finer choices per step
+        run_pass(reports[_choose(reports, bound)].price, settings.finer_grid)
     chosen = _choose(reports, bound)
     search = SearchReport(settings.beam_width, settings.grid, settings.cell, ratio,
                           {"low_speed_fraction": reference["low_speed_fraction"], "peak_tau": peak0,
@@ -127,8 +135,8 @@ def _pass(problem: PlanProblem, settings: SearchSettings, prices: Prices, price:
     violations = int(np.count_nonzero(change > problem.reach * (1.0 + 1e-9)))
     within = bound is None or (peak <= bound["peak_tau"] * (1.0 + 1e-9)
                                and variation <= bound["torque_variation"] * (1.0 + 1e-9))
-    report = PassReport(price, found.objective, float(found.terms.band), summary["low_speed_fraction"], peak,
-                        variation, within, violations, found.evaluations, time.perf_counter() - started)
+    report = PassReport(price, settings.grid, found.objective, float(found.terms.band), summary["low_speed_fraction"],
+                        peak, variation, within, violations, found.evaluations, time.perf_counter() - started)
     return (found.answers, result), report
 
 
@@ -158,8 +166,6 @@ def _ladder(prices, run_pass: Callable[[float], PassReport]) -> None:
 
 def _choose(reports: list[PassReport], bound) -> int:
     """The pass kept (module docstring, step 3)."""
-    if bound is None:
-        return 0
     within = [i for i, report in enumerate(reports) if report.within_bounds]
     if within:
         return min(within, key=lambda i: (reports[i].low_speed_fraction, reports[i].torque_variation, i))

@@ -78,9 +78,16 @@ class SearchSettings:
         return TORQUE_PRICES[:1] if self.torque_ratio is None else TORQUE_PRICES[:self.passes]
 
     @property
+    def finer_grid(self) -> int | None:
+        """The grid of the planner's last pass (``grid + 2``, at most MAX_GRID; None at MAX_GRID)."""
+        return None if self.grid >= MAX_GRID else min(self.grid + 2, MAX_GRID)
+
+    @property
     def most_passes(self) -> int:
-        """Passes a plan may take: the ladder's, and the refinements when there are bounds."""
-        return len(self.prices) + (0 if self.torque_ratio is None or self.passes < 2 else REFINEMENTS)
+        """Passes a plan may take: the ladder's, the refinements when there are bounds, and the
+        finer grid's."""
+        refinements = 0 if self.torque_ratio is None or self.passes < 2 else REFINEMENTS
+        return len(self.prices) + refinements + (self.finer_grid is not None)
 
     def check_size(self, steps: int) -> None:
         """:class:`PlanSettingsError` when a plan of ``steps`` control steps (samples) would exceed

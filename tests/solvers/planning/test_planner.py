@@ -144,7 +144,7 @@ def test_a_run_following_a_plan_on_the_kinematic_plant_gives_the_plans_commands(
     problem = PlanProblem.build(model, scenario, model.limits, A_MAX)
     prices = Prices(chosen.price / reference["torque_variation"], 10.0 / reference["peak_tau"],
                     plan.search.bounds["peak_tau"])
-    predicted = search_pass(problem, SearchSettings(beam_width=16, grid=3), prices)
+    predicted = search_pass(problem, SearchSettings(beam_width=16, grid=chosen.grid), prices)
     assert np.abs(predicted.commands - plan.commands).max() < 1e-12  # the search's closed loop is the simulator's
     assert predicted.terms.band == round(plan.summary["low_speed_fraction"] * scenario.joint_stribeck_velocity(7).size
                                          * int(problem.inside.sum()))
