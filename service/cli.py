@@ -53,26 +53,50 @@ def _logging_config(settings: Settings) -> dict:
 
 def _announce_when_ready(host: str, port: int, stop: threading.Event) -> None:
     """Log the start-up line once GET /healthz answers (whichever worker takes it), or give up
-    when ``stop`` is set. With port 0 the port is not known here, so nothing is logged."""
-    if port == 0:
-        return
-    probe = {"0.0.0.0": "127.0.0.1", "::": "::1", "": "127.0.0.1"}.get(host, host)
+    when ``stop`` is set; meanwhile send again a stop signal that start-up swallowed
+    (:func:`_resend_swallowed_stop`). With port 0 the port is not known here, so nothing is logged."""
+    probe = "127.0.0.1" if host in ("0.0.0.0", "") else "::1" if host == "::" else host
     url_host = f"[{host}]" if ":" in host else host
+    announced = port == 0
     while not stop.wait(0.05):
+        _resend_swallowed_stop()
+        if announced:
+            if not _pending_stops:
+                return
+            continue
         connection = http.client.HTTPConnection(probe, port, timeout=2)
         try:
             connection.request("GET", "/healthz")
             if connection.getresponse().status == 200:
                 log.info("listening on http://%s:%d — docs at /docs", url_host, port)
-                return
+                announced = True
         except OSError:
             pass
         finally:
             connection.close()
 
 
+#: stop signals received before uvicorn took the handlers over, not yet acted on
+_pending_stops: list[int] = []
+
+
 def _stop_requested(signum, frame) -> None:
+    _pending_stops.append(signum)
     raise SystemExit(0)
+
+
+def _resend_swallowed_stop() -> None:
+    """A stop signal whose ``SystemExit`` was swallowed is sent again once uvicorn handles signals.
+
+    Python runs a signal handler between any two bytecodes of the main thread, also inside a
+    callback whose exceptions the interpreter only prints (a weakref finaliser during the app's
+    imports): the ``SystemExit`` of :func:`_stop_requested` is then lost and start-up goes on.
+    Once uvicorn's handlers are in place (they are no longer ours), the signal sent again makes it
+    drain and stop, which ends ``serve`` with status 0 as any other stop. (The lost exception is
+    not printed either: :func:`_quiet_lost_stop`.)"""
+    if _pending_stops and signal.getsignal(signal.SIGTERM) is not _stop_requested:
+        os.kill(os.getpid(), _pending_stops.pop())
+        _pending_stops.clear()
 
 
 def _exit_normally_on_stop_signals() -> None:
@@ -84,6 +108,15 @@ def _exit_normally_on_stop_signals() -> None:
     start-up the same way."""
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, _stop_requested)
+    sys.unraisablehook = _quiet_lost_stop
+
+
+def _quiet_lost_stop(unraisable) -> None:
+    """``sys.unraisablehook``: a stop's ``SystemExit`` lost in a finaliser is no error to print
+    (it is sent again, :func:`_resend_swallowed_stop`); anything else goes to Python's hook."""
+    if isinstance(unraisable.exc_value, SystemExit) and _pending_stops:
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def _serve(args: argparse.Namespace) -> int:

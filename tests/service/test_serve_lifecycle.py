@@ -246,3 +246,37 @@ def test_sigterm_while_starting_up_ends_with_status_0(tmp_path):
             process.kill()
             process.wait()
     assert "Traceback" not in log.read_text()
+
+
+SWALLOWED_STOP = """
+import gc, os, signal, sys, weakref
+from service import cli
+
+cli._exit_normally_on_stop_signals()
+
+class Thing:
+    pass
+
+thing = Thing()
+# the stop arrives while Python runs a weakref callback, whose exceptions it only reports
+watch = weakref.ref(thing, lambda ref: os.kill(os.getpid(), signal.SIGTERM) or sum(range(1000)))
+del thing
+gc.collect()
+print("start-up went on, pending:", cli._pending_stops)
+
+received = []
+signal.signal(signal.SIGTERM, lambda signum, frame: received.append(signum))  # uvicorn's handler
+cli._resend_swallowed_stop()
+print("uvicorn received:", received, "pending:", cli._pending_stops)
+"""
+
+
+def test_a_stop_swallowed_during_start_up_is_sent_again_to_uvicorn_without_a_traceback():
+    """The handler's SystemExit raised inside a finaliser is lost (Python only reports it); the
+    stop is kept and sent again once another handler (uvicorn's) is in place."""
+    done = subprocess.run([sys.executable, "-c", SWALLOWED_STOP], cwd=REPO, capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [f"start-up went on, pending: [{int(signal.SIGTERM)}]",
+                                        f"uvicorn received: [{int(signal.SIGTERM)}] pending: []"]
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr
