@@ -3,10 +3,10 @@
 A plan request is a simulate request's scenario fields (:class:`schemas.simulation.ScenarioOverrides`,
 ``window_blend`` among them: the ramps the plan is blended in and out with, the qp's 2 s by
 default) plus the bound the null-space motion is planned under (the qp's ``max_acceleration``) and
-the search's own knobs, each bounded here (a 422 naming the field beyond
-them; the planner bounds their product and the run's length, answered as a 422 naming
-``search.beam_width`` or ``duration``). The planner's names and caps are stated as literals
-(this package imports no numerics; tests/schemas/test_simulation_constants.py checks them).
+the search's own knobs (``search``: the wire model of
+:class:`solvers.parameters.planning.SearchSettings`, its bounds and words; a 422 naming the field
+beyond them; the planner bounds their product and the run's length, answered as a 422 naming
+``search.beam_width`` or ``duration``).
 """
 
 from __future__ import annotations
@@ -15,30 +15,14 @@ from typing import Any
 
 from pydantic import Field
 
+from solvers.parameters.planning import SearchSettings
+
 from .common import WireModel
+from .resolvers import wire_model
 from .simulation import ScenarioOverrides
 
-#: solvers.planning.settings: MAX_BEAM_WIDTH, MAX_GRID, len(TORQUE_PRICES).
-MAX_BEAM_WIDTH = 512
-MAX_GRID = 9
-MAX_PASSES = 5
-
-
-class PlanSearch(WireModel):
-    """What the planner searches (docs/qp.md, "Planning the whole manoeuvre")."""
-
-    beam_width: int = Field(128, ge=1, le=MAX_BEAM_WIDTH, description="Candidates kept per control step.")
-    grid: int = Field(5, ge=2, le=MAX_GRID,
-                      description="Children per candidate and step: commanded null-space rates equally spaced across "
-                      "the step's window (both ends included).")
-    passes: int = Field(MAX_PASSES, ge=1, le=MAX_PASSES,
-                        description="Torque prices tried at most, in rising order; the first plan within the torque "
-                        "bounds is kept.")
-    torque_ratio: float | None = Field(
-        3.0, ge=1.0, le=1e6, allow_inf_nan=False,
-        description="Torque bounds: peak |tau| and the sum of |delta tau| over the window each at most this times "
-        "the plain pinv motion's (dimensionless); null: no bounds (one pass, torque only priced).",
-    )
+#: The ``search`` block, derived from the planner's one definition of its knobs.
+PlanSearch = wire_model(SearchSettings)
 
 
 class PlanRequest(ScenarioOverrides):

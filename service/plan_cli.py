@@ -88,7 +88,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[str]:
     try:
         plan = plan_manoeuvre(model, scenario, max_acceleration=args.max_acceleration, settings=settings)
     except PlanSettingsError as exc:
-        raise ScenarioError(exc.field, exc.reason) from None
+        raise ScenarioError(exc.field, exc.message) from None
     follower = make_resolver("qp", QpParameters(sign_policy="plan", max_acceleration=plan.max_acceleration))
     result = simulate(model, plan.scenario, follower, plan=plan)  # the plan's run, every series
     reference = simulate(model, plan.scenario, make_resolver("pinv"))

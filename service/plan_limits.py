@@ -1,7 +1,7 @@
 """The server's bound on planning work: /v1/plan and every run that plans first.
 
-A plan costs about one candidate evaluation (kinematics, pseudo-inverse, torques; ~30 us here) per
-beam member, control step and pass (:mod:`solvers.planning.settings`). The planner caps that at
+A plan costs about one candidate evaluation (kinematics, pseudo-inverse, torques; 30-90 us here) per
+beam member, control step and pass (:mod:`solvers.parameters.planning`). The planner caps that at
 3e6 itself; a server may cap it lower (``max_plan_evaluations``), for /v1/plan requests and for
 the plan a simulate, compare or sweep run with the qp's ``plan`` sign policy makes first (with the
 planner's default search), each refused with a 422 naming the field before any work.

@@ -76,7 +76,7 @@ def prepare_plan(app_state, body: PlanRequest) -> PlanRun:
         plan_problem(model, scenario, settings, body.max_acceleration, limits)
     except PlanSettingsError as exc:
         field = f"search.{exc.field}" if exc.field in _SEARCH_FIELDS else exc.field
-        raise ServiceError(422, exc.reason, field=field, code="invalid_plan") from None
+        raise ServiceError(422, exc.message, field=field, code="invalid_plan") from None
     except ScenarioError as exc:
         raise scenario_problem(exc) from None
     check_plan_work(app_state.settings, scenario, settings, "search.beam_width")

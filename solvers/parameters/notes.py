@@ -25,7 +25,7 @@ NOTE_CODES = {
     "twist_scaled": "the twist is infeasible within the joint limits: followed more slowly, same direction",
     "floor_slack": "these joints are below the floor v_s (1 + margin): no answer keeps them out of the band",
     "slewing": "moving between band-free intervals at the bounded null-space acceleration: these joints are below the floor meanwhile",
-    "following_plan": "following the preview's plan: these joints are below the floor on the way",
+    "following_plan": "following a plan (the preview's or the manoeuvre's): these joints are below the floor on the way",
     "task_relaxed": "the task is relaxed within qp.task_tolerance so that every joint clears the band",
     "task_returning": "returning to the exact task after a relaxation, at the bounded acceleration",
     "task_equality_relaxed": "the task equality is relaxed (near-singular J*): least-squares task error",

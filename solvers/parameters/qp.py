@@ -97,7 +97,8 @@ class QpParameters:
         "follows it; /v1/resolve answers as 'interval'; needs max_acceleration).")
     max_acceleration: float | None = parameter(
         0.05, "The null-space motion changes each joint by at most this times the control period per step, "
-        "rad/s^2, where the task allows; null for no bound ('interval' and 'preview').", gt=0.0, le=1e6)
+        "rad/s^2, where the task allows; null for no bound ('interval' and 'preview'; 'plan' needs one).", gt=0.0,
+        le=1e6)
     preview: PreviewSettings = parameter(PreviewSettings, "sign_policy 'preview': the look-ahead.")
     task_tolerance: float | None = parameter(
         None, "'interval' and 'preview': where no theta_dot meets the task exactly with every joint clear of the "
@@ -130,8 +131,8 @@ def _check_plan_policy(max_acceleration, task_tolerance) -> None:
     """``plan`` bounds every step's change of the command by max_acceleration x period and its
     commands meet the task exactly: it needs the one and cannot take the other."""
     if max_acceleration is None:
-        raise ParameterError("max_acceleration", "sign_policy 'plan' needs a max_acceleration (the plan's bound on "
-                             "every joint's rate change), got None", "QpParameters")
+        raise ParameterError("sign_policy", "'plan' needs a max_acceleration (the plan's bound on every joint's "
+                             "rate change); max_acceleration is null", "QpParameters")
     if task_tolerance is not None:
         raise ParameterError("task_tolerance", "sign_policy 'plan' follows a plan that meets the task exactly; "
                              "leave task_tolerance null", "QpParameters")
@@ -155,8 +156,8 @@ class QpDetails:
     """What the slack QP did: the one record of every answer path (docs/qp.md reads it)."""
 
     backend: str = detail("Backend that produced the answer (after any fallback); 'pinv' when every backend failed.")
-    solver_status: str = detail("The backend's own status ('closed_form', 'interval', 'preview' for the "
-                                "null-space lanes).")
+    solver_status: str = detail("The backend's own status ('closed_form', 'interval', 'preview', 'plan' "
+                                "for the null-space lanes).")
     iterations: int = detail("Backend iterations (0 for the closed forms).")
     stage: str = detail("Which problem answered: 'hard' floors, floors with 'slack', task 'relaxed', or 'pinv'.")
     slack: list[float] = detail("Floor slack per joint, rad/s (0: floor met).")

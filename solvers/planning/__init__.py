@@ -12,7 +12,7 @@ bounds relative to the plain pinv motion; the qp's ``plan`` sign policy follows 
     plan = plan_manoeuvre(model, Scenario(), max_acceleration=0.05)
     plan.summary["low_speed_fraction"], plan.commands, plan.search
 
-Modules: :mod:`.settings` (the search's knobs and caps), :mod:`.problem` (what does not depend on
+Modules: :mod:`solvers.parameters.planning` (the search's knobs and caps), :mod:`.problem` (what does not depend on
 the motion), :mod:`.states` (each candidate's state at a step), :mod:`.windows` (where its command
 may go), :mod:`.objective` (what is minimised), :mod:`.beam` (one pass), :mod:`.planner` (the
 passes and the choice), :mod:`.plan` (the result), :mod:`.follower` (replaying it). docs/qp.md
@@ -22,7 +22,7 @@ has the choices and measurements.
 from .follower import PlanFollower, PlannedPath
 from .plan import PassReport, Plan, SearchReport
 from .planner import follows_plans, plan_for_resolver, plan_manoeuvre, plan_problem
-from .settings import (
+from ..parameters.planning import (
     MAX_BEAM_WIDTH,
     MAX_EVALUATIONS,
     MAX_GRID,

@@ -30,7 +30,7 @@ import pinocchio as pin
 from ..simulation.runner import SimulationCancelled
 from .objective import Prices, Terms, stage_terms
 from .problem import PlanProblem
-from .settings import SearchSettings
+from ..parameters.planning import SearchSettings
 from .states import StepStates, evaluate
 from .windows import braked, windows
 

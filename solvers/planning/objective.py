@@ -20,7 +20,7 @@ samples inside it):
 
 The prices are relative to the plain pinv motion of the same scenario (V_0, P_0: its torque
 variation and peak over the window, :mod:`.planner`): lambda = c / V_0 (c joint-samples for as
-much variation as the whole pinv motion has, c from :data:`.settings.TORQUE_PRICES`) and
+much variation as the whole pinv motion has, c from :data:`solvers.parameters.planning.TORQUE_PRICES`) and
 mu = PEAK_PRICE / P_0. With torque bounds (``torque_ratio`` r) P = r P_0 and a plan is within
 them when its peak <= r P_0 and its variation <= r V_0; the planner tries the prices in rising
 order and keeps the first plan within the bounds, so torque is the tie-breaker among equally

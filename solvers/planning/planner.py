@@ -3,15 +3,15 @@
 1. **Reference**: the scenario run with plain pinv (the simulator, kinematic plant): its peak
    |tau| P_0 and torque variation V_0 over the window set the prices and, with ``torque_ratio``
    r, the bounds peak <= r P_0 and variation <= r V_0 (:mod:`.objective`).
-2. **Passes**: at each torque price c of :data:`.settings.TORQUE_PRICES` in rising order, one
+2. **Passes**: at each torque price c of :data:`solvers.parameters.planning.TORQUE_PRICES` in rising order, one
    closed-loop beam over the whole run (:mod:`.beam`), then the simulator's run of the scenario on
    the kinematic plant following its answers (the qp's ``plan`` policy, through the same stepper
    as every run): the pass's measured peak, variation and share below v_s. The first pass within
    the bounds ends the ladder; when it spends more than :data:`CLIFF` times the time below v_s of
    the pass at the price before it (a cliff: a higher price smooths more than the bounds need),
-   the price between the two is bisected :data:`.settings.REFINEMENTS` times (geometric mean).
+   the price between the two is bisected :data:`solvers.parameters.planning.REFINEMENTS` times (geometric mean).
 3. **A finer grid**: the price of the pass that step 4 would keep is tried once more with
-   ``grid + 2`` children per step (:attr:`.settings.SearchSettings.finer_grid`): the beam's
+   ``grid + 2`` children per step (:attr:`solvers.parameters.planning.SearchSettings.finer_grid`): the beam's
    choices are discrete and another grid reaches another path (measured on the 20 goals of
    bench/band_goals.py: 4.69 -> 3.90 % below v_s on goal 5, 5.28 -> 4.11 % on goal 16, within the
    bounds; on others the first grid's plan stays the better).
@@ -41,7 +41,7 @@ from .follower import PlannedPath
 from .objective import PEAK_PRICE, Prices
 from .plan import PassReport, Plan, SearchReport
 from .problem import PlanProblem
-from .settings import REFINEMENTS, PlanSettingsError, SearchSettings
+from ..parameters.planning import REFINEMENTS, PlanSettingsError, SearchSettings
 
 #: A first pass within the bounds is refined when it spends more than this times the time below
 #: v_s of the pass before it (measured on the paper path: 0.67 % within against 0.63 % over the
@@ -72,7 +72,7 @@ def plan_manoeuvre(model, scenario: Scenario, *, max_acceleration: float = 0.05,
                    should_stop: Callable[[], bool] | None = None) -> Plan:
     """The :class:`~.plan.Plan` of ``scenario`` (module docstring).
 
-    Raises :class:`solvers.simulation.ScenarioError` or :class:`.settings.PlanSettingsError`
+    Raises :class:`solvers.simulation.ScenarioError` or :class:`solvers.parameters.planning.PlanSettingsError`
     naming the field for a scenario the planner cannot take or a search too large, and
     :class:`solvers.simulation.SimulationCancelled` when ``should_stop()`` turns true.
     """

@@ -36,15 +36,16 @@ def test_goal_tolerance_defaults_match_the_simulator():
     assert wire._PAPER.goal_orientation_tolerance == scenario.goal_orientation_tolerance
 
 
-def test_plan_caps_and_defaults_match_the_planner():
+def test_plan_search_block_is_the_planners_settings():
     from schemas import plans as wire_plans
-    from solvers.planning import settings
+    from solvers.parameters import planning
 
-    assert (wire_plans.MAX_BEAM_WIDTH, wire_plans.MAX_GRID, wire_plans.MAX_PASSES) == (
-        settings.MAX_BEAM_WIDTH, settings.MAX_GRID, len(settings.TORQUE_PRICES))
-    defaults, search = settings.SearchSettings(), wire_plans.PlanSearch()
-    assert (search.beam_width, search.grid, search.passes, search.torque_ratio) == (
-        defaults.beam_width, defaults.grid, defaults.passes, defaults.torque_ratio)
+    defaults, search = planning.SearchSettings(), wire_plans.PlanSearch()
+    assert search.model_dump() == {name: getattr(defaults, name) for name in search.model_dump()}
+    assert set(search.model_dump()) == {"beam_width", "grid", "passes", "torque_ratio"}  # cell: not on the wire
+    schema = wire_plans.PlanSearch.model_json_schema()["properties"]
+    assert (schema["beam_width"]["maximum"], schema["grid"]["maximum"], schema["passes"]["maximum"]) == (
+        planning.MAX_BEAM_WIDTH, planning.MAX_GRID, len(planning.TORQUE_PRICES))
     from solvers.parameters.qp import QpParameters
 
     assert wire_plans.PlanRequest().max_acceleration == QpParameters().max_acceleration

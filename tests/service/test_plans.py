@@ -193,4 +193,7 @@ def test_one_resolve_with_the_plan_policy_answers_as_interval(plan_client):
     planned = plan_client.post("/v1/resolve", json=resolve_body("qp", qp={"sign_policy": "plan"})).json()
     assert planned["dq"] == plain["dq"]
     bad = plan_client.post("/v1/resolve", json=resolve_body("qp", qp={"sign_policy": "plan", "max_acceleration": None}))
-    assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "qp.max_acceleration"
+    assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "qp.sign_policy"
+    relaxed = plan_client.post("/v1/resolve",
+                               json=resolve_body("qp", qp={"sign_policy": "plan", "task_tolerance": 1e-3}))
+    assert relaxed.status_code == 422 and relaxed.json()["errors"][0]["field"] == "qp.task_tolerance"
