@@ -110,26 +110,26 @@ class JobPool:
                 stop.reason = "timeout"
             return stop.reason is not None
 
-        outcome: dict[str, Any] = {}
         try:
-            # The disconnect watcher runs beside the thread; errors are kept out of the task group
-            # (which would wrap them in an ExceptionGroup) and re-raised after it.
+            # The disconnect watcher runs beside the thread; the run's own error comes back as a
+            # value (_caught), never through the task group, which would wrap it in an ExceptionGroup.
             async with anyio.create_task_group() as tasks:
                 if request is not None:
                     tasks.start_soon(_watch_disconnect, request, disconnected)
                 try:
-                    outcome["result"] = await anyio.to_thread.run_sync(job, should_stop, limiter=self._threads)
-                except Exception as exc:
-                    outcome["error"] = exc
+                    result, error = await anyio.to_thread.run_sync(_caught, job, should_stop, limiter=self._threads)
                 finally:
                     tasks.cancel_scope.cancel()
         finally:
             self.release()
-        if "error" in outcome:
+        if error is None:
+            return result
+        try:
             if stop.reason is not None:
                 raise self.stopped_error(stop.reason) from None
-            raise outcome["error"]
-        return outcome["result"]
+            raise error
+        finally:
+            del error  # this frame is in the error's traceback: no cycle through it either
 
     def stopped_error(self, reason: str | None) -> ServiceError:
         """The error for a job that stopped early for ``reason``."""
@@ -147,9 +147,24 @@ class JobPool:
                             headers={"Retry-After": self.retry_after})
 
 
+def _caught(job: Callable[[Callable[[], bool]], Any], should_stop: Callable[[], bool]) -> tuple[Any, Exception | None]:
+    """``job(should_stop)`` as ``(result, None)``, or ``(None, error)`` when it raised.
+
+    Raised through anyio's future instead, the error would sit in a reference cycle (its traceback
+    holds the frame awaiting the future, which holds the error) and keep every frame of the run
+    alive, an aborted simulation's arrays with them (tens of MB), until a full garbage collection;
+    a flood of aborted runs then grows the process by hundreds of MB.
+    """
+    try:
+        return job(should_stop), None
+    except Exception as exc:
+        return None, exc
+
+
 async def _watch_disconnect(request: Request, flag: threading.Event) -> None:
-    while not flag.is_set():
-        if await request.is_disconnected():
-            flag.set()
-            return
-        await anyio.sleep(0.25)
+    """Set ``flag`` when the client goes away. The route has read the body already, so the next
+    message is the disconnect: waiting for it (instead of polling) stops the run of a client that
+    reset its connection at its next step, not a quarter of a second later."""
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+    flag.set()
