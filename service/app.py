@@ -115,6 +115,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     guard = ConnectionGuard.active = ConnectionGuard(
         settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),
         settings.retry_after_seconds, metrics.count_timeout, metrics.count_refused,
+        settings.max_header_bytes, settings.max_header_count,
     )
 
     problems.install(app)

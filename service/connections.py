@@ -13,7 +13,8 @@ uvicorn's ``--http auto`` picks (httptools when installed, else h11) with three
 * ``connection_made``: count the connection, arm its deadline; above the hard bound, close it at
   once (the descriptor is what must not run out);
 * ``data_received``: the first byte of a request on an idle keep-alive connection arms a new
-  deadline;
+  deadline; the bytes of a request's line and headers are counted as they arrive, before the
+  parser sees them (below);
 * ``connection_lost``: uncount it, disarm.
 
 A request that is not complete ``request_timeout`` seconds after its first byte (or after the
@@ -26,6 +27,15 @@ starts each request's task from inside ``data_received``, and asyncio copies the
 into every new task. (uvicorn's opt-in ``reset_contextvars`` hides it; ``stribeck serve`` leaves
 it off. Without a connection, as under a test client or another server, the app counts the
 deadline from its own start and sees no connection bound.)
+
+A request whose request line and headers, counted from the request's first byte up to and with
+the blank line that ends them, are more than ``max_header_bytes`` (64 KiB by default), or that has
+more than ``max_header_count`` header fields, is answered ``431`` (problem details naming
+``headers``, ``Connection: close``) as soon as the byte or the line over the limit arrives, and
+its connection closed: the parser never holds more than the limit, and no application code runs.
+Bytes are fed to the parser in pieces that stop at the end of the headers, so a body is never
+counted; a request pipelined behind another one's body in the same read is counted from the
+connection's next read on (at most one read, 256 KiB, more).
 
 Connections above ``max_connections`` are answered ``503`` + ``Retry-After`` on their first request
 (by :mod:`service.admission`, so the answer is the usual problem details) and closed; above the
@@ -40,11 +50,13 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import re
 import resource
 from contextvars import ContextVar
 from http import HTTPStatus
 
-from uvicorn.protocols.http.auto import AutoHTTPProtocol
+import h11
+from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from .problems import problem_response
 
@@ -53,6 +65,9 @@ log = logging.getLogger("stribeck.service")
 #: The connection of the request being handled, set by :class:`GuardedHttpProtocol` while uvicorn
 #: starts the request's task (which keeps a copy of it).
 CURRENT_CONNECTION: ContextVar["GuardedConnection | None"] = ContextVar("stribeck_connection", default=None)
+
+#: The end of a request's headers: an empty line (parsers accept a bare LF as a line end too).
+_BLANK_LINE = re.compile(rb"\r?\n\r?\n")
 
 #: Descriptors kept for everything else a worker opens (models, logs, metrics files, job store).
 RESERVED_DESCRIPTORS = 256
@@ -93,8 +108,11 @@ class ConnectionGuard:
     active: "ConnectionGuard | None" = None
 
     def __init__(self, request_timeout: float, max_connections: int, retry_after_seconds: int,
-                 count_timeout=lambda phase: None, count_refused=lambda reason: None) -> None:
+                 count_timeout=lambda phase: None, count_refused=lambda reason: None,
+                 max_header_bytes: int = 65536, max_header_count: int = 100) -> None:
         self.request_timeout = request_timeout
+        self.max_header_bytes = max_header_bytes
+        self.max_header_count = max_header_count
         self.max_connections = max_connections
         self.hard_bound = hard_connection_bound(max_connections)
         self.retry_after_seconds = retry_after_seconds
@@ -102,11 +120,25 @@ class ConnectionGuard:
         self.count_refused = count_refused
         self.open_connections = 0
         # Written to a connection whose request headers did not arrive in time (no app involved).
-        response = timeout_problem(request_timeout, "request", instance=None)
-        status = HTTPStatus(408)
-        head = [f"HTTP/1.1 {status.value} {status.phrase}\r\n".encode("ascii")]
-        head += [name + b": " + value + b"\r\n" for name, value in response.raw_headers]
-        self.timeout_bytes = b"".join(head) + b"\r\n" + response.body
+        self.timeout_bytes = _raw(timeout_problem(request_timeout, "request", instance=None))
+        # ... or whose headers are over a limit.
+        self.too_large_bytes = _raw(_headers_problem(f"request line and headers over the limit of {max_header_bytes} "
+                                                     "bytes (max_header_bytes)"))
+        self.too_many_bytes = _raw(_headers_problem(f"more than {max_header_count} header fields (max_header_count)"))
+
+
+def _raw(response) -> bytes:
+    """A whole HTTP/1.1 response as bytes, for the protocol to write where no app runs."""
+    status = HTTPStatus(response.status_code)
+    head = [f"HTTP/1.1 {status.value} {status.phrase}\r\n".encode("ascii")]
+    head += [name + b": " + value + b"\r\n" for name, value in response.raw_headers]
+    return b"".join(head) + b"\r\n" + response.body
+
+
+def _headers_problem(message: str):
+    return problem_response(431, f"headers: {message}", None,
+                            [{"field": "headers", "message": message, "type": "headers_too_large"}],
+                            headers={"Connection": "close"})
 
 
 def timeout_problem(request_timeout: float, field: str, instance: str | None):
@@ -123,7 +155,8 @@ class GuardedConnection:
     (``request`` set; the app enforces ``deadline`` on the body, then clears it), *idle*.
     """
 
-    __slots__ = ("guard", "transport", "loop", "deadline", "timer", "request", "early_data", "over_bound")
+    __slots__ = ("guard", "transport", "loop", "deadline", "timer", "request", "early_data", "over_bound",
+                 "header_bytes", "header_lines", "header_tail")
 
     def __init__(self, guard: ConnectionGuard, transport: asyncio.Transport, loop: asyncio.AbstractEventLoop) -> None:
         self.guard = guard
@@ -134,6 +167,9 @@ class GuardedConnection:
         self.request: object | None = None  # the token of the request in the app
         self.early_data = False  # bytes of a next request arrived while one was in the app
         self.over_bound = False  # answered 503 on its first request
+        self.header_bytes = 0  # of the request line and headers being received
+        self.header_lines = 0  # line ends among them
+        self.header_tail = b""  # their last 3 bytes: a blank line may span two reads
 
     # --- protocol side ---
     def begin_request(self) -> None:
@@ -169,6 +205,30 @@ class GuardedConnection:
         self.transport.write(self.guard.timeout_bytes)
         self.transport.close()
 
+    def header_part(self, data: bytes) -> tuple[int, bytes | None]:
+        """Count the leading bytes of ``data`` that belong to the request line and headers being
+        received (all of it, or up to the blank line that ends them, after which the budget starts
+        again for the next request): returns their number, and the 431 answer to write instead when
+        they go past a limit."""
+        guard = self.guard
+        room = guard.max_header_bytes - self.header_bytes
+        window = self.header_tail + data[:room]
+        end = _BLANK_LINE.search(window)
+        size = end.end() - len(self.header_tail) if end else min(len(data), room)
+        self.header_lines += data[:size].count(b"\n")
+        fields = self.header_lines - (2 if end else 1)  # the request line and the blank line are not fields
+        if fields > guard.max_header_count:
+            return size, guard.too_many_bytes
+        if end is None and len(data) > room:
+            return size, guard.too_large_bytes
+        if end is None:
+            self.header_bytes += size
+            self.header_tail = window[-3:]
+        else:
+            self.header_bytes = self.header_lines = 0
+            self.header_tail = b""
+        return size, None
+
     # --- app side (service.admission) ---
     def app_started(self, token: object) -> float:
         """A request reached the app: returns its deadline (loop time) for receiving the body."""
@@ -194,8 +254,9 @@ class GuardedConnection:
             self.begin_request()
 
 
-class GuardedHttpProtocol(AutoHTTPProtocol):
-    """uvicorn's HTTP protocol with :class:`GuardedConnection` deadlines and the connection bounds."""
+class _Guarded:
+    """What both of uvicorn's HTTP protocols get: :class:`GuardedConnection` deadlines, the
+    connection bounds and the header limits. Mixed in before the protocol class."""
 
     stribeck_connection: GuardedConnection | None = None
 
@@ -221,9 +282,28 @@ class GuardedHttpProtocol(AutoHTTPProtocol):
         connection.data_arrived()
         token = CURRENT_CONNECTION.set(connection)
         try:
-            super().data_received(data)
+            self._feed(connection, data)
         finally:
             CURRENT_CONNECTION.reset(token)
+
+    def _feed(self, connection: GuardedConnection, data: bytes) -> None:
+        """Hand ``data`` to uvicorn's parser, header bytes counted first and cut where the headers end."""
+        while data:
+            if self._receiving_body():
+                super().data_received(data)
+                return
+            size, refusal = connection.header_part(data)
+            if refusal is not None:
+                connection.transport.write(refusal)
+                connection.transport.close()
+                return
+            super().data_received(data[:size])
+            data = data[size:]
+            if connection.transport.is_closing():
+                return
+
+    def _receiving_body(self) -> bool:
+        raise NotImplementedError
 
     def connection_lost(self, exc: Exception | None) -> None:
         connection = self.stribeck_connection
@@ -232,3 +312,41 @@ class GuardedHttpProtocol(AutoHTTPProtocol):
             connection.closed()
             connection.guard.open_connections -= 1
         super().connection_lost(exc)
+
+
+class GuardedH11Protocol(_Guarded, H11Protocol):
+    """uvicorn's h11 protocol, guarded."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        guard = ConnectionGuard.active
+        if guard is not None:
+            # h11's own bound on what it buffers (16 KiB by default, a 400) gives way to ours.
+            self.conn = h11.Connection(h11.SERVER, max_incomplete_event_size=guard.max_header_bytes + 256 * 1024)
+
+    def _receiving_body(self) -> bool:
+        return self.conn.their_state is h11.SEND_BODY
+
+
+try:
+    from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+except ImportError:  # no httptools: uvicorn's own choice (--http auto) is h11 too
+    GuardedHttpProtocol: type = GuardedH11Protocol
+else:
+    class GuardedHttpToolsProtocol(_Guarded, HttpToolsProtocol):
+        """uvicorn's httptools protocol, guarded; the parser's callbacks say where a body is."""
+
+        _in_body = False
+
+        def on_headers_complete(self) -> None:
+            self._in_body = True
+            super().on_headers_complete()
+
+        def on_message_complete(self) -> None:
+            self._in_body = False
+            super().on_message_complete()
+
+        def _receiving_body(self) -> bool:
+            return self._in_body
+
+    GuardedHttpProtocol = GuardedHttpToolsProtocol

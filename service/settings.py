@@ -92,6 +92,11 @@ class Settings(BaseSettings):
         description="A request (headers and body) not received completely this long after its first byte gets 408.",
     )
     keep_alive_timeout_seconds: int = Field(5, ge=1, description="Idle keep-alive connections are closed after this.")
+    max_header_bytes: int = Field(
+        65536, ge=1024, le=16 << 20,
+        description="Request line and headers of one request, bytes counted as they arrive; more gets 431.",
+    )
+    max_header_count: int = Field(100, ge=8, le=10_000, description="Header fields of one request; more gets 431.")
     max_connections: int = Field(
         1024, ge=1, le=1_000_000,
         description="Open connections per worker; a connection above it gets 503 + Retry-After on its first request.",
