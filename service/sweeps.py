@@ -38,7 +38,7 @@ from solvers.sweep import (
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
-from .sweep_engines import EngineUnavailable, default_workers, make_engine
+from .sweep_engines import EngineUnavailable, default_workers, make_engine, reap_orphans
 from .resolvers import parameters_for, resolver_for
 from .translate import scenario_for
 
@@ -331,6 +331,10 @@ class SweepManager:
         self.settings = settings
         self.robots = robots
         self.queue = queue
+        # Where the local engine's processes record themselves; those of a server that is gone are
+        # killed now, before any sweep of this one starts.
+        self.registry = Path(settings.data_dir) / "sweep-processes"
+        reap_orphans(self.registry)
         queue.register(JobKind(KIND, "sweep", self._run))
 
     @property
@@ -340,7 +344,7 @@ class SweepManager:
     def engine_for(self, name: str):
         workers = self.settings.sweep_workers or default_workers(leave_free=1)
         return make_engine(name, workers, niceness=self.settings.sweep_worker_niceness,
-                           ray_address=self.settings.ray_address)
+                           ray_address=self.settings.ray_address, registry=self.registry)
 
     def create(self, spec: SweepSpec) -> Job:
         plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
