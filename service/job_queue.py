@@ -10,12 +10,23 @@ it; its *lane* is the queue it waits in and the driver threads that take it from
   (:class:`service.jobs.JobPool`) before it claims a job, so queued runs and synchronous requests
   share one bound on CPU-heavy work: where a request finding every slot busy gets 429, a job waits.
 
-A lane holds at most ``max_queued_jobs`` queued jobs; one more is refused with 429 and
-``Retry-After``. Drivers claim queued jobs in the order they came, and running jobs whose owner is
-gone (a killed or restarted server), so a job survives a restart: a sweep resumes with its missing
-runs, a single run starts again. A result is written to the store when its job finishes, so nothing
-finished is lost when the process is killed. Cancelling sets a flag in the store that the running
-job reads between steps; a server shutting down puts its running jobs back in the queue.
+A lane holds at most ``max_queued_jobs`` waiting jobs; one more is refused with 429 and
+``Retry-After``. Drivers claim queued jobs in the order they came.
+The transitions of a job are those of the store's state machine (:mod:`service.job_store`); this
+module decides when each happens:
+
+- a driver *claims* a queued job and runs it; the run *finishes* it (done, failed, cancelled) or,
+  when the server stops (SIGTERM, the lifespan's end), *releases* it: queued again, or cancelled
+  if it was flagged meanwhile;
+- ``DELETE`` *cancels*: a queued job at once, a running one through the flag its run reads between
+  steps (and at once when its runner is already dead);
+- a running job whose runner is gone (its process ended: a killed server) or silent (no heartbeat
+  for ``job_heartbeat_grace_seconds``) is *recovered* by the drivers, at start-up and then at every
+  poll: cancelled if flagged, failed after ``MAX_CRASHES`` such deaths, else queued to run again (a
+  sweep resumes with its missing runs, a single run starts again).
+
+A result is written to the store when its job finishes, so nothing finished is lost when the
+process is killed.
 """
 
 from __future__ import annotations
@@ -24,13 +35,14 @@ import logging
 import os
 import sqlite3
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .job_store import Job, JobNotFound, JobStore, QueueFull
+from .job_store import MAX_CRASHES, Job, JobNotFound, JobStore, QueueFull
 from .problems import ServiceError
 
 log = logging.getLogger("stribeck.jobs")
@@ -72,6 +84,8 @@ class JobQueue:
         self.path = Path(settings.data_dir) / "jobs.sqlite"
         self.queue_limit = settings.max_queued_jobs
         self.retry_after = str(settings.retry_after_seconds)
+        self.heartbeat_grace = settings.job_heartbeat_grace_seconds
+        self._recovered_at = float("-inf")  # monotonic time of the last recovery pass
         self.lanes = {
             "sweep": Lane("sweep", settings.max_running_sweeps),
             "simulation": Lane("simulation", settings.max_jobs, pool),
@@ -79,6 +93,7 @@ class JobQueue:
         self.kinds: dict[str, JobKind] = {}
         self._store: JobStore | None = None
         self._lock = threading.Lock()
+        self._recovering = threading.Lock()
         self._wake = {name: threading.Event() for name in self.lanes}
         self.stopping = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -113,6 +128,8 @@ class JobQueue:
                 self.store  # noqa: B018
             except ServiceError as exc:
                 log.warning("%s", exc.detail)
+            else:
+                self._recover()
         for lane in self.lanes.values():
             if not self._kinds_of(lane.name):
                 continue
@@ -157,37 +174,48 @@ class JobQueue:
         return job
 
     def cancel(self, job_id: str, kind: str | None = None, noun: str = "job") -> Job:
-        """Ask the job to stop (a queued one is cancelled at once); a finished job stays as it is."""
+        """Ask the job to stop (a queued one is cancelled at once, and a running one whose runner
+        died too); a finished job stays as it is."""
         self.get(job_id, kind, noun)
-        return self.store.cancel(job_id)
+        job = self.store.cancel(job_id)
+        if job.state == "running" and job.owner != self.owner and not _alive(job.owner):
+            self.store.recover(job.id, job.owner)
+            job = self.store.get(job_id)
+        return job
 
     # --- drivers ----------------------------------------------------------------------------------
 
     def _claimable(self, lane: Lane) -> list[Job]:
-        """Jobs of the lane a driver may take, oldest first: queued ones, and running ones whose
-        owner is gone (its process ended) or silent (no heartbeat within the store's grace period)."""
+        """Queued jobs of the lane, oldest first (once orphans are recovered: they may be among them)."""
         if self._store is None:
             return []
-        jobs = []
-        for job in self._store.jobs(states=("queued", "running")):
-            kind = self.kinds.get(job.kind)
-            if kind is None or kind.lane != lane.name or job.id in self._running or job.cancel_requested:
-                continue
-            jobs.append(job)
-        return jobs
+        self._recover()
+        kinds = self._kinds_of(lane.name)
+        return [job for job in self._store.jobs(states=("queued",)) if job.kind in kinds and not job.cancel_requested]
 
     def _claim(self, lane: Lane) -> str | None:
         with self._lock:
             for job in self._claimable(lane):
-                claimed = (
-                    job.state == "queued" and self._store.claim(job.id, self.owner)
-                    or job.state == "running" and not _alive(job.owner) and self._store.claim(job.id, self.owner, stale_after=0.0)
-                    or job.state == "running" and self._store.claim(job.id, self.owner)
-                )
-                if claimed:
+                if self._store.claim(job.id, self.owner):
                     self._running.add(job.id)
                     return job.id
         return None
+
+    def _recover(self) -> None:
+        """Recover the running jobs whose runner is gone or silent (at most once per poll period,
+        whichever driver comes first)."""
+        now = time.monotonic()
+        with self._recovering:
+            if now - self._recovered_at < self.POLL_SECONDS:
+                return
+            self._recovered_at = now
+            stale_before = time.time() - self.heartbeat_grace
+            for job in self._store.jobs(states=("running",)):
+                if job.owner == self.owner:
+                    continue  # ours, and running: its heartbeat thread keeps it fresh
+                silent = job.heartbeat is None or job.heartbeat < stale_before
+                if (silent or not _alive(job.owner)) and self._store.recover(job.id, job.owner, MAX_CRASHES):
+                    log.warning("job %s: its runner %s is gone; recovered", job.id, job.owner)
 
     def _halted(self, lane: Lane) -> bool:
         """The queue is stopping, or the lane's pool is (SIGTERM): take no more jobs."""
@@ -237,8 +265,7 @@ class JobQueue:
         try:
             self.kinds[job.kind].run(store, job, JobContext(self.owner, stopping))
         except Exception as exc:
-            if not store.get(job_id).final:
-                store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
+            store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}", owner=self.owner)
             raise
         finally:
             done.set()
@@ -276,4 +303,3 @@ def job_status(job: Job, base_url: str) -> dict[str, Any]:
         "result": job.result if job.state == "done" or job.kind == "sweep" else None,
         "links": links,
     }
-

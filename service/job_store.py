@@ -1,17 +1,38 @@
 """Durable jobs in one SQLite file: the job table, and the finished rows of each job.
 
 A job is a row of ``jobs``: its ``kind`` (``sweep``, ``simulate``, ``compare``; any long-running
-work fits), the spec it was created from (JSON), ``state`` (queued | running | done | failed |
-cancelled), ``runs_done`` of ``runs_total``, the ``progress`` fraction a single long run reports,
-timestamps, a JSON ``result`` once done and the ``error`` once failed. A sweep's finished pieces
-are rows of ``job_rows`` keyed by (job, run index): each batch of finished runs is one
-transaction, so a process killed at any moment leaves every committed run on disk and none twice,
-and a resumed job redoes only the indices that are missing (:meth:`JobStore.missing`).
+work fits), the spec it was created from (JSON), ``state``, ``runs_done`` of ``runs_total``, the
+``progress`` fraction a single long run reports, timestamps, a JSON ``result`` once done and the
+``error`` once failed, the runner's ``owner`` token and ``heartbeat``, the ``cancel_requested``
+flag and ``crashes`` (how often its runner died while it ran). A sweep's finished pieces are rows
+of ``job_rows`` keyed by (job, run index): each batch of finished runs is one transaction, so a process killed at any
+moment leaves every committed run on disk and none twice, and a resumed job redoes only the
+indices that are missing (:meth:`JobStore.missing`).
 
-Cancellation and ownership go through the table too, so any process sharing the file (several
-server workers, a restarted server, the CLI) sees them: ``cancel`` sets a flag the running driver
-reads between batches; a driver ``claim``s a job by writing its owner token, and a job whose owner
-stopped heart-beating is free to claim again (a restart resumes it).
+The life of a job is this state machine; each arrow is one ``UPDATE`` in one transaction, so any
+process sharing the file (several server workers, a restarted server, the CLI) sees either the
+state before or the state after, and a transition whose precondition no longer holds (another
+process got there first) changes nothing::
+
+    create            -> queued
+    claim             queued, not flagged           -> running (under its owner, heart-beating)
+    cancel            queued                        -> cancelled (and flagged)
+                      running                       -> running, flagged (the runner reads the flag between steps)
+                      done | failed | cancelled     -> unchanged
+    finish            running (this owner)          -> done | failed | cancelled
+    release           running (this owner), flagged -> cancelled        (a stop, a drain: SIGTERM)
+                      running (this owner)          -> queued           (runs again after the restart)
+    recover           running (an owner that died or stopped heart-beating for the grace period):
+                        flagged                     -> cancelled
+                        crashes + 1 >= max_crashes  -> failed           (it keeps killing its server)
+                        otherwise                   -> queued, crashes + 1
+    reopen            any                           -> queued, unflagged (the CLI's rerun of a sweep)
+
+So a flagged job always ends ``cancelled`` wherever it leaves ``running``, and a queued job is
+never flagged (cancelling it cancels it): the queue bound counts only queued, unflagged jobs
+(:meth:`JobStore.create`), and a store written before this rule has its queued, flagged jobs
+folded into ``cancelled`` when it is opened. A committed row of a sweep resets ``crashes``: a job
+that makes progress between crashes is not the cause of them.
 
 SQLite runs in WAL mode (readers do not block the writer); every call opens its own short
 connection, so the store is safe to share between threads.
@@ -33,6 +54,8 @@ STATES = ("queued", "running", "done", "failed", "cancelled")
 FINAL_STATES = ("done", "failed", "cancelled")
 #: A running job whose owner has not written a heartbeat for this long is taken to be orphaned.
 STALE_AFTER_SECONDS = 30.0
+#: A job whose runner died this many times while it ran is failed instead of queued again.
+MAX_CRASHES = 3
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -50,7 +73,8 @@ CREATE TABLE IF NOT EXISTS jobs (
     cancel_requested INTEGER NOT NULL DEFAULT 0,
     error TEXT,
     result TEXT,
-    progress REAL
+    progress REAL,
+    crashes INTEGER NOT NULL DEFAULT 0
 );
 CREATE TABLE IF NOT EXISTS job_rows (
     job_id TEXT NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
@@ -59,6 +83,8 @@ CREATE TABLE IF NOT EXISTS job_rows (
     PRIMARY KEY (job_id, run_index)
 );
 """
+
+_ADDED_COLUMNS = {"progress": "REAL", "crashes": "INTEGER NOT NULL DEFAULT 0"}
 
 
 @dataclass(frozen=True)
@@ -78,6 +104,7 @@ class Job:
     error: str | None
     result: dict[str, Any] | None
     progress: float | None = None
+    crashes: int = 0
 
     @property
     def final(self) -> bool:
@@ -111,8 +138,13 @@ class JobStore:
             db.execute("PRAGMA journal_mode=WAL")
             db.executescript(_SCHEMA)
             columns = {row[1] for row in db.execute("PRAGMA table_info(jobs)")}
-            if "progress" not in columns:  # a store written before single runs reported progress
-                db.execute("ALTER TABLE jobs ADD COLUMN progress REAL")
+            # Columns a store written by an earlier version lacks.
+            for name, declaration in _ADDED_COLUMNS.items():
+                if name not in columns:
+                    db.execute(f"ALTER TABLE jobs ADD COLUMN {name} {declaration}")
+            # Such a store may hold queued jobs with the flag set, which no driver would ever take.
+            db.execute("UPDATE jobs SET state = 'cancelled', finished = ? WHERE state = 'queued' AND cancel_requested = 1",
+                       (time.time(),))
 
     @contextlib.contextmanager
     def _connect(self) -> Iterator[sqlite3.Connection]:
@@ -138,16 +170,12 @@ class JobStore:
     def create(self, kind: str, spec: dict[str, Any], runs_total: int, job_id: str | None = None, *,
                queue_limit: int | None = None, lane: Iterable[str] | None = None) -> Job:
         """Queue a new job. With ``queue_limit``, raises :class:`QueueFull` instead when that many jobs
-        of the kinds in ``lane`` (default: this kind) are queued already; the count and the insert
-        are one transaction, so concurrent callers cannot overshoot the bound."""
+        of the kinds in ``lane`` (default: this kind) wait already; the count and the insert are one
+        transaction, so concurrent callers cannot overshoot the bound."""
         job_id = job_id or uuid.uuid4().hex
         with self._transaction() as db:
             if queue_limit is not None:
-                kinds = list(lane) if lane is not None else [kind]
-                queued = db.execute(
-                    f"SELECT COUNT(*) FROM jobs WHERE state = 'queued' AND kind IN ({', '.join('?' * len(kinds))})",
-                    kinds,
-                ).fetchone()[0]
+                queued = self._waiting(db, list(lane) if lane is not None else [kind])
                 if queued >= queue_limit:
                     raise QueueFull(f"{queued} jobs queued (limit {queue_limit})")
             db.execute(
@@ -155,6 +183,17 @@ class JobStore:
                 (job_id, kind, json.dumps(spec, allow_nan=False), int(runs_total), time.time()),
             )
         return self.get(job_id)
+
+    def waiting(self, kinds: Iterable[str]) -> int:
+        """How many jobs of ``kinds`` wait to run: what the queue bound counts."""
+        with self._connect() as db:
+            return self._waiting(db, list(kinds))
+
+    @staticmethod
+    def _waiting(db: sqlite3.Connection, kinds: list[str]) -> int:
+        # A flagged job is on its way out (cancelled at its next transition): it never holds a place.
+        return db.execute(f"SELECT COUNT(*) FROM jobs WHERE state = 'queued' AND cancel_requested = 0 "
+                          f"AND kind IN ({', '.join('?' * len(kinds))})", kinds).fetchone()[0]
 
     def get(self, job_id: str) -> Job:
         with self._connect() as db:
@@ -178,16 +217,14 @@ class JobStore:
             names = [c[0] for c in cursor.description]
             return [_job(dict(zip(names, row))) for row in cursor.fetchall()]
 
-    def claim(self, job_id: str, owner: str, stale_after: float = STALE_AFTER_SECONDS) -> bool:
-        """Make ``owner`` the job's runner if it is queued, or running with a silent owner.
-        Returns whether the claim succeeded (at most one claimant wins)."""
+    def claim(self, job_id: str, owner: str) -> bool:
+        """queued, not flagged -> running under ``owner``. Returns whether this claimant won."""
         now = time.time()
         with self._transaction() as db:
             cursor = db.execute(
                 "UPDATE jobs SET state = 'running', owner = ?, heartbeat = ?, started = COALESCE(started, ?) "
-                "WHERE id = ? AND cancel_requested = 0 AND (state = 'queued' OR "
-                "(state = 'running' AND (owner IS NULL OR owner = ? OR heartbeat IS NULL OR heartbeat < ?)))",
-                (owner, now, now, job_id, owner, now - stale_after),
+                "WHERE id = ? AND state = 'queued' AND cancel_requested = 0",
+                (owner, now, now, job_id),
             )
             return cursor.rowcount == 1
 
@@ -198,7 +235,7 @@ class JobStore:
         with self._transaction() as db:
             db.executemany("INSERT OR IGNORE INTO job_rows (job_id, run_index, row) VALUES (?, ?, ?)", encoded)
             done = db.execute("SELECT COUNT(*) FROM job_rows WHERE job_id = ?", (job_id,)).fetchone()[0]
-            db.execute("UPDATE jobs SET runs_done = ?, heartbeat = ? WHERE id = ?", (done, time.time(), job_id))
+            db.execute("UPDATE jobs SET runs_done = ?, heartbeat = ?, crashes = 0 WHERE id = ?", (done, time.time(), job_id))
         return int(done)
 
     def set_progress(self, job_id: str, fraction: float) -> None:
@@ -227,12 +264,13 @@ class JobStore:
             return [json.loads(r[0]) for r in cursor]
 
     def cancel(self, job_id: str) -> Job:
-        """Ask the job to stop; a job not started yet is cancelled at once. Final jobs are left as they are."""
-        now = time.time()
+        """queued -> cancelled; running -> flagged (its runner stops at its next check); a final job
+        stays as it is."""
         with self._transaction() as db:
-            db.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND state NOT IN ('done', 'failed', 'cancelled')",
-                       (job_id,))
-            db.execute("UPDATE jobs SET state = 'cancelled', finished = ? WHERE id = ? AND state = 'queued'", (now, job_id))
+            db.execute("UPDATE jobs SET cancel_requested = 1, "
+                       "state = CASE state WHEN 'queued' THEN 'cancelled' ELSE state END, "
+                       "finished = CASE state WHEN 'queued' THEN ? ELSE finished END "
+                       "WHERE id = ? AND state IN ('queued', 'running')", (time.time(), job_id))
         return self.get(job_id)
 
     def cancel_requested(self, job_id: str) -> bool:
@@ -240,20 +278,52 @@ class JobStore:
             row = db.execute("SELECT cancel_requested FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return bool(row and row[0])
 
-    def finish(self, job_id: str, state: str, result: dict[str, Any] | None = None, error: str | None = None) -> None:
+    def finish(self, job_id: str, state: str, result: dict[str, Any] | None = None, error: str | None = None,
+               owner: str | None = None) -> bool:
+        """running -> ``state`` (done, failed or cancelled); with ``owner``, only while that owner holds
+        the job (a runner that lost it, e.g. to recovery after a long stall, changes nothing).
+        Returns whether the job was finished here."""
         if state not in FINAL_STATES:
             raise ValueError(f"state: must be one of {', '.join(FINAL_STATES)}, got {state!r}")
         with self._transaction() as db:
-            db.execute(
-                "UPDATE jobs SET state = ?, finished = ?, owner = NULL, result = ?, error = ? WHERE id = ?",
-                (state, time.time(), json.dumps(result, allow_nan=False) if result is not None else None, error, job_id),
+            cursor = db.execute(
+                "UPDATE jobs SET state = ?, finished = ?, owner = NULL, result = ?, error = ? "
+                "WHERE id = ? AND state = 'running' AND (? IS NULL OR owner = ?)",
+                (state, time.time(), json.dumps(result, allow_nan=False) if result is not None else None, error,
+                 job_id, owner, owner),
             )
+            return cursor.rowcount == 1
 
-    def release(self, job_id: str) -> None:
-        """Put a running job back in the queue (its runner stops; another may claim it)."""
+    def release(self, job_id: str, owner: str | None = None) -> str:
+        """A runner lets go of its job (the server stops): running -> cancelled when the job is
+        flagged, else -> queued (another runner may claim it). Returns the job's state after."""
         with self._transaction() as db:
-            db.execute("UPDATE jobs SET state = 'queued', owner = NULL, progress = NULL WHERE id = ? AND state = 'running'",
-                       (job_id,))
+            db.execute(
+                "UPDATE jobs SET owner = NULL, progress = NULL, "
+                "state = CASE cancel_requested WHEN 1 THEN 'cancelled' ELSE 'queued' END, "
+                "finished = CASE cancel_requested WHEN 1 THEN ? ELSE finished END "
+                "WHERE id = ? AND state = 'running' AND (? IS NULL OR owner = ?)",
+                (time.time(), job_id, owner, owner),
+            )
+            return db.execute("SELECT state FROM jobs WHERE id = ?", (job_id,)).fetchone()[0]
+
+    def recover(self, job_id: str, dead_owner: str | None, max_crashes: int = MAX_CRASHES) -> bool:
+        """A running job whose runner ``dead_owner`` is gone: cancelled when flagged, failed once its
+        runner has died ``max_crashes`` times while it ran, else queued again. Changes nothing when
+        the job has moved on (another process recovered or finished it first)."""
+        error = (f"its runner stopped without finishing or releasing it {max_crashes} times (a killed or "
+                 "crashed server); it is not run again")
+        with self._transaction() as db:
+            cursor = db.execute(
+                "UPDATE jobs SET owner = NULL, progress = NULL, crashes = crashes + 1, "
+                "state = CASE WHEN cancel_requested = 1 THEN 'cancelled' "
+                "             WHEN crashes + 1 >= ? THEN 'failed' ELSE 'queued' END, "
+                "finished = CASE WHEN cancel_requested = 1 OR crashes + 1 >= ? THEN ? ELSE finished END, "
+                "error = CASE WHEN cancel_requested = 0 AND crashes + 1 >= ? THEN ? ELSE error END "
+                "WHERE id = ? AND state = 'running' AND owner IS ?",
+                (max_crashes, max_crashes, time.time(), max_crashes, error, job_id, dead_owner),
+            )
+            return cursor.rowcount == 1
 
     def reopen(self, job_id: str) -> None:
         """Queue a stopped job again (the CLI's rerun of an interrupted or cancelled sweep)."""

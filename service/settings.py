@@ -86,6 +86,11 @@ class Settings(BaseSettings):
     )
     ray_address: str | None = Field(None, description="Ray cluster of the 'ray' engine; default RAY_ADDRESS, else a local Ray.")
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
+    job_heartbeat_grace_seconds: float = Field(
+        30.0, ge=10, le=3600,
+        description="A running job whose server wrote no heartbeat for this long (it writes one every 5 s) is "
+        "recovered by another: queued again, or cancelled when it was cancelled.",
+    )
 
     request_timeout_seconds: float = Field(
         10.0, gt=0, le=3600,

@@ -217,10 +217,11 @@ class SimulationJobs:
         return with_series(self.app_state, run, job.spec.get("series_points"))
 
     def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
+        owner = context.owner
         try:
             run = self._checked(job)
         except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
-            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)), owner=owner)
             return
         last_poll, last_progress = [0.0], [time.monotonic()]
         cancelled = [False]
@@ -243,14 +244,13 @@ class SimulationJobs:
         try:
             result = run(should_stop, progress=progress)
         except SimulationCancelled:
-            if cancelled[0]:
-                store.finish(job.id, "cancelled")
-            else:  # the server is shutting down: the run starts again after the restart
-                store.release(job.id)
+            # Cancelled, or the server is stopping: the store decides which from the flag, in the
+            # same update (a flag set while the run stopped for the shutdown still cancels it).
+            store.release(job.id, owner)
             return
         except ServiceError as exc:
-            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail, owner=owner)
             return
         # Through orjson as the synchronous answer goes (a non-finite detail becomes null there too),
         # so the stored result is that body exactly.
-        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)))
+        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)), owner=owner)

@@ -214,13 +214,13 @@ def run_sweep(
                     state = "cancelled"
                     break
                 if should_stop is not None and should_stop():
-                    store.release(job_id)
-                    return "interrupted"
+                    # Queued again with its finished runs, or cancelled when the flag came meanwhile.
+                    return "interrupted" if store.release(job_id, owner) == "queued" else "cancelled"
     except Exception as exc:
-        store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
+        store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}", owner=owner)
         raise
     rows = store.rows(job_id)
-    store.finish(job_id, state, result={"statistics": statistics_of(rows, plan.labels)})
+    store.finish(job_id, state, result={"statistics": statistics_of(rows, plan.labels)}, owner=owner)
     return state
 
 
@@ -369,7 +369,7 @@ class SweepManager:
             plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
             engine = self.engine_for(spec.engine)
         except (ServiceError, EngineUnavailable, ValidationError) as exc:
-            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)), owner=context.owner)
             return
         run_sweep(store, job.id, plan, engine, robot=spec.scenario.robot, owner=context.owner,
                   should_stop=context.stopping)
