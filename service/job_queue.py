@@ -11,7 +11,8 @@ it; its *lane* is the queue it waits in and the driver threads that take it from
   share one bound on CPU-heavy work: where a request finding every slot busy gets 429, a job waits.
 
 A lane holds at most ``max_queued_jobs`` waiting jobs; one more is refused with 429 and
-``Retry-After``. Drivers claim queued jobs in the order they came.
+``Retry-After``, checked before anything costly is done with the request (:meth:`JobQueue.ensure_room`)
+and again, atomically, when the job is written. Drivers claim queued jobs in the order they came.
 The transitions of a job are those of the store's state machine (:mod:`service.job_store`); this
 module decides when each happens:
 
@@ -148,15 +149,26 @@ class JobQueue:
 
     # --- what the routes call ---------------------------------------------------------------------
 
+    def ensure_room(self, kind: str) -> None:
+        """429 with Retry-After when the lane of ``kind`` holds ``max_queued_jobs`` waiting jobs: the
+        cheap check a route makes before the costly ones (:meth:`submit` checks again, atomically)."""
+        if self._store is None and not self.path.exists():
+            return
+        if self.store.waiting(self._kinds_of(self.kinds[kind].lane)) >= self.queue_limit:
+            raise self._queue_full()
+
+    def _queue_full(self) -> ServiceError:
+        return ServiceError(429, f"{self.queue_limit} jobs are queued already, the most this server keeps waiting "
+                                 "(max_queued_jobs); retry later", code="queue_full",
+                            headers={"Retry-After": self.retry_after})
+
     def submit(self, kind: str, spec: dict[str, Any], runs_total: int = 1) -> Job:
         """Queue a job of ``kind``; 429 with Retry-After when its lane's queue is full."""
         lane = self.kinds[kind].lane
         try:
             job = self.store.create(kind, spec, runs_total, queue_limit=self.queue_limit, lane=self._kinds_of(lane))
         except QueueFull:
-            raise ServiceError(429, f"{self.queue_limit} jobs are queued already, the most this server keeps waiting "
-                                    "(max_queued_jobs); retry later", code="queue_full",
-                               headers={"Retry-After": self.retry_after}) from None
+            raise self._queue_full() from None
         self._wake[lane].set()
         return job
 

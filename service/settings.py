@@ -91,6 +91,10 @@ class Settings(BaseSettings):
         description="A running job whose server wrote no heartbeat for this long (it writes one every 5 s) is "
         "recovered by another: queued again, or cancelled when it was cancelled.",
     )
+    max_sweep_validations: int = Field(
+        1, ge=1, le=64,
+        description="Sweep specs checked point by point at once (their own threads); one more POST /v1/sweeps gets 429.",
+    )
 
     request_timeout_seconds: float = Field(
         10.0, gt=0, le=3600,

@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import anyio
 from pydantic import ValidationError
 
 from schemas.simulation import ScenarioOverrides
@@ -63,13 +64,16 @@ def _grid_points(spec: SweepSpec) -> list[dict[str, Any]]:
     return [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
 
 
-def _grid_scenario(spec: SweepSpec, point: dict[str, Any]) -> ScenarioOverrides:
-    data = spec.scenario.model_dump(mode="json", exclude_none=True)
+def _grid_scenario(base: dict[str, Any], point: dict[str, Any]) -> ScenarioOverrides:
+    """The base scenario (dumped once per spec) with a grid point's values set."""
+    data = {**base, "friction": dict(base.get("friction", {}))}
     for name, value in point.items():
         if name.startswith("friction."):
-            data.setdefault("friction", {})[name.removeprefix("friction.")] = value
+            data["friction"][name.removeprefix("friction.")] = value
         else:
             data[name] = value
+    if not data["friction"]:
+        del data["friction"]
     try:
         return ScenarioOverrides.model_validate_json(json.dumps(data))
     except ValidationError as exc:
@@ -100,10 +104,14 @@ def check_size(spec: SweepSpec, max_runs: int, max_control_steps: int | None = N
                                 f"exceeds this server's limit of {max_runs} runs per sweep (max_sweep_runs)",
                            field=field, code="sweep_too_large")
     if plan is not None and max_control_steps is not None and plan.control_steps() > max_control_steps:
-        raise ServiceError(422, f"the sweep's {plan.control_steps()} control steps (runs x duration / control_period) "
-                                f"exceed this server's limit of {max_control_steps} (max_sweep_control_steps)",
-                           field="scenario.control_period", code="sweep_too_large")
+        raise _too_many_steps(str(plan.control_steps()), max_control_steps)
     return runs
+
+
+def _too_many_steps(steps: str, limit: int) -> ServiceError:
+    return ServiceError(422, f"the sweep has {steps} control steps (runs x duration / control_period), above this "
+                             f"server's limit of {limit} (max_sweep_control_steps)",
+                        field="scenario.control_period", code="sweep_too_large")
 
 
 def random_draws(spec: SweepSpec) -> RandomDraws | None:
@@ -123,7 +131,8 @@ def random_draws(spec: SweepSpec) -> RandomDraws | None:
 
 def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MAX_RUNS,
              max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
-    """The spec as a :class:`SweepPlan`, every part checked (422 naming the field)."""
+    """The spec as a :class:`SweepPlan`, every part checked (422 naming the field), the cheap parts
+    (size, variants, random block) before the grid points."""
     check_size(spec, max_runs)
     if spec.scenario.limits is not None:
         # Every run of a sweep uses the robot's joint limits; accepting a tighter block here and
@@ -131,22 +140,12 @@ def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MA
         raise ServiceError(422, "sweeps run with the robot's joint limits; tighter per-request limits are for "
                                 "/v1/simulate and /v1/compare", field="scenario.limits", code="unsupported_in_sweeps")
     model = model_of(spec.scenario.robot)
-    scenarios, values = [], []
-    for point in _grid_points(spec):
-        overrides = _grid_scenario(spec, point)
-        try:
-            scenarios.append(scenario_for(model, overrides))
-        except ServiceError as exc:
-            exc.field = _prefixed(exc.field, point)
-            if point:
-                exc.detail = f"{exc.detail} (grid point {point})"
-            raise
-        values.append(point)
     variants = []
     for i, (entry, label) in enumerate(zip(spec.variants, spec.labels())):
         resolver_for(entry, f"variants[{i}].")  # the parameter block builds, or 422 naming it
         variants.append(Variant(label, entry.resolver, parameters_for(entry)))
     random = random_draws(spec)
+    scenarios, values = _grid_scenarios(spec, model, max_control_steps)
     try:
         plan = SweepPlan(model.robot, tuple(scenarios), tuple(values), tuple(variants), random)
     except FrictionParameterError as exc:  # a corner of the friction ranges the friction model refuses
@@ -155,6 +154,30 @@ def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MA
                            code="invalid_random") from None
     check_size(spec, max_runs, max_control_steps, plan)
     return plan
+
+
+def _grid_scenarios(spec: SweepSpec, model, max_control_steps: int | None) -> tuple[list, list[dict[str, Any]]]:
+    """Every grid point as a simulator scenario, and the point's values (422 naming ``grid.FIELD``
+    or ``scenario.FIELD``). Stops at the first point that takes the sweep past
+    ``max_control_steps``: the work of checking an oversized sweep is bounded by the limit."""
+    base = spec.scenario.model_dump(mode="json", exclude_none=True)
+    runs_per_point = (spec.random.count if spec.random is not None else 1) * len(spec.variants)
+    scenarios, values, steps = [], [], 0
+    for point in _grid_points(spec):
+        overrides = _grid_scenario(base, point)
+        try:
+            scenario = scenario_for(model, overrides)
+        except ServiceError as exc:
+            exc.field = _prefixed(exc.field, point)
+            if point:
+                exc.detail = f"{exc.detail} (grid point {point})"
+            raise
+        steps += scenario.steps * runs_per_point
+        if max_control_steps is not None and steps > max_control_steps:
+            raise _too_many_steps(f"at least {steps}", max_control_steps)
+        scenarios.append(scenario)
+        values.append(point)
+    return scenarios, values
 
 
 def wire_scenario(robot: str, scenario: dict[str, Any]) -> dict[str, Any]:
@@ -319,18 +342,22 @@ def write_outputs(out_dir: Path, rows: Sequence[dict[str, Any]], statistics: lis
 class SweepManager:
     """The server's sweeps: ``sweep`` jobs of the server's :class:`service.job_queue.JobQueue`.
 
-    ``create`` validates a spec and queues its job; the queue's sweep drivers
-    (``max_running_sweeps``) take queued jobs, and jobs whose owner died (a killed or restarted
-    server), so a sweep survives a restart and resumes with its missing runs. A driver only waits
-    on its engine's worker processes, which run at lower CPU priority (``sweep_worker_niceness``)
-    and, by default, on one core fewer than the machine has: ``/v1/resolve`` keeps a core and the
-    event loop.
+    :meth:`create` checks a spec, cheapest first, and queues its job: the spec's size and engine
+    (on the event loop, no I/O), then the queue's room (a store count), and only then every grid
+    point (the costly part, ~0.3 ms a point), in threads of its own, at most
+    ``max_sweep_validations`` at once: one more is refused with 429 at once, and the threads that
+    serve the status routes (GET and DELETE of a job or sweep, rows, plots) never wait behind them.
+    The queue's sweep drivers (``max_running_sweeps``) take queued jobs, so a sweep survives a
+    restart and resumes with its missing runs. A driver only waits on its engine's worker
+    processes, which run at lower CPU priority (``sweep_worker_niceness``) and, by default, on one
+    core fewer than the machine has: ``/v1/resolve`` keeps a core and the event loop.
     """
 
     def __init__(self, settings, robots, queue: JobQueue):
         self.settings = settings
         self.robots = robots
         self.queue = queue
+        self.validations = anyio.CapacityLimiter(settings.max_sweep_validations)
         # Where the local engine's processes record themselves; those of a server that is gone are
         # killed now, before any sweep of this one starts.
         self.registry = Path(settings.data_dir) / "sweep-processes"
@@ -346,16 +373,28 @@ class SweepManager:
         return make_engine(name, workers, niceness=self.settings.sweep_worker_niceness,
                            ray_address=self.settings.ray_address, registry=self.registry)
 
-    def create(self, spec: SweepSpec) -> Job:
-        plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+    async def create(self, spec: SweepSpec) -> Job:
+        """Check ``spec`` (422 naming the field, 429 when the queue or the checks are full) and queue
+        its job."""
         if spec.engine not in self.settings.sweep_engines:
             raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
                                     "(sweep_engines)", field="engine", code="engine_unavailable")
+        check_size(spec, self.settings.max_sweep_runs)
+        await anyio.to_thread.run_sync(self.queue.ensure_room, KIND)
+        if self.validations.available_tokens < 1:
+            raise ServiceError(429, f"{self.settings.max_sweep_validations} sweep specs are being checked already, the "
+                                    "most this server checks at once (max_sweep_validations); retry later",
+                               code="too_many_validations", headers={"Retry-After": self.queue.retry_after})
+        plan = await anyio.to_thread.run_sync(self._plan, spec, limiter=self.validations)
+        return await anyio.to_thread.run_sync(self.queue.submit, KIND, spec.model_dump(mode="json"), plan.runs_total)
+
+    def _plan(self, spec: SweepSpec) -> SweepPlan:
+        plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
         try:
             self.engine_for(spec.engine)
         except EngineUnavailable as exc:
             raise ServiceError(422, str(exc), field="engine", code="engine_unavailable") from None
-        return self.queue.submit(KIND, spec.model_dump(mode="json"), plan.runs_total)
+        return plan
 
     def get(self, job_id: str) -> Job:
         return self.queue.get(job_id, KIND, "sweep")

@@ -1,9 +1,10 @@
 """/v1/sweeps: create a sweep (202 + Location), follow it, read its rows and plots, cancel it.
 
-Thin: validation is the spec's schema plus :meth:`service.sweeps.SweepManager.create` (grid
-points, parameter blocks, limits); the work runs in the manager's driver threads and worker
-processes, never on the event loop. The endpoints are plain functions (FastAPI runs them in its
-thread pool), because they read SQLite and build tables.
+Thin: validation is the spec's schema plus :meth:`service.sweeps.SweepManager.create` (limits,
+queue room, parameter blocks, then grid points in its own bounded threads); the work runs in the
+manager's driver threads and worker processes, never on the event loop. The other endpoints are
+plain functions (FastAPI runs them in its thread pool), because they read SQLite and build
+tables; no spec check ever holds one of those threads.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from starlette.responses import Response
 from schemas.sweeps import SweepRow, SweepSpec, SweepStatus
 from solvers.sweep import STATISTIC_METRICS
 
+from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
 from ..sweeps import rows_csv, rows_parquet, status_of
@@ -29,9 +31,11 @@ def _base_url(request: Request) -> str:
 
 
 @router.post("", status_code=202, response_model=SweepStatus, summary="Start a sweep: variants x grid x random goals",
-             responses=problem_responses(429))  # 429: max_queued_jobs sweeps wait already
-def create_sweep(spec: SweepSpec, request: Request) -> Response:
-    job = request.app.state.sweeps.create(spec)
+             responses=problem_responses(429),  # 429: max_queued_jobs sweeps wait already, or the checks are busy
+             openapi_extra=json_body(SweepSpec))
+async def create_sweep(request: Request) -> Response:
+    spec = await parse_body(request, SweepSpec)
+    job = await request.app.state.sweeps.create(spec)
     status = status_of(job, _base_url(request))
     return json_response(status, status_code=202, headers={"Location": f"/v1/sweeps/{job.id}"})
 
