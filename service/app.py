@@ -33,7 +33,7 @@ from .readiness import check_resolvers
 from .resolvers import check_bindings
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots, ui
-from .security import OPENAPI_SECURITY, ApiKeyMiddleware
+from .security import OPENAPI_SECURITY, ApiKeyMiddleware, key_identities
 from .settings import Settings
 
 API_DESCRIPTION = """\
@@ -111,6 +111,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.jobs = JobPool(settings.max_jobs, settings.retry_after_seconds, settings.job_timeout_seconds, metrics)
     app.state.job_queue = JobQueue(settings, app.state.jobs)
     app.state.api_keys = tuple(key.encode("utf-8", "surrogateescape") for key in settings.api_key_values())
+    app.state.api_key_identities = key_identities(app.state.api_keys)  # the owners of jobs
     # The served process's connections (service.connections) report to this app's metrics.
     guard = ConnectionGuard.active = ConnectionGuard(
         settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),

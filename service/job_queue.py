@@ -27,7 +27,9 @@ module decides when each happens:
   sweep resumes with its missing runs, a single run starts again).
 
 A result is written to the store when its job finishes, so nothing finished is lost when the
-process is killed.
+process is killed. With API keys configured, a job belongs to the key that created it (the store
+keeps a one-way identity of the key, :func:`service.security.key_identity`): for another key it
+does not exist (404, as an unknown id).
 """
 
 from __future__ import annotations
@@ -86,6 +88,7 @@ class JobQueue:
         self.queue_limit = settings.max_queued_jobs
         self.retry_after = str(settings.retry_after_seconds)
         self.heartbeat_grace = settings.job_heartbeat_grace_seconds
+        self.base_url = settings.public_base_url or ""  # of the links in a job's status
         self._recovered_at = float("-inf")  # monotonic time of the last recovery pass
         self.lanes = {
             "sweep": Lane("sweep", settings.max_running_sweeps),
@@ -162,18 +165,20 @@ class JobQueue:
                                  "(max_queued_jobs); retry later", code="queue_full",
                             headers={"Retry-After": self.retry_after})
 
-    def submit(self, kind: str, spec: dict[str, Any], runs_total: int = 1) -> Job:
-        """Queue a job of ``kind``; 429 with Retry-After when its lane's queue is full."""
+    def submit(self, kind: str, spec: dict[str, Any], runs_total: int = 1, owner_key: str | None = None) -> Job:
+        """Queue a job of ``kind`` for ``owner_key``; 429 with Retry-After when its lane's queue is full."""
         lane = self.kinds[kind].lane
         try:
-            job = self.store.create(kind, spec, runs_total, queue_limit=self.queue_limit, lane=self._kinds_of(lane))
+            job = self.store.create(kind, spec, runs_total, queue_limit=self.queue_limit, lane=self._kinds_of(lane),
+                                    owner_key=owner_key)
         except QueueFull:
             raise self._queue_full() from None
         self._wake[lane].set()
         return job
 
-    def get(self, job_id: str, kind: str | None = None, noun: str = "job") -> Job:
-        """The job, or 404 naming ``id`` (also when it is of another kind than ``kind``)."""
+    def get(self, job_id: str, kind: str | None = None, noun: str = "job", owner_key: str | None = None) -> Job:
+        """The job, or 404 naming ``id``: also when it is of another kind than ``kind``, or belongs
+        to another API key than ``owner_key`` (a job created without a key belongs to none)."""
         unknown = ServiceError(404, f"no {noun} {job_id!r}", field="id", code=f"unknown_{noun}")
         if self._store is None and not self.path.exists():
             raise unknown
@@ -181,14 +186,14 @@ class JobQueue:
             job = self.store.get(job_id)
         except JobNotFound:
             raise unknown from None
-        if kind is not None and job.kind != kind:
+        if (kind is not None and job.kind != kind) or (job.owner_key is not None and job.owner_key != owner_key):
             raise unknown
         return job
 
-    def cancel(self, job_id: str, kind: str | None = None, noun: str = "job") -> Job:
+    def cancel(self, job_id: str, kind: str | None = None, noun: str = "job", owner_key: str | None = None) -> Job:
         """Ask the job to stop (a queued one is cancelled at once, and a running one whose runner
         died too); a finished job stays as it is."""
-        self.get(job_id, kind, noun)
+        self.get(job_id, kind, noun, owner_key)
         job = self.store.cancel(job_id)
         if job.state == "running" and job.owner != self.owner and not _alive(job.owner):
             self.store.recover(job.id, job.owner)
@@ -298,8 +303,9 @@ def _alive(owner: str | None) -> bool:
     return True
 
 
-def job_status(job: Job, base_url: str) -> dict[str, Any]:
-    """A job as the wire's :class:`schemas.jobs.JobStatus`."""
+def job_status(job: Job, base_url: str = "") -> dict[str, Any]:
+    """A job as the wire's :class:`schemas.jobs.JobStatus`; links start with ``base_url`` (the
+    configured public base URL; empty: links relative to the server's root)."""
     links = {"self": f"{base_url}/v1/jobs/{job.id}"}
     if job.kind == "sweep":
         links["sweep"] = f"{base_url}/v1/sweeps/{job.id}"

@@ -4,8 +4,9 @@ A job is a row of ``jobs``: its ``kind`` (``sweep``, ``simulate``, ``compare``; 
 work fits), the spec it was created from (JSON), ``state``, ``runs_done`` of ``runs_total``, the
 ``progress`` fraction a single long run reports, timestamps, a JSON ``result`` once done and the
 ``error`` once failed, the runner's ``owner`` token and ``heartbeat``, the ``cancel_requested``
-flag and ``crashes`` (how often its runner died while it ran). A sweep's finished pieces are rows
-of ``job_rows`` keyed by (job, run index): each batch of finished runs is one transaction, so a process killed at any
+flag, ``crashes`` (how often its runner died while it ran) and ``owner_key`` (the identity of the
+API key that created it, never the key). A sweep's finished pieces are rows of ``job_rows`` keyed
+by (job, run index): each batch of finished runs is one transaction, so a process killed at any
 moment leaves every committed run on disk and none twice, and a resumed job redoes only the
 indices that are missing (:meth:`JobStore.missing`).
 
@@ -74,7 +75,8 @@ CREATE TABLE IF NOT EXISTS jobs (
     error TEXT,
     result TEXT,
     progress REAL,
-    crashes INTEGER NOT NULL DEFAULT 0
+    crashes INTEGER NOT NULL DEFAULT 0,
+    owner_key TEXT
 );
 CREATE TABLE IF NOT EXISTS job_rows (
     job_id TEXT NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
@@ -84,7 +86,7 @@ CREATE TABLE IF NOT EXISTS job_rows (
 );
 """
 
-_ADDED_COLUMNS = {"progress": "REAL", "crashes": "INTEGER NOT NULL DEFAULT 0"}
+_ADDED_COLUMNS = {"progress": "REAL", "crashes": "INTEGER NOT NULL DEFAULT 0", "owner_key": "TEXT"}
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,7 @@ class Job:
     result: dict[str, Any] | None
     progress: float | None = None
     crashes: int = 0
+    owner_key: str | None = None
 
     @property
     def final(self) -> bool:
@@ -168,7 +171,7 @@ class JobStore:
             db.execute("COMMIT")
 
     def create(self, kind: str, spec: dict[str, Any], runs_total: int, job_id: str | None = None, *,
-               queue_limit: int | None = None, lane: Iterable[str] | None = None) -> Job:
+               queue_limit: int | None = None, lane: Iterable[str] | None = None, owner_key: str | None = None) -> Job:
         """Queue a new job. With ``queue_limit``, raises :class:`QueueFull` instead when that many jobs
         of the kinds in ``lane`` (default: this kind) wait already; the count and the insert are one
         transaction, so concurrent callers cannot overshoot the bound."""
@@ -179,8 +182,8 @@ class JobStore:
                 if queued >= queue_limit:
                     raise QueueFull(f"{queued} jobs queued (limit {queue_limit})")
             db.execute(
-                "INSERT INTO jobs (id, kind, spec, state, runs_total, created) VALUES (?, ?, ?, 'queued', ?, ?)",
-                (job_id, kind, json.dumps(spec, allow_nan=False), int(runs_total), time.time()),
+                "INSERT INTO jobs (id, kind, spec, state, runs_total, created, owner_key) VALUES (?, ?, ?, 'queued', ?, ?, ?)",
+                (job_id, kind, json.dumps(spec, allow_nan=False), int(runs_total), time.time(), owner_key),
             )
         return self.get(job_id)
 

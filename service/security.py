@@ -5,14 +5,15 @@ A pure ASGI middleware, so the check costs one header scan and no per-route depe
 may come as ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``; it is compared in constant
 time (``hmac.compare_digest``) with every configured key, and never logged or echoed. The position
 of the key that matched goes into ``scope["state"][API_KEY_STATE]`` (the per-key rate limit of
-:mod:`service.ratelimit` keys on it).
+:mod:`service.ratelimit` keys on it, and jobs belong to the key's identity, :func:`key_identity`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 
-from fastapi import Security
+from fastapi import Request, Security
 from fastapi.security import APIKeyHeader, HTTPBearer
 from starlette.types import ASGIApp, Receive, Scope, Send
 
@@ -30,6 +31,23 @@ OPENAPI_SECURITY = [
     Security(HTTPBearer(auto_error=False, scheme_name="bearerAuth", description="The API key as a bearer token.")),
     Security(APIKeyHeader(name="X-API-Key", auto_error=False, scheme_name="apiKeyHeader", description="The API key.")),
 ]
+
+
+#: scrypt's cost for a key's identity: computed once per key at start-up (~50 ms each), so a copy
+#: of the job store does not give the keys away to a guessing attack.
+_IDENTITY_COST = {"n": 2**14, "r": 8, "p": 1}
+
+
+def key_identities(api_keys: tuple[bytes, ...]) -> tuple[str, ...]:
+    """A one-way, stable identity of each key (in the order of the keys): what the job store keeps
+    as a job's owner, never the key itself."""
+    return tuple(hashlib.scrypt(key, salt=b"stribeck job owner", dklen=16, **_IDENTITY_COST).hex() for key in api_keys)
+
+
+def key_identity(request: Request) -> str | None:
+    """The identity of the API key the request carried; None when the server has no keys."""
+    position = request.scope.get("state", {}).get(API_KEY_STATE)
+    return None if position is None else request.app.state.api_key_identities[position]
 
 
 def _matches(candidate: bytes | None, expected: bytes) -> bool:

@@ -95,6 +95,10 @@ class Settings(BaseSettings):
         1, ge=1, le=64,
         description="Sweep specs checked point by point at once (their own threads); one more POST /v1/sweeps gets 429.",
     )
+    public_base_url: str | None = Field(
+        None, description="Scheme, host and port that clients reach the server at, for the links of job and sweep "
+        "statuses (e.g. https://stribeck.example); unset: links relative to the server's root.",
+    )
 
     request_timeout_seconds: float = Field(
         10.0, gt=0, le=3600,
@@ -135,6 +139,15 @@ class Settings(BaseSettings):
         """Every configured key, STRIBECK_API_KEY first; empty ones are no key."""
         keys = [self.api_key] if self.api_key is not None else []
         return [value for key in (*keys, *self.api_keys) if (value := key.get_secret_value())]
+
+    @field_validator("public_base_url")
+    @classmethod
+    def _base_url(cls, value: str | None) -> str | None:
+        if value is None or value == "":
+            return None
+        if not value.startswith(("http://", "https://")) or "?" in value or "#" in value:
+            raise ValueError("public_base_url: an http:// or https:// URL without query or fragment")
+        return value.rstrip("/")
 
     @field_validator("data_dir")
     @classmethod

@@ -198,18 +198,19 @@ class SimulationJobs:
         queue.register(JobKind("simulate", "simulation", self._run))
         queue.register(JobKind("compare", "simulation", self._run))
 
-    def submit_simulate(self, body, raw_body: bytes, max_points: int) -> Job:
-        """Queue ``body`` (validated from ``raw_body``) once every check of a run has passed: the
-        queue's room first, the run's own checks after."""
+    def submit_simulate(self, body, raw_body: bytes, max_points: int, owner_key: str | None = None) -> Job:
+        """Queue ``body`` (validated from ``raw_body``) for ``owner_key`` once every check of a run has
+        passed: the queue's room first, the run's own checks after."""
         self.queue.ensure_room("simulate")
         prepare_simulate(self.app_state, body, "json", max_points)
-        return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points})
+        return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points}, owner_key=owner_key)
 
-    def submit_compare(self, body: CompareRequest, raw_body: bytes, series_points: int | None = None) -> Job:
+    def submit_compare(self, body: CompareRequest, raw_body: bytes, series_points: int | None = None,
+                       owner_key: str | None = None) -> Job:
         self.queue.ensure_room("compare")
         with_series(self.app_state, prepare_compare(self.app_state, body, "json"), series_points)
         spec = {"body": json.loads(raw_body), "series_points": series_points}
-        return self.queue.submit("compare", spec, runs_total=len(body.resolvers))
+        return self.queue.submit("compare", spec, runs_total=len(body.resolvers), owner_key=owner_key)
 
     def _checked(self, job: Job):
         raw = json.dumps(job.spec["body"])

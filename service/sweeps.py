@@ -373,9 +373,9 @@ class SweepManager:
         return make_engine(name, workers, niceness=self.settings.sweep_worker_niceness,
                            ray_address=self.settings.ray_address, registry=self.registry)
 
-    async def create(self, spec: SweepSpec) -> Job:
+    async def create(self, spec: SweepSpec, owner_key: str | None = None) -> Job:
         """Check ``spec`` (422 naming the field, 429 when the queue or the checks are full) and queue
-        its job."""
+        its job for ``owner_key``."""
         if spec.engine not in self.settings.sweep_engines:
             raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
                                     "(sweep_engines)", field="engine", code="engine_unavailable")
@@ -386,7 +386,8 @@ class SweepManager:
                                     "most this server checks at once (max_sweep_validations); retry later",
                                code="too_many_validations", headers={"Retry-After": self.queue.retry_after})
         plan = await anyio.to_thread.run_sync(self._plan, spec, limiter=self.validations)
-        return await anyio.to_thread.run_sync(self.queue.submit, KIND, spec.model_dump(mode="json"), plan.runs_total)
+        return await anyio.to_thread.run_sync(self.queue.submit, KIND, spec.model_dump(mode="json"), plan.runs_total,
+                                              owner_key)
 
     def _plan(self, spec: SweepSpec) -> SweepPlan:
         plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
@@ -396,11 +397,11 @@ class SweepManager:
             raise ServiceError(422, str(exc), field="engine", code="engine_unavailable") from None
         return plan
 
-    def get(self, job_id: str) -> Job:
-        return self.queue.get(job_id, KIND, "sweep")
+    def get(self, job_id: str, owner_key: str | None = None) -> Job:
+        return self.queue.get(job_id, KIND, "sweep", owner_key)
 
-    def cancel(self, job_id: str) -> Job:
-        return self.queue.cancel(job_id, KIND, "sweep")
+    def cancel(self, job_id: str, owner_key: str | None = None) -> Job:
+        return self.queue.cancel(job_id, KIND, "sweep", owner_key)
 
     def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
         try:
@@ -414,8 +415,9 @@ class SweepManager:
                   should_stop=context.stopping)
 
 
-def status_of(job: Job, base_url: str) -> dict[str, Any]:
-    """A job as the wire's SweepStatus (statistics once finished, links to rows and plots)."""
+def status_of(job: Job, base_url: str = "") -> dict[str, Any]:
+    """A job as the wire's SweepStatus (statistics once finished, links to rows and plots, starting
+    with ``base_url``: the configured public base URL, or empty for links relative to the root)."""
     spec = job.spec
     link = f"{base_url}/v1/sweeps/{job.id}"
     eta = None

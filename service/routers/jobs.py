@@ -4,7 +4,8 @@
 Thin: the bodies are those of /v1/simulate and /v1/compare, checked by the same
 :mod:`service.simulation_runs` before a job exists (422 naming the field); the runs happen in the
 job queue's driver threads (:mod:`service.job_queue`). Store reads and writes run off the event
-loop (FastAPI's thread pool for the plain functions, a worker thread for the submits).
+loop (FastAPI's thread pool for the plain functions, a worker thread for the submits). With API
+keys configured, a job is visible only to the key that created it (404 for any other).
 """
 
 from __future__ import annotations
@@ -20,14 +21,17 @@ from ..body import json_body, parse_body
 from ..job_queue import job_status
 from ..problems import problem_responses
 from ..responses import json_response
+from ..security import key_identity
 from ..simulation_runs import COMPARE_MAX_POINTS_DESCRIPTION, COMPARE_SERIES_DESCRIPTION, DEFAULT_MAX_POINTS
 
 router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
-def _accepted(request: Request, job) -> Response:
-    status = job_status(job, str(request.base_url).rstrip("/"))
-    return json_response(status, status_code=202, headers={"Location": f"/v1/jobs/{job.id}"})
+def _status(request: Request, job, status_code: int = 200) -> Response:
+    # Links from the configured public base URL (or relative): never from the request's Host header.
+    status = job_status(job, request.app.state.job_queue.base_url)
+    headers = {"Location": f"/v1/jobs/{job.id}"} if status_code == 202 else None
+    return json_response(status, status_code=status_code, headers=headers)
 
 
 @router.post(
@@ -44,8 +48,8 @@ async def submit_simulate_job(
     body = await parse_body(request, SimulateRequest)
     raw = await request.body()
     jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_simulate, body, raw, max_points)
-    return _accepted(request, job)
+    job = await anyio.to_thread.run_sync(jobs.submit_simulate, body, raw, max_points, key_identity(request))
+    return _status(request, job, 202)
 
 
 @router.post(
@@ -63,16 +67,16 @@ async def submit_compare_job(
     body = await parse_body(request, CompareRequest)
     raw = await request.body()
     jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_compare, body, raw, max_points if series else None)
-    return _accepted(request, job)
+    job = await anyio.to_thread.run_sync(jobs.submit_compare, body, raw, max_points if series else None,
+                                         key_identity(request))
+    return _status(request, job, 202)
 
 
 @router.get("/jobs/{job_id}", response_model=JobStatus, summary="State, progress 0-1, and the result once done")
 def get_job(job_id: str, request: Request) -> Response:
-    return json_response(job_status(request.app.state.job_queue.get(job_id), str(request.base_url).rstrip("/")))
+    return _status(request, request.app.state.job_queue.get(job_id, owner_key=key_identity(request)))
 
 
 @router.delete("/jobs/{job_id}", response_model=JobStatus, summary="Cancel a job (a finished job stays as it is)")
 def cancel_job(job_id: str, request: Request) -> Response:
-    job = request.app.state.job_queue.cancel(job_id)
-    return json_response(job_status(job, str(request.base_url).rstrip("/")))
+    return _status(request, request.app.state.job_queue.cancel(job_id, owner_key=key_identity(request)))

@@ -4,7 +4,8 @@ Thin: validation is the spec's schema plus :meth:`service.sweeps.SweepManager.cr
 queue room, parameter blocks, then grid points in its own bounded threads); the work runs in the
 manager's driver threads and worker processes, never on the event loop. The other endpoints are
 plain functions (FastAPI runs them in its thread pool), because they read SQLite and build
-tables; no spec check ever holds one of those threads.
+tables; no spec check ever holds one of those threads. With API keys configured, a sweep is
+visible only to the key that created it (404 for any other).
 """
 
 from __future__ import annotations
@@ -21,13 +22,17 @@ from solvers.sweep import STATISTIC_METRICS
 from ..body import json_body, parse_body
 from ..problems import ServiceError, problem_responses
 from ..responses import json_response
+from ..security import key_identity
 from ..sweeps import rows_csv, rows_parquet, status_of
 
 router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
-def _base_url(request: Request) -> str:
-    return str(request.base_url).rstrip("/")
+def _status(request: Request, job, status_code: int = 200) -> Response:
+    # Links from the configured public base URL (or relative): never from the request's Host header.
+    status = status_of(job, request.app.state.job_queue.base_url)
+    headers = {"Location": f"/v1/sweeps/{job.id}"} if status_code == 202 else None
+    return json_response(status, status_code=status_code, headers=headers)
 
 
 @router.post("", status_code=202, response_model=SweepStatus, summary="Start a sweep: variants x grid x random goals",
@@ -35,19 +40,17 @@ def _base_url(request: Request) -> str:
              openapi_extra=json_body(SweepSpec))
 async def create_sweep(request: Request) -> Response:
     spec = await parse_body(request, SweepSpec)
-    job = await request.app.state.sweeps.create(spec)
-    status = status_of(job, _base_url(request))
-    return json_response(status, status_code=202, headers={"Location": f"/v1/sweeps/{job.id}"})
+    return _status(request, await request.app.state.sweeps.create(spec, key_identity(request)), 202)
 
 
 @router.get("/{sweep_id}", response_model=SweepStatus, summary="State, progress, ETA; statistics once done")
 def get_sweep(sweep_id: str, request: Request) -> Response:
-    return json_response(status_of(request.app.state.sweeps.get(sweep_id), _base_url(request)))
+    return _status(request, request.app.state.sweeps.get(sweep_id, key_identity(request)))
 
 
 @router.delete("/{sweep_id}", response_model=SweepStatus, summary="Cancel a sweep (finished runs are kept)")
 def cancel_sweep(sweep_id: str, request: Request) -> Response:
-    return json_response(status_of(request.app.state.sweeps.cancel(sweep_id), _base_url(request)))
+    return _status(request, request.app.state.sweeps.cancel(sweep_id, key_identity(request)))
 
 
 @router.get(
@@ -62,7 +65,7 @@ def sweep_rows(
     format: Literal["json", "csv", "parquet"] = Query("json", description="json | csv | parquet"),
 ) -> Response:
     manager = request.app.state.sweeps
-    manager.get(sweep_id)
+    manager.get(sweep_id, key_identity(request))
     rows = manager.store.rows(sweep_id)
     if format == "json":
         return json_response(rows)
@@ -82,7 +85,7 @@ def sweep_plot(sweep_id: str, metric: str, request: Request) -> Response:
         raise ServiceError(404, f"no plot {metric!r}; one of {', '.join(STATISTIC_METRICS)}", field="metric",
                            code="unknown_metric")
     manager = request.app.state.sweeps
-    job = manager.get(sweep_id)
+    job = manager.get(sweep_id, key_identity(request))
     from ..sweep_plots import plot_metric  # matplotlib only when drawing
 
     out = io.BytesIO()

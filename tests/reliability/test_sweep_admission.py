@@ -50,6 +50,10 @@ def test_a_full_queue_refuses_a_huge_spec_before_checking_its_points(tmp_path):
         assert refused.json()["errors"][0]["type"] == "queue_full" and refused.headers["retry-after"]
         # 20,000 points checked would be ~6 s of CPU; parsing the 200 kB body is all that is left.
         assert spent < 1.0 and elapsed < 3.0, (spent, elapsed)
+        # Links are never built from the Host header (a client could make them point anywhere).
+        assert running.json()["links"]["self"] == f"/v1/sweeps/{running.json()['id']}"
+        forged = httpx.get(server.url + running.headers["location"], headers={"Host": "evil.example"}).json()
+        assert "evil.example" not in str(forged["links"])
         httpx.delete(server.url + running.headers["location"])
         httpx.delete(server.url + waiting.headers["location"])
 

@@ -230,7 +230,7 @@ def test_a_sweep_shows_its_progress_and_the_apis_statistics(page, ui_server):
     )
     fields = ["metric", "a", "b", "n", "mean_difference", "median_difference", "ci95", "win_rate", "wins", "ties"]
     assert cells == [[entry[f] for f in fields] for entry in final["statistics"]]
-    assert httpx.get(final["links"]["self"]).json()["statistics"] == final["statistics"]
+    assert httpx.get(ui_server.url + final["links"]["self"]).json()["statistics"] == final["statistics"]
     assert {entry["n"] for entry in final["statistics"]} == {2}
     # The ECDF figure of the first metric is shown (a PNG the server drew).
     page.wait_for_function("() => document.querySelector('#sweep-plot').naturalWidth > 0")
