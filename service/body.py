@@ -9,6 +9,7 @@ and go through the same problem-details handler.
 
 from __future__ import annotations
 
+import unicodedata
 from typing import Any, TypeVar
 
 from fastapi import Request
@@ -75,3 +76,17 @@ async def parse_body(request: Request, model: type[Model]) -> Model:
             error["loc"] = ("body", *error["loc"])
         raise RequestValidationError(errors) from None
     return body.root if union else body
+
+
+#: Unicode categories a label may not hold: controls (NUL, tab, newlines, ESC, DEL, C1), format
+#: characters (bidirectional overrides, zero-width spaces) and line/paragraph separators. Labels go
+#: into CSV cells, terminals and figures, where these rewrite what a reader sees.
+_CONTROL_CATEGORIES = frozenset({"Cc", "Cf", "Zl", "Zp"})
+
+
+def reject_control_characters(value: str, field: str) -> None:
+    """422 naming ``field`` when ``value`` holds a control character."""
+    for position, char in enumerate(value):
+        if unicodedata.category(char) in _CONTROL_CATEGORIES:
+            raise ServiceError(422, f"must not contain control characters; U+{ord(char):04X} at position {position}",
+                               field=field, code="control_character")

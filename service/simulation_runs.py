@@ -27,6 +27,7 @@ import orjson
 from schemas.simulation import CompareRequest, SimulateRequest
 from solvers.simulation import ScenarioError, SimulationCancelled, compare, simulate
 
+from .body import reject_control_characters
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .joint_limits import request_limits
@@ -178,6 +179,9 @@ def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> Co
     if len(body.resolvers) > limit:
         raise ServiceError(422, f"at most {limit} resolvers per compare on this server", field="resolvers",
                            code="too_many_resolvers")
+    for i, entry in enumerate(body.resolvers):
+        if entry.label is not None:
+            reject_control_characters(entry.label, f"resolvers[{i}].label")
     model = app_state.robots.get(body.robot)
     scenario = scenario_for(model, body)
     _check_size(app_state.settings, scenario)

@@ -36,6 +36,7 @@ from solvers.sweep import (
     paired_statistics,
 )
 
+from .body import reject_control_characters
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
@@ -114,6 +115,14 @@ def _too_many_steps(steps: str, limit: int) -> ServiceError:
                         field="scenario.control_period", code="sweep_too_large")
 
 
+def check_labels(spec: SweepSpec) -> None:
+    """422 naming ``variants[i].label`` for a label with a control character: labels are the
+    rows' first column, in CSV and in a terminal."""
+    for i, entry in enumerate(spec.variants):
+        if entry.label is not None:
+            reject_control_characters(entry.label, f"variants[{i}].label")
+
+
 def random_draws(spec: SweepSpec) -> RandomDraws | None:
     """The spec's random block as :class:`RandomDraws`; a friction parameter both drawn and on the
     grid is a 422 (one of them would silently win)."""
@@ -132,8 +141,9 @@ def random_draws(spec: SweepSpec) -> RandomDraws | None:
 def plan_for(spec: SweepSpec, model_of: Callable[[str], Any], max_runs: int = MAX_RUNS,
              max_control_steps: int = MAX_CONTROL_STEPS) -> SweepPlan:
     """The spec as a :class:`SweepPlan`, every part checked (422 naming the field), the cheap parts
-    (size, variants, random block) before the grid points."""
+    (size, labels, variants, random block) before the grid points."""
     check_size(spec, max_runs)
+    check_labels(spec)
     if spec.scenario.limits is not None:
         # Every run of a sweep uses the robot's joint limits; accepting a tighter block here and
         # running without it would silently change what the rows mean.
@@ -293,11 +303,28 @@ def rows_table(rows: Sequence[dict[str, Any]]):
     return pa.table(arrays)
 
 
+#: First characters that make a spreadsheet evaluate a cell as a formula (OWASP's list for CSV
+#: injection): such a text cell gets a leading ``'``, which spreadsheets show as text.
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _neutralised(text: str | None) -> str | None:
+    return "'" + text if text and text.startswith(FORMULA_STARTS) else text
+
+
 def rows_csv(rows: Sequence[dict[str, Any]]) -> bytes:
+    """The rows as CSV, every text cell a spreadsheet would run as a formula neutralised; number
+    columns are written as numbers (a negative number stays a number)."""
+    import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    table = rows_table(rows)
+    for i, field in enumerate(table.schema):
+        if pa.types.is_string(field.type):
+            cells = pa.array([_neutralised(text) for text in table.column(i).to_pylist()], type=pa.string())
+            table = table.set_column(i, field, cells)
     out = io.BytesIO()
-    pacsv.write_csv(rows_table(rows), out)
+    pacsv.write_csv(table, out)
     return out.getvalue()
 
 
@@ -380,6 +407,7 @@ class SweepManager:
             raise ServiceError(422, f"this server runs sweeps on {', '.join(self.settings.sweep_engines)} only "
                                     "(sweep_engines)", field="engine", code="engine_unavailable")
         check_size(spec, self.settings.max_sweep_runs)
+        check_labels(spec)
         await anyio.to_thread.run_sync(self.queue.ensure_room, KIND)
         if self.validations.available_tokens < 1:
             raise ServiceError(429, f"{self.settings.max_sweep_validations} sweep specs are being checked already, the "

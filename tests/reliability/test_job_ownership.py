@@ -1,12 +1,16 @@
-"""Jobs and sweeps belong to the API key that created them; links come from the configured
-public base URL, never the Host header. One real server with two keys.
+"""Jobs and sweeps belong to the API key that created them; what a sweep writes cannot attack the
+spreadsheet that opens its CSV; links come from the configured public base URL, never the Host
+header. One real server with two keys.
 
-Before: key B could read and cancel key A's jobs given the id; ``links.self`` echoed the Host
-header.
+Before: key B could read and cancel key A's jobs given the id; labels such as
+``=HYPERLINK("http://evil.example/?x="&A1,"x")`` came out verbatim in ``rows?format=csv``, and
+labels with NUL or newlines were accepted; ``links.self`` echoed the Host header.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import sqlite3
 import time
 from types import SimpleNamespace
@@ -19,8 +23,11 @@ from tests.reliability.server import LocalServer
 A = {"X-API-Key": "key-of-client-a-0123456789"}
 B = {"Authorization": "Bearer key-of-client-b-9876543210"}
 BASE = "https://stribeck.example"
-SPEC = {"variants": [{"resolver": "pinv"}, {"resolver": "gpm"}], "scenario": {"duration": 1.0},
-        "random": {"count": 1, "seed": 4, "goal_offset": 0.2}}
+#: Labels a spreadsheet would run as formulas, and one that only looks like a number.
+FORMULAS = ['=HYPERLINK("http://evil.example/?x="&A1,"x")', "+cmd|' /C calc'!A0", "@SUM(A1:A9)", "-2+3"]
+SPEC = {"variants": [{"resolver": "pinv", "label": FORMULAS[0]}, {"resolver": "gpm", "label": FORMULAS[1]},
+                     {"resolver": "pinv", "label": FORMULAS[2]}, {"resolver": "gpm", "label": FORMULAS[3]}],
+        "scenario": {"duration": 1.0}, "random": {"count": 1, "seed": 4, "goal_offset": 0.2}}
 
 
 def _wait(client: httpx.Client, path: str, headers) -> dict:
@@ -79,3 +86,33 @@ def test_the_store_keeps_an_identity_of_the_key_never_the_key(served):
     key = A["X-API-Key"].encode()
     assert key not in stored and key.hex().encode() not in stored
 
+
+def test_csv_cells_a_spreadsheet_would_run_are_text(served):
+    client, sweep = served.client, served.sweep
+    assert _wait(client, f"/v1/sweeps/{sweep['id']}", A)["state"] == "done"
+    table = list(csv.DictReader(io.StringIO(client.get(f"/v1/sweeps/{sweep['id']}/rows?format=csv", headers=A).text)))
+    assert [row["label"] for row in table] == ["'" + label for label in FORMULAS]  # shown as text, never run
+    for row in table:
+        for name, cell in row.items():
+            assert not cell.startswith(("=", "+", "-", "@", "\t", "\r")), (name, cell)
+
+
+def test_labels_with_control_characters_are_422_naming_the_field(served):
+    client = served.client
+    for label in ("a\u0000b", "two\nlines", "carriage\rreturn", "bidi\u202eoverride"):
+        sweep = client.post("/v1/sweeps", json={**SPEC, "variants": [{"resolver": "pinv", "label": label}]}, headers=A)
+        assert sweep.status_code == 422 and sweep.json()["errors"][0]["field"] == "variants[0].label", sweep.text
+        compare = client.post("/v1/compare", json={"resolvers": [{"resolver": "pinv"}, {"resolver": "gpm", "label": label}]},
+                              headers=A)
+        assert compare.status_code == 422 and compare.json()["errors"][0]["field"] == "resolvers[1].label", compare.text
+        assert "U+" in compare.json()["detail"]
+
+
+def test_number_cells_stay_numbers_and_text_cells_are_neutralised():
+    from service.sweeps import rows_csv
+
+    row = {"run_index": 0, "scenario_index": 0, "label": "-1", "resolver": "pinv", "error": "\tx", "summary": None,
+           "varied": {"clik_gain": -0.5, "note": "@home", "plain": "text"}, "scenario": {}}
+    (cells,) = csv.DictReader(io.StringIO(rows_csv([row]).decode()))
+    assert cells["varied.clik_gain"] == "-0.5"  # a number column: written as the number
+    assert (cells["label"], cells["error"], cells["varied.note"], cells["varied.plain"]) == ("'-1", "'\tx", "'@home", "text")
