@@ -5,10 +5,16 @@ Python mode; ``model_validate_json`` does both in one pass, about twice as fast,
 JSON mode. Routes take the ``Request``, call :func:`parse_body`, and declare their body for the
 OpenAPI document with :func:`json_body`. Errors keep FastAPI's locations (``("body", "q", 3)``)
 and go through the same problem-details handler.
+
+A key that appears twice in one object is a 422 naming it (``qp.margin``): JSON parsers disagree
+on which of the two wins (pydantic takes the last), so a body that means two things to two readers
+is refused, not guessed at. The check is a second, stdlib parse of a body that validated, a few
+microseconds for a resolve.
 """
 
 from __future__ import annotations
 
+import json
 import unicodedata
 from typing import Any, TypeVar
 
@@ -75,7 +81,47 @@ async def parse_body(request: Request, model: type[Model]) -> Model:
         for error in errors:
             error["loc"] = ("body", *error["loc"])
         raise RequestValidationError(errors) from None
+    duplicate = duplicate_key(raw)
+    if duplicate is not None:
+        message = "duplicate key: each key may appear once in an object"
+        raise RequestValidationError([{"type": "duplicate_key", "loc": ("body", *duplicate), "msg": message}])
     return body.root if union else body
+
+
+class _Repeats(dict):
+    """An object of a body in which ``key`` appears more than once."""
+
+    key: str
+
+
+def duplicate_key(raw: bytes | str) -> tuple[str | int, ...] | None:
+    """The location of the first key repeated in an object of the JSON text ``raw`` (as
+    ``("qp", "margin")``, ``("requests", 2, "q")``), or None. ``raw`` must be valid JSON."""
+    found = []
+
+    def pairs(items: list[tuple[str, Any]]) -> dict:
+        obj = dict(items)
+        if len(obj) == len(items):
+            return obj
+        seen: set[str] = set()
+        repeats = _Repeats(obj)
+        repeats.key = next(key for key, _ in items if key in seen or seen.add(key))
+        found.append(repeats)
+        return repeats
+
+    tree = json.loads(raw, object_pairs_hook=pairs)
+    return _path_to_repeat(tree) if found else None
+
+
+def _path_to_repeat(node: Any) -> tuple[str | int, ...] | None:
+    if isinstance(node, _Repeats):
+        return (node.key,)
+    children = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for name, child in children:
+        below = _path_to_repeat(child)
+        if below is not None:
+            return (name, *below)
+    return None
 
 
 #: Unicode categories a label may not hold: controls (NUL, tab, newlines, ESC, DEL, C1), format

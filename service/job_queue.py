@@ -118,8 +118,12 @@ class JobQueue:
                 try:
                     self._store = JobStore(self.path)
                 except (OSError, sqlite3.Error) as exc:
-                    raise ServiceError(503, f"the job store {self.path} cannot be opened: {exc}; set STRIBECK_DATA_DIR "
-                                            "to a writable directory", code="store_unavailable") from None
+                    # The path and the OS's words go to the server's log only: a client learns nothing
+                    # of the server's file system.
+                    log.warning("the job store %s cannot be opened: %s", self.path, exc)
+                    raise ServiceError(503, "the job store cannot be opened; the server's STRIBECK_DATA_DIR must be a "
+                                            "writable directory", code="store_unavailable",
+                                       headers={"Retry-After": self.retry_after}) from None
             return self._store
 
     # --- life cycle -------------------------------------------------------------------------------
@@ -130,8 +134,8 @@ class JobQueue:
         if self.path.exists():
             try:
                 self.store  # noqa: B018
-            except ServiceError as exc:
-                log.warning("%s", exc.detail)
+            except ServiceError:
+                pass  # logged with the reason; job routes answer 503 until the store opens
             else:
                 self._recover()
         for lane in self.lanes.values():

@@ -1,4 +1,6 @@
-"""Liveness, readiness and metrics: open even when an API key is configured."""
+"""Liveness, readiness and metrics: open even when an API key is configured (an orchestrator's
+probes carry no key; none of them reveals more than versions, robot and resolver names and counts,
+and /readyz reuses its check for READINESS_TTL_SECONDS, so a flood of probes costs nothing)."""
 
 from __future__ import annotations
 
@@ -11,10 +13,11 @@ from starlette.responses import Response
 
 from schemas.health import Health, Readiness
 
-from ..readiness import check_resolvers
+from ..readiness import CachedReadiness
 from ..responses import json_response
 
 router = APIRouter(tags=["health"])
+_READINESS = CachedReadiness()
 
 #: Compiled extension modules the service depends on; importing them proves the install works.
 COMPILED_MODULES = ("solvers._native", "pinocchio", "proxsuite", "osqp", "daqp")
@@ -49,7 +52,7 @@ def _distribution_version(module_name: str) -> str:
 async def readyz(request: Request) -> Response:
     registry = request.app.state.robots
     model = registry.get(registry.default)
-    resolvers = check_resolvers(model)
+    resolvers = _READINESS.check(model)
     ready = all(v == "ok" for v in resolvers.values())
     body = {"status": "ready" if ready else "not ready", "robots": registry.names(), "resolvers": resolvers}
     return json_response(body, status_code=200 if ready else 503)

@@ -23,6 +23,7 @@ def test_readyz_solves_a_tiny_problem_with_every_resolver(client):
 
 def test_readyz_is_503_when_a_backend_cannot_answer(client, monkeypatch):
     from service import readiness
+    from service.routers import health
 
     class Broken:
         name = "qp"
@@ -31,6 +32,7 @@ def test_readyz_is_503_when_a_backend_cannot_answer(client, monkeypatch):
             raise ValueError("backend crashed")
 
     monkeypatch.setitem(readiness._RESOLVERS, "qp/osqp", Broken())
+    monkeypatch.setattr(health, "_READINESS", readiness.CachedReadiness())  # not an answer of an earlier test
     response = client.get("/readyz")
     assert response.status_code == 503
     assert response.json()["status"] == "not ready"
