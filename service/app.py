@@ -33,7 +33,7 @@ from .readiness import check_resolvers
 from .resolvers import check_bindings
 from .robots import RobotRegistry
 from .routers import health, kinematics, resolve, robots, stream, ui
-from .security import OPENAPI_SECURITY, ApiKeyMiddleware
+from .security import OPENAPI_SECURITY, ApiKeyMiddleware, key_identities
 from .settings import Settings
 from .streams import StreamHub
 
@@ -128,10 +128,12 @@ def _build_state(app: FastAPI, settings: Settings) -> ConnectionGuard:
         app.state.rate_limiter = RateLimiter(settings.rate_limit_per_second, settings.rate_limit_burst,
                                              metrics.count_rate_limited)
     app.state.streams = StreamHub(settings.max_streams, settings.stream_idle_seconds, settings.retry_after_seconds)
+    app.state.api_key_identities = key_identities(app.state.api_keys)  # the owners of jobs
     # The served process's connections (service.connections) report to this app's metrics.
     guard = ConnectionGuard.active = ConnectionGuard(
         settings.request_timeout_seconds, fit_descriptor_limit(settings.max_connections),
         settings.retry_after_seconds, metrics.count_timeout, metrics.count_refused,
+        settings.max_header_bytes, settings.max_header_count,
     )
     return guard
 

@@ -86,12 +86,30 @@ class Settings(BaseSettings):
     )
     ray_address: str | None = Field(None, description="Ray cluster of the 'ray' engine; default RAY_ADDRESS, else a local Ray.")
     shutdown_grace_seconds: float = Field(30.0, ge=0, description="uvicorn graceful-shutdown timeout.")
+    job_heartbeat_grace_seconds: float = Field(
+        30.0, ge=10, le=3600,
+        description="A running job whose server wrote no heartbeat for this long (it writes one every 5 s) is "
+        "recovered by another: queued again, or cancelled when it was cancelled.",
+    )
+    max_sweep_validations: int = Field(
+        1, ge=1, le=64,
+        description="Sweep specs checked point by point at once (their own threads); one more POST /v1/sweeps gets 429.",
+    )
+    public_base_url: str | None = Field(
+        None, description="Scheme, host and port that clients reach the server at, for the links of job and sweep "
+        "statuses (e.g. https://stribeck.example); unset: links relative to the server's root.",
+    )
 
     request_timeout_seconds: float = Field(
         10.0, gt=0, le=3600,
         description="A request (headers and body) not received completely this long after its first byte gets 408.",
     )
     keep_alive_timeout_seconds: int = Field(5, ge=1, description="Idle keep-alive connections are closed after this.")
+    max_header_bytes: int = Field(
+        65536, ge=1024, le=16 << 20,
+        description="Request line and headers of one request, bytes counted as they arrive; more gets 431.",
+    )
+    max_header_count: int = Field(100, ge=8, le=10_000, description="Header fields of one request; more gets 431.")
     max_connections: int = Field(
         1024, ge=1, le=1_000_000,
         description="Open connections per worker; a connection above it gets 503 + Retry-After on its first request.",
@@ -128,6 +146,15 @@ class Settings(BaseSettings):
         """Every configured key, STRIBECK_API_KEY first; empty ones are no key."""
         keys = [self.api_key] if self.api_key is not None else []
         return [value for key in (*keys, *self.api_keys) if (value := key.get_secret_value())]
+
+    @field_validator("public_base_url")
+    @classmethod
+    def _base_url(cls, value: str | None) -> str | None:
+        if value is None or value == "":
+            return None
+        if not value.startswith(("http://", "https://")) or "?" in value or "#" in value:
+            raise ValueError("public_base_url: an http:// or https:// URL without query or fragment")
+        return value.rstrip("/")
 
     @field_validator("data_dir")
     @classmethod
