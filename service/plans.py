@@ -96,36 +96,40 @@ class PlanJobs:
         self.queue = queue
         queue.register(JobKind(KIND, "simulation", self._run))
 
-    def store(self, raw_body: bytes, body: dict) -> dict:
-        """Store a plan made now (the synchronous route) and return its answer, id included."""
+    def store(self, raw_body: bytes, body: dict, owner_key: str | None = None) -> dict:
+        """Store a plan made now (the synchronous route) for ``owner_key`` and return its answer, id
+        included."""
         answer = _answer(uuid.uuid4().hex, body)
-        self.queue.store.add_finished(KIND, {"body": json.loads(raw_body)}, answer, job_id=answer["plan_id"])
+        self.queue.store.add_finished(KIND, {"body": json.loads(raw_body)}, answer, job_id=answer["plan_id"],
+                                      owner_key=owner_key)
         return answer
 
-    def submit(self, body: PlanRequest, raw_body: bytes) -> Job:
-        """Queue ``body`` (validated from ``raw_body``) once every check of a plan has passed."""
+    def submit(self, body: PlanRequest, raw_body: bytes, owner_key: str | None = None) -> Job:
+        """Queue ``body`` (validated from ``raw_body``) for ``owner_key`` once every check of a plan
+        has passed: the queue's room first, the plan's own checks after."""
+        self.queue.ensure_room(KIND)
         prepare_plan(self.app_state, body)
-        return self.queue.submit(KIND, {"body": json.loads(raw_body)})
+        return self.queue.submit(KIND, {"body": json.loads(raw_body)}, owner_key=owner_key)
 
-    def get(self, plan_id: str) -> dict:
-        """The stored answer of plan ``plan_id``: 404 naming ``id`` when there is none, 409 while
-        its job has not finished (done)."""
-        job = self.queue.get(plan_id, KIND, "plan")
+    def get(self, plan_id: str, owner_key: str | None = None) -> dict:
+        """The stored answer of plan ``plan_id``: 404 naming ``id`` when there is none or it belongs
+        to another API key than ``owner_key``, 409 while its job has not finished (done)."""
+        job = self.queue.get(plan_id, KIND, "plan", owner_key)
         if job.state != "done" or job.result is None:
             raise ServiceError(409, f"plan {plan_id!r} is not ready: its job is {job.state}"
                                + (f" ({job.error})" if job.error else "") + f"; see /v1/jobs/{plan_id}",
                                field="id", code="plan_not_ready")
         return job.result
 
-    def plan(self, plan_id: str) -> Plan:
+    def plan(self, plan_id: str, owner_key: str | None = None) -> Plan:
         """The stored plan ``plan_id`` as the solvers' :class:`~solvers.planning.Plan` (errors as :meth:`get`)."""
-        return Plan.from_dict(self.get(plan_id))
+        return Plan.from_dict(self.get(plan_id, owner_key))
 
     def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
         try:
             run = prepare_plan(self.app_state, PlanRequest.model_validate_json(json.dumps(job.spec["body"])))
         except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
-            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)), owner=context.owner)
             return
         run_job(store, job, context, run, lambda body: _answer(job.id, body))
 
@@ -154,13 +158,14 @@ def following_resolver(opening, plan: Plan, time_limit: float | None):
     return make_resolver("qp", parameters)
 
 
-def stored_plan(state, opening) -> Plan | None:
+def stored_plan(state, opening, owner_key: str | None = None) -> Plan | None:
     """The plan a streaming session's opening names (None: it names none), checked against the
-    opening's robot; the store's 404/409 are reported at ``plan``."""
+    opening's robot; the store's 404/409 are reported at ``plan`` (404 too for a plan of another
+    API key than the session's ``owner_key``)."""
     if opening.plan is None:
         return None
     try:
-        plan = state.plan_jobs.plan(opening.plan)
+        plan = state.plan_jobs.plan(opening.plan, owner_key)
     except ServiceError as exc:
         raise ServiceError(exc.status, exc.detail, field="plan", code=exc.code) from None
     if plan.robot != opening.robot:

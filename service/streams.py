@@ -53,7 +53,8 @@ class StreamSession:
         self.state = state
         self.model = state.robots.get(opening.robot)
         time_limit = state.settings.resolve_qp_time_limit_seconds
-        plan = stored_plan(state, opening)
+        owner_key = None if api_key is None else state.api_key_identities[api_key]  # whose plans it may follow
+        plan = stored_plan(state, opening, owner_key)
         resolver = resolver_for(opening, time_limit=time_limit) if plan is None else \
             following_resolver(opening, plan, time_limit)
         self.settings = step_settings(self.model, opening)

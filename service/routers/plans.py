@@ -18,6 +18,7 @@ from ..body import json_body, parse_body
 from ..plans import prepare_plan
 from ..problems import problem_responses
 from ..responses import json_response
+from ..security import key_identity
 from .jobs import queued
 
 router = APIRouter(prefix="/v1", tags=["plans"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
@@ -34,7 +35,8 @@ async def plan_manoeuvre(request: Request) -> Response:
     run = prepare_plan(request.app.state, body)
     planned = await request.app.state.jobs.run("plan", run, request)
     raw = await request.body()
-    return json_response(await anyio.to_thread.run_sync(request.app.state.plan_jobs.store, raw, planned))
+    store = request.app.state.plan_jobs.store
+    return json_response(await anyio.to_thread.run_sync(store, raw, planned, key_identity(request)))
 
 
 @router.post(
@@ -51,4 +53,4 @@ async def submit_plan_job(request: Request) -> Response:
 @router.get("/plan/{plan_id}", response_model=PlanResponse, summary="A stored plan (404: no such plan; 409: not done)",
             responses=problem_responses(404, 409))
 def get_plan(plan_id: str, request: Request) -> Response:
-    return json_response(request.app.state.plan_jobs.get(plan_id))
+    return json_response(request.app.state.plan_jobs.get(plan_id, key_identity(request)))

@@ -197,3 +197,27 @@ def test_one_resolve_with_the_plan_policy_answers_as_interval(plan_client):
     relaxed = plan_client.post("/v1/resolve",
                                json=resolve_body("qp", qp={"sign_policy": "plan", "task_tolerance": 1e-3}))
     assert relaxed.status_code == 422 and relaxed.json()["errors"][0]["field"] == "qp.task_tolerance"
+
+
+def test_a_plan_belongs_to_the_api_key_that_made_it(tmp_path, body):
+    """Another key gets the unknown-id 404, on GET, on its job and on a stream's opening; a
+    queued plan likewise."""
+    a, b = {"X-API-Key": "key-of-client-a-0123456789"}, {"X-API-Key": "key-of-client-b-9876543210"}
+    keys = [a["X-API-Key"], b["X-API-Key"]]
+    short = {**body, "search": {"beam_width": 4, "grid": 2, "passes": 1}}
+    with make_client(data_dir=str(tmp_path), api_keys=keys, resolve_qp_time_limit_seconds=None) as client:
+        made = client.post("/v1/plan", json=short, headers=a)
+        assert made.status_code == 200, made.text
+        plan_id = made.json()["plan_id"]
+        assert client.get(f"/v1/plan/{plan_id}", headers=a).status_code == 200
+        other = client.get(f"/v1/plan/{plan_id}", headers=b)
+        assert other.status_code == 404 and other.json()["errors"][0]["field"] == "id"
+        assert client.get(f"/v1/jobs/{plan_id}", headers=b).status_code == 404
+        with client.websocket_connect("/v1/stream", headers=b) as ws:
+            ws.send_text(json.dumps({"resolver": "qp", "plan": plan_id}))
+            error = ws.receive_json()["error"]
+            assert error["status"] == 404 and error["errors"][0]["field"] == "plan"
+        queued = client.post("/v1/plan/jobs", json=short, headers=a)
+        assert queued.status_code == 202, queued.text
+        assert client.get(f"/v1/jobs/{queued.json()['id']}", headers=b).status_code == 404
+        assert client.get(f"/v1/jobs/{queued.json()['id']}", headers=a).status_code == 200
