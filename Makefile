@@ -11,11 +11,15 @@ BIN    := $(VENV)/bin
 
 # docker/constraints.txt pins every version (the image installs the same set), so a fresh clone
 # tests exactly what ships; regenerate it with docker/lock.sh after changing dependencies.
-# The editable install compiles solvers._native (C++17, g++): a change to its sources reinstalls.
+# The editable install compiles solvers._native and solvers._kinematics (C++17, g++): a change to
+# their sources reinstalls. --build-constraint holds the isolated build environment to the same
+# pins (its Pinocchio and Boost must be the releases the venv runs).
 # Two markers: .installed-runtime (the service alone, `make serve`) and .installed (everything,
 # `make test`/`make bench`; it implies the runtime one). A venv made by `make serve` gets the
 # extras at the first `make test`; one made by `make test` serves without reinstalling.
-INSTALL_INPUTS := pyproject.toml docker/constraints.txt setup.py $(wildcard solvers/native/*.cpp solvers/native/*.hpp solvers/native/*.h)
+INSTALL_INPUTS := pyproject.toml docker/constraints.txt setup.py \
+  $(wildcard solvers/native/*.cpp solvers/native/*.hpp solvers/native/*.h solvers/native/kinematics/*.cpp solvers/native/kinematics/*.hpp)
+BUILD_PINS     := --build-constraint docker/constraints.txt
 RUNTIME_MARKER := $(BIN)/.installed-runtime
 FULL_MARKER    := $(BIN)/.installed
 
@@ -23,18 +27,19 @@ $(BIN)/python:
 	@command -v c++ >/dev/null || command -v g++ >/dev/null || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "no C++ compiler: installing g++ with apt-get"; apt-get update -qq && apt-get install -y -qq g++ >/dev/null; \
-	  else echo "a C++17 compiler is needed to build solvers._native: install g++ (e.g. apt-get install g++)"; exit 1; fi; }
+	  else echo "a C++17 compiler is needed to build solvers._native and solvers._kinematics: install g++ (e.g. apt-get install g++)"; exit 1; fi; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q -c docker/constraints.txt --upgrade pip
 
 $(RUNTIME_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
 	@if [ -f $(FULL_MARKER) ] && [ -z "$$(find $(INSTALL_INPUTS) -newer $(FULL_MARKER))" ]; then \
 	  echo "$(VENV): the full install is up to date"; \
-	else echo "$(BIN)/pip install -c docker/constraints.txt -e ."; $(BIN)/pip install -c docker/constraints.txt -e .; fi
+	else echo "$(BIN)/pip install -c docker/constraints.txt -e . $(BUILD_PINS)"; \
+	  $(BIN)/pip install -c docker/constraints.txt -e . $(BUILD_PINS); fi
 	touch $@
 
 $(FULL_MARKER): $(INSTALL_INPUTS) | $(BIN)/python
-	$(BIN)/pip install -c docker/constraints.txt -e '.[all,test,bench,ray]'
+	$(BIN)/pip install -c docker/constraints.txt -e '.[all,test,bench,ray]' $(BUILD_PINS)
 	touch $@ $(RUNTIME_MARKER)
 
 venv: $(FULL_MARKER)

@@ -80,10 +80,13 @@ RUN --mount=type=secret,id=hostca \
     python -m compileall -q /opt/venv
 
 # ---------------------------------------------------------------- project wheel
-# The project itself as a wheel, built offline with the pinned setuptools. It holds one compiled
-# module (solvers._native, C++17: setup.py), so this stage, and only this one, gets g++ and the
-# two header-only build inputs (pybind11, cmeel-eigen: pinned, installed beside the venv in
-# /opt/build-headers, never into it); the runtime stage receives the wheel alone.
+# The project itself as a wheel, built offline with the pinned setuptools. It holds two compiled
+# modules (solvers._native and solvers._kinematics, C++17: setup.py), so this stage, and only this
+# one, gets g++ and the build inputs: pybind11 and cmeel-eigen (header-only), and libpinocchio and
+# cmeel-boost (Pinocchio's and Boost's headers and libraries, which trim_venv.py removed from the
+# venv's copies), pinned, installed beside the venv in /opt/build-headers, never into it. The
+# runtime stage receives the wheel alone: solvers._kinematics runs against the venv's own
+# libpinocchio_default and libboost_serialization (the same releases), loaded by `import pinocchio`.
 FROM dependencies AS project-wheel
 # Debian's python3 (the local base) ships without its C headers: python3-dev then; the python
 # image has them. $packages is split into words on purpose (SC2086).
@@ -102,7 +105,7 @@ ARG PIP_FIND_LINKS
 RUN --mount=type=secret,id=hostca \
     set -eu; \
     if [ -s /run/secrets/hostca ]; then export PIP_CERT=/run/secrets/hostca; fi; \
-    pip install --no-deps --target /opt/build-headers -c docker/constraints.txt pybind11 cmeel-eigen
+    pip install --no-deps --target /opt/build-headers -c docker/constraints.txt pybind11 cmeel-eigen libpinocchio cmeel-boost
 ENV PYTHONPATH=/opt/build-headers
 COPY README.md setup.py ./
 COPY solvers solvers

@@ -18,6 +18,7 @@ def main() -> int:
     try:
         import daqp  # noqa: F401  (compiled QP backend)
         import solvers._native  # noqa: F401  (the project's own compiled kernel)
+        import solvers.model  # noqa: F401  (pinocchio, then the project's compiled kinematics linked to it)
         import osqp  # noqa: F401  (compiled QP backend)
         import pinocchio  # noqa: F401  (needs libgomp1)
         import proxsuite  # noqa: F401  (needs libquadmath0 / libgomp1)

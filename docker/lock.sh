@@ -12,7 +12,10 @@ out="$repo/docker/constraints.txt"
 
 # Build tools for the project's own wheel (pyproject: setuptools>=68) and pip itself: the venv's
 # own copies are whatever `python -m venv` shipped, so they are pinned here instead.
-# pybind11 and cmeel-eigen: the compiled module's headers (pyproject [build-system] pins the same).
+# pybind11 and cmeel-eigen: the compiled modules' headers (pyproject [build-system] pins the same).
+# The other build inputs, libpinocchio and cmeel-boost, are pin's own dependencies, so the freeze
+# pins them at the versions the venv runs; [build-system] must name the same (the Makefile's
+# --build-constraint and the image's build stage use these pins).
 build_tools=("pip==26.3" "setuptools==84.2.1" "wheel==0.48.0" "pybind11==3.0.1" "cmeel-eigen==3.4.1")
 
 {

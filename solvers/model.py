@@ -17,8 +17,14 @@ and substituting into eq. 2, ``x_dot_e = J_b x_dot_b + J_m theta_dot``, gives th
 ``H_b``, ``H_bm`` (rows of ``M`` from ``crba``) and ``J_b`` (the free-flyer columns of the frame
 Jacobian) all use the same base-LOCAL coordinates of the base twist, so the product is consistent.
 
-Build one :class:`FreeFloatingModel` per robot and reuse it: Pinocchio ``Data`` workspaces are kept
-per thread, never rebuilt per call.
+The per-step quantities are computed by one compiled call each (``solvers._kinematics``, on
+Pinocchio's C++ API: the same crba and frame Jacobian, and eq. 4 by the kernel of
+``solvers._native.generalized_jacobian``). :func:`reference_kinematics` computes them through
+Pinocchio's Python API: the tests' reference (tests/solvers/test_kinematics_twins.py), not a second
+product path.
+
+Build one :class:`FreeFloatingModel` per robot and reuse it: the compiled model is built once from
+it, and its workspaces (and Pinocchio ``Data``) are kept per thread, never rebuilt per call.
 """
 
 from __future__ import annotations
@@ -30,7 +36,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import _native
+# After pinocchio: solvers._kinematics links against the libraries `import pinocchio` loads
+# (libpinocchio_default, libboost_serialization), which the loader then reuses by soname.
+from . import _kinematics, _native
 from .linalg import pseudoinverse, vector_norm
 from .robot import (
     RobotDescription,
@@ -40,6 +48,12 @@ from .robot import (
     rpy_matrix,
     urdf_model_xml,
 )
+
+if _kinematics.PINOCCHIO_VERSION != pin.__version__:
+    raise ImportError(
+        f"solvers._kinematics was compiled against Pinocchio {_kinematics.PINOCCHIO_VERSION} but Pinocchio "
+        f"{pin.__version__} is installed: reinstall stribeck (make venv, or pip install -e .) to rebuild it"
+    )
 
 IDENTITY_QUATERNION_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -172,7 +186,11 @@ def build_pinocchio_model(robot: RobotDescription) -> tuple[pin.Model, int]:
 
 
 class FreeFloatingModel:
-    """A robot description built once into Pinocchio, with per-thread ``Data`` workspaces.
+    """A robot description built once into Pinocchio, with per-thread workspaces.
+
+    The model crosses to the compiled kinematics once, as Pinocchio's serialization text
+    (``pin.Model.saveToString``); each thread then gets its own compiled workspace (a C++
+    ``pinocchio::Data``) and its own Python ``pin.Data`` (:attr:`data`), created on first use.
 
     Attributes:
         robot: the :class:`RobotDescription` it was built from.
@@ -189,6 +207,7 @@ class FreeFloatingModel:
         self.dof = self.model.nv - 6
         self.joint_names = tuple(self.model.names[2:])
         self.limits = self.robot.limits
+        self._compiled = _kinematics.FloatingModel(self.model.saveToString(), self.ee_frame_id)
         self._local = threading.local()
 
     @property
@@ -199,6 +218,14 @@ class FreeFloatingModel:
         except AttributeError:
             data = self._local.data = self.model.createData()
             return data
+
+    def _workspace(self) -> _kinematics.Workspace:
+        """This thread's compiled workspace (created on first use, then reused)."""
+        try:
+            return self._local.workspace
+        except AttributeError:
+            workspace = self._local.workspace = self._compiled.workspace()
+            return workspace
 
     def configuration(
         self, q, base_position=None, base_orientation=None, *, base_orientation_xyzw=None
@@ -239,33 +266,20 @@ class FreeFloatingModel:
             q_full[3:7] /= norm
         return q_full
 
-    def _jacobians(self, q_full: np.ndarray):
-        """(M, frame Jacobian [J_b | J_m], X = H_b^{-1} H_bm, J*) at ``q_full`` (eqs. 2-4).
-
-        crba fills the whole symmetric M (Pinocchio >= 3, checked in the tests). J* = J_m - J_b X
-        with X from a Cholesky solve of H_b (it is SPD; numpy.linalg.LinAlgError when it is not),
-        in one compiled call (solvers/native/model.cpp) that reads H_b and H_bm only.
-        """
-        data = self.data
-        mass = pin.crba(self.model, data, q_full)
-        jac = pin.computeFrameJacobian(self.model, data, q_full, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        generalized, coupling = _native.generalized_jacobian(mass, jac)
-        return mass, jac, coupling, generalized
-
     def kinematics(self, q_full: np.ndarray) -> Kinematics:
-        """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4).
+        """End-effector pose, J*, J_m, J_bm and M at a full configuration (eqs. 2-4), one compiled call.
 
         Everything one state offers, as independent arrays; a loop that needs only the pose, J* and
-        J_bm at every step uses :meth:`step_kinematics` instead.
+        J_bm at every step uses :meth:`step_kinematics` instead. ``numpy.linalg.LinAlgError`` when
+        H_b is not positive definite (a non-finite configuration).
         """
-        mass, jac, coupling, generalized = self._jacobians(q_full)
-        pose = self.data.oMf[self.ee_frame_id]  # placements updated by computeFrameJacobian
+        position, rotation, generalized, fixed_base, base, mass = self._workspace().kinematics(q_full)
         return Kinematics(
-            ee_position=pose.translation.copy(),
-            ee_rotation=pose.rotation.copy(),
+            ee_position=position,
+            ee_rotation=rotation,
             generalized_jacobian=generalized,
-            fixed_base_jacobian=jac[:, 6:].copy(),
-            base_jacobian=-coupling,
+            fixed_base_jacobian=fixed_base,
+            base_jacobian=base,
             mass_matrix=mass,
         )
 
@@ -273,21 +287,20 @@ class FreeFloatingModel:
         """(ee_position (3,), ee_rotation (3, 3), J* (6, n), J_bm (6, n)) at ``q_full`` (eqs. 2-4).
 
         The per-step quantities of a simulation loop, with the meanings of :class:`Kinematics`'
-        fields of the same names, and nothing else: no dataclass, no copy of J_m, no M. The pose
-        arrays are views of one fresh 4x4 homogeneous matrix, never of the thread's ``Data``
-        (whose placement the next call overwrites), so they stay valid after the next call.
+        fields of the same names, and nothing else: no dataclass, no copy of J_m, no M. One compiled
+        call (crba, the frame Jacobian in LOCAL_WORLD_ALIGNED, J* = J_m - J_b H_b^{-1} H_bm by a
+        Cholesky solve of H_b); every array is fresh, so it stays valid after the next call.
         """
-        _, jac, coupling, generalized = self._jacobians(q_full)
-        pose = self.data.oMf[self.ee_frame_id].homogeneous  # a new array, placement from computeFrameJacobian
-        return pose[:3, 3], pose[:3, :3], generalized, -coupling
+        return self._workspace().step_kinematics(q_full)
 
     def generalized_jacobian(self, q_full: np.ndarray) -> np.ndarray:
-        """J* (6, n) at ``q_full`` (eq. 4)."""
-        return self._jacobians(q_full)[3]
+        """J* = J_m - J_b H_b^{-1} H_bm (6, n) at ``q_full`` (eq. 4)."""
+        return self._workspace().generalized_jacobian(q_full)
 
     def base_jacobian(self, q_full: np.ndarray) -> np.ndarray:
-        """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate."""
-        return -self._jacobians(q_full)[2]  # off the hot path: the frame Jacobian comes along
+        """J_bm = -H_b^{-1} H_bm (6, n): base twist [v_b; omega_b] in the base frame per joint rate
+        (eq. 3; the base rows of M only, no frame Jacobian)."""
+        return self._workspace().base_jacobian(q_full)
 
     def base_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Momentum-conserving base twist [v_b; omega_b] in the base frame (eq. 4, J_bm theta_dot)."""
@@ -302,4 +315,21 @@ class FreeFloatingModel:
         data = self.data
         pin.framesForwardKinematics(self.model, data, q_full)
         return data.oMf[self.ee_frame_id].copy()
+
+
+def reference_kinematics(model: FreeFloatingModel, q_full: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(ee position, ee rotation, J*, J_m, J_bm, M) at ``q_full`` through Pinocchio's Python API (eqs. 2-4).
+
+    crba fills the whole symmetric M (Pinocchio >= 3, checked in the tests); the frame Jacobian
+    [J_b | J_m] is taken in LOCAL_WORLD_ALIGNED, which also places the end-effector frame; J* =
+    J_m - J_b X with X = H_b^{-1} H_bm by a Cholesky solve of H_b (``_native.generalized_jacobian``)
+    and J_bm = -X. The reference of ``solvers._kinematics.Workspace.kinematics`` (and of its
+    ``step_kinematics``, ``generalized_jacobian`` and ``base_jacobian``, which return parts of it).
+    """
+    data = model.data
+    mass = pin.crba(model.model, data, q_full)
+    jac = pin.computeFrameJacobian(model.model, data, q_full, model.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+    generalized, coupling = _native.generalized_jacobian(mass, jac)
+    pose = data.oMf[model.ee_frame_id]
+    return pose.translation.copy(), pose.rotation.copy(), generalized, jac[:, 6:].copy(), -coupling, mass
 

@@ -1,6 +1,6 @@
 // eq. 4, the generalized Jacobian J* (solvers/model.py).
 
-#include "arrays.hpp"
+#include "floating_base.hpp"
 
 
 namespace {
@@ -17,19 +17,10 @@ py::tuple generalized_jacobian(const InArray& mass_in, const InArray& jacobian_i
     const auto nv = mass.rows();
     if (mass.cols() != nv || nv < 6) throw py::value_error("mass must be square with at least 6 rows");
     if (jac.cols() != nv) throw py::value_error("frame_jacobian must have as many columns as mass");
-    const auto n = nv - 6;
-    const Eigen::Matrix<double, 6, 6> base_inertia = mass.topLeftCorner<6, 6>();
-    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> cholesky(base_inertia);
-    if (cholesky.info() != Eigen::Success) throw LinAlgError("base inertia H_b is not positive definite");
-    auto coupling_out = new_matrix(6, n);
-    auto coupling = matrix_view(coupling_out);
-    coupling.noalias() = cholesky.solve(mass.topRightCorner(6, n));
-    if (!coupling.allFinite()) throw LinAlgError("base inertia H_b is not positive definite");
-    auto generalized_out = new_matrix(jac.rows(), n);
-    auto generalized = matrix_view(generalized_out);
-    generalized.noalias() = jac.rightCols(n);
-    generalized.noalias() -= jac.leftCols(6) * coupling;
-    return py::make_tuple(generalized_out, coupling_out);
+    auto generalized = new_matrix(jac.rows(), nv - 6);
+    auto coupling = new_matrix(6, nv - 6);
+    generalized_jacobian_into(mass, jac, matrix_view(generalized), matrix_view(coupling));
+    return py::make_tuple(generalized, coupling);
 }
 
 }  // namespace

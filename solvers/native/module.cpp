@@ -23,6 +23,9 @@
 // same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
 // here with the member names the Python side uses, so no integer code is copied by hand.
 //
+// The free-floating arm's kinematics run on Pinocchio's C++ API in a second module,
+// solvers._kinematics (solvers/native/kinematics/): this one knows no Pinocchio.
+//
 // Linear algebra is Eigen's (LLT, HouseholderQR, SelfAdjointEigenSolver, JacobiSVD); nothing
 // numerical is hand-rolled beyond the closed forms of the paper's one-dimensional problems.
 //
