@@ -308,7 +308,12 @@ class FreeFloatingModel:
 
     def full_velocity(self, q_full: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Generalized velocity [base twist (base frame); dq] with zero total momentum."""
-        return np.concatenate([self.base_velocity(q_full, dq), dq])
+        return _native.momentum_velocity(self.base_jacobian(q_full), dq)
+
+    def integrate(self, q_full: np.ndarray, velocity: np.ndarray, period: float) -> np.ndarray:
+        """The configuration after moving at the generalized ``velocity`` for ``period`` s: the
+        Lie-group exponential of the free-flyer (Pinocchio's ``integrate(model, q, v h)``), a new array."""
+        return self._compiled.integrate(q_full, velocity, period)
 
     def end_effector_pose(self, q_full: np.ndarray) -> pin.SE3:
         """Pose of the end-effector frame in the inertial frame."""
@@ -333,3 +338,9 @@ def reference_kinematics(model: FreeFloatingModel, q_full: np.ndarray) -> tuple[
     pose = data.oMf[model.ee_frame_id]
     return pose.translation.copy(), pose.rotation.copy(), generalized, jac[:, 6:].copy(), -coupling, mass
 
+
+def momentum_velocity(base_jacobian: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """The generalized velocity [J_bm theta_dot; theta_dot] (6 + n) of zero total momentum (eq. 3):
+    the base twist in the base frame, then the joint rates. The reference of
+    ``solvers._native.momentum_velocity``."""
+    return np.concatenate([base_jacobian @ dq, dq])

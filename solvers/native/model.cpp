@@ -1,4 +1,4 @@
-// eq. 4, the generalized Jacobian J* (solvers/model.py).
+// eq. 4, the generalized Jacobian J*, and the zero-momentum velocity of eq. 3 (solvers/model.py).
 
 #include "floating_base.hpp"
 
@@ -23,8 +23,22 @@ py::tuple generalized_jacobian(const InArray& mass_in, const InArray& jacobian_i
     return py::make_tuple(generalized, coupling);
 }
 
+// [J_bm theta_dot; theta_dot] (6 + n): the base twist that keeps the total momentum zero, then the
+// joint rates (solvers.model.momentum_velocity).
+py::array_t<double> momentum_velocity(const InArray& base_jacobian_in, const InArray& dq_in) {
+    const auto base_jacobian = matrix_arg(base_jacobian_in, "base_jacobian");
+    if (base_jacobian.rows() != 6) throw py::value_error("base_jacobian must have 6 rows");
+    const auto dq = vector_arg(dq_in, "dq", base_jacobian.cols());
+    auto out = new_vector(6 + dq.size());
+    auto velocity = vector_view(out);
+    velocity.head<6>().noalias() = base_jacobian * dq;
+    velocity.tail(dq.size()) = dq;
+    return out;
+}
+
 }  // namespace
 
 void register_model(pybind11::module_& m) {
     m.def("generalized_jacobian", &generalized_jacobian, py::arg("mass"), py::arg("frame_jacobian"));
+    m.def("momentum_velocity", &momentum_velocity, py::arg("base_jacobian"), py::arg("dq"));
 }

@@ -7,6 +7,7 @@
 // per concept, mirroring the Python modules:
 //
 //   model.cpp        generalized_jacobian   eq. 4: J* = J_m - J_b H_b^{-1} H_bm   (solvers/model.py)
+//                    momentum_velocity      eq. 3: [J_bm theta_dot; theta_dot]
 //   linalg.cpp       minimum_norm, pseudoinverse, damping_for
 //                                           J^+ x_dot, ker J, singular values     (solvers/linalg.py)
 //   gpm.cpp          gpm_step, GpmFactor    eqs. 8-11, any kernel dimension       (solvers/resolvers/gpm.py)
@@ -18,7 +19,7 @@
 //   preview.cpp      plan_null_path         the qp's preview plan                 (solvers/resolvers/qp/preview.py)
 //
 // A function with a Python reference (gpm_step, damping_for, keep_signs, choose_interval, plan_null_path,
-// and limits.cpp's)
+// momentum_velocity and limits.cpp's)
 // is its compiled twin:
 // same name, same arguments, the same answers (tests/solvers/test_twins.py). Enums are exposed
 // here with the member names the Python side uses, so no integer code is copied by hand.

@@ -22,11 +22,11 @@ import time
 from typing import Callable, Iterable
 
 import numpy as np
-import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from ..band import fewest_in_band_series
 from ..model import FreeFloatingModel
+from .. import _kinematics  # after ..model, which loads the Pinocchio libraries it links against
 from ..robot import JointLimits
 from ..resolvers.base import FLOOR_TOLERANCE
 from ..stepping import CommandStepper, StepSettings, window_weights
@@ -93,17 +93,6 @@ class _Recorder:
             self.limit_scale[k] = diagnostics.limit_scale
 
 
-def _commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
-    """CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (:func:`.trajectory.pose_error`),
-    a fresh array each step (a resolver may keep a reference to its task)."""
-    twist = np.empty(6)
-    twist[:3] = desired_position - position
-    twist[3:] = pin.log3(desired_rotation @ rotation.T)
-    twist *= gain
-    twist += feed_forward
-    return twist
-
-
 def simulate(
     model: FreeFloatingModel,
     scenario: Scenario,
@@ -165,7 +154,7 @@ def _control_loop(model, scenario, stepper: CommandStepper, plant, start, desire
                 start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian)
         else:  # the lean per-step variant of kinematics(): pose, J*, J_bm only (eqs. 2-4)
             position, rotation, jacobian, base_jacobian = model.step_kinematics(q_full)
-        twist = _commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
+        twist = _kinematics.commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
         if position_only:
             jacobian, twist = jacobian[:3], twist[:3]
         dq_now = plant.dq if measured_dq_now else stepper.command

@@ -12,6 +12,8 @@ The commanded twist adds closed-loop inverse kinematics so integration drift can
     x_dot_cmd = x_dot + K e,   e = [p(t) - p;  log(R(t) R^T)]   (both in inertial axes),
 
 which, for a task met exactly, makes the error decay as ``(1 - K h)^k`` per control period ``h``.
+The simulation loop computes it with the compiled ``solvers._kinematics.commanded_twist``;
+:func:`commanded_twist` here is its reference.
 """
 
 from __future__ import annotations
@@ -81,6 +83,18 @@ class StraightLinePath:
 def pose_error(desired_position, desired_rotation, position, rotation) -> np.ndarray:
     """e = [p_d - p; log(R_d R^T)] (6,): metres and rad, inertial axes."""
     return np.concatenate([desired_position - position, pin.log3(desired_rotation @ rotation.T)])
+
+
+def commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
+    """CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (:func:`pose_error`), a fresh
+    array (a resolver may keep a reference to its task). The reference of
+    ``solvers._kinematics.commanded_twist``, which the simulation loop calls."""
+    twist = np.empty(6)
+    twist[:3] = desired_position - position
+    twist[3:] = pin.log3(desired_rotation @ rotation.T)
+    twist *= gain
+    twist += feed_forward
+    return twist
 
 
 def orientation_distance(rotation_a, rotation_b) -> float:

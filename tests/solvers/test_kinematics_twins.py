@@ -3,6 +3,9 @@ references (Pinocchio's Python API and numpy), on the same arguments:
 
     solvers.model.reference_kinematics      Workspace.kinematics (and step_kinematics,
                                             generalized_jacobian, base_jacobian: parts of it)
+    pinocchio.integrate(model, q, v h)      FloatingModel.integrate (FreeFloatingModel.integrate)
+    solvers.model.momentum_velocity         solvers._native.momentum_velocity
+    solvers.simulation.trajectory.commanded_twist   solvers._kinematics.commanded_twist
 
 on DH and URDF robots: the paper's arm, a mounted planar DH arm, the Panda (mounted base, fingers
 locked), the UR5, the Kinova (continuous joints: nq != nv), the Panda with a prismatic finger as
@@ -23,9 +26,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from solvers import _kinematics
-from solvers.model import FreeFloatingModel, reference_kinematics
+from solvers import _kinematics, _native
+from solvers.model import FreeFloatingModel, momentum_velocity, reference_kinematics
 from solvers.robot import load_robot, robot_from_dict
+from solvers.simulation.trajectory import commanded_twist
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOTS = REPO / "tests" / "robots"
@@ -116,12 +120,49 @@ def test_compiled_kinematics_equal_the_pinocchio_python_reference(robots, name, 
         assert_close(model.base_jacobian(q_full), base)
 
 
+@pytest.mark.parametrize("name", ["paper", "kinova", "panda_finger"])
+def test_integrate_twin_equals_pinocchio_integrate(robots, name, rng):
+    model = robots[name]
+    for period in (1e-3, 0.1, 1.0):
+        for _ in range(10):
+            q_full = random_configuration(model, rng)
+            velocity = rng.normal(size=model.model.nv)
+            assert_close(model.integrate(q_full, velocity, period), pin.integrate(model.model, q_full, velocity * period))
+
+
+def test_momentum_velocity_twin_equals_the_reference(rng):
+    for joints in (1, 6, 7, 8):
+        for _ in range(20):
+            base_jacobian, dq = rng.normal(size=(6, joints)), rng.normal(size=joints)
+            assert_close(_native.momentum_velocity(base_jacobian, dq), momentum_velocity(base_jacobian, dq))
+
+
+def test_commanded_twist_twin_equals_the_reference(rng):
+    """Rotation errors of every size, up to a half turn (log3's branch at pi) and none at all."""
+    angles = [0.0, 1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-6, np.pi]
+    for angle in angles:
+        for _ in range(10):
+            axis = rng.normal(size=3)
+            rotation = pin.exp3(rng.normal(size=3))
+            desired_rotation = pin.exp3(axis / np.linalg.norm(axis) * angle) @ rotation
+            arguments = (rng.normal(size=3), desired_rotation, rng.normal(size=6), rng.normal(size=3), rotation, 2.5)
+            got, expected = _kinematics.commanded_twist(*arguments), commanded_twist(*arguments)
+            assert got.shape == (6,)
+            assert np.abs(got - expected).max() <= 1e-12 * max(np.abs(expected).max(), 1.0)
+
+
 def test_bad_arguments_name_themselves(paper_model):
     workspace = paper_model._workspace()
     for call in (workspace.step_kinematics, workspace.kinematics, workspace.generalized_jacobian,
                  workspace.base_jacobian):
         with pytest.raises(ValueError, match="q_full"):
             call(np.zeros(13))
+    with pytest.raises(ValueError, match="velocity"):
+        paper_model.integrate(paper_model.configuration(np.zeros(7)), np.zeros(12), 0.1)
+    with pytest.raises(ValueError, match="dq"):
+        _native.momentum_velocity(np.zeros((6, 7)), np.zeros(6))
+    with pytest.raises(ValueError, match="rotation"):
+        _kinematics.commanded_twist(np.zeros(3), np.eye(3), np.zeros(6), np.zeros(3), np.eye(2), 1.0)
 
 
 def test_a_non_finite_configuration_fails_alike(paper_model):

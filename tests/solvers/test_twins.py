@@ -13,6 +13,8 @@ carries its name and gives the reference's answers on the same inputs.
         policy: tested in tests/solvers/resolvers/qp/test_intervals.py
     solvers.resolvers.qp.preview.plan_null_path  _native.plan_null_path  the preview plan: tested
         in tests/solvers/resolvers/qp/test_preview.py
+    solvers.model.momentum_velocity       _native.momentum_velocity  eq. 3's [J_bm theta_dot; theta_dot]:
+        tested in tests/solvers/test_kinematics_twins.py, with solvers._kinematics' twins
 
 The enums cross by name: _native.GpmFactor's members are the factors GpmParameters accepts, and
 _native.LineStage's are the values of the QP stages it solves in closed form.

@@ -1,18 +1,22 @@
 // solvers._kinematics: the free-floating arm's per-step kinematics against Pinocchio's C++ API.
 //
-// Why this exists: a simulation step needs the end-effector pose, J* and J_bm (eqs. 2-4); through
-// Pinocchio's Python bindings and numpy that is several calls whose fixed costs (argument
-// conversion, result arrays, dispatch) dwarf the arithmetic of a 7-joint arm. Here it is one call. Pinocchio's own algorithms do the
-// work (pinocchio.hpp: the instances compiled into libpinocchio_default.so), and eq. 4 is the
+// Why this exists: a simulation step needs the end-effector pose, J* and J_bm (eqs. 2-4), the
+// CLIK twist and the plant's Lie-group integration; through Pinocchio's Python bindings and numpy
+// that is a dozen calls whose fixed costs (argument conversion, result arrays, dispatch) dwarf
+// the arithmetic of a 7-joint arm. Here each of the three is one call. Pinocchio's own algorithms
+// do the work (pinocchio.hpp: the instances compiled into libpinocchio_default.so), and eq. 4 is the
 // kernel solvers._native uses too (../floating_base.hpp), so the answers are those of the Python
 // references, which stay as the tests' references (tests/solvers/test_kinematics_twins.py):
 //
 //   FloatingModel               the model, from pin.Model.saveToString(), once per robot
 //     .workspace()              a Workspace: pinocchio::Data and scratch, one per thread
+//     .integrate                q (+) v h, the free-flyer's Lie group   pinocchio.integrate
 //   Workspace.kinematics        pose, J*, J_m, J_bm, M    solvers.model.reference_kinematics
 //     .step_kinematics          pose, J*, J_bm            (parts of the same reference)
 //     .generalized_jacobian     J*
 //     .base_jacobian            J_bm (crba only)
+//   commanded_twist             CLIK: K [p_d - p; log3(R_d R^T)] + x_dot_d
+//                                                         solvers.simulation.trajectory.commanded_twist
 //
 // A FloatingModel is immutable once built; a Workspace is not thread-safe (the Python side keeps
 // one per thread, as it keeps one pinocchio.Data per thread). This module links against
@@ -47,6 +51,17 @@ public:
             throw py::value_error("end_effector is not a frame of the model (" + std::to_string(model.frames.size()) +
                                   " frames)");
         }
+    }
+
+    // q (+) v h: the Lie-group integration of the configuration (pin.integrate(model, q, v h)).
+    py::array_t<double> integrate(const InArray& q_in, const InArray& velocity_in, double period) const {
+        const Eigen::VectorXd q = vector_arg(q_in, "q_full", model.nq);
+        const Eigen::VectorXd step = vector_arg(velocity_in, "velocity", model.nv) * period;
+        Eigen::VectorXd result(model.nq);
+        pinocchio::integrate(model, q, step, result);
+        auto out = new_vector(model.nq);
+        vector_view(out) = result;
+        return out;
     }
 
     const pinocchio::Model model;
@@ -140,6 +155,27 @@ private:
     RowMatrix coupling_;
 };
 
+// x_dot_cmd = K [p_d - p; log3(R_d R^T)] + x_dot_d, a fresh array.
+py::array_t<double> commanded_twist(const InArray& desired_position, const InArray& desired_rotation,
+                                    const InArray& feed_forward, const InArray& position, const InArray& rotation,
+                                    double gain) {
+    const auto rotation_arg = [](const InArray& array, const char* name) {
+        if (array.ndim() != 2 || array.shape(0) != 3 || array.shape(1) != 3) {
+            throw py::value_error(std::string(name) + " must be a 3 x 3 rotation matrix");
+        }
+        return ConstRotationMap(array.data());
+    };
+    const Eigen::Matrix3d error = rotation_arg(desired_rotation, "desired_rotation") *
+                                  rotation_arg(rotation, "rotation").transpose();
+    auto out = new_vector(6);
+    auto twist = vector_view(out);
+    twist.head<3>() = vector_arg(desired_position, "desired_position", 3) - vector_arg(position, "position", 3);
+    twist.tail<3>() = pinocchio::log3(error);
+    twist *= gain;
+    twist += vector_arg(feed_forward, "feed_forward", 6);
+    return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_kinematics, m) {
@@ -158,7 +194,8 @@ PYBIND11_MODULE(_kinematics, m) {
         .def(py::init<const std::string&, pinocchio::FrameIndex>(), py::arg("serialized"), py::arg("end_effector"))
         .def_property_readonly("nq", [](const FloatingModel& self) { return self.model.nq; })
         .def_property_readonly("nv", [](const FloatingModel& self) { return self.model.nv; })
-        .def("workspace", [](const std::shared_ptr<FloatingModel>& self) { return std::make_unique<Workspace>(self); });
+        .def("workspace", [](const std::shared_ptr<FloatingModel>& self) { return std::make_unique<Workspace>(self); })
+        .def("integrate", &FloatingModel::integrate, py::arg("q_full"), py::arg("velocity"), py::arg("period"));
 
     py::class_<Workspace>(m, "Workspace")
         .def("step_kinematics", &Workspace::step_kinematics, py::arg("q_full"))
@@ -166,4 +203,6 @@ PYBIND11_MODULE(_kinematics, m) {
         .def("generalized_jacobian", &Workspace::generalized_jacobian, py::arg("q_full"))
         .def("base_jacobian", &Workspace::base_jacobian, py::arg("q_full"));
 
+    m.def("commanded_twist", &commanded_twist, py::arg("desired_position"), py::arg("desired_rotation"),
+          py::arg("feed_forward"), py::arg("position"), py::arg("rotation"), py::arg("gain"));
 }

@@ -1,9 +1,11 @@
 """The kinematic plant: the resolved joint rate is the motion (the paper's simulation).
 
 Over each control period ``[t_k, t_k+1]`` the joints move at exactly theta_dot_cmd,k and the base
-follows by momentum conservation, ``v_k = [J_bm theta_dot_k; theta_dot_k]`` (eq. 4), integrated as
-``q_{k+1} = integrate(q_k, v_k h)`` on the free-flyer configuration (Lie-group exponential). The
-measured rate at t_k is the previous command (the joints have no dynamics of their own).
+follows by momentum conservation, ``v_k = [J_bm theta_dot_k; theta_dot_k]`` (eq. 4,
+``solvers._native.momentum_velocity``), integrated as ``q_{k+1} = integrate(q_k, v_k h)`` on the
+free-flyer configuration (Lie-group exponential, :meth:`FreeFloatingModel.integrate`), each one
+compiled call. The measured rate at t_k is the previous command (the joints have no dynamics of
+their own).
 
 Friction and torques do not feed back into the motion, so they are computed after the loop over the
 whole series: the joint rate ramps linearly between samples (``theta_ddot_k = (theta_dot_k -
@@ -15,8 +17,8 @@ dynamics (:mod:`..dynamics`, eq. 7).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
+from ... import _native
 from ...friction import friction_series
 from ...model import FreeFloatingModel
 from ..dynamics import orbital_dynamics
@@ -39,14 +41,11 @@ class KinematicPlant:
         self.dq = np.zeros(self.model.dof)
 
     def sample(self, k: int, dq_cmd: np.ndarray, base_jacobian: np.ndarray) -> np.ndarray:
-        velocity = np.empty(self.model.model.nv)
-        velocity[:6] = base_jacobian @ dq_cmd
-        velocity[6:] = dq_cmd
-        self._velocity = velocity
+        self._velocity = velocity = _native.momentum_velocity(base_jacobian, dq_cmd)
         return velocity
 
     def advance(self, k: int, dq_cmd: np.ndarray, period: float) -> None:
-        self.q_full = pin.integrate(self.model.model, self.q_full, self._velocity * period)
+        self.q_full = self.model.integrate(self.q_full, self._velocity, period)
         self.dq = dq_cmd
 
     def series(self, q_series: np.ndarray, v_series: np.ndarray, dq_cmd: np.ndarray) -> dict[str, np.ndarray]:
