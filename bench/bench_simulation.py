@@ -36,7 +36,8 @@ from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.parameters.fields import build  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
-from solvers.simulation import FrictionParameters, Scenario, runner, simulate  # noqa: E402
+from solvers import stepping  # noqa: E402
+from solvers.simulation import FrictionParameters, Scenario, simulate  # noqa: E402
 from solvers.simulation.dynamics import orbital_dynamics  # noqa: E402
 
 #: wall-time targets of qp, s, per (plant, control period)
@@ -53,10 +54,11 @@ clock = time.process_time  # CPU time: phases stay comparable when other work lo
 
 
 class TimedResolve:
-    """Wraps the runner's resolve() to time whole calls as the control loop sees them (CPU s)."""
+    """Wraps the stepper's resolve() (every command of the loop) to time whole calls as the control
+    loop sees them (CPU s)."""
 
     def __init__(self):
-        self.inner = runner.resolve
+        self.inner = stepping.resolve
         self.seconds = 0.0
 
     def __call__(self, *args, **kwargs):
@@ -70,12 +72,12 @@ class TimedResolve:
 def timed_run(model, scenario, resolver):
     """One simulate() with resolve() calls timed from outside: (result, resolve CPU s, total CPU s)."""
     timer = TimedResolve()
-    runner.resolve = timer
+    stepping.resolve = timer
     start = clock()
     try:
         return simulate(model, scenario, resolver), timer.seconds, clock() - start
     finally:
-        runner.resolve = timer.inner
+        stepping.resolve = timer.inner
 
 
 def breakdown(model, scenario, result, resolve_s: float, total_s: float) -> dict[str, float]:
