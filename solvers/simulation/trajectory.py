@@ -86,15 +86,9 @@ def pose_error(desired_position, desired_rotation, position, rotation) -> np.nda
 
 
 def commanded_twist(desired_position, desired_rotation, feed_forward, position, rotation, gain: float) -> np.ndarray:
-    """CLIK: x_dot_cmd = x_dot + K e, e = [p_d - p; log(R_d R^T)] (:func:`pose_error`), a fresh
-    array (a resolver may keep a reference to its task). The reference of
+    """CLIK: x_dot_cmd = x_dot + K e, e = :func:`pose_error` (6,). The reference of
     ``solvers._kinematics.commanded_twist``, which the simulation loop calls."""
-    twist = np.empty(6)
-    twist[:3] = desired_position - position
-    twist[3:] = pin.log3(desired_rotation @ rotation.T)
-    twist *= gain
-    twist += feed_forward
-    return twist
+    return gain * pose_error(desired_position, desired_rotation, position, rotation) + feed_forward
 
 
 def orientation_distance(rotation_a, rotation_b) -> float:

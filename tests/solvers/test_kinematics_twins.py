@@ -34,6 +34,7 @@ from solvers.simulation.trajectory import commanded_twist
 REPO = Path(__file__).resolve().parents[2]
 ROBOTS = REPO / "tests" / "robots"
 TOLERANCE = 1e-13
+ROBOT_NAMES = ["paper", "planar_mounted", "panda", "ur5", "kinova", "panda_finger", "panda_locked"]
 
 
 def planar_mounted():
@@ -100,7 +101,7 @@ def assert_close(got: np.ndarray, expected: np.ndarray) -> None:
     assert np.abs(got - expected).max() <= TOLERANCE * scale
 
 
-@pytest.mark.parametrize("name", ["paper", "planar_mounted", "panda", "ur5", "kinova", "panda_finger", "panda_locked"])
+@pytest.mark.parametrize("name", ROBOT_NAMES)
 def test_compiled_kinematics_equal_the_pinocchio_python_reference(robots, name, rng):
     model = robots[name]
     for _ in range(20):
@@ -149,6 +150,57 @@ def test_commanded_twist_twin_equals_the_reference(rng):
             got, expected = _kinematics.commanded_twist(*arguments), commanded_twist(*arguments)
             assert got.shape == (6,)
             assert np.abs(got - expected).max() <= 1e-12 * max(np.abs(expected).max(), 1.0)
+
+
+def compiled_motion(model: FreeFloatingModel, q_full: np.ndarray, dq: np.ndarray, step: float) -> np.ndarray:
+    """The kinematic plant's step on the compiled path alone: the zero-momentum velocity from the
+    compiled J_bm, then the compiled Lie-group integration over ``step`` s (negative: backwards)."""
+    velocity = _native.momentum_velocity(model.step_kinematics(q_full)[3], dq)
+    return model.integrate(q_full, velocity, step)
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_compiled_j_star_is_the_rate_of_the_compiled_free_floating_motion(robots, name, rng):
+    """Physics, not parity: the end-effector pose moved along the compiled plant's motion changes
+    at J* dq (central difference, dt = 1e-5: its truncation and rounding errors are far below the
+    1e-6 bound)."""
+    model, dt = robots[name], 1e-5
+    for _ in range(5):
+        q_full = random_configuration(model, rng)
+        dq = rng.normal(size=model.dof)
+        jacobian = model.step_kinematics(q_full)[2]
+        (p_minus, r_minus, *_), (p_plus, r_plus, *_) = (
+            model.step_kinematics(compiled_motion(model, q_full, dq, step)) for step in (-dt, dt))
+        measured = np.concatenate([p_plus - p_minus, pin.log3(r_plus @ r_minus.T)]) / (2 * dt)
+        predicted = jacobian @ dq
+        assert np.linalg.norm(measured - predicted) <= 1e-6 * np.linalg.norm(predicted)
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_the_compiled_plant_conserves_momentum_and_holds_the_centre_of_mass(robots, name, rng):
+    """The velocity the compiled plant integrates has zero total momentum (Pinocchio's centroidal
+    momentum, an algorithm neither path uses), at every sample of a short compiled run; so the
+    centre of mass does not move, up to the first-order integration's O(h^2) per step (``travel``:
+    the length of the configuration's path, in the free-flyer's tangent coordinates)."""
+    model, h = robots[name], 1e-3
+    data = model.model.createData()
+    q_full = random_configuration(model, rng)
+    com_start = pin.centerOfMass(model.model, data, q_full).copy()
+    travel = 0.0
+    for _ in range(50):
+        dq = rng.normal(size=model.dof) * 0.5
+        velocity = _native.momentum_velocity(model.step_kinematics(q_full)[3], dq)
+        momentum = pin.computeCentroidalMomentum(model.model, data, q_full, velocity).vector
+        scale = np.linalg.norm(pin.crba(model.model, data, q_full)) * np.linalg.norm(dq)
+        assert np.linalg.norm(momentum) <= 1e-12 * scale
+        q_before = q_full
+        q_full = model.integrate(q_full, velocity, h)
+        travel += np.linalg.norm(pin.difference(model.model, q_before, q_full))
+    com_drift = np.linalg.norm(pin.centerOfMass(model.model, data, q_full) - com_start)
+    # A plant that ignored the base's reaction would move the centre of mass by the order of the
+    # travel itself (metres per radian of the arm); the zero-momentum one by h times it (0.2e-3 to
+    # 1.8e-2 times here).
+    assert com_drift <= 0.1 * h * travel
 
 
 def test_bad_arguments_name_themselves(paper_model):
