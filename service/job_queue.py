@@ -10,12 +10,26 @@ it; its *lane* is the queue it waits in and the driver threads that take it from
   (:class:`service.jobs.JobPool`) before it claims a job, so queued runs and synchronous requests
   share one bound on CPU-heavy work: where a request finding every slot busy gets 429, a job waits.
 
-A lane holds at most ``max_queued_jobs`` queued jobs; one more is refused with 429 and
-``Retry-After``. Drivers claim queued jobs in the order they came, and running jobs whose owner is
-gone (a killed or restarted server), so a job survives a restart: a sweep resumes with its missing
-runs, a single run starts again. A result is written to the store when its job finishes, so nothing
-finished is lost when the process is killed. Cancelling sets a flag in the store that the running
-job reads between steps; a server shutting down puts its running jobs back in the queue.
+A lane holds at most ``max_queued_jobs`` waiting jobs; one more is refused with 429 and
+``Retry-After``, checked before anything costly is done with the request (:meth:`JobQueue.ensure_room`)
+and again, atomically, when the job is written. Drivers claim queued jobs in the order they came.
+The transitions of a job are those of the store's state machine (:mod:`service.job_store`); this
+module decides when each happens:
+
+- a driver *claims* a queued job and runs it; the run *finishes* it (done, failed, cancelled) or,
+  when the server stops (SIGTERM, the lifespan's end), *releases* it: queued again, or cancelled
+  if it was flagged meanwhile;
+- ``DELETE`` *cancels*: a queued job at once, a running one through the flag its run reads between
+  steps (and at once when its runner is already dead);
+- a running job whose runner is gone (its process ended: a killed server) or silent (no heartbeat
+  for ``job_heartbeat_grace_seconds``) is *recovered* by the drivers, at start-up and then at every
+  poll: cancelled if flagged, failed after ``MAX_CRASHES`` such deaths, else queued to run again (a
+  sweep resumes with its missing runs, a single run starts again).
+
+A result is written to the store when its job finishes, so nothing finished is lost when the
+process is killed. With API keys configured, a job belongs to the key that created it (the store
+keeps a one-way identity of the key, :func:`service.security.key_identity`): for another key it
+does not exist (404, as an unknown id).
 """
 
 from __future__ import annotations
@@ -24,13 +38,14 @@ import logging
 import os
 import sqlite3
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .job_store import Job, JobNotFound, JobStore, QueueFull
+from .job_store import MAX_CRASHES, Job, JobNotFound, JobStore, QueueFull
 from .problems import ServiceError
 
 log = logging.getLogger("stribeck.jobs")
@@ -72,6 +87,9 @@ class JobQueue:
         self.path = Path(settings.data_dir) / "jobs.sqlite"
         self.queue_limit = settings.max_queued_jobs
         self.retry_after = str(settings.retry_after_seconds)
+        self.heartbeat_grace = settings.job_heartbeat_grace_seconds
+        self.base_url = settings.public_base_url or ""  # of the links in a job's status
+        self._recovered_at = float("-inf")  # monotonic time of the last recovery pass
         self.lanes = {
             "sweep": Lane("sweep", settings.max_running_sweeps),
             "simulation": Lane("simulation", settings.max_jobs, pool),
@@ -79,6 +97,7 @@ class JobQueue:
         self.kinds: dict[str, JobKind] = {}
         self._store: JobStore | None = None
         self._lock = threading.Lock()
+        self._recovering = threading.Lock()
         self._wake = {name: threading.Event() for name in self.lanes}
         self.stopping = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -99,8 +118,12 @@ class JobQueue:
                 try:
                     self._store = JobStore(self.path)
                 except (OSError, sqlite3.Error) as exc:
-                    raise ServiceError(503, f"the job store {self.path} cannot be opened: {exc}; set STRIBECK_DATA_DIR "
-                                            "to a writable directory", code="store_unavailable") from None
+                    # The path and the OS's words go to the server's log only: a client learns nothing
+                    # of the server's file system.
+                    log.warning("the job store %s cannot be opened: %s", self.path, exc)
+                    raise ServiceError(503, "the job store cannot be opened; the server's STRIBECK_DATA_DIR must be a "
+                                            "writable directory", code="store_unavailable",
+                                       headers={"Retry-After": self.retry_after}) from None
             return self._store
 
     # --- life cycle -------------------------------------------------------------------------------
@@ -111,8 +134,10 @@ class JobQueue:
         if self.path.exists():
             try:
                 self.store  # noqa: B018
-            except ServiceError as exc:
-                log.warning("%s", exc.detail)
+            except ServiceError:
+                pass  # logged with the reason; job routes answer 503 until the store opens
+            else:
+                self._recover()
         for lane in self.lanes.values():
             if not self._kinds_of(lane.name):
                 continue
@@ -131,20 +156,33 @@ class JobQueue:
 
     # --- what the routes call ---------------------------------------------------------------------
 
-    def submit(self, kind: str, spec: dict[str, Any], runs_total: int = 1) -> Job:
-        """Queue a job of ``kind``; 429 with Retry-After when its lane's queue is full."""
+    def ensure_room(self, kind: str) -> None:
+        """429 with Retry-After when the lane of ``kind`` holds ``max_queued_jobs`` waiting jobs: the
+        cheap check a route makes before the costly ones (:meth:`submit` checks again, atomically)."""
+        if self._store is None and not self.path.exists():
+            return
+        if self.store.waiting(self._kinds_of(self.kinds[kind].lane)) >= self.queue_limit:
+            raise self._queue_full()
+
+    def _queue_full(self) -> ServiceError:
+        return ServiceError(429, f"{self.queue_limit} jobs are queued already, the most this server keeps waiting "
+                                 "(max_queued_jobs); retry later", code="queue_full",
+                            headers={"Retry-After": self.retry_after})
+
+    def submit(self, kind: str, spec: dict[str, Any], runs_total: int = 1, owner_key: str | None = None) -> Job:
+        """Queue a job of ``kind`` for ``owner_key``; 429 with Retry-After when its lane's queue is full."""
         lane = self.kinds[kind].lane
         try:
-            job = self.store.create(kind, spec, runs_total, queue_limit=self.queue_limit, lane=self._kinds_of(lane))
+            job = self.store.create(kind, spec, runs_total, queue_limit=self.queue_limit, lane=self._kinds_of(lane),
+                                    owner_key=owner_key)
         except QueueFull:
-            raise ServiceError(429, f"{self.queue_limit} jobs are queued already, the most this server keeps waiting "
-                                    "(max_queued_jobs); retry later", code="queue_full",
-                               headers={"Retry-After": self.retry_after}) from None
+            raise self._queue_full() from None
         self._wake[lane].set()
         return job
 
-    def get(self, job_id: str, kind: str | None = None, noun: str = "job") -> Job:
-        """The job, or 404 naming ``id`` (also when it is of another kind than ``kind``)."""
+    def get(self, job_id: str, kind: str | None = None, noun: str = "job", owner_key: str | None = None) -> Job:
+        """The job, or 404 naming ``id``: also when it is of another kind than ``kind``, or belongs
+        to another API key than ``owner_key`` (a job created without a key belongs to none)."""
         unknown = ServiceError(404, f"no {noun} {job_id!r}", field="id", code=f"unknown_{noun}")
         if self._store is None and not self.path.exists():
             raise unknown
@@ -152,42 +190,53 @@ class JobQueue:
             job = self.store.get(job_id)
         except JobNotFound:
             raise unknown from None
-        if kind is not None and job.kind != kind:
+        if (kind is not None and job.kind != kind) or (job.owner_key is not None and job.owner_key != owner_key):
             raise unknown
         return job
 
-    def cancel(self, job_id: str, kind: str | None = None, noun: str = "job") -> Job:
-        """Ask the job to stop (a queued one is cancelled at once); a finished job stays as it is."""
-        self.get(job_id, kind, noun)
-        return self.store.cancel(job_id)
+    def cancel(self, job_id: str, kind: str | None = None, noun: str = "job", owner_key: str | None = None) -> Job:
+        """Ask the job to stop (a queued one is cancelled at once, and a running one whose runner
+        died too); a finished job stays as it is."""
+        self.get(job_id, kind, noun, owner_key)
+        job = self.store.cancel(job_id)
+        if job.state == "running" and job.owner != self.owner and not _alive(job.owner):
+            self.store.recover(job.id, job.owner)
+            job = self.store.get(job_id)
+        return job
 
     # --- drivers ----------------------------------------------------------------------------------
 
     def _claimable(self, lane: Lane) -> list[Job]:
-        """Jobs of the lane a driver may take, oldest first: queued ones, and running ones whose
-        owner is gone (its process ended) or silent (no heartbeat within the store's grace period)."""
+        """Queued jobs of the lane, oldest first (once orphans are recovered: they may be among them)."""
         if self._store is None:
             return []
-        jobs = []
-        for job in self._store.jobs(states=("queued", "running")):
-            kind = self.kinds.get(job.kind)
-            if kind is None or kind.lane != lane.name or job.id in self._running or job.cancel_requested:
-                continue
-            jobs.append(job)
-        return jobs
+        self._recover()
+        kinds = self._kinds_of(lane.name)
+        return [job for job in self._store.jobs(states=("queued",)) if job.kind in kinds and not job.cancel_requested]
 
     def _claim(self, lane: Lane) -> str | None:
         with self._lock:
             for job in self._claimable(lane):
-                claimed = (
-                    job.state == "queued" and self._store.claim(job.id, self.owner)
-                    or job.state == "running" and not _alive(job.owner) and self._store.claim(job.id, self.owner, stale_after=0.0)
-                    or job.state == "running" and self._store.claim(job.id, self.owner)
-                )
-                if claimed:
+                if self._store.claim(job.id, self.owner):
                     self._running.add(job.id)
                     return job.id
         return None
+
+    def _recover(self) -> None:
+        """Recover the running jobs whose runner is gone or silent (at most once per poll period,
+        whichever driver comes first)."""
+        now = time.monotonic()
+        with self._recovering:
+            if now - self._recovered_at < self.POLL_SECONDS:
+                return
+            self._recovered_at = now
+            stale_before = time.time() - self.heartbeat_grace
+            for job in self._store.jobs(states=("running",)):
+                if job.owner == self.owner:
+                    continue  # ours, and running: its heartbeat thread keeps it fresh
+                silent = job.heartbeat is None or job.heartbeat < stale_before
+                if (silent or not _alive(job.owner)) and self._store.recover(job.id, job.owner, MAX_CRASHES):
+                    log.warning("job %s: its runner %s is gone; recovered", job.id, job.owner)
 
     def _halted(self, lane: Lane) -> bool:
         """The queue is stopping, or the lane's pool is (SIGTERM): take no more jobs."""
@@ -237,8 +286,7 @@ class JobQueue:
         try:
             self.kinds[job.kind].run(store, job, JobContext(self.owner, stopping))
         except Exception as exc:
-            if not store.get(job_id).final:
-                store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}")
+            store.finish(job_id, "failed", error=f"{type(exc).__name__}: {exc}", owner=self.owner)
             raise
         finally:
             done.set()
@@ -259,8 +307,9 @@ def _alive(owner: str | None) -> bool:
     return True
 
 
-def job_status(job: Job, base_url: str) -> dict[str, Any]:
-    """A job as the wire's :class:`schemas.jobs.JobStatus`."""
+def job_status(job: Job, base_url: str = "") -> dict[str, Any]:
+    """A job as the wire's :class:`schemas.jobs.JobStatus`; links start with ``base_url`` (the
+    configured public base URL; empty: links relative to the server's root)."""
     links = {"self": f"{base_url}/v1/jobs/{job.id}"}
     if job.kind == "sweep":
         links["sweep"] = f"{base_url}/v1/sweeps/{job.id}"
@@ -276,4 +325,3 @@ def job_status(job: Job, base_url: str) -> dict[str, Any]:
         "result": job.result if job.state == "done" or job.kind == "sweep" else None,
         "links": links,
     }
-

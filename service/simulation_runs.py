@@ -27,6 +27,7 @@ import orjson
 from schemas.simulation import CompareRequest, SimulateRequest
 from solvers.simulation import ScenarioError, SimulationCancelled, compare, simulate
 
+from .body import reject_control_characters
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .joint_limits import request_limits
@@ -178,6 +179,9 @@ def prepare_compare(app_state, body: CompareRequest, format: str = "json") -> Co
     if len(body.resolvers) > limit:
         raise ServiceError(422, f"at most {limit} resolvers per compare on this server", field="resolvers",
                            code="too_many_resolvers")
+    for i, entry in enumerate(body.resolvers):
+        if entry.label is not None:
+            reject_control_characters(entry.label, f"resolvers[{i}].label")
     model = app_state.robots.get(body.robot)
     scenario = scenario_for(model, body)
     _check_size(app_state.settings, scenario)
@@ -198,15 +202,19 @@ class SimulationJobs:
         queue.register(JobKind("simulate", "simulation", self._run))
         queue.register(JobKind("compare", "simulation", self._run))
 
-    def submit_simulate(self, body, raw_body: bytes, max_points: int) -> Job:
-        """Queue ``body`` (validated from ``raw_body``) once every check of a run has passed."""
+    def submit_simulate(self, body, raw_body: bytes, max_points: int, owner_key: str | None = None) -> Job:
+        """Queue ``body`` (validated from ``raw_body``) for ``owner_key`` once every check of a run has
+        passed: the queue's room first, the run's own checks after."""
+        self.queue.ensure_room("simulate")
         prepare_simulate(self.app_state, body, "json", max_points)
-        return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points})
+        return self.queue.submit("simulate", {"body": json.loads(raw_body), "max_points": max_points}, owner_key=owner_key)
 
-    def submit_compare(self, body: CompareRequest, raw_body: bytes, series_points: int | None = None) -> Job:
+    def submit_compare(self, body: CompareRequest, raw_body: bytes, series_points: int | None = None,
+                       owner_key: str | None = None) -> Job:
+        self.queue.ensure_room("compare")
         with_series(self.app_state, prepare_compare(self.app_state, body, "json"), series_points)
         spec = {"body": json.loads(raw_body), "series_points": series_points}
-        return self.queue.submit("compare", spec, runs_total=len(body.resolvers))
+        return self.queue.submit("compare", spec, runs_total=len(body.resolvers), owner_key=owner_key)
 
     def _checked(self, job: Job):
         raw = json.dumps(job.spec["body"])
@@ -217,10 +225,11 @@ class SimulationJobs:
         return with_series(self.app_state, run, job.spec.get("series_points"))
 
     def _run(self, store: JobStore, job: Job, context: JobContext) -> None:
+        owner = context.owner
         try:
             run = self._checked(job)
         except (ServiceError, ValueError) as exc:  # a server restarted with other limits or robots
-            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)))
+            store.finish(job.id, "failed", error=str(getattr(exc, "detail", exc)), owner=owner)
             return
         last_poll, last_progress = [0.0], [time.monotonic()]
         cancelled = [False]
@@ -243,14 +252,13 @@ class SimulationJobs:
         try:
             result = run(should_stop, progress=progress)
         except SimulationCancelled:
-            if cancelled[0]:
-                store.finish(job.id, "cancelled")
-            else:  # the server is shutting down: the run starts again after the restart
-                store.release(job.id)
+            # Cancelled, or the server is stopping: the store decides which from the flag, in the
+            # same update (a flag set while the run stopped for the shutdown still cancels it).
+            store.release(job.id, owner)
             return
         except ServiceError as exc:
-            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail)
+            store.finish(job.id, "failed", error=f"{exc.field}: {exc.detail}" if exc.field else exc.detail, owner=owner)
             return
         # Through orjson as the synchronous answer goes (a non-finite detail becomes null there too),
         # so the stored result is that body exactly.
-        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)))
+        store.finish(job.id, "done", result=orjson.loads(orjson.dumps(result)), owner=owner)
