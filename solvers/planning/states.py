@@ -31,7 +31,7 @@ import numpy as np
 
 from ..linalg import minimum_norm_solution
 from ..simulation.dynamics import orbital_dynamics
-from ..simulation.runner import commanded_twist
+from .. import _kinematics  # after ..simulation, which loads the Pinocchio libraries it links against
 from .problem import PlanProblem
 
 #: What the kinematics of a state gone wrong may raise (a non-finite configuration or Jacobian).
@@ -67,7 +67,7 @@ def evaluate(problem: PlanProblem, k: int, configurations: np.ndarray, normals: 
         q = configurations[i]
         try:
             position, rotation, jacobian, base_jacobian = model.step_kinematics(q)
-            twist = commanded_twist(position_d, rotation_d, twist_d, position, rotation, gain)
+            twist = _kinematics.commanded_twist(position_d, rotation_d, twist_d, position, rotation, gain)
             pinv, particular = minimum_norm_solution(jacobian, twist)
             lower, upper = problem.box(q[7:])
         except _NUMERIC_ERRORS:  # a state the kinematics cannot take: the candidate keeps no bound
