@@ -20,7 +20,7 @@ router = APIRouter(tags=["health"])
 _READINESS = CachedReadiness()
 
 #: Compiled extension modules the service depends on; importing them proves the install works.
-COMPILED_MODULES = ("solvers._native", "pinocchio", "proxsuite", "osqp", "daqp")
+COMPILED_MODULES = ("solvers._native", "solvers._kinematics", "pinocchio", "proxsuite", "osqp", "daqp")
 
 
 @router.get("/healthz", response_model=Health, summary="Liveness: the compiled modules import")
@@ -40,7 +40,7 @@ def _compiled_module_versions() -> dict[str, str]:
 
 def _distribution_version(module_name: str) -> str:
     try:
-        return metadata.version({"pinocchio": "pin", "solvers._native": "stribeck"}.get(module_name, module_name))
+        return metadata.version({"pinocchio": "pin", "solvers._native": "stribeck", "solvers._kinematics": "stribeck"}.get(module_name, module_name))
     except metadata.PackageNotFoundError:
         return "unknown"
 

@@ -6,7 +6,7 @@ def test_healthz_imports_the_compiled_modules(client):
     response = client.get("/healthz")
     assert response.status_code == 200
     health = Health.model_validate(response.json())
-    assert set(health.modules) == {"solvers._native", "pinocchio", "proxsuite", "osqp", "daqp"}
+    assert set(health.modules) == {"solvers._native", "solvers._kinematics", "pinocchio", "proxsuite", "osqp", "daqp"}
     assert all(version != "unknown" for version in health.modules.values())
 
 
