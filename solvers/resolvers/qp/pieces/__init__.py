@@ -1,20 +1,23 @@
 """The pieces of the slack QP, one concept per module, each contributing its blocks.
 
 Like Pink's tasks and limits: a piece is a small object whose ``contribute(qp)`` adds its cost
-terms, rows or bounds to a :class:`~..problem.StandardQp`. Adding a constraint means adding a
+terms, rows or bounds to a :class:`~..standard_form.StandardQp`. Adding a constraint means adding a
 module here and listing it in :func:`pieces_for`.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from ..problem import SlackQp, Stage, StandardQp
+from ..standard_form import Stage, StandardQp
 from .continuity import ContinuityTerm
 from .floor import StribeckFloor
 from .joint_limits import JointLimitBounds
 from .task import TaskEquality
 from .tracking import ReferenceTracking
+
+if TYPE_CHECKING:  # the problem builds its standard forms from the pieces
+    from ..problem import SlackQp
 
 
 class Piece(Protocol):

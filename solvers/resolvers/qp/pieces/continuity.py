@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..problem import StandardQp
+from ..standard_form import StandardQp
 
 
 @dataclass(frozen=True)
