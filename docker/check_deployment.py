@@ -27,7 +27,7 @@ import urllib.request
 
 import numpy as np
 
-from schemas.resolvers import QP_BACKENDS
+from solvers.parameters.qp import QP_BACKENDS
 from solvers.model import FreeFloatingModel
 
 PAPER_Q0 = np.deg2rad([-50.0, -170.0, 150.0, -60.0, 130.0, 170.0, 0.0])  # paper section 4.1
