@@ -16,6 +16,7 @@ state before or the state after, and a transition whose precondition no longer h
 process got there first) changes nothing::
 
     create            -> queued
+    add_finished      -> done                          (work done outside the queue: a synchronous plan)
     claim             queued, not flagged           -> running (under its owner, heart-beating)
     cancel            queued                        -> cancelled (and flagged)
                       running                       -> running, flagged (the runner reads the flag between steps)
@@ -184,6 +185,21 @@ class JobStore:
             db.execute(
                 "INSERT INTO jobs (id, kind, spec, state, runs_total, created, owner_key) VALUES (?, ?, ?, 'queued', ?, ?, ?)",
                 (job_id, kind, json.dumps(spec, allow_nan=False), int(runs_total), time.time(), owner_key),
+            )
+        return self.get(job_id)
+
+    def add_finished(self, kind: str, spec: dict[str, Any], result: dict[str, Any], job_id: str | None = None, *,
+                     owner_key: str | None = None) -> Job:
+        """Store work done outside the queue (a synchronous plan) as a finished job of ``owner_key``,
+        in one insert: no driver ever sees it queued."""
+        job_id = job_id or uuid.uuid4().hex
+        now = time.time()
+        with self._transaction() as db:
+            db.execute(
+                "INSERT INTO jobs (id, kind, spec, state, runs_total, runs_done, created, started, finished, result, "
+                "progress, owner_key) VALUES (?, ?, ?, 'done', 1, 1, ?, ?, ?, ?, 1.0, ?)",
+                (job_id, kind, json.dumps(spec, allow_nan=False), now, now, now, json.dumps(result, allow_nan=False),
+                 owner_key),
             )
         return self.get(job_id)
 

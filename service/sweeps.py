@@ -41,6 +41,7 @@ from .extras import import_extra
 from .job_queue import JobContext, JobKind, JobQueue
 from .job_store import Job, JobStore
 from .problems import ServiceError, field_name
+from .plan_limits import check_followers
 from .sweep_engines import EngineUnavailable, default_workers, make_engine, reap_orphans
 from .resolvers import parameters_for, resolver_for
 from .translate import scenario_for
@@ -434,6 +435,9 @@ class SweepManager:
 
     def _plan(self, spec: SweepSpec) -> SweepPlan:
         plan = plan_for(spec, self.robots.get, self.settings.max_sweep_runs, self.settings.max_sweep_control_steps)
+        followers = [resolver_for(entry) for entry in spec.variants]  # runs that plan first (qp 'plan' policy)
+        for scenario in plan.grid:
+            check_followers(self.settings, scenario, followers, [f"variants[{i}]." for i in range(len(followers))])
         try:
             self.engine_for(spec.engine)
         except EngineUnavailable as exc:

@@ -27,6 +27,16 @@ from ..simulation_runs import COMPARE_MAX_POINTS_DESCRIPTION, COMPARE_SERIES_DES
 router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
+async def queued(request: Request, model, submit, *options) -> Response:
+    """Validate the body as ``model``, queue it for the request's API key
+    (``submit(body, raw_body, *options, owner_key)``, off the event loop) and answer 202 with the
+    job's status and its Location."""
+    body = await parse_body(request, model)
+    raw = await request.body()
+    job = await anyio.to_thread.run_sync(submit, body, raw, *options, key_identity(request))
+    return _status(request, job, 202)
+
+
 def _status(request: Request, job, status_code: int = 200) -> Response:
     # Links from the configured public base URL (or relative): never from the request's Host header.
     status = job_status(job, request.app.state.job_queue.base_url)
@@ -45,11 +55,7 @@ async def submit_simulate_job(
     request: Request,
     max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description="As in /v1/simulate: series decimated to about this many samples."),
 ) -> Response:
-    body = await parse_body(request, SimulateRequest)
-    raw = await request.body()
-    jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_simulate, body, raw, max_points, key_identity(request))
-    return _status(request, job, 202)
+    return await queued(request, SimulateRequest, request.app.state.simulation_jobs.submit_simulate, max_points)
 
 
 @router.post(
@@ -64,12 +70,8 @@ async def submit_compare_job(
     series: bool = Query(False, description=COMPARE_SERIES_DESCRIPTION),
     max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description=COMPARE_MAX_POINTS_DESCRIPTION),
 ) -> Response:
-    body = await parse_body(request, CompareRequest)
-    raw = await request.body()
-    jobs = request.app.state.simulation_jobs
-    job = await anyio.to_thread.run_sync(jobs.submit_compare, body, raw, max_points if series else None,
-                                         key_identity(request))
-    return _status(request, job, 202)
+    return await queued(request, CompareRequest, request.app.state.simulation_jobs.submit_compare,
+                        max_points if series else None)
 
 
 @router.get("/jobs/{job_id}", response_model=JobStatus, summary="State, progress 0-1, and the result once done")
