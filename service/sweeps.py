@@ -176,6 +176,11 @@ def _grid_scenarios(spec: SweepSpec, model, max_control_steps: int | None) -> tu
     runs_per_point = (spec.random.count if spec.random is not None else 1) * len(spec.variants)
     scenarios, values, steps = [], [], 0
     for point in _grid_points(spec):
+        # This runs in a thread beside the event loop. Python lets a thread that waits for the
+        # interpreter lock take it only every switch interval (5 ms), and a status request waits
+        # for it at each of its many steps. Letting go of the lock here, between points, keeps
+        # those requests from queueing behind a check of many points.
+        time.sleep(0)
         overrides = _grid_scenario(base, point)
         try:
             scenario = scenario_for(model, overrides)

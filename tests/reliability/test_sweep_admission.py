@@ -72,6 +72,7 @@ def test_concurrent_costly_specs_are_bounded_and_status_routes_stay_fast(tmp_pat
                 latencies.append(time.monotonic() - started)
                 time.sleep(0.05)
             answers = [post.result() for post in posts]
+    print(f"\nGET + DELETE beside eight costly POSTs: {len(latencies)} pairs, max {max(latencies):.3f} s")
     assert latencies and max(latencies) < 1.0, f"GET + DELETE took up to {max(latencies):.2f} s"
     kinds = sorted(answer.json()["errors"][0]["type"] for answer in answers)
     # One spec checked to its end (its 422 names the field and the point); the others refused at
