@@ -224,7 +224,7 @@ class QpResolver:
         active = [i for i, value in enumerate(slack) if value > 0.0]
         # Not while a preview plan is followed between plans (a period shorter than its step):
         # relaxed steps and plan-following steps would then alternate, and the command with them,
-        # step after step (docs/qp.md, "Bounded task relaxation", has the torque variation it causes).
+        # step after step (docs/qp.md, "What each way in buys", has the torque variation it causes).
         following = planned and parameters.sign_policy == "preview" and task.preview.follows_plans(task.period)
         if active and parameters.task_tolerance is not None and not following:
             relaxed = _unless_numeric_error(self._relaxed, task, normal, dq, vs)
