@@ -166,6 +166,32 @@ def summarise(raw: dict) -> list[dict]:
     return rows
 
 
+async def asgi_call(app, method: str, path: str, body: bytes) -> None:
+    """One request through the ASGI ``app`` in-process (no sockets); RuntimeError unless it is a 200."""
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method,
+             "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
+             "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"),
+                         (b"content-length", str(len(body)).encode())],
+             "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 8000)}
+    delivered = False
+    status = []
+
+    async def receive():
+        nonlocal delivered
+        if not delivered:
+            delivered = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        if message["type"] == "http.response.start":
+            status.append(message["status"])
+
+    await app(scope, receive, send)
+    if status != [200]:
+        raise RuntimeError(f"{method} {path} answered {status}")
+
+
 def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
     """Median over ``repeats`` of the CPU microseconds per request, per case, in-process."""
     import asyncio
@@ -174,39 +200,14 @@ def asgi_cpu_costs(requests: int = 2000, repeats: int = 5) -> dict[str, float]:
 
     app = create_app()
 
-    async def call(method: str, path: str, body: bytes) -> None:
-        scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method,
-                 "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
-                 "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"),
-                             (b"content-length", str(len(body)).encode())],
-                 "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 8000)}
-        delivered = False
-
-        async def receive():
-            nonlocal delivered
-            if not delivered:
-                delivered = True
-                return {"type": "http.request", "body": body, "more_body": False}
-            return {"type": "http.disconnect"}
-
-        status = []
-
-        async def send(message):
-            if message["type"] == "http.response.start":
-                status.append(message["status"])
-
-        await app(scope, receive, send)
-        if status != [200]:
-            raise RuntimeError(f"{method} {path} answered {status}")
-
     async def cost(method: str, path: str, raw: bytes) -> float:
         for _ in range(200):
-            await call(method, path, raw)
+            await asgi_call(app, method, path, raw)
         samples = []
         for _ in range(repeats):
             started = time.process_time()
             for _ in range(requests):
-                await call(method, path, raw)
+                await asgi_call(app, method, path, raw)
             samples.append((time.process_time() - started) / requests * 1e6)
         return statistics.median(samples)
 

@@ -34,7 +34,7 @@ import orjson
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_http import resolve_body  # noqa: E402
+from bench_http import asgi_call, resolve_body  # noqa: E402
 from fastapi import Request  # noqa: E402
 from fastapi.routing import APIRoute  # noqa: E402
 from starlette.responses import Response  # noqa: E402
@@ -65,31 +65,6 @@ def measured_app():
     return app
 
 
-async def call(app, method: str, path: str, body: bytes) -> None:
-    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method,
-             "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
-             "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"),
-                         (b"content-length", str(len(body)).encode())],
-             "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 8000)}
-    delivered = False
-    status = []
-
-    async def receive():
-        nonlocal delivered
-        if not delivered:
-            delivered = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        return {"type": "http.disconnect"}
-
-    async def send(message):
-        if message["type"] == "http.response.start":
-            status.append(message["status"])
-
-    await app(scope, receive, send)
-    if status != [200]:
-        raise RuntimeError(f"{method} {path} answered {status}")
-
-
 def request_costs(calls: int, rounds: int) -> dict[str, float]:
     app = measured_app()
     pinv, qp = resolve_body("pinv").encode(), resolve_body("qp").encode()
@@ -107,10 +82,10 @@ def request_costs(calls: int, rounds: int) -> dict[str, float]:
             for _ in range(rounds):
                 for name, (method, path, body) in cases.items():
                     for _ in range(100):
-                        await call(app, method, path, body)
+                        await asgi_call(app, method, path, body)
                     started = time.process_time()
                     for _ in range(calls):
-                        await call(app, method, path, body)
+                        await asgi_call(app, method, path, body)
                     samples[name].append((time.process_time() - started) / calls * 1e6)
         return samples
 
