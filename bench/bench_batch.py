@@ -85,6 +85,7 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--requests", type=int, default=40, help="requests per size per round")
     args = parser.parse_args(argv)
+    load_at_start = os.getloadavg()[0]  # the machine's other work: the table is only as quiet as the machine
 
     model = FreeFloatingModel()
     scenario = Scenario(control_period=0.1)
@@ -99,7 +100,8 @@ def main(argv=None) -> int:
         server.terminate()
         server.wait(30)
     local = in_process_us(model, scenario, steps, args.rounds)
-    print(f"default qp, paper path at 10 Hz; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"default qp, paper path at 10 Hz; load average {load_at_start:.2f} at the start, "
+          f"{os.getloadavg()[0]:.2f} at the end, on {os.cpu_count()} cores")
     print("| entries | batch p50 us | batch p99 us | per entry p50 us |\n| ---: | ---: | ---: | ---: |")
     for size, values in times.items():
         p50, p99 = np.percentile(values, [50, 99])

@@ -9,6 +9,7 @@ binding of :mod:`service.resolvers`, with no per-resolver code here.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,7 +17,7 @@ import pinocchio as pin
 
 from schemas.kinematics import KinematicsRequest
 from solvers.model import FreeFloatingModel
-from solvers.resolvers import ResolveResult
+from solvers.resolvers import Resolver, ResolveResult
 from solvers.stepping import CommandStepper, StepSettings
 
 from .joint_limits import request_limits
@@ -74,13 +75,37 @@ def step_command(stepper: CommandStepper, model: FreeFloatingModel, state) -> Re
                         weight)
 
 
+@dataclass(frozen=True)
+class StepSetup:
+    """What a resolve request's answer depends on besides its state: the robot's model, the
+    resolver and the step settings. All three are immutable, so the entries of a batch that agree
+    on them share one setup (:func:`service.routers.resolve.setup_key`); each entry still gets its
+    own stepper."""
+
+    model: FreeFloatingModel
+    resolver: Resolver
+    settings: StepSettings
+
+
+def step_setup(model: FreeFloatingModel, request, field_prefix: str = "", time_limit: float | None = None) -> StepSetup:
+    """The setup of a resolve request on ``model``: its resolver first, then its step settings, so
+    a request wrong in both is refused for the resolver, as it always was."""
+    resolver = resolver_for(request, field_prefix, time_limit)
+    return StepSetup(model, resolver, step_settings(model, request, field_prefix))
+
+
+def resolve_state(setup: StepSetup, state) -> ResolveResult:
+    """One command for ``state`` (a resolve request) by a fresh stepper without history: no state
+    carries over from another request, whatever setup they share."""
+    stepper = CommandStepper(setup.resolver, setup.settings, setup.model.dof, history=False)
+    return step_command(stepper, setup.model, state)
+
+
 def run_resolve(model: FreeFloatingModel, request, field_prefix: str = "", time_limit: float | None = None) -> ResolveResult:
     """One resolve (``request``: a variant of :data:`schemas.resolve.ResolveChoice`): one step of a
     stepper without history (:mod:`solvers.stepping`), the simulator's per-step logic for one
     independent state."""
-    resolver = resolver_for(request, field_prefix, time_limit)
-    stepper = CommandStepper(resolver, step_settings(model, request, field_prefix), model.dof, history=False)
-    return step_command(stepper, model, request)
+    return resolve_state(step_setup(model, request, field_prefix, time_limit), request)
 
 
 def stribeck_velocity_of(model: FreeFloatingModel, requested: float | None) -> float | list[float]:
