@@ -44,7 +44,7 @@ from solvers.model import FreeFloatingModel  # noqa: E402
 from solvers.resolvers import make_resolver  # noqa: E402
 from solvers.resolvers.base import FLOOR_TOLERANCE  # noqa: E402
 from solvers.resolvers.qp import QpParameters  # noqa: E402
-from solvers.resolvers.qp.intervals import speed_bounds  # noqa: E402
+from solvers.resolvers.qp.constraints import joint_limit_box  # noqa: E402
 from solvers.simulation import Scenario, simulate  # noqa: E402
 from solvers.simulation.metrics import window_mask  # noqa: E402
 
@@ -98,7 +98,7 @@ def analyse(model, scenario, parameters: QpParameters):
     for step, task in zip(steps.tolist(), recorder.tasks):
         if not window[step] or task.pinv.null_vector is None:
             continue
-        lower, upper = speed_bounds(task)
+        lower, upper = joint_limit_box(task, None) or (np.full(task.dof, -np.inf), np.full(task.dof, np.inf))
         band = line_intervals(task.pinv.null_vector, task.particular, floor, upper, lower)
         if band.feasible:
             continue

@@ -16,10 +16,11 @@ using namespace native;
 
 // The slack QP on a one-dimensional kernel (solvers/resolvers/qp/line.py has the maths)
 
+// What the closed forms read of the call's constraints (solvers/resolvers/qp/constraints.py) and
+// of its parameters; the box and the slew arrive as the window of z they leave.
 struct LineParameters {
     double stribeck_velocity;
-    double margin;
-    double dq_max;  // +inf: no speed limit
+    double floor;  // v_s (1 + margin), rad/s
     double slack_linear_weight;
     double slack_quadratic_weight;
     double continuity_weight;
@@ -61,24 +62,27 @@ struct Event {
     }
 };
 
-// The minimiser z along n of one stage (no stage: the first feasible of hard and slack).
-// signs empty: chosen by the keep policy in the same pass.
+struct Window {
+    double lo, hi;  // lo > hi: no z
+};
+
+// The minimiser z along n of one stage (no stage: the first feasible of hard and slack), within
+// ``window`` (the box and the slew, constraints.QpConstraints.window). signs empty: chosen by the
+// keep policy in the same pass.
 LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
                              const ConstVectorMap& current, const double* given_signs,
-                             const LineParameters& p, std::optional<LineStage> stage) {
+                             const LineParameters& p, Window window, std::optional<LineStage> stage) {
     const double vs = p.stribeck_velocity;
-    const double floor = (1.0 + p.margin) * vs;
-    const double limit = p.dq_max;
-    const bool bounded = limit < kInf;
+    const double floor = p.floor;
     const double linear_weight = p.slack_linear_weight * vs;  // w_1 per rad/s of slack
     const double quadratic_weight = p.slack_quadratic_weight;
     const double zero = p.zero_fraction * vs;
     const auto n = normal.size();
     LineSolution out{LineStage::hard, kNaN, std::vector<double>(static_cast<size_t>(n))};
     double c = 0.0;
-    double lo = -kInf, hi = kInf;          // the floors' interval (hard stage)
-    double box_lo = -kInf, box_hi = kInf;  // the speed limit's interval (both stages)
-    bool floors_possible = true, box_possible = true;
+    double lo = -kInf, hi = kInf;  // the floors' interval (hard stage)
+    const double box_lo = window.lo, box_hi = window.hi;  // both stages
+    bool floors_possible = true;
     double curvature = 0.0, offset = 0.0;  // slacks active at z -> -inf: sum alpha^2, alpha (w_1 + w_2 r)
     std::vector<Event> events;
     events.reserve(static_cast<size_t>(n));
@@ -115,25 +119,10 @@ LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap&
         } else if (r > 0.0) {  // a joint the null space cannot move, below its floor
             floors_possible = false;
         }
-        if (bounded) {
-            double low, high;
-            if (n_i > p.still_joint) {
-                low = (-limit - p_i) / n_i;
-                high = (limit - p_i) / n_i;
-            } else if (n_i < -p.still_joint) {
-                low = (limit - p_i) / n_i;
-                high = (-limit - p_i) / n_i;
-            } else {
-                if (!(-limit <= p_i && p_i <= limit)) box_possible = false;
-                continue;
-            }
-            if (low > box_lo) box_lo = low;
-            if (high < box_hi) box_hi = high;
-        }
     }
     c *= p.continuity_weight;
     const double a = 1.0 + p.continuity_weight;
-    box_possible = box_possible && box_lo <= box_hi;
+    const bool box_possible = box_lo <= box_hi;
     if (stage != LineStage::slack) {
         if (lo < box_lo) lo = box_lo;
         if (hi > box_hi) hi = box_hi;
@@ -173,16 +162,17 @@ struct LineAnswer {
     double objective;
 };
 
-// theta_dot = p + z n, checked (the tolerances of qp/verify.py), with its slack and objective.
+// theta_dot = p + z n, checked (the tolerances of qp/verify.py: the task, the floors with their
+// slack, the box lower <= theta_dot <= upper), with its slack and objective.
 LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
                             const ConstVectorMap& particular, const ConstVectorMap& current,
+                            const ConstVectorMap& lower, const ConstVectorMap& upper,
                             const std::vector<double>& signs, LineStage stage, double z, const LineParameters& p,
                             double floor_tolerance, double residual_tolerance) {
     const double vs = p.stribeck_velocity;
     const double tolerance = floor_tolerance * vs;
-    const double floor = (1.0 + p.margin) * vs;
+    const double floor = p.floor;
     const double lowest = floor - tolerance;
-    const double limit = p.dq_max + tolerance;
     const auto n = normal.size();
     LineAnswer out{false, new_vector(n), std::vector<double>(static_cast<size_t>(n), 0.0), 0.0};
     auto dq = vector_view(out.dq);
@@ -200,7 +190,7 @@ LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twi
                 e = 0.0;
             }
         }
-        if (!(sign * d + e >= lowest && -limit <= d && d <= limit)) return out;  // NaN fails too
+        if (!(sign * d + e >= lowest && lower(i) - tolerance <= d && d <= upper(i) + tolerance)) return out;  // NaN fails too
         dq(i) = d;
         out.slack[static_cast<size_t>(i)] = e;
         const double step = d - current(i);
@@ -215,10 +205,10 @@ LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twi
 }
 
 LineParameters line_parameters(const py::tuple& values) {
-    if (values.size() != 8) throw py::value_error("line parameters must be an 8-tuple");
+    if (values.size() != 7) throw py::value_error("line parameters must be a 7-tuple");
     return LineParameters{values[0].cast<double>(), values[1].cast<double>(), values[2].cast<double>(),
                           values[3].cast<double>(), values[4].cast<double>(), values[5].cast<double>(),
-                          values[6].cast<double>(), values[7].cast<double>()};
+                          values[6].cast<double>()};
 }
 
 // sigma from None (nullptr: the keep policy) or a vector of n floats, held alive by ``holder``.
@@ -237,42 +227,47 @@ py::list to_list(const std::vector<double>& values) {
 
 // (stage, z or None, signs list) for the given stage (None: the first feasible of hard and slack).
 py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
-                     const py::object& signs_in, const py::tuple& parameters, std::optional<LineStage> stage) {
+                     const py::object& signs_in, const py::tuple& parameters, std::pair<double, double> window,
+                     std::optional<LineStage> stage) {
     const auto normal = vector_arg(normal_in, "normal", -1);
     const auto n = normal.size();
     const auto particular = vector_arg(particular_in, "particular", n);
     const auto current = vector_arg(current_in, "current", n);
     InArray signs_array;
     const double* signs = optional_signs(signs_in, signs_array, n);
-    const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters), stage);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters),
+                                                  Window{window.first, window.second}, stage);
     py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
     return py::make_tuple(stage_name(solution.stage), z, to_list(solution.signs));
 }
 
 struct LaneVectors {
     ConstMatrixMap jac;
-    ConstVectorMap twist, normal, particular, current;
+    ConstVectorMap twist, normal, particular, current, lower, upper;
 };
 
-// J (m, n), x_dot (m), n, p and theta_dot_now (n each), shapes checked.
+// J (m, n), x_dot (m), n, p, theta_dot_now and the box (n each), shapes checked.
 LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                         const InArray& particular_in, const InArray& current_in) {
+                         const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
+                         const InArray& upper_in) {
     const auto jac = matrix_arg(jacobian_in, "jacobian");
     const auto n = jac.cols();
     return LaneVectors{jac, vector_arg(twist_in, "twist", jac.rows()), vector_arg(normal_in, "normal", n),
-                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n)};
+                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n),
+                       vector_arg(lower_in, "lower", n), vector_arg(upper_in, "upper", n)};
 }
 
 // (dq, slack list, objective) or None when the answer fails a check.
 py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                       const InArray& particular_in, const InArray& current_in, const InArray& signs_in, LineStage stage,
-                       double z, const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in);
-    const auto& [jac, twist, normal, particular, current] = v;
+                       const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
+                       const InArray& upper_in, const InArray& signs_in, LineStage stage, double z,
+                       const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in);
+    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
     const auto n = jac.cols();
     const auto signs_map = vector_arg(signs_in, "signs", n);
     const std::vector<double> signs(signs_map.data(), signs_map.data() + n);
-    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, signs, stage, z,
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, signs, stage, z,
                                          line_parameters(parameters), floor_tolerance, residual_tolerance);
     if (!answer.ok) return py::none();
     return py::make_tuple(answer.dq, to_list(answer.slack), answer.objective);
@@ -282,17 +277,20 @@ py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, cons
 // answer (slack stage infeasible, or a failed check); else (stage, dq, slack list, signs list of
 // +-1 ints, objective).
 py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                   const InArray& particular_in, const InArray& current_in, const py::object& signs_in,
-                   const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in);
-    const auto& [jac, twist, normal, particular, current] = v;
+                   const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
+                   const InArray& upper_in, const py::object& signs_in, const py::tuple& parameters,
+                   std::pair<double, double> window, double floor_tolerance, double residual_tolerance) {
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in);
+    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
     const auto n = jac.cols();
     InArray signs_array;
     const double* signs = optional_signs(signs_in, signs_array, n);
     const LineParameters p = line_parameters(parameters);
-    const LineSolution solution = solve_line_core(normal, particular, current, signs, p, std::nullopt);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, p,
+                                                  Window{window.first, window.second}, std::nullopt);
     if (std::isnan(solution.z)) return py::none();
-    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, solution.signs, solution.stage,
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, solution.signs,
+                                         solution.stage,
                                          solution.z, p, floor_tolerance, residual_tolerance);
     if (!answer.ok) return py::none();
     py::list sign_ints(static_cast<size_t>(n));
@@ -485,13 +483,14 @@ void register_qp_line(pybind11::module_& m) {
     m.def("keep_signs", &keep_signs, py::arg("dq_now"), py::arg("particular"), py::arg("stribeck_velocity"),
           py::arg("zero_fraction"), "Compiled twin of solvers.resolvers.qp.signs.keep_signs.");
     m.def("solve_line", &solve_line, py::arg("normal"), py::arg("particular"), py::arg("current"),
-          py::arg("signs"), py::arg("parameters"), py::arg("stage"));
+          py::arg("signs"), py::arg("parameters"), py::arg("window"), py::arg("stage"));
     m.def("line_answer", &line_answer, py::arg("jacobian"), py::arg("twist"), py::arg("normal"),
-          py::arg("particular"), py::arg("current"), py::arg("signs"), py::arg("stage"), py::arg("z"),
-          py::arg("parameters"), py::arg("floor_tolerance"), py::arg("residual_tolerance"));
-    m.def("qp_lane", &qp_lane, py::arg("jacobian"), py::arg("twist"), py::arg("normal"), py::arg("particular"),
-          py::arg("current"), py::arg("signs"), py::arg("parameters"), py::arg("floor_tolerance"),
+          py::arg("particular"), py::arg("current"), py::arg("lower"), py::arg("upper"), py::arg("signs"),
+          py::arg("stage"), py::arg("z"), py::arg("parameters"), py::arg("floor_tolerance"),
           py::arg("residual_tolerance"));
+    m.def("qp_lane", &qp_lane, py::arg("jacobian"), py::arg("twist"), py::arg("normal"), py::arg("particular"),
+          py::arg("current"), py::arg("lower"), py::arg("upper"), py::arg("signs"), py::arg("parameters"),
+          py::arg("window"), py::arg("floor_tolerance"), py::arg("residual_tolerance"));
     m.def("choose_interval", &choose_interval, py::arg("normal"), py::arg("particular"), py::arg("current"),
           py::arg("lower"), py::arg("upper"), py::arg("stribeck_velocity"), py::arg("floor"),
           py::arg("continuity_weight"), py::arg("reach"),

@@ -97,7 +97,8 @@ class QpParameters:
         "follows it; /v1/resolve answers as 'interval'; needs max_acceleration).")
     max_acceleration: float | None = parameter(
         0.05, "The null-space motion changes each joint by at most this times the control period per step, "
-        "rad/s^2, where the task allows; null for no bound ('interval' and 'preview'; 'plan' needs one).", gt=0.0,
+        "rad/s^2, where the task and the joint limits allow (every sign policy and backend, on a one-dimensional "
+        "kernel); null for no bound ('plan' needs one).", gt=0.0,
         le=1e6)
     preview: PreviewSettings = parameter(PreviewSettings, "sign_policy 'preview': the look-ahead.")
     task_tolerance: float | None = parameter(

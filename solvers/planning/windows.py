@@ -6,8 +6,8 @@ commanded null-space rate (z the planned answer's). The plan lane of the qp
 
     slew_window(zeta_now, n, p, theta_dot_now, a_max h, (w box_lo, w box_hi)),
 
-:func:`solvers.resolvers.qp.preview.slew_window`: the zeta that move every moving joint by at most
-a_max h from theta_dot_now (:func:`solvers.resolvers.qp.intervals.slew_bounds`; where the task's
+:func:`solvers.resolvers.qp.constraints.slew_window`: the zeta that move every moving joint by at most
+a_max h from theta_dot_now (:func:`solvers.resolvers.qp.constraints.slew_bounds`; where the task's
 own change leaves none, |zeta - zeta_now| <= a_max h), within the joint limits' box along ker J
 (:func:`solvers.band.limit_box`) scaled by w; the nearest box point when the two do not meet.
 

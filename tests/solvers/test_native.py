@@ -142,9 +142,10 @@ def test_argument_shapes_and_types_are_checked_by_name():
     with pytest.raises(ValueError, match="dq"):
         _native.diagnose(jac, np.zeros(6), np.zeros(6), V_S)
     with pytest.raises(ValueError, match="signs"):
-        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(3), (V_S, 0, np.inf, 1, 1, 0, 0, 0), None)
-    with pytest.raises(ValueError, match="8-tuple"):
-        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), None, (V_S,), None)
+        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(3), (V_S, V_S, 1, 1, 0, 0, 0),
+                           (-np.inf, np.inf), None)
+    with pytest.raises(ValueError, match="7-tuple"):
+        _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), None, (V_S,), (-np.inf, np.inf), None)
     with pytest.raises(TypeError):
         _native.minimum_norm("not a matrix", np.zeros(6), SINGULAR_THRESHOLD, MAX_DAMPING)
     # lists are accepted and converted

@@ -97,6 +97,7 @@ def test_keep_signs_twin_equals_the_reference():
 def test_the_fast_lane_applies_the_keep_policy():
     """solve_line with no signs given chooses them by the keep policy: the twin's answer."""
     rng = np.random.default_rng(5)
+    from solvers.resolvers.qp.constraints import QpConstraints
     from solvers.resolvers.qp.line import solve_line
     from solvers.parameters import QpParameters
 
@@ -104,7 +105,9 @@ def test_the_fast_lane_applies_the_keep_policy():
         jac, twist, dq_now = random_arm_state(rng, speed=1.0)
         task_null = _null_rows(jac)[0]
         particular = np.linalg.pinv(jac) @ twist
-        _, _, chosen = solve_line(task_null, particular, dq_now, None, VS, QpParameters())
+        parameters = QpParameters()
+        unbounded = QpConstraints(VS * (1.0 + parameters.margin), None, None, np.inf, dq_now)
+        _, _, chosen = solve_line(task_null, particular, dq_now, None, VS, unbounded, parameters)
         assert chosen == keep_signs(dq_now, particular, VS).tolist()
 
 

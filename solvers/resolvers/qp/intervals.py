@@ -1,8 +1,8 @@
 """The ``interval`` sign policy: which band-free stretch of ker J to be in, chosen continuously.
 
 Along a one-dimensional null space every task solution is theta_dot = p + z n (p = J^+ x_dot, n
-the unit null vector, z in rad/s). The floors v_s (1 + margin) <= |theta_dot_i| <= dq_max leave
-a union of intervals of z (:func:`solvers.band.line_intervals`), and fixing the signs sigma picks
+the unit null vector, z in rad/s). The floors |theta_dot_i| >= v_s (1 + margin) within the box
+lower_i <= theta_dot_i <= upper_i leave a union of intervals of z (:func:`solvers.band.line_intervals`), and fixing the signs sigma picks
 one of them (the floors of one sign pattern are convex: one interval, or nothing). ``keep``
 picks the pattern of theta_dot_now, which may name an empty set; this policy picks among the
 intervals that exist:
@@ -20,9 +20,9 @@ intervals that exist:
 5. the joint limits win over the slew: z is finally clipped into the limits' box (the interval
    lies within it; the slew may start outside after the box moved).
 
-The joint limits are per joint and may be asymmetric (position limits near a stop): the clear
-set of joint i is v_s (1 + margin) <= theta_dot_i <= upper_i or lower_i <= theta_dot_i <=
--v_s (1 + margin).
+The box (:class:`.constraints.QpConstraints`: the joint limits and any other velocity bound) is
+per joint and may be asymmetric (position limits near a stop): the clear set of joint i is
+f <= theta_dot_i <= upper_i or lower_i <= theta_dot_i <= -f, f = v_s (1 + margin).
 
 When no band-free interval exists at all, the ``keep`` signs and the slack stage's minimiser
 (the smallest floor violations for that pattern) are used, under the same slew bound.
@@ -37,10 +37,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ... import _native
 from ...band import STILL_JOINT, line_intervals
+from .constraints import null_coordinate, slew_bounds
 
 
 @dataclass(frozen=True)
@@ -77,39 +76,11 @@ def _distance(z: float, lo: float, hi: float) -> float:
 
 def slew(z: float, z_now: float, normal, particular, current, reach: float) -> float:
     """``z`` held to what one call may change (unchanged for reach = inf): clipped into
-    :func:`slew_bounds`."""
+    :func:`.constraints.slew_bounds`."""
     if math.isinf(reach):
         return z
     lo, hi = slew_bounds(z_now, normal, particular, current, reach)
     return min(max(z, lo), hi)
-
-
-def slew_bounds(z_now: float, normal, particular, current, reach: float) -> tuple[float, float]:
-    """The z one call may reach: every joint changes by at most ``reach = a_max h``,
-    |p_i + n_i z - theta_dot_now,i| <= reach, an interval of z per moving joint. When the task's
-    own change leaves no such z (the particular solution moved by more than reach), the
-    null-space coordinate alone is bounded, |z - z_now| <= reach."""
-    lo, hi = -math.inf, math.inf
-    for n_i, p_i, now in zip(normal, particular, current):
-        if abs(n_i) <= STILL_JOINT:
-            continue
-        a, b = (now - reach - p_i) / n_i, (now + reach - p_i) / n_i
-        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
-    if lo > hi:
-        lo, hi = z_now - reach, z_now + reach
-    return lo, hi
-
-
-def slew_reach(parameters, period: float | None) -> float:
-    """max_acceleration x period, rad/s (inf when either is not known)."""
-    if parameters.max_acceleration is None or period is None:
-        return math.inf
-    return parameters.max_acceleration * period
-
-
-def null_coordinate(normal, current, particular) -> float:
-    """z_now = n . (theta_dot_now - p)."""
-    return math.fsum(n_i * (now - p_i) for n_i, now, p_i in zip(normal, current, particular))
 
 
 def choose_interval(normal, particular, current, lower, upper, stribeck_velocity: float, floor: float,
@@ -160,21 +131,15 @@ def _box(normal, particular, lower, upper) -> tuple[float, float]:
     return lo, hi
 
 
-def speed_bounds(task):
-    """Per-joint (lower, upper) speed bounds (n,) arrays, rad/s: the task's joint-limit box
-    (-inf / inf without one)."""
-    if task.bounds is None:
-        n = task.dq_now.shape[0]
-        return np.full(n, -math.inf), np.full(n, math.inf)
-    return task.bounds.lower, task.bounds.upper
-
-
-def interval_for_task(task, parameters, period: float | None) -> IntervalChoice | None:
+def interval_for_task(task, constraints, parameters) -> IntervalChoice | None:
     """:func:`choose_interval` for a :class:`~solvers.resolvers.base.VelocityTask` with a 1-D
-    kernel, by the compiled twin (the same arguments; arrays are taken as they are)."""
-    lower, upper = speed_bounds(task)
-    vs = task.stribeck_velocity
-    answer = _native.choose_interval(task.pinv.null_vector, task.particular, task.dq_now, lower, upper, vs,
-                                     vs * (1.0 + parameters.margin), parameters.continuity_weight,
-                                     slew_reach(parameters, period))
+    kernel, its :class:`.QpConstraints` and :class:`.QpParameters`, by the compiled twin (the same
+    arguments)."""
+    lower, upper = constraints.box()
+    return _from_kernel(_native.choose_interval(task.pinv.null_vector, task.particular, task.dq_now, lower, upper,
+                                                task.stribeck_velocity, constraints.floor,
+                                                parameters.continuity_weight, constraints.reach))
+
+
+def _from_kernel(answer) -> IntervalChoice | None:
     return None if answer is None else IntervalChoice(*answer)

@@ -56,9 +56,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import _native
-from ...band import limit_box, line_intervals
+from ...band import line_intervals
 from ...band import sliding_minimum as _sliding_minimum
-from .intervals import IntervalChoice, null_coordinate, slew_bounds, speed_bounds
+from .constraints import null_coordinate
+from .intervals import IntervalChoice
 
 #: Weight of the margin shortfall per joint and step (module docstring).
 MARGIN_WEIGHT = 1e-4
@@ -232,20 +233,7 @@ class PathPreview:
         return min(max(float(n @ (planned - p)), window[0]), window[1])
 
 
-def slew_window(z_now: float, normal, particular, current, reach: float, box: tuple[float, float]) -> tuple[float, float]:
-    """Where this call's z may be: :func:`.intervals.slew_bounds` (every joint within ``reach``
-    of theta_dot_now) within the limits' ``box``; the nearest point of the box when the two do
-    not meet (the limits win). Lists of floats, rad/s."""
-    lo, hi = slew_bounds(z_now, normal, particular, current, reach)
-    box_lo, box_hi = box
-    if hi < box_lo:
-        return box_lo, box_lo
-    if lo > box_hi:
-        return box_hi, box_hi
-    return max(lo, box_lo), min(hi, box_hi)
-
-
-def preview_for_task(task, parameters):
+def preview_for_task(task, constraints, parameters):
     """The ``preview`` policy's :class:`.intervals.IntervalChoice` for a task with a 1-D kernel,
     or None where the ``interval`` policy answers: no preview (``task.preview`` None: a one-step
     caller), no period or no ``max_acceleration`` (the reach would be unbounded), or a plan that
@@ -259,13 +247,14 @@ def preview_for_task(task, parameters):
     if preview is None or not period or accel is None:
         return None
     normal, particular, current = task.pinv.null_vector, task.particular, task.dq_now
-    lower, upper = speed_bounds(task)
+    lower, upper = constraints.box()
     vs = task.stribeck_velocity
-    floor = vs * (1.0 + parameters.margin)
+    floor = constraints.floor
     n_list, p_list, now_list = normal.tolist(), particular.tolist(), current.tolist()
-    box = limit_box(n_list, p_list, upper.tolist(), lower.tolist())
     z_now = null_coordinate(n_list, now_list, p_list)
-    lo, hi = slew_window(z_now, n_list, p_list, now_list, accel * period, box)
+    lo, hi = constraints.window(n_list, p_list)
+    if lo > hi:  # no z within the box: the task is infeasible within the limits, the general path answers
+        return None
     target = parameters.continuity_weight * z_now / (1.0 + parameters.continuity_weight)  # c / a of .line
     sign = preview.sign
     window = (lo, hi) if sign > 0.0 else (-hi, -lo)  # in the plan's coordinate, along sign n

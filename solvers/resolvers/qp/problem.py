@@ -23,12 +23,14 @@ Standard form handed to the generic backends (x = [u; s; t], blocks present per 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..base import VelocityTask
 from ...parameters.qp import QpParameters
+from .constraints import QpConstraints
 from .intervals import interval_for_task
 from .pieces import pieces_for
 from .signs import choose_signs
@@ -50,9 +52,10 @@ class SlackQp:
         target: x_dot / v_s (m,).
         reference: u_ref = J^+ x_dot / v_s (n,).
         current: u_now = theta_dot_now / v_s (n,).
-        floor: 1 + margin.
-        joint_lower, joint_upper: the joint limits' velocity box (task.bounds, :mod:`solvers.limits`)
-            / v_s, (n,) each, or None when the task carries no limits.
+        floor: 1 + margin (:attr:`.QpConstraints.floor` / v_s).
+        joint_lower, joint_upper: the box of :class:`.QpConstraints` (the joint limits and any
+            other velocity bound) / v_s, (n,) each, or None when nothing bounds a joint.
+        constraints: the call's :class:`.QpConstraints` (rad/s), which the pieces read.
         cache: per-problem memo (standard forms per stage, a backend's precomputations), so that
             the stages and the fallbacks of one resolve share the work.
     """
@@ -68,19 +71,22 @@ class SlackQp:
     floor: float
     joint_lower: np.ndarray | None = None
     joint_upper: np.ndarray | None = None
+    constraints: QpConstraints | None = None
     cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def from_task(cls, task: VelocityTask, parameters: QpParameters) -> SlackQp:
+    def from_task(cls, task: VelocityTask, parameters: QpParameters, constraints: QpConstraints | None = None) -> SlackQp:
+        """The problem of ``task``; ``constraints`` the call's (built here from the task when None)."""
         scale = task.stribeck_velocity
         if not scale > 0.0:
             raise ValueError(f"stribeck_velocity must be > 0, got {scale!r}")
+        if constraints is None:
+            constraints = QpConstraints.for_task(task, parameters)
         signs = choose_signs(parameters.sign_policy, task.dq_now, task.particular, scale)
         if parameters.sign_policy == "interval" and task.pinv.null_vector is not None and not task.pinv.damped:
-            choice = interval_for_task(task, parameters, None)
+            choice = interval_for_task(task, constraints, parameters)
             if choice is not None:
                 signs = np.array(choice.signs)
-        box = task.bounds
         return cls(
             task=task,
             parameters=parameters,
@@ -90,13 +96,14 @@ class SlackQp:
             target=task.twist / scale,
             reference=task.particular / scale,
             current=task.dq_now / scale,
-            floor=1.0 + parameters.margin,
-            joint_lower=None if box is None else box.lower / scale,
-            joint_upper=None if box is None else box.upper / scale,
+            floor=constraints.floor / scale,
+            joint_lower=None if constraints.lower is None else constraints.lower / scale,
+            joint_upper=None if constraints.upper is None else constraints.upper / scale,
+            constraints=constraints,
         )
 
     def velocity_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds lb <= u <= ub (n,) of every stage: the joint limits' box, scaled (+-inf without one)."""
+        """Bounds lb <= u <= ub (n,) of every stage: the constraints' box, scaled (+-inf without one)."""
         if self.joint_lower is None:
             return np.full(self.n, -np.inf), np.full(self.n, np.inf)
         return self.joint_lower, self.joint_upper
@@ -116,6 +123,18 @@ class SlackQp:
     @property
     def m(self) -> int:
         return self.jacobian.shape[0]
+
+    def slew_window(self) -> tuple[float, float] | None:
+        """The interval of z = n . (theta_dot - p) (rad/s) the slew and the box leave on the paper's
+        one-dimensional kernel (:meth:`.QpConstraints.window`); None without a slew bound, or on
+        another kernel (a slew bound is defined for the 1-D kernel only)."""
+        normal = self.task.pinv.null_vector
+        if normal is None or self.task.pinv.damped or math.isinf(self.constraints.reach):
+            return None
+        known = self.cache.get("slew_window")
+        if known is None:
+            known = self.cache["slew_window"] = self.constraints.window(normal.tolist(), self.task.particular.tolist())
+        return known
 
     def layout(self, stage: Stage) -> Layout:
         return Layout(self.n, self.m, stage)

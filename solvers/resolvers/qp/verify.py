@@ -1,9 +1,9 @@
 """Independent check of a candidate answer against the constraints, before it is returned.
 
 A backend's "solved" is not trusted: the joint velocities are checked in physical units against
-the task equality (unless relaxed), the floors (with the reported slack), the speed limit and the
-joint limits. A
-failed check rejects the answer and the resolver falls back.
+the call's :class:`.constraints.QpConstraints`: the task equality (unless relaxed), the floors
+(with the reported slack), the box and, on the 1-D kernel, the slew window. A failed check
+rejects the answer and the resolver falls back.
 """
 
 from __future__ import annotations
@@ -52,6 +52,11 @@ def violations(problem: SlackQp, stage: Stage, dq: np.ndarray, slack: np.ndarray
     outside = outside_joint_limits(problem, dq, tolerance)
     if outside:
         reasons.append(f"dq outside the joint limits at joints {outside}")
+    window = None if stage is Stage.RELAXED else problem.slew_window()
+    if window is not None:
+        z = float(task.pinv.null_vector @ (dq - task.particular))
+        if not window[0] - tolerance <= z <= window[1] + tolerance:
+            reasons.append(f"null-space coordinate {z:.6g} rad/s outside the slew window [{window[0]:.6g}, {window[1]:.6g}]")
     return reasons
 
 

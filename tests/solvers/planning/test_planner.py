@@ -30,8 +30,8 @@ from solvers.planning.problem import BRAKE_FRACTION, PlanProblem
 from solvers.resolvers import make_resolver, resolve
 from solvers.resolvers.base import FLOOR_TOLERANCE, Resolution
 from solvers.resolvers.qp import QpParameters
-from solvers.resolvers.qp.intervals import null_coordinate
-from solvers.resolvers.qp.preview import slew_window
+from solvers.resolvers.qp.constraints import null_coordinate
+from solvers.resolvers.qp.constraints import slew_window
 from solvers.simulation import Scenario, ScenarioError, simulate
 from solvers.stepping import window_weights
 from solvers.sweep.plan import reachable_pose

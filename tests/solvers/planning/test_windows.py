@@ -1,8 +1,8 @@
 """The batched windows of the planner are the plan lane's own bounds, element for element.
 
 :func:`solvers.planning.windows.windows` must give exactly (bit for bit) what the scalar functions
-the qp's plan lane calls give (:func:`solvers.resolvers.qp.intervals.slew_bounds`,
-:func:`solvers.band.limit_box`, :func:`solvers.resolvers.qp.preview.slew_window`), on random
+the qp's plan lane calls give (:func:`solvers.resolvers.qp.constraints.slew_bounds`,
+:func:`solvers.band.limit_box`, :func:`solvers.resolvers.qp.constraints.slew_window`), on random
 states, still joints, one-sided boxes, a task change beyond the reach and windows the box cuts off.
 """
 
@@ -12,8 +12,8 @@ import numpy as np
 
 from solvers.band import limit_box
 from solvers.planning.windows import braked, windows
-from solvers.resolvers.qp.intervals import null_coordinate
-from solvers.resolvers.qp.preview import slew_window
+from solvers.resolvers.qp.constraints import null_coordinate
+from solvers.resolvers.qp.constraints import slew_window
 
 
 def _cases(rng, count: int = 200):

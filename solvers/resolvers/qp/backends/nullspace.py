@@ -8,14 +8,15 @@ and since u_ref is orthogonal to ker J the objective becomes, up to a constant,
 
     1/2 a |z|^2 - c^T z  (+ w_1 sum(s) + 1/2 w_2 |s|^2),   a = 1 + w_c,   c = w_c N^T (u_now - u_ref),
 
-subject to, per joint i, the floor sigma_i (u_ref,i + N_i z) + s_i >= 1 + margin and the speed
-limit |u_ref,i + N_i z| <= dq_max / v_s, and the joint limits' box lb_i <= u_ref,i + N_i z <= ub_i.
-For the paper's 7-joint arm and a 6-D twist k = 1 and, with one speed limit for all joints, both
-stages have closed forms in Python floats (:mod:`..line`: intervals for the hard stage, a
-breakpoint sweep of a convex piecewise quadratic for the slack stage).
+subject to, per joint i, the floor sigma_i (u_ref,i + N_i z) + s_i >= 1 + margin and the box
+lb_i <= u_ref,i + N_i z <= ub_i of the call's :class:`..constraints.QpConstraints`. For the paper's
+7-joint arm and a 6-D twist k = 1: the box and the slew bound are one interval of z
+(:meth:`..constraints.QpConstraints.window`) and both stages have closed forms (:mod:`..line`:
+intervals for the hard stage, a breakpoint sweep of a convex piecewise quadratic for the slack
+stage).
 
-For k > 1 (e.g. a 3-D position task: k = 4), or per-joint limits, the reduced QP (k, or k + n
-with slack, variables) goes to DAQP. The relaxed stage keeps the equality out, so it is not reducible: this backend
+For k > 1 (e.g. a 3-D position task: k = 4) the reduced QP (k, or k + n with slack, variables)
+goes to DAQP, with the box and without a slew bound (the slew is defined on a 1-D kernel). The relaxed stage keeps the equality out, so it is not reducible: this backend
 reports it unsupported and the resolver hands it to the next backend.
 
 Tested against the generic QP (tests/solvers/resolvers/qp/backends/test_nullspace.py).
@@ -51,7 +52,7 @@ def _solve_line(problem: SlackQp, stage: Stage, normal: list) -> QpSolution:
     task = problem.task
     particular = task.particular.tolist()
     stage, z, signs = solve_line(normal, particular, task.dq_now.tolist(), problem.signs.tolist(),
-                                 problem.scale, problem.parameters, stage)
+                                 problem.scale, problem.constraints, problem.parameters, stage)
     if z is None:
         return QpSolution(found=False, x=None, status="infeasible", infeasible=True)
     scale = problem.scale
@@ -110,19 +111,12 @@ def solve_nullspace(problem: SlackQp, stage: Stage, settings: SolverSettings) ->
     if task.pinv.damped:
         return QpSolution(found=False, x=None, status="unsupported: J is near-singular (damped pseudo-inverse)")
     vector = task.pinv.null_vector
-    limited = problem.joint_lower is not None
-    if vector is not None and not limited:  # k = 1, the paper's 6-D task
+    if vector is not None:  # k = 1, the paper's 6-D task
         return _solve_line(problem, stage, vector.tolist())
     basis = task.pinv.null_basis
     if basis.shape[1] == 0:  # square J: u_ref is the only solution (a line that does not move)
-        if limited:
-            lower, upper = problem.velocity_box()
-            if not np.all((lower <= problem.reference) & (problem.reference <= upper)):
-                return QpSolution(found=False, x=None, status="infeasible: J^+ x_dot outside the joint limits",
-                                  infeasible=True)
         return _solve_line(problem, stage, [0.0] * problem.n)
-    # k > 1, or per-joint limits (the closed form of .line takes one speed limit for all joints):
-    # the reduced QP in z
+    # k > 1: the reduced QP in z
     weight = problem.parameters.continuity_weight
     a = 1.0 + weight
     c = weight * (basis.T @ (problem.current - problem.reference))

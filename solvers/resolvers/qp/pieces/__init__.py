@@ -1,8 +1,10 @@
 """The pieces of the slack QP, one concept per module, each contributing its blocks.
 
 Like Pink's tasks and limits: a piece is a small object whose ``contribute(qp)`` adds its cost
-terms, rows or bounds to a :class:`~..standard_form.StandardQp`. Adding a constraint means adding a
-module here and listing it in :func:`pieces_for`.
+terms, rows or bounds to a :class:`~..standard_form.StandardQp`. The numbers of every constraint
+come from the problem's :class:`~..constraints.QpConstraints` (the one description the lanes read
+too); a new per-joint velocity bound goes there (:data:`..constraints.VELOCITY_BOUNDS`) and
+reaches these backends through :class:`JointLimitBounds`, the box.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from ..standard_form import Stage, StandardQp
 from .continuity import ContinuityTerm
 from .floor import StribeckFloor
 from .joint_limits import JointLimitBounds
+from .slew import SlewWindow
 from .task import TaskEquality
 from .tracking import ReferenceTracking
 
@@ -35,7 +38,12 @@ def pieces_for(problem: SlackQp, stage: Stage) -> list[Piece]:
     ]
     if problem.joint_lower is not None:
         pieces.append(JointLimitBounds(problem.joint_lower, problem.joint_upper))
+    window = problem.slew_window()
+    if window is not None:
+        scaled = (window[0] / problem.scale, window[1] / problem.scale)
+        pieces.append(SlewWindow(problem.task.pinv.null_vector, problem.reference, scaled))
     return pieces
 
 
-__all__ = ["ContinuityTerm", "JointLimitBounds", "Piece", "ReferenceTracking", "StribeckFloor", "TaskEquality", "pieces_for"]
+__all__ = ["ContinuityTerm", "JointLimitBounds", "Piece", "ReferenceTracking", "SlewWindow", "StribeckFloor", "TaskEquality",
+           "pieces_for"]

@@ -1,4 +1,5 @@
-"""The robot's joint limits as bounds on the joint velocities (:mod:`solvers.limits`)."""
+"""The box of the call's constraints as bounds on the joint velocities: the joint limits
+(:mod:`solvers.limits`) and any other velocity bound (:data:`..constraints.VELOCITY_BOUNDS`)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ class JointLimitBounds:
         \bar u_i = \min(\dot\theta_{max,i},\ g (q_{max,i} - q_i) / h) / v_s,
 
     the velocity limit and the position limit reached within the control period h at gain g
-    (:func:`solvers.limits.velocity_bounds`). Hard in every stage: when they conflict with the
+    (:func:`solvers.limits.velocity_bounds`), intersected with any other velocity bound of
+    :class:`..constraints.QpConstraints`. Hard in every stage: when they conflict with the
     Stribeck floor, the floor's slack gives way (the limits win); when they conflict with the task,
     the relaxed stage gives the task equality up instead.
 

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from solvers.resolvers import Status, VelocityTask, make_resolver, resolve
 from solvers.resolvers.qp import BACKENDS as REGISTRY
 from solvers.resolvers.qp import AdvancedQp, QpParameters, SlackQp, SolverSettings, Stage
+from solvers.resolvers.qp.constraints import QpConstraints
 
 from .cases import BACKENDS, V_S, feasible_task, kkt_violations, random_task, singular_task, speed_limited
 
@@ -298,11 +299,11 @@ def test_fast_lane_is_taken_for_the_paper_task_and_not_otherwise(paper_model, rn
     from solvers.resolvers.qp.resolver import QpResolver
 
     resolver = QpResolver(QpParameters.keep_signs())
-    answers = [resolver._fast_lane(feasible_task(paper_model, rng, 10.0)[0]) for _ in range(5)]
+    answers = [_lane_of(feasible_task(paper_model, rng, 10.0)[0]) for _ in range(5)]
     assert {a.details.stage for a in answers} == {"hard"}
     assert {a.details.solver_status for a in answers} == {"closed_form"}
     position = random_task(paper_model, rng, 10.0, rows=slice(0, 3))  # 4-D kernel: general path
-    assert resolver._fast_lane(position) is None
+    assert _lane_of(position) is None
     assert resolver.resolve(position).details.solver_status == "reduced_daqp"
 
 
@@ -330,30 +331,40 @@ def test_a_wrong_fast_lane_answer_is_caught_by_its_verification(paper_model, rng
     """The lane checks its own answer: a wrong z (1 rad/s along the kernel breaks some floor; NaN
     breaks everything) fails the check of line_answer, the same compiled check the fused
     fast_lane runs; and when the lane gives no answer the general path answers, correctly."""
-    from solvers.resolvers.qp import line, resolver
+    from solvers.resolvers.qp import lanes, line
 
     parameters = QpParameters.keep_signs()
     for delta in (-1.0, float("nan")):
         for _ in range(5):
             task = feasible_task(paper_model, rng, 10.0)[0]
             common = (task.pinv.null_vector, task.particular, task.dq_now)
-            stage, z, signs = line.solve_line(*common, None, V_S, parameters)
-            right = line.line_answer(task.jacobian, task.twist, *common, signs, stage, z, V_S, parameters)
+            constraints = QpConstraints.for_task(task, parameters)
+            stage, z, signs = line.solve_line(*common, None, V_S, constraints, parameters)
+            right = line.line_answer(task.jacobian, task.twist, *common, signs, stage, z, V_S, constraints, parameters)
             assert right is not None
-            fused = line.fast_lane(task.jacobian, task.twist, *common, None, V_S, parameters)
+            fused = line.fast_lane(task.jacobian, task.twist, *common, V_S, constraints, parameters)
             assert fused[0] is stage and np.array_equal(fused[1], right[0]) and fused[2] == right[1]
-            assert line.line_answer(task.jacobian, task.twist, *common, signs, stage, z + delta, V_S, parameters) is None
-    monkeypatch.setattr(resolver, "fast_lane", lambda *args, **kwargs: None)
+            assert line.line_answer(task.jacobian, task.twist, *common, signs, stage, z + delta, V_S, constraints,
+                                    parameters) is None
+    monkeypatch.setattr(lanes, "fast_lane", lambda *args, **kwargs: None)
     for _ in range(5):
         task = feasible_task(paper_model, rng, 10.0)[0]
-        assert resolver.QpResolver(QpParameters.keep_signs())._fast_lane(task) is None
+        assert _lane_of(task) is None
         result = _run(task)
         assert result.details.backend == "nullspace" and result.details.stage == "hard"
         assert result.details.slack == [0.0] * 7 and result.status is Status.OK
         assert np.all(np.abs(result.dq) >= V_S) and result.diagnostics.task_residual <= 1e-8
     monkeypatch.undo()
     task = feasible_task(paper_model, rng, 10.0)[0]
-    assert resolver.QpResolver(QpParameters.keep_signs())._fast_lane(task) is not None
+    assert _lane_of(task) is not None
+
+
+def _lane_of(task):
+    """The keep-signs qp's null-space lanes' answer for ``task`` (None where the general path answers)."""
+    from solvers.resolvers.qp.lanes import NullSpaceLanes
+
+    parameters = QpParameters.keep_signs()
+    return NullSpaceLanes(parameters).answer(task, QpConstraints.for_task(task, parameters))
 
 
 def _fast_lane_against_generic(task, **common) -> str | None:

@@ -1,0 +1,44 @@
+"""What every answer of the qp says besides theta_dot: its notes and its details.
+
+Shared by the null-space lanes (:mod:`.lanes`) and the general path (:mod:`.resolver`), so that
+an answer reads the same whichever of them gave it.
+"""
+
+from __future__ import annotations
+
+from ...parameters.notes import Note
+from ...parameters.qp import QpDetails
+from ..base import VelocityTask
+
+
+def floor_slack_note(active: list[int]) -> Note:
+    """The note of an answer whose floors took slack at ``active``."""
+    return Note("floor_slack", f"floor slack active at joints {active}", tuple(active))
+
+
+def limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, notes: list[Note]) -> tuple[int, ...]:
+    """The joints the limits held at a bound (``held``), with notes saying so (appended to ``notes``).
+
+    Where a joint's floor side lies beyond its limits (sigma_i = +1 and upper_i < floor, or
+    sigma_i = -1 and lower_i > -floor) no answer can keep both: the limits win and the floor
+    takes slack; the note names those joints too.
+    """
+    bounds = task.bounds
+    if bounds is None:
+        return ()
+    if held:
+        notes.append(Note("joint_limit_bound", f"joint limits hold the answer at a bound: {bounds.describe(held)}", held))
+    beyond = [i for i, (sign, low, high) in enumerate(zip(signs, bounds.lower.tolist(), bounds.upper.tolist()))
+              if (sign > 0 and high < floor) or (sign < 0 and low > -floor)]
+    if beyond:
+        notes.append(Note("floor_beyond_limits", f"Stribeck floor beyond the joint limits at joints {beyond}: the limits "
+                          "win (floor slack)", tuple(beyond)))
+    return held
+
+
+def lane_details(lane: str, stage: str, slack, signs, objective: float, floor: float,
+                 task_slack_norm: float = 0.0) -> QpDetails:
+    """The details of an answer of the null-space lanes (closed form, interval, preview,
+    relaxation): checked in the same pass, no backend iterations, no fallbacks."""
+    return QpDetails(backend="nullspace", solver_status=lane, iterations=0, stage=stage, slack=slack, signs=signs,
+                     objective=objective, floor=floor, task_slack_norm=task_slack_norm)
