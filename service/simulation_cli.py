@@ -42,7 +42,7 @@ from solvers.simulation import Scenario, ScenarioError, SimulationResult, compar
 from .extras import MissingExtra, installed
 from .problems import ServiceError
 from .translate import compare_labels, resolver_for
-from .version import package_version
+from .subcommands import run_subcommands
 
 #: (summary key, label, how lists are reduced, format) of the printed table.
 TABLE_ROWS = (
@@ -532,13 +532,8 @@ def _interrupt_on_sigterm():
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m service.simulation_cli",
-                                     description="Run simulation scenarios from the command line.")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
-    subparsers = parser.add_subparsers(dest="command", required=True)
-    register(subparsers)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_subcommands("python -m service.simulation_cli", "Run simulation scenarios from the command line.",
+                           register, argv)
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from .extras import MissingExtra, installed
 from .job_store import JobStore
 from .problems import ServiceError, field_name
 from .sweep_engines import ENGINES, EngineUnavailable, make_engine
+from .subcommands import run_subcommands
 from .sweeps import KIND, plan_for, run_sweep, spec_id, write_outputs
 
 EXIT_INVALID = 2
@@ -229,11 +230,7 @@ def statistics_markdown(statistics: list[dict], metrics) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m service.sweep_cli")
-    subparsers = parser.add_subparsers(dest="command", required=True)
-    register(subparsers)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_subcommands("python -m service.sweep_cli", "Run parameter sweeps from the command line.", register, argv)
 
 
 if __name__ == "__main__":

@@ -213,18 +213,20 @@ class FreeFloatingModel:
     @property
     def data(self) -> pin.Data:
         """This thread's Pinocchio workspace (created on first use, then reused)."""
-        try:
-            return self._local.data
-        except AttributeError:
-            data = self._local.data = self.model.createData()
-            return data
+        return self._per_thread("data", self.model.createData)
 
     def _workspace(self) -> _kinematics.Workspace:
         """This thread's compiled workspace (created on first use, then reused)."""
+        return self._per_thread("workspace", self._compiled.workspace)
+
+    def _per_thread(self, name: str, create):
+        """This thread's ``name`` workspace, made by ``create()`` on the thread's first use: a
+        workspace is written by every call, so threads must not share one."""
         try:
-            return self._local.workspace
+            return getattr(self._local, name)
         except AttributeError:
-            workspace = self._local.workspace = self._compiled.workspace()
+            workspace = create()
+            setattr(self._local, name, workspace)
             return workspace
 
     def configuration(

@@ -27,6 +27,13 @@ from ..simulation_runs import COMPARE_MAX_POINTS_DESCRIPTION, COMPARE_SERIES_DES
 router = APIRouter(prefix="/v1", tags=["jobs"], responses=problem_responses(400, 401, 404, 413, 415, 422, 429, 503))
 
 
+def queued_route(router: APIRouter, path: str, model, summary: str):
+    """The decorator of a route that queues a body of ``model`` (202 + Location, a
+    :class:`JobStatus` body): one shape for every queued route."""
+    return router.post(path, status_code=202, response_model=JobStatus, summary=summary,
+                       openapi_extra=json_body(model))
+
+
 async def queued(request: Request, model, submit, *options) -> Response:
     """Validate the body as ``model``, queue it for the request's API key
     (``submit(body, raw_body, *options, owner_key)``, off the event loop) and answer 202 with the
@@ -44,13 +51,8 @@ def _status(request: Request, job, status_code: int = 200) -> Response:
     return json_response(status, status_code=status_code, headers=headers)
 
 
-@router.post(
-    "/simulate/jobs",
-    status_code=202,
-    response_model=JobStatus,
-    summary="Queue a simulation (the body of /v1/simulate); its result is /v1/simulate's JSON answer",
-    openapi_extra=json_body(SimulateRequest),
-)
+@queued_route(router, "/simulate/jobs", SimulateRequest,
+              "Queue a simulation (the body of /v1/simulate); its result is /v1/simulate's JSON answer")
 async def submit_simulate_job(
     request: Request,
     max_points: int = Query(DEFAULT_MAX_POINTS, ge=2, description="As in /v1/simulate: series decimated to about this many samples."),
@@ -58,13 +60,8 @@ async def submit_simulate_job(
     return await queued(request, SimulateRequest, request.app.state.simulation_jobs.submit_simulate, max_points)
 
 
-@router.post(
-    "/compare/jobs",
-    status_code=202,
-    response_model=JobStatus,
-    summary="Queue a compare (the body of /v1/compare); its result is /v1/compare's JSON answer",
-    openapi_extra=json_body(CompareRequest),
-)
+@queued_route(router, "/compare/jobs", CompareRequest,
+              "Queue a compare (the body of /v1/compare); its result is /v1/compare's JSON answer")
 async def submit_compare_job(
     request: Request,
     series: bool = Query(False, description=COMPARE_SERIES_DESCRIPTION),

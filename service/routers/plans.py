@@ -11,7 +11,6 @@ import anyio
 from fastapi import APIRouter, Request
 from starlette.responses import Response
 
-from schemas.jobs import JobStatus
 from schemas.plans import PlanRequest, PlanResponse
 
 from ..body import json_body, parse_body
@@ -19,7 +18,7 @@ from ..plans import prepare_plan
 from ..problems import problem_responses
 from ..responses import json_response
 from ..security import key_identity
-from .jobs import queued
+from .jobs import queued, queued_route
 
 router = APIRouter(prefix="/v1", tags=["plans"], responses=problem_responses(400, 401, 413, 415, 422, 429, 503))
 
@@ -39,13 +38,8 @@ async def plan_manoeuvre(request: Request) -> Response:
     return json_response(await anyio.to_thread.run_sync(store, raw, planned, key_identity(request)))
 
 
-@router.post(
-    "/plan/jobs",
-    status_code=202,
-    response_model=JobStatus,
-    summary="Queue a plan (the body of /v1/plan); its result is /v1/plan's answer, also at /v1/plan/{plan_id}",
-    openapi_extra=json_body(PlanRequest),
-)
+@queued_route(router, "/plan/jobs", PlanRequest,
+              "Queue a plan (the body of /v1/plan); its result is /v1/plan's answer, also at /v1/plan/{plan_id}")
 async def submit_plan_job(request: Request) -> Response:
     return await queued(request, PlanRequest, request.app.state.plan_jobs.submit)
 

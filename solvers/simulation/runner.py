@@ -45,8 +45,7 @@ class SimulationCancelled(Exception):
 
     def __init__(self, step: int, steps: int):
         super().__init__(f"simulation cancelled at step {step} of {steps}")
-        self.step = step
-        self.steps = steps
+        self.step, self.steps = step, steps
 
 
 def band_speed_limit(limits: JointLimits):
