@@ -163,10 +163,11 @@ struct LineAnswer {
 };
 
 // theta_dot = p + z n, checked (the tolerances of qp/verify.py: the task, the floors with their
-// slack, the box lower <= theta_dot <= upper), with its slack and objective.
+// slack, the box lower <= theta_dot <= upper; lower and upper nullptr: no box), with its slack and
+// objective.
 LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
                             const ConstVectorMap& particular, const ConstVectorMap& current,
-                            const ConstVectorMap& lower, const ConstVectorMap& upper,
+                            const double* lower, const double* upper,
                             const std::vector<double>& signs, LineStage stage, double z, const LineParameters& p,
                             double floor_tolerance, double residual_tolerance) {
     const double vs = p.stribeck_velocity;
@@ -190,7 +191,8 @@ LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twi
                 e = 0.0;
             }
         }
-        if (!(sign * d + e >= lowest && lower(i) - tolerance <= d && d <= upper(i) + tolerance)) return out;  // NaN fails too
+        if (!(sign * d + e >= lowest)) return out;  // NaN fails too
+        if (lower != nullptr && !(lower[i] - tolerance <= d && d <= upper[i] + tolerance)) return out;
         dq(i) = d;
         out.slack[static_cast<size_t>(i)] = e;
         const double step = d - current(i);
@@ -243,26 +245,40 @@ py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, con
 
 struct LaneVectors {
     ConstMatrixMap jac;
-    ConstVectorMap twist, normal, particular, current, lower, upper;
+    ConstVectorMap twist, normal, particular, current;
+    const double* lower;  // nullptr: no box
+    const double* upper;
 };
 
-// J (m, n), x_dot (m), n, p, theta_dot_now and the box (n each), shapes checked.
+// A vector of n floats, or nullptr for None (held alive by ``holder``).
+const double* optional_vector(const py::object& values, InArray& holder, const char* name, py::ssize_t n) {
+    if (values.is_none()) return nullptr;
+    holder = InArray::ensure(values);
+    if (!holder) throw py::value_error(std::string(name) + " must be a vector of floats");
+    return vector_arg(holder, name, n).data();
+}
+
+// J (m, n), x_dot (m), n, p, theta_dot_now and the box (n each, or None both), shapes checked.
 LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                         const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
-                         const InArray& upper_in) {
+                         const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                         const py::object& upper_in, InArray& lower_holder, InArray& upper_holder) {
     const auto jac = matrix_arg(jacobian_in, "jacobian");
     const auto n = jac.cols();
+    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
+    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
+    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
     return LaneVectors{jac, vector_arg(twist_in, "twist", jac.rows()), vector_arg(normal_in, "normal", n),
-                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n),
-                       vector_arg(lower_in, "lower", n), vector_arg(upper_in, "upper", n)};
+                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n), lower, upper};
 }
 
 // (dq, slack list, objective) or None when the answer fails a check.
 py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                       const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
-                       const InArray& upper_in, const InArray& signs_in, LineStage stage, double z,
+                       const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                       const py::object& upper_in, const InArray& signs_in, LineStage stage, double z,
                        const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in);
+    InArray lower_holder, upper_holder;
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
+                                       lower_holder, upper_holder);
     const auto& [jac, twist, normal, particular, current, lower, upper] = v;
     const auto n = jac.cols();
     const auto signs_map = vector_arg(signs_in, "signs", n);
@@ -277,10 +293,12 @@ py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, cons
 // answer (slack stage infeasible, or a failed check); else (stage, dq, slack list, signs list of
 // +-1 ints, objective).
 py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                   const InArray& particular_in, const InArray& current_in, const InArray& lower_in,
-                   const InArray& upper_in, const py::object& signs_in, const py::tuple& parameters,
+                   const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                   const py::object& upper_in, const py::object& signs_in, const py::tuple& parameters,
                    std::pair<double, double> window, double floor_tolerance, double residual_tolerance) {
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in);
+    InArray lower_holder, upper_holder;
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
+                                       lower_holder, upper_holder);
     const auto& [jac, twist, normal, particular, current, lower, upper] = v;
     const auto n = jac.cols();
     InArray signs_array;

@@ -146,6 +146,12 @@ def test_argument_shapes_and_types_are_checked_by_name():
                            (-np.inf, np.inf), None)
     with pytest.raises(ValueError, match="7-tuple"):
         _native.solve_line(np.zeros(7), np.zeros(7), np.zeros(7), None, (V_S,), (-np.inf, np.inf), None)
+    with pytest.raises(ValueError, match="both vectors or both None"):
+        _native.line_answer(np.zeros((6, 7)), np.zeros(6), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), None,
+                            np.ones(7), _native.LineStage.hard, 0.0, (V_S, V_S, 1, 1, 0, 0, 0), 1e-6, 1e-8)
+    with pytest.raises(ValueError, match="upper"):
+        _native.line_answer(np.zeros((6, 7)), np.zeros(6), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7),
+                            np.zeros(3), np.ones(7), _native.LineStage.hard, 0.0, (V_S, V_S, 1, 1, 0, 0, 0), 1e-6, 1e-8)
     with pytest.raises(TypeError):
         _native.minimum_norm("not a matrix", np.zeros(6), SINGULAR_THRESHOLD, MAX_DAMPING)
     # lists are accepted and converted

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -47,9 +48,10 @@ def joint_limit_box(task, parameters) -> tuple[np.ndarray, np.ndarray] | None:
 VELOCITY_BOUNDS: list[Callable] = [joint_limit_box]
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class QpConstraints:
-    """The constraints of one call (module docstring), in rad/s.
+    """The constraints of one call (module docstring), in rad/s; read, never changed, by the lanes
+    and backends (not frozen: a frozen dataclass's construction costs a microsecond a call more).
 
     Attributes:
         floor: f = v_s (1 + margin).
@@ -72,10 +74,13 @@ class QpConstraints:
             found = bound(task, parameters)
             if found is None:
                 continue
-            lower = found[0] if lower is None else np.maximum(lower, found[0])
-            upper = found[1] if upper is None else np.minimum(upper, found[1])
-        return cls(task.stribeck_velocity * (1.0 + parameters.margin), lower, upper,
-                   slew_reach(parameters, task.period), task.dq_now)
+            if lower is None:
+                lower, upper = found
+            else:
+                lower, upper = np.maximum(lower, found[0]), np.minimum(upper, found[1])
+        accel, period = parameters.max_acceleration, task.period
+        reach = math.inf if accel is None or period is None else accel * period
+        return cls(task.stribeck_velocity * (1.0 + parameters.margin), lower, upper, reach, task.dq_now)
 
     @property
     def limited(self) -> bool:
@@ -83,35 +88,42 @@ class QpConstraints:
         return self.lower is not None
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper), -inf / inf where there is none."""
+        """(lower, upper), -inf / inf where there is none (read-only arrays then, shared)."""
         if self.lower is None:
-            n = self.current.shape[0]
-            return np.full(n, -math.inf), np.full(n, math.inf)
+            return _unbounded(self.current.shape[0])
         return self.lower, self.upper
 
     def box_window(self, normal, particular) -> tuple[float, float]:
-        """The z where every joint of p + z n is within the box (lo > hi: nowhere). Lists of floats."""
+        """The z where every joint of p + z n is within the box (lo > hi: nowhere). Vectors of
+        floats (lists or arrays)."""
         if self.lower is None:
             return -math.inf, math.inf
-        return limit_box(normal, particular, self.upper.tolist(), self.lower.tolist())
+        return limit_box(_floats(normal), _floats(particular), self.upper.tolist(), self.lower.tolist())
 
     def window(self, normal, particular, centre=None) -> tuple[float, float]:
         """Where z may be on this call: the slew around ``centre`` (theta_dot_now by default; the
         ``plan`` lane slews around its previous command) within the box, the nearest point of the
-        box when the two do not meet (:func:`slew_window`). Lists of floats; (lo > hi) when the box
-        itself leaves no z."""
+        box when the two do not meet (:func:`slew_window`). Vectors of floats (lists or arrays);
+        (lo > hi) when the box itself leaves no z."""
         box = self.box_window(normal, particular)
         if math.isinf(self.reach) or box[0] > box[1]:
             return box
-        centre = self.current.tolist() if centre is None else centre
+        normal, particular = _floats(normal), _floats(particular)
+        centre = self.current.tolist() if centre is None else _floats(centre)
         return slew_window(null_coordinate(normal, centre, particular), normal, particular, centre, self.reach, box)
 
 
-def slew_reach(parameters, period: float | None) -> float:
-    """max_acceleration x period, rad/s (inf when either is not known)."""
-    if parameters.max_acceleration is None or period is None:
-        return math.inf
-    return parameters.max_acceleration * period
+def _floats(vector) -> list:
+    return vector.tolist() if isinstance(vector, np.ndarray) else vector
+
+
+@lru_cache(maxsize=8)
+def _unbounded(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The box of n joints no bound holds: made once per n (a resolve must not pay for two
+    allocations it does not need), read-only since every call shares it."""
+    lower, upper = np.full(n, -math.inf), np.full(n, math.inf)
+    lower.flags.writeable = upper.flags.writeable = False
+    return lower, upper
 
 
 def null_coordinate(normal, current, particular) -> float:

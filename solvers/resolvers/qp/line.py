@@ -71,7 +71,7 @@ def solve_line(normal, particular, current, signs, stribeck_velocity: float, con
     with the task; the relaxed stage is then needed). ``signs`` is the sigma list used (floats).
     """
     if window is None:
-        window = constraints.window(_floats(normal), _floats(particular))
+        window = constraints.window(normal, particular)
     code, z, chosen = _native.solve_line(normal, particular, current, signs,
                                          line_parameters(stribeck_velocity, constraints.floor, parameters), window,
                                          _line_stage(stage))
@@ -88,8 +88,8 @@ def line_answer(jacobian, twist, normal, particular, current, signs, stage, z: f
     tolerances): a non-finite value, a floor below its reported slack, the box of
     ``constraints``, ||J theta_dot - x_dot|| > RESIDUAL_TOLERANCE.
     """
-    lower, upper = constraints.box()
-    return _native.line_answer(jacobian, twist, normal, particular, current, lower, upper, signs, _line_stage(stage),
+    return _native.line_answer(jacobian, twist, normal, particular, current, constraints.lower, constraints.upper,
+                               signs, _line_stage(stage),
                                z, line_parameters(stribeck_velocity, constraints.floor, parameters), FLOOR_TOLERANCE,
                                RESIDUAL_TOLERANCE)
 
@@ -101,19 +101,14 @@ def fast_lane(jacobian, twist, normal, particular, current, stribeck_velocity: f
     ``(stage, dq, slack list, signs as +-1 ints, objective)``, or None when the slack stage is
     infeasible or the answer fails its check.
     """
-    lower, upper = constraints.box()
-    window = constraints.window(normal.tolist(), particular.tolist())
-    answer = _native.qp_lane(jacobian, twist, normal, particular, current, lower, upper, None,
+    window = constraints.window(normal, particular)
+    answer = _native.qp_lane(jacobian, twist, normal, particular, current, constraints.lower, constraints.upper, None,
                              line_parameters(stribeck_velocity, constraints.floor, parameters), window,
                              FLOOR_TOLERANCE, RESIDUAL_TOLERANCE)
     if answer is None:
         return None
     code, dq, slack, chosen, objective = answer
     return _STAGES[code], dq, slack, chosen, objective
-
-
-def _floats(vector) -> list:
-    return vector.tolist() if hasattr(vector, "tolist") else list(vector)
 
 
 def _line_stage(stage: Stage | None):
