@@ -418,10 +418,10 @@ double distance_to(double z, const Interval& interval) {
     return z < interval.lo ? interval.lo - z : (z > interval.hi ? z - interval.hi : 0.0);
 }
 
-// intervals.slew: z held to |p_i + n_i z - theta_dot_now,i| <= reach for every moving joint.
-double slew_core(double z, double z_now, const ConstVectorMap& normal, const ConstVectorMap& particular,
-                 const ConstVectorMap& current, double reach, double still_joint) {
-    if (std::isinf(reach)) return z;
+// constraints.slew_bounds: the z with |p_i + n_i z - theta_dot_now,i| <= reach for every moving
+// joint; |z - z_now| <= reach where the task's own change leaves none.
+Interval slew_interval(double z_now, const ConstVectorMap& normal, const ConstVectorMap& particular,
+                       const ConstVectorMap& current, double reach, double still_joint) {
     double lo = -kInf, hi = kInf;
     for (Eigen::Index i = 0; i < normal.size(); ++i) {
         const double n_i = normal(i);
@@ -430,11 +430,43 @@ double slew_core(double z, double z_now, const ConstVectorMap& normal, const Con
         lo = std::max(lo, std::min(a, b));
         hi = std::min(hi, std::max(a, b));
     }
-    if (lo > hi) {
-        lo = z_now - reach;
-        hi = z_now + reach;
+    if (lo > hi) return Interval{z_now - reach, z_now + reach};
+    return Interval{lo, hi};
+}
+
+// intervals.slew: z held to slew_interval (unchanged for reach = inf).
+double slew_core(double z, double z_now, const ConstVectorMap& normal, const ConstVectorMap& particular,
+                 const ConstVectorMap& current, double reach, double still_joint) {
+    if (std::isinf(reach)) return z;
+    const Interval bounds = slew_interval(z_now, normal, particular, current, reach, still_joint);
+    return std::min(std::max(z, bounds.lo), bounds.hi);
+}
+
+// Compiled twin of solvers.resolvers.qp.constraints.line_window (same arguments): (lo, hi), the z
+// the box leaves (lower and upper None: no box), and within it the slew around ``current`` (reach
+// inf: none; the nearest box point when the two do not meet). lo > hi: the box leaves no z.
+py::tuple line_window(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                      const py::object& lower_in, const py::object& upper_in, double reach) {
+    constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const auto particular = vector_arg(particular_in, "particular", n);
+    const auto current = vector_arg(current_in, "current", n);
+    InArray lower_holder, upper_holder;
+    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
+    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
+    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
+    Interval box{-kInf, kInf};
+    if (lower != nullptr) {
+        box = speed_box(normal, particular, ConstVectorMap(lower, n), ConstVectorMap(upper, n), still_joint, true);
     }
-    return std::min(std::max(z, lo), hi);
+    if (std::isinf(reach) || box.lo > box.hi) return py::make_tuple(box.lo, box.hi);
+    double z_now = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) z_now += normal(i) * (current(i) - particular(i));
+    const Interval slew = slew_interval(z_now, normal, particular, current, reach, still_joint);
+    if (slew.hi < box.lo) return py::make_tuple(box.lo, box.lo);
+    if (slew.lo > box.hi) return py::make_tuple(box.hi, box.hi);
+    return py::make_tuple(std::max(slew.lo, box.lo), std::min(slew.hi, box.hi));
 }
 
 // Compiled twin of solvers.resolvers.qp.intervals.choose_interval (same arguments): None, or
@@ -509,6 +541,9 @@ void register_qp_line(pybind11::module_& m) {
     m.def("qp_lane", &qp_lane, py::arg("jacobian"), py::arg("twist"), py::arg("normal"), py::arg("particular"),
           py::arg("current"), py::arg("lower"), py::arg("upper"), py::arg("signs"), py::arg("parameters"),
           py::arg("window"), py::arg("floor_tolerance"), py::arg("residual_tolerance"));
+    m.def("line_window", &line_window, py::arg("normal"), py::arg("particular"), py::arg("current"),
+          py::arg("lower"), py::arg("upper"), py::arg("reach"),
+          "Compiled twin of solvers.resolvers.qp.constraints.line_window.");
     m.def("choose_interval", &choose_interval, py::arg("normal"), py::arg("particular"), py::arg("current"),
           py::arg("lower"), py::arg("upper"), py::arg("stribeck_velocity"), py::arg("floor"),
           py::arg("continuity_weight"), py::arg("reach"),

@@ -32,6 +32,7 @@ from typing import Callable
 
 import numpy as np
 
+from ... import _native
 from ...band import STILL_JOINT, limit_box
 
 
@@ -100,17 +101,24 @@ class QpConstraints:
             return -math.inf, math.inf
         return limit_box(_floats(normal), _floats(particular), self.upper.tolist(), self.lower.tolist())
 
-    def window(self, normal, particular, centre=None) -> tuple[float, float]:
-        """Where z may be on this call: the slew around ``centre`` (theta_dot_now by default; the
-        ``plan`` lane slews around its previous command) within the box, the nearest point of the
-        box when the two do not meet (:func:`slew_window`). Vectors of floats (lists or arrays);
+    def window(self, normal, particular) -> tuple[float, float]:
+        """Where z may be on this call: :func:`line_window` of the box and the slew around
+        theta_dot_now, by its compiled twin (``solvers._native.line_window``). Vectors of floats;
         (lo > hi) when the box itself leaves no z."""
-        box = self.box_window(normal, particular)
-        if math.isinf(self.reach) or box[0] > box[1]:
-            return box
-        normal, particular = _floats(normal), _floats(particular)
-        centre = self.current.tolist() if centre is None else _floats(centre)
-        return slew_window(null_coordinate(normal, centre, particular), normal, particular, centre, self.reach, box)
+        if self.lower is None and math.isinf(self.reach):
+            return -math.inf, math.inf
+        return _native.line_window(normal, particular, self.current, self.lower, self.upper, self.reach)
+
+
+def line_window(normal, particular, current, lower, upper, reach: float) -> tuple[float, float]:
+    """The z interval the box ``lower <= p + z n <= upper`` leaves (lower and upper None: no box),
+    and within it the slew around ``current`` (:func:`slew_window`; reach inf: no slew bound).
+    Lists of floats; (lo > hi) when the box leaves no z. The reference of the compiled twin
+    ``solvers._native.line_window`` (the same arguments)."""
+    box = (-math.inf, math.inf) if lower is None else limit_box(normal, particular, list(upper), list(lower))
+    if math.isinf(reach) or box[0] > box[1]:
+        return box
+    return slew_window(null_coordinate(normal, current, particular), normal, particular, current, reach, box)
 
 
 def _floats(vector) -> list:

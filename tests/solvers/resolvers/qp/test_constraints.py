@@ -104,3 +104,42 @@ def test_the_slew_bound_holds_on_every_backend(paper_model, backend):
         free = VelocityTask(task.jacobian, task.twist, task.dq_now, V_S)  # no period: no slew bound
         jumps.append(np.max(np.abs(QpResolver(parameters).resolve(free).dq - task.dq_now)))
     assert max(jumps) > 2.0 * reach  # the bound is what held them
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_window_is_the_reference(seed):
+    """``_native.line_window`` (what QpConstraints.window calls) gives :func:`constraints.line_window`'s
+    interval on random lines: boxes with unbounded and asymmetric joints, a joint the null space
+    does not move (inside its bounds and outside them: no z), theta_dot_now on and off the line,
+    reaches from tiny to none; equal up to the rounding of z_now's sum (the reference sums exactly)."""
+    rng = np.random.default_rng(seed)
+    kinds = {"box empty": 0, "slew within box": 0, "box wins": 0, "no slew": 0}
+    for trial in range(400):
+        normal = rng.normal(size=7)
+        still = trial % 5 == 0
+        if still:
+            normal[2] = 0.0
+        normal /= np.linalg.norm(normal)
+        particular = rng.normal(size=7) * 0.02
+        particular -= normal * (normal @ particular)
+        current = particular + rng.normal() * normal + rng.normal(size=7) * (0.0 if trial % 2 else 0.005)
+        lower, upper = -rng.uniform(0.005, 0.1, 7), rng.uniform(0.005, 0.1, 7)
+        lower[rng.random(7) < 0.2] = -np.inf
+        upper[rng.random(7) < 0.2] = np.inf
+        if still and trial % 10 == 0:
+            lower[2] = particular[2] + 0.01  # the still joint outside its bounds: no z at all
+        reach = [np.inf, 1e-4, 5e-3, 0.5][trial % 4]
+        boxed = trial % 7 != 0
+        box = (lower.tolist(), upper.tolist()) if boxed else (None, None)
+        expected = qp_constraints.line_window(normal.tolist(), particular.tolist(), current.tolist(), *box, reach)
+        got = _native_window(normal, particular, current, lower if boxed else None, upper if boxed else None, reach)
+        assert got == pytest.approx(expected, rel=1e-12, abs=1e-15), (trial, got, expected)
+        kinds["box empty" if expected[0] > expected[1] else "no slew" if np.isinf(reach)
+              else "box wins" if expected[0] == expected[1] else "slew within box"] += 1
+    assert all(count > 0 for count in kinds.values()), kinds
+
+
+def _native_window(normal, particular, current, lower, upper, reach):
+    from solvers import _native
+
+    return _native.line_window(normal, particular, current, lower, upper, reach)
