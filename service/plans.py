@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import orjson
@@ -44,7 +44,7 @@ from .translate import scenario_for, scenario_problem
 #: The job kind of plans, stored or queued.
 KIND = "plan"
 #: The search settings' field names on the wire (``search.<name>``); the others are the request's own.
-_SEARCH_FIELDS = ("beam_width", "grid", "passes", "torque_ratio", "cell")
+_SEARCH_FIELDS = frozenset(field.name for field in fields(SearchSettings))
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ from typing import Annotated
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+from solvers.parameters.planning import MAX_EVALUATIONS
+
 
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="STRIBECK_", extra="ignore")
@@ -72,7 +74,7 @@ class Settings(BaseSettings):
     )
     max_sweep_runs: int = Field(20_000, ge=1, description="Most runs (scenarios x variants) one sweep may have.")
     max_plan_evaluations: int = Field(
-        3_000_000, ge=1, le=3_000_000,
+        MAX_EVALUATIONS, ge=1, le=MAX_EVALUATIONS,
         description="Most candidate evaluations (beam width x control steps x passes) of one plan: /v1/plan and the "
         "plan each simulate/compare/sweep run with the qp's 'plan' sign policy makes (~30 us each here; 3e6 is "
         "the planner's own cap).",

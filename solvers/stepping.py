@@ -80,9 +80,10 @@ class CommandStepper:
         self.resolver = resolver
         self.settings = settings
         path_preview = getattr(resolver, "path_preview", None) if history else None
-        self.preview = path_preview() if callable(path_preview) else None
         if plan is not None:
             self.preview = plan.follower()
+        else:
+            self.preview = path_preview() if callable(path_preview) else None
         self.command = np.zeros(dof)
         self.steps = 0
 

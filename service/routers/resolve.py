@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 from fastapi import APIRouter, Request
-from pydantic import BaseModel
 from starlette.responses import Response
 
 from schemas.resolve import BatchRequest, BatchResponse, ResolveRequest, ResolveResponse, StepStateFields
@@ -45,27 +42,13 @@ def setup_key(request) -> tuple:
     """A hashable key of everything but the state in a resolve request (robot, resolver and its
     parameter block, v_s, limits, control period, gain): requests with equal keys have identical
     setups. Every field outside :class:`~schemas.resolve.StepStateFields` takes part, so a field
-    added to the request later keeps requests that differ in it apart."""
-    return (type(request), *(_key_part(getattr(request, name)) for name in _setup_fields(type(request))))
+    added to the request later keeps requests that differ in it apart; JSON writes floats exactly,
+    so 0.0 and -0.0 (equal in Python, different numbers to a solver) stay apart too."""
+    return type(request), request.model_dump_json(exclude=_STATE_FIELDS)
 
 
-@lru_cache(maxsize=64)
-def _setup_fields(variant: type) -> tuple[str, ...]:
-    """The fields of a request variant that are not its state (what :func:`setup_key` reads)."""
-    return tuple(name for name in variant.model_fields if name not in StepStateFields.model_fields)
-
-
-def _key_part(value):
-    """``value`` as part of a :func:`setup_key`, equal only for identical values: a float by its
-    exact hex form (0.0 == -0.0 in Python, but they are different numbers to a solver), a list as
-    a tuple, a nested block by its JSON (which writes floats exactly, -0.0 included)."""
-    if isinstance(value, float):
-        return value.hex()
-    if isinstance(value, list):
-        return tuple(_key_part(item) for item in value)
-    if isinstance(value, BaseModel):
-        return value.model_dump_json()
-    return value
+#: The fields of a request that are its state, not its setup (what :func:`setup_key` leaves out).
+_STATE_FIELDS = set(StepStateFields.model_fields)
 
 
 def resolve_entries(app_state, requests: list, should_stop) -> list[dict]:

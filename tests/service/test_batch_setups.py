@@ -1,6 +1,8 @@
 """/v1/resolve/batch builds one resolver, limits and step settings per distinct setup in a batch,
 and still answers every entry exactly as /v1/resolve answers it alone."""
 
+import math
+
 import pytest
 
 from schemas.resolve import BatchRequest
@@ -78,7 +80,11 @@ def test_setup_keys_tell_apart_what_compares_equal_in_python():
     assert keys[0] != keys[1]  # 0.0 == -0.0, but they are different numbers
     assert keys[0] == keys[2]  # the state is no part of the setup
     assert keys[3] != keys[0]
-    assert resolve_router._key_part(-0.0) != resolve_router._key_part(0.0)  # a top-level float alike
+    # a top-level float alike: one ulp apart is another setup
+    one_ulp = BatchRequest.model_validate({"requests": [
+        resolve_body("qp", control_period=0.1), resolve_body("qp", control_period=math.nextafter(0.1, 1.0)),
+    ]}).requests
+    assert resolve_router.setup_key(one_ulp[0]) != resolve_router.setup_key(one_ulp[1])
 
 
 @pytest.mark.parametrize(("bodies", "field"), [

@@ -2,10 +2,10 @@
 
 Along a one-dimensional null space every task solution is theta_dot = p + z n (p = J^+ x_dot, n
 the unit null vector, z in rad/s). The floors |theta_dot_i| >= v_s (1 + margin) within the box
-lower_i <= theta_dot_i <= upper_i leave a union of intervals of z (:func:`solvers.band.line_intervals`), and fixing the signs sigma picks
-one of them (the floors of one sign pattern are convex: one interval, or nothing). ``keep``
-picks the pattern of theta_dot_now, which may name an empty set; this policy picks among the
-intervals that exist:
+lower_i <= theta_dot_i <= upper_i leave a union of intervals of z
+(:func:`solvers.band.line_intervals`), and fixing the signs sigma picks one of them (the floors of
+one sign pattern are convex: one interval, or nothing). ``keep`` picks the pattern of
+theta_dot_now, which may name an empty set; this policy picks among the intervals that exist:
 
 1. ``z_now = n . (theta_dot_now - p)``, where the current velocity sits on this step's line;
 2. the interval containing z_now, if any: no switch without need;

@@ -54,27 +54,24 @@ def line_parameters(stribeck_velocity: float, floor: float, parameters) -> tuple
             parameters.continuity_weight, ZERO_FRACTION, STILL_JOINT)
 
 
-def solve_line(normal, particular, current, signs, stribeck_velocity: float, constraints, parameters,
-               stage=None, window=None):
+def solve_line(normal, particular, current, signs, stribeck_velocity: float, constraints, parameters, stage=None):
     """The minimiser z (rad/s along ``normal``) of one stage: ``(stage, z, signs)``.
 
     Arguments are vectors (lists or arrays of n floats): ``normal`` the unit null vector n (all
     zeros for a square J), ``particular`` p = J^+ x_dot, ``current`` theta_dot_now, ``signs``
     sigma, or None to read them by the ``keep`` policy in the same pass
     (:func:`.signs.choose_signs` defines it; tests check they agree). ``constraints`` the call's
-    :class:`.QpConstraints`, ``parameters`` its :class:`.QpParameters`; ``window`` the interval of z
-    (default: ``constraints.window``, the box and the slew).
+    :class:`.QpConstraints` (z is held to its window: the box and the slew), ``parameters`` its
+    :class:`.QpParameters`.
 
     ``stage`` None: the first feasible of hard and slack (the fast lane); Stage.HARD or
     Stage.SLACK: that stage alone (the backend protocol). ``z`` is None when the stage returned
     is infeasible (for ``stage`` None: slack infeasible, i.e. the box alone cannot be met
     with the task; the relaxed stage is then needed). ``signs`` is the sigma list used (floats).
     """
-    if window is None:
-        window = constraints.window(normal, particular)
     code, z, chosen = _native.solve_line(normal, particular, current, signs,
-                                         line_parameters(stribeck_velocity, constraints.floor, parameters), window,
-                                         _line_stage(stage))
+                                         line_parameters(stribeck_velocity, constraints.floor, parameters),
+                                         constraints.window(normal, particular), _line_stage(stage))
     return _STAGES[code], z, chosen
 
 

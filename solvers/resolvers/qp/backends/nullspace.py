@@ -16,8 +16,9 @@ intervals for the hard stage, a breakpoint sweep of a convex piecewise quadratic
 stage).
 
 For k > 1 (e.g. a 3-D position task: k = 4) the reduced QP (k, or k + n with slack, variables)
-goes to DAQP, with the box and without a slew bound (the slew is defined on a 1-D kernel). The relaxed stage keeps the equality out, so it is not reducible: this backend
-reports it unsupported and the resolver hands it to the next backend.
+goes to DAQP, with the box and without a slew bound (the slew is defined on a 1-D kernel). The
+relaxed stage keeps the equality out, so it is not reducible: this backend reports it unsupported
+and the resolver hands it to the next backend.
 
 Tested against the generic QP (tests/solvers/resolvers/qp/backends/test_nullspace.py).
 """
