@@ -82,9 +82,11 @@ def test_rss_stays_flat_under_a_flood_of_aborted_simulations():
     peak = max(rss for _, rss in samples)
     mib = [round(rss / 2**20, 1) for _, rss in samples[:: max(1, len(samples) // 12)]]
     assert peak <= 1.10 * baseline, f"RSS after warm-up {baseline / 2**20:.1f} MiB, peak {peak / 2**20:.1f} MiB: {mib}"
-    # Every run was aborted (a 200 is a run that finished before its reset was seen); 400: a reset
-    # before the body was in.
-    assert set(counts) <= {"503", "429", "400"}, counts
+    # Nearly every run was aborted; 400: a reset before the body was in. A 200 is a run that
+    # finished before its reset was seen: the reset races the run, and on a loaded machine it
+    # loses about once in several thousand (measured: 1 of 5,765), so a few are allowed.
+    assert set(counts) <= {"503", "429", "400", "200"}, counts
+    assert counts.get("200", 0.0) <= 1e-3 * counts.get("503", 0.0), counts
     assert "Traceback" not in log
     print(f"\n{time.monotonic() - started:.1f} s: {samples[-1][0] - samples[0][0]:.0f} aborted runs after {WARM_UP} of warm-up: RSS "
           f"{baseline / 2**20:.1f} -> peak {peak / 2**20:.1f} MiB; samples {mib}")
