@@ -48,6 +48,13 @@ ParallelCompile("NPY_NUM_BUILD_JOBS").install()
 # -O3 and no -ffast-math: the kernels rely on NaN comparing false (IEEE semantics).
 OPTIMISE = ["-O3", "-DNDEBUG", "-DEIGEN_MPL2_ONLY"]
 
+NATIVE_HEADERS = ["solvers/native/arrays.hpp", "solvers/native/floating_base.hpp", "solvers/native/kernels.hpp",
+                  "solvers/native/command_step.hpp"]
+#: The kernels one command step calls: compiled into both modules, so that solvers._kinematics'
+#: loop calls the same code as solvers._native's functions (one source, two builds).
+STEP_SOURCES = ["solvers/native/linalg.cpp", "solvers/native/qp_line.cpp", "solvers/native/diagnostics.cpp",
+                "solvers/native/limits.cpp", "solvers/native/command_step.cpp"]
+
 native = Pybind11Extension(
     "solvers._native",
     # module.cpp holds PYBIND11_MODULE; each other file registers one concept's functions.
@@ -61,8 +68,9 @@ native = Pybind11Extension(
         "solvers/native/servo.cpp",
         "solvers/native/limits.cpp",
         "solvers/native/preview.cpp",
+        "solvers/native/command_step.cpp",
     ],
-    depends=["solvers/native/arrays.hpp", "solvers/native/floating_base.hpp"],
+    depends=NATIVE_HEADERS,
     include_dirs=[eigen_include()],
     cxx_std=17,
     extra_compile_args=OPTIMISE,
@@ -73,9 +81,10 @@ boost = cmeel_prefix("boost/version.hpp", "libboost_serialization.so", "cmeel-bo
 kinematics = Pybind11Extension(
     "solvers._kinematics",
     # load.cpp (the model's deserialisation, most of the compile time) compiles beside module.cpp.
-    ["solvers/native/kinematics/module.cpp", "solvers/native/kinematics/load.cpp"],
-    depends=["solvers/native/arrays.hpp", "solvers/native/floating_base.hpp",
-             "solvers/native/kinematics/pinocchio.hpp"],
+    # loop.cpp runs a whole control loop on the kernels of STEP_SOURCES, compiled in here too.
+    ["solvers/native/kinematics/module.cpp", "solvers/native/kinematics/load.cpp",
+     "solvers/native/kinematics/loop.cpp", *STEP_SOURCES],
+    depends=[*NATIVE_HEADERS, "solvers/native/kinematics/pinocchio.hpp", "solvers/native/kinematics/workspace.hpp"],
     include_dirs=[eigen_include(), str(pinocchio / "include"), str(boost / "include")],
     library_dirs=[str(pinocchio / "lib"), str(boost / "lib")],
     libraries=["pinocchio_default", "boost_serialization"],

@@ -20,9 +20,10 @@ Every call timed alone (``perf_counter_ns``), rows interleaved in ``--rounds`` s
 off (bench_resolvers.time_rows): median, p95, p99 (us) and the median ratio to pink+daqp.
 
 The run: the paper's 40 s scenario at 1 kHz (40,001 samples), default qp, kinematic plant, friction
-and torques on, ``--repeats`` times on the product path and as many on the Python reference path
-(the same loop with the three pieces above swapped for their references: :func:`python_reference_path`),
-alternated; and 40,000 pink+daqp steps (the random states, cycled) timed as one loop, as often, in
+and torques on, ``--repeats`` times each on the product path (the compiled loop,
+solvers/simulation/compiled.py), on the Python loop (``simulate(..., compiled=False)``: every step
+through ``CommandStepper.step``, the compiled loop's reference) and on the Python loop with the
+three pieces above swapped for their references (:func:`python_reference_path`), alternated; and 40,000 pink+daqp steps (the random states, cycled) timed as one loop, as often, in
 the same alternation. Reported: wall-time medians (and process CPU time, less sensitive to other
 load) and the ratios measured in this run. The machine's load average is printed: it is shared, so
 read the ratios.
@@ -133,18 +134,21 @@ def run_comparison(model: FreeFloatingModel, states, repeats: int) -> dict[str, 
     pink = pink_steps(("daqp",)).get(BASELINE)
     warm_up = scenario.with_changes(duration=1.0, window=(0.1, 0.9))
     simulate(model, warm_up, resolver)
+    simulate(model, warm_up, resolver, compiled=False)
     with python_reference_path(model):
-        simulate(model, warm_up, resolver)
+        simulate(model, warm_up, resolver, compiled=False)
 
     def reference_run():
         with python_reference_path(model):
-            simulate(model, scenario, resolver)
+            simulate(model, scenario, resolver, compiled=False)
 
     def pink_run():
         for i in range(PINK_STEPS):
             pink(states[i % len(states)])
 
-    runs = {"compiled": lambda: simulate(model, scenario, resolver), "Python reference": reference_run}
+    runs = {"compiled loop": lambda: simulate(model, scenario, resolver),
+            "Python loop": lambda: simulate(model, scenario, resolver, compiled=False),
+            "Python loop, Python kinematics": reference_run}
     if pink is not None:
         runs[f"{PINK_STEPS} {BASELINE} steps"] = pink_run
     times = {name: {"wall_s": [], "cpu_s": []} for name in runs}
@@ -160,12 +164,12 @@ def run_comparison(model: FreeFloatingModel, states, repeats: int) -> dict[str, 
 def run_table(times: dict) -> str:
     pink = next((name for name in times if BASELINE in name), None)
     medians = {name: {kind: statistics.median(values) for kind, values in entry.items()} for name, entry in times.items()}
-    lines = ["| 40 s at 1 kHz, default qp | wall median s | CPU median s | x compiled (wall) | x pink+daqp (wall) |",
+    lines = ["| 40 s at 1 kHz, default qp | wall median s | CPU median s | x compiled loop (wall) | x pink+daqp (wall) |",
              "| --- | ---: | ---: | ---: | ---: |"]
     for name, median in medians.items():
         versus_pink = f"{median['wall_s'] / medians[pink]['wall_s']:.2f}" if pink else "-"
         lines.append(f"| {name} | {median['wall_s']:.2f} | {median['cpu_s']:.2f} | "
-                     f"{median['wall_s'] / medians['compiled']['wall_s']:.2f} | {versus_pink} |")
+                     f"{median['wall_s'] / medians['compiled loop']['wall_s']:.2f} | {versus_pink} |")
     return "\n".join(lines)
 
 

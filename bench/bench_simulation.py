@@ -9,8 +9,9 @@ Targets: <= 2.0 s with the QP resolver at 1 kHz on the kinematic plant; <= 3 s (
 qp at 100 Hz on the servo plant (``--plants``), on the project's 2-core machine. Every (plant,
 resolver) pair is run ``--repeats`` times after a warm-up; the report gives the median, min and max
 wall time, the ratio to the first pair (the baseline) measured in the same process, and, on the
-kinematic plant, where one run's time goes: resolve() calls (timed around each call in one extra run; the per-step solve time percentiles,
-resolve's own timer, come from the run's series),
+kinematic plant, where one run's time goes: resolve() calls (timed around each call in one extra run;
+in the compiled loop, the compiled step's own timer; the per-step solve time percentiles, resolve's
+own timer, come from the run's series),
 kinematics (model.step_kinematics, what the loop calls, at every sample, re-timed), the rest of the control loop (path, CLIK,
 integration, bookkeeping), friction (LuGre over the series) and torques (free-floating dynamics).
 The machine's load average is printed too: the numbers are only comparable at the same load; the
@@ -70,14 +71,28 @@ class TimedResolve:
 
 
 def timed_run(model, scenario, resolver):
-    """One simulate() with resolve() calls timed from outside: (result, resolve CPU s, total CPU s)."""
+    """One simulate() with resolve() calls timed from outside: (result, resolve CPU s, total CPU s).
+
+    Samples the compiled loop takes (solvers/simulation/compiled.py) call no Python resolve(): their
+    resolve time is the compiled step's own timer (the series' solve_time_us: the box, J^+ x_dot,
+    the lanes, the diagnostics), added for every sample the Python stepper did not take."""
     timer = TimedResolve()
-    stepping.resolve = timer
+    python_samples = []
+    step = stepping.CommandStepper.step
+
+    def counted(self, *args, **kwargs):
+        python_samples.append(self.steps)
+        return step(self, *args, **kwargs)
+
+    stepping.resolve, stepping.CommandStepper.step = timer, counted
     start = clock()
     try:
-        return simulate(model, scenario, resolver), timer.seconds, clock() - start
+        result = simulate(model, scenario, resolver)
+        total = clock() - start
     finally:
-        stepping.resolve = timer.inner
+        stepping.resolve, stepping.CommandStepper.step = timer.inner, step
+    compiled_us = np.delete(result.series["solve_time_us"], python_samples).sum()
+    return result, timer.seconds + compiled_us * 1e-6, total
 
 
 def breakdown(model, scenario, result, resolve_s: float, total_s: float) -> dict[str, float]:

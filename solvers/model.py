@@ -317,6 +317,16 @@ class FreeFloatingModel:
         Lie-group exponential of the free-flyer (Pinocchio's ``integrate(model, q, v h)``), a new array."""
         return self._compiled.integrate(q_full, velocity, period)
 
+    def kinematic_loop(self, config: tuple, limits: np.ndarray, path, weights: np.ndarray,
+                       gain: float) -> _kinematics.KinematicLoop:
+        """A compiled control loop on this model's kinematic plant (:mod:`.simulation.compiled`):
+        ``config`` the compiled step's tuple, ``limits`` the (3, n) kinematic rows, ``path`` the
+        sampled (positions, rotations, feed-forward twists), ``weights`` the window weights, ``gain``
+        the CLIK gain. A new loop (with its own workspace) per run."""
+        positions, rotations, feed_forward = path
+        return _kinematics.KinematicLoop(self._compiled, config, limits, positions, rotations, feed_forward, weights,
+                                         gain)
+
     def end_effector_pose(self, q_full: np.ndarray) -> pin.SE3:
         """Pose of the end-effector frame in the inertial frame."""
         data = self.data

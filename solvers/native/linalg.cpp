@@ -1,13 +1,13 @@
 // The pseudo-inverse and the minimum-norm solution J^+ x_dot (solvers/linalg.py).
 
-#include "arrays.hpp"
+#include "kernels.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace {
+namespace native {
 
-using namespace native;
+namespace {
 
 // Pseudo-inverse
 
@@ -101,7 +101,7 @@ py::tuple pseudoinverse(const InArray& jacobian_in, const py::object& twist_in, 
 constexpr double kMaxQrCondition = 1e4;
 
 template <int Rows, int Cols>
-py::object minimum_norm_qr(const ConstMatrixMap& jac, const ConstVectorMap& twist, double threshold) {
+bool minimum_norm_qr_sized(const ConstMatrixMap& jac, const ConstVectorMap& twist, double threshold, MinimumNorm& out) {
     using Transposed = Eigen::Matrix<double, Cols, Rows>;
     using Square = Eigen::Matrix<double, Rows, Rows>;
     const auto rows = jac.rows(), cols = jac.cols();
@@ -110,29 +110,39 @@ py::object minimum_norm_qr(const ConstMatrixMap& jac, const ConstVectorMap& twis
     const Square r = qr.matrixQR().topRows(rows).template triangularView<Eigen::Upper>();
     const Square gram = r.transpose() * r;
     const Eigen::SelfAdjointEigenSolver<Square> eigen(gram, Eigen::EigenvaluesOnly);
-    if (eigen.info() != Eigen::Success) return py::none();
+    if (eigen.info() != Eigen::Success) return false;
     const auto& squares = eigen.eigenvalues();  // ascending
     const double sigma_min = std::sqrt(std::max(squares(0), 0.0));
     // kMaxQrCondition keeps the Gram eigenvalues' relative error, eps kappa^2, below ~1e-8
     const double sigma_max = std::sqrt(std::max(squares(rows - 1), 0.0));
     if (!(sigma_min >= threshold && sigma_min > 0.0 && sigma_min * kMaxQrCondition >= sigma_max &&
           std::isfinite(sigma_max))) {
-        return py::none();
+        return false;
     }
-    auto sigma_out = new_vector(rows);
-    auto sigma = vector_view(sigma_out);
-    for (Eigen::Index i = 0; i < rows; ++i) sigma(i) = std::sqrt(squares(rows - 1 - i));
+    out.sigma.resize(rows);
+    for (Eigen::Index i = 0; i < rows; ++i) out.sigma(i) = std::sqrt(squares(rows - 1 - i));
+    out.sigma_min = sigma_min;
     // columns: [R^-T x_dot; 0] then e_m ... e_{n-1}; Q times them gives J^+ x_dot and ker J.
     Eigen::Matrix<double, Cols, Eigen::Dynamic> block = Eigen::Matrix<double, Cols, Eigen::Dynamic>::Zero(cols, cols - rows + 1);
     block.col(0).head(rows) = r.transpose().template triangularView<Eigen::Lower>().solve(twist);
     for (Eigen::Index j = rows; j < cols; ++j) block(j, j - rows + 1) = 1.0;
     block.applyOnTheLeft(qr.householderQ());
-    auto kernel_out = new_matrix(cols - rows, cols);
-    matrix_view(kernel_out) = block.rightCols(cols - rows).transpose();
-    auto particular_out = new_vector(cols);
-    vector_view(particular_out) = block.col(0);
-    return py::make_tuple(kernel_out, sigma_out, sigma_min, particular_out);
+    out.kernel = block.rightCols(cols - rows).transpose();
+    out.particular = block.col(0);
+    return true;
 }
+
+}  // namespace
+
+bool minimum_norm_qr_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, double threshold, MinimumNorm& out) {
+    const auto rows = jac.rows(), cols = jac.cols();
+    if (!(rows < cols)) return false;
+    if (rows == 6 && cols == 7) return minimum_norm_qr_sized<6, 7>(jac, twist, threshold, out);
+    if (rows == 3 && cols == 7) return minimum_norm_qr_sized<3, 7>(jac, twist, threshold, out);
+    return minimum_norm_qr_sized<Eigen::Dynamic, Eigen::Dynamic>(jac, twist, threshold, out);
+}
+
+namespace {
 
 // J^+ x_dot and what the resolvers need of J, by the cheapest exact route: minimum_norm_qr's
 // 4-tuple when it takes the case (wide J, sigma_min >= singular_threshold, kappa <= 1e4), else
@@ -142,21 +152,24 @@ py::tuple minimum_norm(const InArray& jacobian_in, const InArray& twist_in, doub
     check_jacobian(jac);
     const auto twist = vector_arg(twist_in, "twist", jac.rows());
     const auto rows = jac.rows(), cols = jac.cols();
-    if (rows < cols) {
-        py::object fast;
-        if (rows == 6 && cols == 7) {
-            fast = minimum_norm_qr<6, 7>(jac, twist, threshold);
-        } else if (rows == 3 && cols == 7) {
-            fast = minimum_norm_qr<3, 7>(jac, twist, threshold);
-        } else {
-            fast = minimum_norm_qr<Eigen::Dynamic, Eigen::Dynamic>(jac, twist, threshold);
-        }
-        if (!fast.is_none()) return fast;
+    MinimumNorm fast;
+    if (minimum_norm_qr_core(jac, twist, threshold, fast)) {
+        auto kernel_out = new_matrix(fast.kernel.rows(), cols);
+        matrix_view(kernel_out) = fast.kernel;
+        auto sigma_out = new_vector(rows);
+        vector_view(sigma_out) = fast.sigma;
+        auto particular_out = new_vector(cols);
+        vector_view(particular_out) = fast.particular;
+        return py::make_tuple(kernel_out, sigma_out, fast.sigma_min, particular_out);
     }
     return svd_dispatch(jac, twist_in, threshold, max_damping);
 }
 
 }  // namespace
+
+}  // namespace native
+
+using namespace native;
 
 void register_linalg(pybind11::module_& m) {
     m.def("minimum_norm", &minimum_norm, py::arg("jacobian"), py::arg("twist"), py::arg("singular_threshold"),

@@ -17,6 +17,8 @@
 //   limits.cpp       velocity_box, scale_factor, at_bounds
 //                                           the joint limits' box, safety layer   (solvers/limits.py)
 //   preview.cpp      plan_null_path         the qp's preview plan                 (solvers/resolvers/qp/preview.py)
+//   command_step.cpp command_step           one CommandStepper step of pinv or the qp's lanes
+//                                                                                 (solvers/stepping.py)
 //
 // A function with a Python reference (gpm_step, damping_for, keep_signs, choose_interval, plan_null_path,
 // momentum_velocity and limits.cpp's)
@@ -33,7 +35,7 @@
 // To add a concept: a new file defining `void register_<concept>(pybind11::module_& m)`, its
 // declaration and call below, and its path in setup.py.
 
-#include "arrays.hpp"
+#include "kernels.hpp"
 
 void register_model(pybind11::module_& m);
 void register_linalg(pybind11::module_& m);
@@ -43,6 +45,7 @@ void register_diagnostics(pybind11::module_& m);
 void register_servo(pybind11::module_& m);
 void register_limits(pybind11::module_& m);
 void register_preview(pybind11::module_& m);
+void register_command_step(pybind11::module_& m);
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "Compiled per-step arithmetic of stribeck's resolvers (solvers/native/module.cpp lists the files).";
@@ -62,4 +65,5 @@ PYBIND11_MODULE(_native, m) {
     register_servo(m);
     register_limits(m);
     register_preview(m);
+    register_command_step(m);
 }

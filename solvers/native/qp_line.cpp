@@ -1,6 +1,10 @@
 // The slack QP in closed form on a one-dimensional kernel (solvers/resolvers/qp/line.py has the maths).
+//
+// The closed forms are native:: functions (kernels.hpp declares them) so that the command step
+// (command_step.cpp) calls them without Python objects; the _native functions below convert
+// arguments and results around them.
 
-#include "arrays.hpp"
+#include "kernels.hpp"
 
 #include <pybind11/stl.h>
 
@@ -10,27 +14,9 @@
 #include <utility>
 #include <vector>
 
+namespace native {
+
 namespace {
-
-using namespace native;
-
-// The slack QP on a one-dimensional kernel (solvers/resolvers/qp/line.py has the maths)
-
-// What the closed forms read of the call's constraints (solvers/resolvers/qp/constraints.py) and
-// of its parameters; the box and the slew arrive as the window of z they leave.
-struct LineParameters {
-    double stribeck_velocity;
-    double floor;  // v_s (1 + margin), rad/s
-    double slack_linear_weight;
-    double slack_quadratic_weight;
-    double continuity_weight;
-    double zero_fraction;  // signs.ZERO_FRACTION
-    double still_joint;    // line.STILL_JOINT
-};
-
-// The stages of solvers.resolvers.qp.problem.Stage that have a closed form here; exposed to Python
-// as _native.LineStage with the same member names as Stage's values.
-enum class LineStage { hard, slack };
 
 // A stage leaves as its name (a str): comparing and hashing pybind11 enum objects in Python
 // costs more than the closed-form solve itself, a str is looked up at dict speed.
@@ -42,12 +28,6 @@ bool keep_positive(double now, double reference, double stribeck_velocity, doubl
     // clear of the band: stay on the side it moves on; inside it: the side of J^+ x_dot, +1 when ~0
     return now >= stribeck_velocity || (now > -stribeck_velocity && reference >= -zero);
 }
-
-struct LineSolution {
-    LineStage stage;
-    double z;  // NaN: the stage returned is infeasible
-    std::vector<double> signs;
-};
 
 struct Event {
     double breakpoint;
@@ -61,276 +41,6 @@ struct Event {
         return d_linear < other.d_linear;
     }
 };
-
-struct Window {
-    double lo, hi;  // lo > hi: no z
-};
-
-// The minimiser z along n of one stage (no stage: the first feasible of hard and slack), within
-// ``window`` (the box and the slew, constraints.QpConstraints.window). signs empty: chosen by the
-// keep policy in the same pass.
-LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
-                             const ConstVectorMap& current, const double* given_signs,
-                             const LineParameters& p, Window window, std::optional<LineStage> stage) {
-    const double vs = p.stribeck_velocity;
-    const double floor = p.floor;
-    const double linear_weight = p.slack_linear_weight * vs;  // w_1 per rad/s of slack
-    const double quadratic_weight = p.slack_quadratic_weight;
-    const double zero = p.zero_fraction * vs;
-    const auto n = normal.size();
-    LineSolution out{LineStage::hard, kNaN, std::vector<double>(static_cast<size_t>(n))};
-    double c = 0.0;
-    double lo = -kInf, hi = kInf;  // the floors' interval (hard stage)
-    const double box_lo = window.lo, box_hi = window.hi;  // both stages
-    bool floors_possible = true;
-    double curvature = 0.0, offset = 0.0;  // slacks active at z -> -inf: sum alpha^2, alpha (w_1 + w_2 r)
-    std::vector<Event> events;
-    events.reserve(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) {
-        const double n_i = normal(i), p_i = particular(i), now = current(i);
-        bool positive;
-        if (given_signs == nullptr) {  // keep: sign of theta_dot_now when clear of the band, else of p
-            positive = keep_positive(now, p_i, vs, zero);
-        } else {
-            positive = given_signs[i] > 0.0;
-        }
-        double alpha, r;
-        if (positive) {
-            out.signs[static_cast<size_t>(i)] = 1.0;
-            alpha = n_i;
-            r = floor - p_i;
-        } else {
-            out.signs[static_cast<size_t>(i)] = -1.0;
-            alpha = -n_i;
-            r = floor + p_i;
-        }
-        c += n_i * (now - p_i);
-        if (alpha > p.still_joint) {  // floor: z >= r / alpha; slack active left of it
-            const double breakpoint = r / alpha;
-            if (breakpoint > lo) lo = breakpoint;
-            const double square = alpha * alpha, linear = alpha * (linear_weight + quadratic_weight * r);
-            curvature += square;
-            offset += linear;
-            events.push_back({breakpoint, -square, -linear});
-        } else if (alpha < -p.still_joint) {  // floor: z <= r / alpha; slack active right of it
-            const double breakpoint = r / alpha;
-            if (breakpoint < hi) hi = breakpoint;
-            events.push_back({breakpoint, alpha * alpha, alpha * (linear_weight + quadratic_weight * r)});
-        } else if (r > 0.0) {  // a joint the null space cannot move, below its floor
-            floors_possible = false;
-        }
-    }
-    c *= p.continuity_weight;
-    const double a = 1.0 + p.continuity_weight;
-    const bool box_possible = box_lo <= box_hi;
-    if (stage != LineStage::slack) {
-        if (lo < box_lo) lo = box_lo;
-        if (hi > box_hi) hi = box_hi;
-        if (floors_possible && box_possible && lo <= hi) {
-            const double z = c / a;
-            out.stage = LineStage::hard;
-            out.z = z < lo ? lo : (z > hi ? hi : z);
-            return out;
-        }
-        if (stage == LineStage::hard) {
-            out.stage = LineStage::hard;
-            return out;
-        }
-    }
-    out.stage = LineStage::slack;
-    if (!box_possible) return out;
-    std::sort(events.begin(), events.end());
-    double left = -kInf;
-    double z = (c + offset) / (a + quadratic_weight * curvature);
-    for (const Event& event : events) {
-        z = (c + offset) / (a + quadratic_weight * curvature);
-        if (z <= event.breakpoint) break;
-        curvature += event.d_square;
-        offset += event.d_linear;
-        left = event.breakpoint;
-        z = (c + offset) / (a + quadratic_weight * curvature);
-    }
-    if (z < left) z = left;
-    out.z = z < box_lo ? box_lo : (z > box_hi ? box_hi : z);
-    return out;
-}
-
-struct LineAnswer {
-    bool ok;
-    py::array_t<double> dq;
-    std::vector<double> slack;
-    double objective;
-};
-
-// theta_dot = p + z n, checked (the tolerances of qp/verify.py: the task, the floors with their
-// slack, the box lower <= theta_dot <= upper; lower and upper nullptr: no box), with its slack and
-// objective.
-LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
-                            const ConstVectorMap& particular, const ConstVectorMap& current,
-                            const double* lower, const double* upper,
-                            const std::vector<double>& signs, LineStage stage, double z, const LineParameters& p,
-                            double floor_tolerance, double residual_tolerance) {
-    const double vs = p.stribeck_velocity;
-    const double tolerance = floor_tolerance * vs;
-    const double floor = p.floor;
-    const double lowest = floor - tolerance;
-    const auto n = normal.size();
-    LineAnswer out{false, new_vector(n), std::vector<double>(static_cast<size_t>(n), 0.0), 0.0};
-    auto dq = vector_view(out.dq);
-    double continuity = 0.0, total = 0.0, squares = 0.0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-        const double d = particular(i) + normal(i) * z;
-        const double sign = signs[static_cast<size_t>(i)];
-        double e = 0.0;
-        if (stage != LineStage::hard) {
-            e = floor - sign * d;  // the slack that makes the floor hold
-            if (!(e <= tolerance)) {  // active slack (NaN goes here and fails below)
-                total += e;
-                squares += e * e;
-            } else {  // floor held, or short by rounding only
-                e = 0.0;
-            }
-        }
-        if (!(sign * d + e >= lowest)) return out;  // NaN fails too
-        if (lower != nullptr && !(lower[i] - tolerance <= d && d <= upper[i] + tolerance)) return out;
-        dq(i) = d;
-        out.slack[static_cast<size_t>(i)] = e;
-        const double step = d - current(i);
-        continuity += step * step;
-    }
-    // |theta_dot - p|^2 = z^2: n is a unit singular vector
-    out.objective = (0.5 * z * z + 0.5 * p.continuity_weight * continuity + p.slack_linear_weight * vs * total +
-                     0.5 * p.slack_quadratic_weight * squares) / (vs * vs);
-    const double residual = (jac * dq - twist).stableNorm();
-    out.ok = residual <= residual_tolerance;  // NaN fails
-    return out;
-}
-
-LineParameters line_parameters(const py::tuple& values) {
-    if (values.size() != 7) throw py::value_error("line parameters must be a 7-tuple");
-    return LineParameters{values[0].cast<double>(), values[1].cast<double>(), values[2].cast<double>(),
-                          values[3].cast<double>(), values[4].cast<double>(), values[5].cast<double>(),
-                          values[6].cast<double>()};
-}
-
-// sigma from None (nullptr: the keep policy) or a vector of n floats, held alive by ``holder``.
-const double* optional_signs(const py::object& signs_in, InArray& holder, py::ssize_t n) {
-    if (signs_in.is_none()) return nullptr;
-    holder = InArray::ensure(signs_in);
-    if (!holder) throw py::value_error("signs must be a vector of floats");
-    return vector_arg(holder, "signs", n).data();
-}
-
-py::list to_list(const std::vector<double>& values) {
-    py::list out(values.size());
-    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
-    return out;
-}
-
-// (stage, z or None, signs list) for the given stage (None: the first feasible of hard and slack).
-py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
-                     const py::object& signs_in, const py::tuple& parameters, std::pair<double, double> window,
-                     std::optional<LineStage> stage) {
-    const auto normal = vector_arg(normal_in, "normal", -1);
-    const auto n = normal.size();
-    const auto particular = vector_arg(particular_in, "particular", n);
-    const auto current = vector_arg(current_in, "current", n);
-    InArray signs_array;
-    const double* signs = optional_signs(signs_in, signs_array, n);
-    const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters),
-                                                  Window{window.first, window.second}, stage);
-    py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
-    return py::make_tuple(stage_name(solution.stage), z, to_list(solution.signs));
-}
-
-struct LaneVectors {
-    ConstMatrixMap jac;
-    ConstVectorMap twist, normal, particular, current;
-    const double* lower;  // nullptr: no box
-    const double* upper;
-};
-
-// A vector of n floats, or nullptr for None (held alive by ``holder``).
-const double* optional_vector(const py::object& values, InArray& holder, const char* name, py::ssize_t n) {
-    if (values.is_none()) return nullptr;
-    holder = InArray::ensure(values);
-    if (!holder) throw py::value_error(std::string(name) + " must be a vector of floats");
-    return vector_arg(holder, name, n).data();
-}
-
-// J (m, n), x_dot (m), n, p, theta_dot_now and the box (n each, or None both), shapes checked.
-LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                         const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
-                         const py::object& upper_in, InArray& lower_holder, InArray& upper_holder) {
-    const auto jac = matrix_arg(jacobian_in, "jacobian");
-    const auto n = jac.cols();
-    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
-    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
-    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
-    return LaneVectors{jac, vector_arg(twist_in, "twist", jac.rows()), vector_arg(normal_in, "normal", n),
-                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n), lower, upper};
-}
-
-// (dq, slack list, objective) or None when the answer fails a check.
-py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                       const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
-                       const py::object& upper_in, const InArray& signs_in, LineStage stage, double z,
-                       const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
-    InArray lower_holder, upper_holder;
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
-                                       lower_holder, upper_holder);
-    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
-    const auto n = jac.cols();
-    const auto signs_map = vector_arg(signs_in, "signs", n);
-    const std::vector<double> signs(signs_map.data(), signs_map.data() + n);
-    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, signs, stage, z,
-                                         line_parameters(parameters), floor_tolerance, residual_tolerance);
-    if (!answer.ok) return py::none();
-    return py::make_tuple(answer.dq, to_list(answer.slack), answer.objective);
-}
-
-// The fast lane: solve_line (first feasible stage) then line_answer. None when the lane cannot
-// answer (slack stage infeasible, or a failed check); else (stage, dq, slack list, signs list of
-// +-1 ints, objective).
-py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
-                   const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
-                   const py::object& upper_in, const py::object& signs_in, const py::tuple& parameters,
-                   std::pair<double, double> window, double floor_tolerance, double residual_tolerance) {
-    InArray lower_holder, upper_holder;
-    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
-                                       lower_holder, upper_holder);
-    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
-    const auto n = jac.cols();
-    InArray signs_array;
-    const double* signs = optional_signs(signs_in, signs_array, n);
-    const LineParameters p = line_parameters(parameters);
-    const LineSolution solution = solve_line_core(normal, particular, current, signs, p,
-                                                  Window{window.first, window.second}, std::nullopt);
-    if (std::isnan(solution.z)) return py::none();
-    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, solution.signs,
-                                         solution.stage,
-                                         solution.z, p, floor_tolerance, residual_tolerance);
-    if (!answer.ok) return py::none();
-    py::list sign_ints(static_cast<size_t>(n));
-    for (size_t i = 0; i < static_cast<size_t>(n); ++i) sign_ints[i] = solution.signs[i] > 0.0 ? 1 : -1;
-    return py::make_tuple(stage_name(solution.stage), answer.dq, to_list(answer.slack), sign_ints, answer.objective);
-}
-
-// sigma (n,) of +-1.0 by the keep policy, for theta_dot_now and J^+ x_dot.
-py::array_t<double> keep_signs(const InArray& dq_now_in, const InArray& particular_in, double stribeck_velocity,
-                               double zero_fraction) {
-    const auto dq_now = vector_arg(dq_now_in, "dq_now", -1);
-    const auto particular = vector_arg(particular_in, "particular", dq_now.size());
-    const double zero = zero_fraction * stribeck_velocity;
-    auto out = new_vector(dq_now.size());
-    auto signs = vector_view(out);
-    for (Eigen::Index i = 0; i < dq_now.size(); ++i) {
-        signs(i) = keep_positive(dq_now(i), particular(i), stribeck_velocity, zero) ? 1.0 : -1.0;
-    }
-    return out;
-}
-
-// -- the interval sign policy (solvers/resolvers/qp/intervals.py has the maths) -----------------
 
 struct Interval {
     double lo, hi;
@@ -442,47 +152,172 @@ double slew_core(double z, double z_now, const ConstVectorMap& normal, const Con
     return std::min(std::max(z, bounds.lo), bounds.hi);
 }
 
-// Compiled twin of solvers.resolvers.qp.constraints.line_window (same arguments): (lo, hi), the z
-// the box leaves (lower and upper None: no box), and within it the slew around ``current`` (reach
-// inf: none; the nearest box point when the two do not meet). lo > hi: the box leaves no z.
-py::tuple line_window(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
-                      const py::object& lower_in, const py::object& upper_in, double reach) {
-    constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
-    const auto normal = vector_arg(normal_in, "normal", -1);
+}  // namespace
+
+// The minimiser z along n of one stage (no stage: the first feasible of hard and slack), within
+// ``window`` (the box and the slew, constraints.QpConstraints.window). signs empty: chosen by the
+// keep policy in the same pass.
+LineSolution solve_line_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
+                             const ConstVectorMap& current, const double* given_signs,
+                             const LineParameters& p, Window window, std::optional<LineStage> stage) {
+    const double vs = p.stribeck_velocity;
+    const double floor = p.floor;
+    const double linear_weight = p.slack_linear_weight * vs;  // w_1 per rad/s of slack
+    const double quadratic_weight = p.slack_quadratic_weight;
+    const double zero = p.zero_fraction * vs;
     const auto n = normal.size();
-    const auto particular = vector_arg(particular_in, "particular", n);
-    const auto current = vector_arg(current_in, "current", n);
-    InArray lower_holder, upper_holder;
-    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
-    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
-    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
+    LineSolution out{LineStage::hard, kNaN, std::vector<double>(static_cast<size_t>(n))};
+    double c = 0.0;
+    double lo = -kInf, hi = kInf;  // the floors' interval (hard stage)
+    const double box_lo = window.lo, box_hi = window.hi;  // both stages
+    bool floors_possible = true;
+    double curvature = 0.0, offset = 0.0;  // slacks active at z -> -inf: sum alpha^2, alpha (w_1 + w_2 r)
+    std::vector<Event> events;
+    events.reserve(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double n_i = normal(i), p_i = particular(i), now = current(i);
+        bool positive;
+        if (given_signs == nullptr) {  // keep: sign of theta_dot_now when clear of the band, else of p
+            positive = keep_positive(now, p_i, vs, zero);
+        } else {
+            positive = given_signs[i] > 0.0;
+        }
+        double alpha, r;
+        if (positive) {
+            out.signs[static_cast<size_t>(i)] = 1.0;
+            alpha = n_i;
+            r = floor - p_i;
+        } else {
+            out.signs[static_cast<size_t>(i)] = -1.0;
+            alpha = -n_i;
+            r = floor + p_i;
+        }
+        c += n_i * (now - p_i);
+        if (alpha > p.still_joint) {  // floor: z >= r / alpha; slack active left of it
+            const double breakpoint = r / alpha;
+            if (breakpoint > lo) lo = breakpoint;
+            const double square = alpha * alpha, linear = alpha * (linear_weight + quadratic_weight * r);
+            curvature += square;
+            offset += linear;
+            events.push_back({breakpoint, -square, -linear});
+        } else if (alpha < -p.still_joint) {  // floor: z <= r / alpha; slack active right of it
+            const double breakpoint = r / alpha;
+            if (breakpoint < hi) hi = breakpoint;
+            events.push_back({breakpoint, alpha * alpha, alpha * (linear_weight + quadratic_weight * r)});
+        } else if (r > 0.0) {  // a joint the null space cannot move, below its floor
+            floors_possible = false;
+        }
+    }
+    c *= p.continuity_weight;
+    const double a = 1.0 + p.continuity_weight;
+    const bool box_possible = box_lo <= box_hi;
+    if (stage != LineStage::slack) {
+        if (lo < box_lo) lo = box_lo;
+        if (hi > box_hi) hi = box_hi;
+        if (floors_possible && box_possible && lo <= hi) {
+            const double z = c / a;
+            out.stage = LineStage::hard;
+            out.z = z < lo ? lo : (z > hi ? hi : z);
+            return out;
+        }
+        if (stage == LineStage::hard) {
+            out.stage = LineStage::hard;
+            return out;
+        }
+    }
+    out.stage = LineStage::slack;
+    if (!box_possible) return out;
+    std::sort(events.begin(), events.end());
+    double left = -kInf;
+    double z = (c + offset) / (a + quadratic_weight * curvature);
+    for (const Event& event : events) {
+        z = (c + offset) / (a + quadratic_weight * curvature);
+        if (z <= event.breakpoint) break;
+        curvature += event.d_square;
+        offset += event.d_linear;
+        left = event.breakpoint;
+        z = (c + offset) / (a + quadratic_weight * curvature);
+    }
+    if (z < left) z = left;
+    out.z = z < box_lo ? box_lo : (z > box_hi ? box_hi : z);
+    return out;
+}
+
+// theta_dot = p + z n, checked (the tolerances of qp/verify.py: the task, the floors with their
+// slack, the box lower <= theta_dot <= upper; lower and upper nullptr: no box), with its slack and
+// objective.
+LineAnswer line_answer_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& normal,
+                            const ConstVectorMap& particular, const ConstVectorMap& current,
+                            const double* lower, const double* upper,
+                            const std::vector<double>& signs, LineStage stage, double z, const LineParameters& p,
+                            double floor_tolerance, double residual_tolerance) {
+    const double vs = p.stribeck_velocity;
+    const double tolerance = floor_tolerance * vs;
+    const double floor = p.floor;
+    const double lowest = floor - tolerance;
+    const auto n = normal.size();
+    LineAnswer out{false, Vector(n), std::vector<double>(static_cast<size_t>(n), 0.0), 0.0};
+    auto& dq = out.dq;
+    double continuity = 0.0, total = 0.0, squares = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double d = particular(i) + normal(i) * z;
+        const double sign = signs[static_cast<size_t>(i)];
+        double e = 0.0;
+        if (stage != LineStage::hard) {
+            e = floor - sign * d;  // the slack that makes the floor hold
+            if (!(e <= tolerance)) {  // active slack (NaN goes here and fails below)
+                total += e;
+                squares += e * e;
+            } else {  // floor held, or short by rounding only
+                e = 0.0;
+            }
+        }
+        if (!(sign * d + e >= lowest)) return out;  // NaN fails too
+        if (lower != nullptr && !(lower[i] - tolerance <= d && d <= upper[i] + tolerance)) return out;
+        dq(i) = d;
+        out.slack[static_cast<size_t>(i)] = e;
+        const double step = d - current(i);
+        continuity += step * step;
+    }
+    // |theta_dot - p|^2 = z^2: n is a unit singular vector
+    out.objective = (0.5 * z * z + 0.5 * p.continuity_weight * continuity + p.slack_linear_weight * vs * total +
+                     0.5 * p.slack_quadratic_weight * squares) / (vs * vs);
+    const double residual = (jac * dq - twist).stableNorm();
+    out.ok = residual <= residual_tolerance;  // NaN fails
+    return out;
+}
+
+// Compiled twin of solvers.resolvers.qp.constraints.line_window: the z the box leaves (lower and
+// upper nullptr: no box), and within it the slew around ``current`` (reach inf: none; the nearest
+// box point when the two do not meet). lo > hi: the box leaves no z.
+Window line_window_core(const ConstVectorMap& normal, const ConstVectorMap& particular, const ConstVectorMap& current,
+                        const double* lower, const double* upper, double reach) {
+    constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
+    const auto n = normal.size();
     Interval box{-kInf, kInf};
     if (lower != nullptr) {
         box = speed_box(normal, particular, ConstVectorMap(lower, n), ConstVectorMap(upper, n), still_joint, true);
     }
-    if (std::isinf(reach) || box.lo > box.hi) return py::make_tuple(box.lo, box.hi);
+    if (std::isinf(reach) || box.lo > box.hi) return Window{box.lo, box.hi};
     double z_now = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) z_now += normal(i) * (current(i) - particular(i));
     const Interval slew = slew_interval(z_now, normal, particular, current, reach, still_joint);
-    if (slew.hi < box.lo) return py::make_tuple(box.lo, box.lo);
-    if (slew.lo > box.hi) return py::make_tuple(box.hi, box.hi);
-    return py::make_tuple(std::max(slew.lo, box.lo), std::min(slew.hi, box.hi));
+    if (slew.hi < box.lo) return Window{box.lo, box.lo};
+    if (slew.lo > box.hi) return Window{box.hi, box.hi};
+    return Window{std::max(slew.lo, box.lo), std::min(slew.hi, box.hi)};
 }
 
-// Compiled twin of solvers.resolvers.qp.intervals.choose_interval (same arguments): None, or
-// (lo, hi, signs list, z_now, z, inside, count).
-py::object choose_interval(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
-                           const InArray& lower_in, const InArray& upper_in, double stribeck_velocity, double floor,
-                           double continuity_weight, double reach) {
+
+// Compiled twin of solvers.resolvers.qp.intervals.choose_interval: the band-free interval chosen
+// and z in it, or none when p + z n has no band-free interval within the box.
+std::optional<IntervalChoice> choose_interval_core(const ConstVectorMap& normal, const ConstVectorMap& particular,
+                                                   const ConstVectorMap& current, const ConstVectorMap& lower,
+                                                   const ConstVectorMap& upper, double stribeck_velocity,
+                                                   double floor, double continuity_weight, double reach) {
     constexpr double still_joint = 1e-12;  // solvers.band.STILL_JOINT
-    const auto normal = vector_arg(normal_in, "normal", -1);
     const auto n = normal.size();
-    const auto particular = vector_arg(particular_in, "particular", n);
-    const auto current = vector_arg(current_in, "current", n);
-    const auto lower = vector_arg(lower_in, "lower", n);
-    const auto upper = vector_arg(upper_in, "upper", n);
     const std::vector<Interval> intervals = band_intervals(normal, particular, lower, upper, floor, still_joint);
-    if (intervals.empty()) return py::none();
+    if (intervals.empty()) return std::nullopt;
     double z_now = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) z_now += normal(i) * (current(i) - particular(i));
     // the pattern of theta_dot_now's sides (keep's reading): its interval is kept when it is nearest too
@@ -511,7 +346,7 @@ py::object choose_interval(const InArray& normal_in, const InArray& particular_i
     }
     const Interval chosen = (kept != nullptr && kept_distance <= nearest_distance) ? *kept : *nearest;
     const double middle = point_in(chosen);
-    py::list signs(static_cast<size_t>(n));
+    std::vector<double> signs(static_cast<size_t>(n));
     for (Eigen::Index i = 0; i < n; ++i) {
         signs[static_cast<size_t>(i)] = particular(i) + normal(i) * middle >= 0.0 ? 1.0 : -1.0;
     }
@@ -521,7 +356,175 @@ py::object choose_interval(const InArray& normal_in, const InArray& particular_i
     const Interval box = speed_box(normal, particular, lower, upper, still_joint, false);
     z = std::min(std::max(z, box.lo), box.hi);  // the limits win
     const bool inside = chosen.lo <= z && z <= chosen.hi;
-    return py::make_tuple(chosen.lo, chosen.hi, signs, z_now, z, inside, static_cast<py::ssize_t>(intervals.size()));
+    return IntervalChoice{chosen.lo, chosen.hi, std::move(signs), z_now, z, inside, static_cast<long>(intervals.size())};
+}
+
+}  // namespace native
+
+namespace {
+
+using namespace native;
+
+LineParameters line_parameters(const py::tuple& values) {
+    if (values.size() != 7) throw py::value_error("line parameters must be a 7-tuple");
+    return LineParameters{values[0].cast<double>(), values[1].cast<double>(), values[2].cast<double>(),
+                          values[3].cast<double>(), values[4].cast<double>(), values[5].cast<double>(),
+                          values[6].cast<double>()};
+}
+
+// sigma from None (nullptr: the keep policy) or a vector of n floats, held alive by ``holder``.
+const double* optional_signs(const py::object& signs_in, InArray& holder, py::ssize_t n) {
+    if (signs_in.is_none()) return nullptr;
+    holder = InArray::ensure(signs_in);
+    if (!holder) throw py::value_error("signs must be a vector of floats");
+    return vector_arg(holder, "signs", n).data();
+}
+
+py::array_t<double> to_array(const Vector& values) {
+    auto out = new_vector(values.size());
+    vector_view(out) = values;
+    return out;
+}
+
+py::list to_list(const std::vector<double>& values) {
+    py::list out(values.size());
+    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
+    return out;
+}
+
+// (stage, z or None, signs list) for the given stage (None: the first feasible of hard and slack).
+py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                     const py::object& signs_in, const py::tuple& parameters, std::pair<double, double> window,
+                     std::optional<LineStage> stage) {
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const auto particular = vector_arg(particular_in, "particular", n);
+    const auto current = vector_arg(current_in, "current", n);
+    InArray signs_array;
+    const double* signs = optional_signs(signs_in, signs_array, n);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters),
+                                                  Window{window.first, window.second}, stage);
+    py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
+    return py::make_tuple(stage_name(solution.stage), z, to_list(solution.signs));
+}
+
+struct LaneVectors {
+    ConstMatrixMap jac;
+    ConstVectorMap twist, normal, particular, current;
+    const double* lower;  // nullptr: no box
+    const double* upper;
+};
+
+// A vector of n floats, or nullptr for None (held alive by ``holder``).
+const double* optional_vector(const py::object& values, InArray& holder, const char* name, py::ssize_t n) {
+    if (values.is_none()) return nullptr;
+    holder = InArray::ensure(values);
+    if (!holder) throw py::value_error(std::string(name) + " must be a vector of floats");
+    return vector_arg(holder, name, n).data();
+}
+
+// J (m, n), x_dot (m), n, p, theta_dot_now and the box (n each, or None both), shapes checked.
+LaneVectors lane_vectors(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                         const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                         const py::object& upper_in, InArray& lower_holder, InArray& upper_holder) {
+    const auto jac = matrix_arg(jacobian_in, "jacobian");
+    const auto n = jac.cols();
+    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
+    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
+    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
+    return LaneVectors{jac, vector_arg(twist_in, "twist", jac.rows()), vector_arg(normal_in, "normal", n),
+                       vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n), lower, upper};
+}
+
+// (dq, slack list, objective) or None when the answer fails a check.
+py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                       const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                       const py::object& upper_in, const InArray& signs_in, LineStage stage, double z,
+                       const py::tuple& parameters, double floor_tolerance, double residual_tolerance) {
+    InArray lower_holder, upper_holder;
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
+                                       lower_holder, upper_holder);
+    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
+    const auto n = jac.cols();
+    const auto signs_map = vector_arg(signs_in, "signs", n);
+    const std::vector<double> signs(signs_map.data(), signs_map.data() + n);
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, signs, stage, z,
+                                         line_parameters(parameters), floor_tolerance, residual_tolerance);
+    if (!answer.ok) return py::none();
+    return py::make_tuple(to_array(answer.dq), to_list(answer.slack), answer.objective);
+}
+
+// The fast lane: solve_line (first feasible stage) then line_answer. None when the lane cannot
+// answer (slack stage infeasible, or a failed check); else (stage, dq, slack list, signs list of
+// +-1 ints, objective).
+py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const InArray& normal_in,
+                   const InArray& particular_in, const InArray& current_in, const py::object& lower_in,
+                   const py::object& upper_in, const py::object& signs_in, const py::tuple& parameters,
+                   std::pair<double, double> window, double floor_tolerance, double residual_tolerance) {
+    InArray lower_holder, upper_holder;
+    const LaneVectors v = lane_vectors(jacobian_in, twist_in, normal_in, particular_in, current_in, lower_in, upper_in,
+                                       lower_holder, upper_holder);
+    const auto& [jac, twist, normal, particular, current, lower, upper] = v;
+    const auto n = jac.cols();
+    InArray signs_array;
+    const double* signs = optional_signs(signs_in, signs_array, n);
+    const LineParameters p = line_parameters(parameters);
+    const LineSolution solution = solve_line_core(normal, particular, current, signs, p,
+                                                  Window{window.first, window.second}, std::nullopt);
+    if (std::isnan(solution.z)) return py::none();
+    LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, solution.signs,
+                                         solution.stage,
+                                         solution.z, p, floor_tolerance, residual_tolerance);
+    if (!answer.ok) return py::none();
+    py::list sign_ints(static_cast<size_t>(n));
+    for (size_t i = 0; i < static_cast<size_t>(n); ++i) sign_ints[i] = solution.signs[i] > 0.0 ? 1 : -1;
+    return py::make_tuple(stage_name(solution.stage), to_array(answer.dq), to_list(answer.slack), sign_ints,
+                          answer.objective);
+}
+
+// sigma (n,) of +-1.0 by the keep policy, for theta_dot_now and J^+ x_dot.
+py::array_t<double> keep_signs(const InArray& dq_now_in, const InArray& particular_in, double stribeck_velocity,
+                               double zero_fraction) {
+    const auto dq_now = vector_arg(dq_now_in, "dq_now", -1);
+    const auto particular = vector_arg(particular_in, "particular", dq_now.size());
+    const double zero = zero_fraction * stribeck_velocity;
+    auto out = new_vector(dq_now.size());
+    auto signs = vector_view(out);
+    for (Eigen::Index i = 0; i < dq_now.size(); ++i) {
+        signs(i) = keep_positive(dq_now(i), particular(i), stribeck_velocity, zero) ? 1.0 : -1.0;
+    }
+    return out;
+}
+
+// Compiled twin of solvers.resolvers.qp.constraints.line_window (same arguments): (lo, hi).
+py::tuple line_window(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                      const py::object& lower_in, const py::object& upper_in, double reach) {
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const auto particular = vector_arg(particular_in, "particular", n);
+    const auto current = vector_arg(current_in, "current", n);
+    InArray lower_holder, upper_holder;
+    const double* lower = optional_vector(lower_in, lower_holder, "lower", n);
+    const double* upper = optional_vector(upper_in, upper_holder, "upper", n);
+    if ((lower == nullptr) != (upper == nullptr)) throw py::value_error("lower and upper: both vectors or both None");
+    const Window window = line_window_core(normal, particular, current, lower, upper, reach);
+    return py::make_tuple(window.lo, window.hi);
+}
+
+// Compiled twin of solvers.resolvers.qp.intervals.choose_interval (same arguments): None, or
+// (lo, hi, signs list, z_now, z, inside, count).
+py::object choose_interval(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
+                           const InArray& lower_in, const InArray& upper_in, double stribeck_velocity, double floor,
+                           double continuity_weight, double reach) {
+    const auto normal = vector_arg(normal_in, "normal", -1);
+    const auto n = normal.size();
+    const std::optional<IntervalChoice> choice = choose_interval_core(
+        normal, vector_arg(particular_in, "particular", n), vector_arg(current_in, "current", n),
+        vector_arg(lower_in, "lower", n), vector_arg(upper_in, "upper", n), stribeck_velocity, floor,
+        continuity_weight, reach);
+    if (!choice) return py::none();
+    return py::make_tuple(choice->lo, choice->hi, to_list(choice->signs), choice->z_now, choice->z, choice->inside,
+                          static_cast<py::ssize_t>(choice->count));
 }
 
 }  // namespace

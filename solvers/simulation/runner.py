@@ -28,8 +28,9 @@ from ..band import fewest_in_band_series
 from ..model import FreeFloatingModel
 from .. import _kinematics  # after ..model, which loads the Pinocchio libraries it links against
 from ..robot import JointLimits
-from ..resolvers.base import FLOOR_TOLERANCE
+from ..resolvers.base import FLOOR_TOLERANCE, Status
 from ..stepping import CommandStepper, StepSettings, window_weights
+from .compiled import compiled_loop
 from .metrics import summarize, window_mask
 from .plants import make_plant
 from .result import SimulationResult
@@ -59,6 +60,11 @@ def band_speed_limit(limits: JointLimits):
     return None if np.all(np.isinf(velocity)) else velocity
 
 
+#: Status -> the code the recorder keeps (the compiled loop's, command_step.hpp's StepStatus).
+STATUS_CODES = {status: code for code, status in enumerate(Status)}
+STATUS_NAMES = np.array([status.value for status in Status])
+
+
 class _Recorder:
     """The per-sample arrays of one run of ``samples`` samples, written one control step at a time."""
 
@@ -72,21 +78,25 @@ class _Recorder:
         self.twist = np.empty((samples, task_rows))
         self.dq_now = np.empty((samples, n))
         self.dq_cmd = np.empty((samples, n))
-        self.weight = np.empty(samples)
         self.residual = np.empty(samples)
         self.solve_us = np.empty(samples)
-        self.status = [""] * samples
+        self.status = np.zeros(samples, dtype=np.int8)  # STATUS_CODES
         self.limited = np.zeros((samples, n), dtype=bool)
         self.limit_scale = np.ones(samples)
 
-    def record(self, k: int, q_full, position, rotation, jacobian, twist, dq_now, weight: float, result, velocity):
+    def record_into(self, loop) -> None:
+        """Let the compiled ``loop`` write its samples into these arrays."""
+        loop.record_into(self.q, self.v, self.ee_position, self.ee_rotation, self.jacobian, self.twist, self.dq_now,
+                         self.dq_cmd, self.residual, self.solve_us, self.status, self.limited, self.limit_scale)
+
+    def record(self, k: int, q_full, position, rotation, jacobian, twist, dq_now, result, velocity):
         """Sample k: the measured state, the step's inputs and the stepper's answer."""
         self.q[k], self.v[k], self.ee_position[k], self.ee_rotation[k] = q_full, velocity, position, rotation
-        self.jacobian[k], self.twist[k], self.dq_now[k], self.weight[k] = jacobian, twist, dq_now, weight
+        self.jacobian[k], self.twist[k], self.dq_now[k] = jacobian, twist, dq_now
         self.dq_cmd[k] = result.dq
         diagnostics = result.diagnostics
         self.residual[k], self.solve_us[k] = diagnostics.task_residual, diagnostics.solve_time_us
-        self.status[k] = result.status.value
+        self.status[k] = STATUS_CODES[result.status]
         if diagnostics.limited_joints:
             self.limited[k, list(diagnostics.limited_joints)] = True
             self.limit_scale[k] = diagnostics.limit_scale
@@ -102,6 +112,7 @@ def simulate(
     band_limit=None,
     limits: JointLimits | None = None,
     plan=None,
+    compiled: bool = True,
 ) -> SimulationResult:
     """Run ``scenario`` with ``resolver`` on ``model`` (built once by the caller, reused here).
 
@@ -125,7 +136,11 @@ def simulate(
     recorder = _Recorder(model, samples, 3 if scenario.task == "position" else 6)
     plant = make_plant(model, scenario)
     plant.start(model.configuration(scenario.q0, scenario.base_position, scenario.base_orientation))
-    _control_loop(model, scenario, stepper, plant, start, desired, weights.tolist(), recorder, progress, should_stop)
+    loop = compiled_loop(model, scenario, resolver, plan, plant, limits, desired, weights) if compiled else None
+    if loop is not None:
+        recorder.record_into(loop)
+    _control_loop(model, scenario, stepper, plant, start, desired, weights.tolist(), recorder, progress, should_stop,
+                  loop)
     series = _series(model, scenario, t, weights, desired, recorder, plant, limits, band_limit)
     if progress is not None:
         progress(1.0)
@@ -166,34 +181,63 @@ def _plan_first(model, scenario, resolver, limits, progress, should_stop):
 
 
 def _control_loop(model, scenario, stepper: CommandStepper, plant, start, desired, weights, recorder: _Recorder,
-                  progress, should_stop) -> None:
+                  progress, should_stop, loop=None) -> None:
     """Samples k = 0..N (module docstring): measure, kinematics, CLIK twist, one stepper command,
-    record, advance the plant."""
-    steps, h, gain = scenario.steps, scenario.control_period, scenario.clik_gain
-    position_only, measured_dq_now = scenario.task == "position", scenario.servo.dq_now == "measured"
-    # Lists of row views: indexing them in the loop creates no new view object per access.
-    desired_p, desired_r, feed_forward = (list(series) for series in desired)
+    record, advance the plant. ``loop`` (:func:`.compiled.compiled_loop`): the compiled loop takes
+    the samples it covers, this function the others; None: every sample here, in Python (the
+    compiled loop's reference)."""
+    steps = scenario.steps
+    sample = _PythonSample(model, scenario, stepper, plant, start, desired, weights, recorder)
     report_every = max(1, (steps + 1) // PROGRESS_UPDATES)
-    for k in range(steps + 1):
+    k = 0
+    while k <= steps:
         if should_stop is not None and should_stop():
             raise SimulationCancelled(k, steps)
+        if loop is None:
+            sample(k)
+            k += 1
+        else:  # up to the next progress report in one compiled call; a sample it leaves, here
+            stop = min(steps + 1, (k // report_every + 1) * report_every)
+            k, plant.q_full, stepper.command = loop.run(plant.q_full, stepper.command, k, stop)
+            stepper.steps = k
+            if k < stop:
+                plant.dq = stepper.command  # the kinematic plant's measured rate: the last command
+                sample(k)
+                k += 1
+        if progress is not None and (k % report_every == 0 or k == steps + 1):
+            progress(0.9 * k / (steps + 1))  # the last 10 % is the plant's torques
+
+
+class _PythonSample:
+    """One sample of the control loop in Python, k = 0..N (module docstring)."""
+
+    def __init__(self, model, scenario, stepper: CommandStepper, plant, start, desired, weights, recorder: _Recorder):
+        self.model, self.scenario, self.stepper, self.plant, self.start = model, scenario, stepper, plant, start
+        self.weights, self.recorder = weights, recorder
+        # Lists of row views: indexing them in the loop creates no new view object per access.
+        self.desired_p, self.desired_r, self.feed_forward = (list(series) for series in desired)
+        self.position_only = scenario.task == "position"
+        self.measured_dq_now = scenario.servo.dq_now == "measured"
+
+    def __call__(self, k: int) -> None:
+        plant, stepper, scenario = self.plant, self.stepper, self.scenario
         q_full = plant.q_full
         if k == 0:
+            start = self.start
             position, rotation, jacobian, base_jacobian = (
                 start.ee_position, start.ee_rotation, start.generalized_jacobian, start.base_jacobian)
         else:  # the lean per-step variant of kinematics(): pose, J*, J_bm only (eqs. 2-4)
-            position, rotation, jacobian, base_jacobian = model.step_kinematics(q_full)
-        twist = _kinematics.commanded_twist(desired_p[k], desired_r[k], feed_forward[k], position, rotation, gain)
-        if position_only:
+            position, rotation, jacobian, base_jacobian = self.model.step_kinematics(q_full)
+        twist = _kinematics.commanded_twist(self.desired_p[k], self.desired_r[k], self.feed_forward[k], position,
+                                            rotation, scenario.clik_gain)
+        if self.position_only:
             jacobian, twist = jacobian[:3], twist[:3]
-        dq_now = plant.dq if measured_dq_now else stepper.command
-        result = stepper.step(jacobian, twist, q_full[7:], dq_now, weights[k])  # q_full: [base (7), theta (n)]
+        dq_now = plant.dq if self.measured_dq_now else stepper.command
+        result = stepper.step(jacobian, twist, q_full[7:], dq_now, self.weights[k])  # q_full: [base (7), theta (n)]
         velocity = plant.sample(k, result.dq, base_jacobian)
-        recorder.record(k, q_full, position, rotation, jacobian, twist, dq_now, weights[k], result, velocity)
-        if k < steps:
-            plant.advance(k, result.dq, h)
-        if progress is not None and (k % report_every == 0 or k == steps):
-            progress(0.9 * (k + 1) / (steps + 1))  # the last 10 % is the plant's torques
+        self.recorder.record(k, q_full, position, rotation, jacobian, twist, dq_now, result, velocity)
+        if k < scenario.steps:
+            plant.advance(k, result.dq, scenario.control_period)
 
 
 def _series(model, scenario, t, weights, desired, recorder: _Recorder, plant, limits, band_limit) -> dict[str, np.ndarray]:
@@ -221,7 +265,7 @@ def _series(model, scenario, t, weights, desired, recorder: _Recorder, plant, li
         "base_orientation": q_series[:, 3:7].copy(),
         "base_velocity": v_series[:, :6].copy(),
         "base_acceleration": dynamics["base_acceleration"],
-        "status": np.array(recorder.status, dtype=str),
+        "status": STATUS_NAMES[recorder.status],
         "optimised": window_mask(t, scenario.window, scenario.control_period),
         "task_residual": recorder.residual,
         "tracking_error_position": np.linalg.norm(desired_position - recorder.ee_position, axis=1),
