@@ -26,7 +26,10 @@ per control period ``h`` and wraps each call in the same per-step logic, which l
 The simulator's loop, the stateless ``/v1/resolve`` route (a stepper without history, one step)
 and a streaming session (one stepper per session) all call :meth:`CommandStepper.step`, so a
 command sent over the wire and the command the simulator evaluates are computed by the same code
-from the same inputs.
+from the same inputs. For the resolvers whose every equation is compiled (pinv, the qp's
+``interval`` and ``keep`` lanes) that code is one compiled call (:mod:`.command_step`), the one
+the compiled simulation loop makes too; the Python step below is its reference and answers
+every step it declines.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .parameters.notes import Note
+from .command_step import command_step, step_config
 from .limits import DEFAULT_CONTROL_PERIOD, DEFAULT_POSITION_GAIN, velocity_bounds
-from .resolvers.base import ResolveResult, Status, command_diagnostics, resolve
+from .resolvers.base import ResolveResult, Status, command_diagnostics, pinv_note, resolve
 from .robot import JointLimits
 
 
@@ -65,6 +68,7 @@ class CommandStepper:
     resolver then has no history to extrapolate and answers as its history-free variant (the
     qp's ``preview`` policy as ``interval``). ``plan`` (a :class:`~solvers.planning.plan.Plan`)
     makes the stepper follow it: its follower is the history the resolver is given.
+    ``compiled=False`` takes every step in Python (the compiled step's reference).
 
     Attributes:
         resolver: the resolver of the optimising steps.
@@ -74,9 +78,10 @@ class CommandStepper:
         steps: how many steps were taken.
     """
 
-    __slots__ = ("resolver", "settings", "preview", "command", "steps")
+    __slots__ = ("resolver", "settings", "preview", "command", "steps", "compiled")
 
-    def __init__(self, resolver, settings: StepSettings, dof: int, *, history: bool = True, plan=None):
+    def __init__(self, resolver, settings: StepSettings, dof: int, *, history: bool = True, plan=None,
+                 compiled: bool = True):
         self.resolver = resolver
         self.settings = settings
         path_preview = getattr(resolver, "path_preview", None) if history else None
@@ -86,6 +91,10 @@ class CommandStepper:
             self.preview = path_preview() if callable(path_preview) else None
         self.command = np.zeros(dof)
         self.steps = 0
+        #: the compiled step's configuration (:func:`.command_step.step_config`), or None: every
+        #: step in Python (no compiled step for this resolver, a look-ahead history, or ``compiled`` false)
+        self.compiled = step_config(resolver, settings.stribeck_velocity, settings.control_period,
+                                    settings.position_gain) if compiled and self.preview is None else None
 
     def step(self, jacobian: np.ndarray, twist: np.ndarray, q, dq_now: np.ndarray,
              window_weight: float = 1.0) -> ResolveResult:
@@ -95,9 +104,16 @@ class CommandStepper:
 
         The result's diagnostics describe the command sent: for 0 < w < 1 its residual, speeds and
         limits are those of the blend, its time the sum of both solves, its status the worse of the
-        two (a failed one fails the step: its zero command is no term of a task-meeting blend).
+        two (a failed one fails the step: its zero command, with that answer's diagnostics, is the
+        command; a zero command is no term of a task-meeting blend).
         """
         settings = self.settings
+        if self.compiled is not None:
+            result = command_step(self.compiled, self.resolver, settings, jacobian, twist, q, dq_now, window_weight)
+            if result is not None:
+                self.command = result.dq
+                self.steps += 1
+                return result
         h = settings.control_period
         bounds = velocity_bounds(settings.limits, q, h, settings.position_gain)
         v_s = settings.stribeck_velocity
@@ -120,16 +136,17 @@ class CommandStepper:
 def blend(optimised: ResolveResult, plain: ResolveResult, weight: float, jacobian, twist,
           stribeck_velocity) -> ResolveResult:
     """``weight`` theta_dot_opt + (1 - weight) J^+ x_dot, with the diagnostics of that command."""
-    notes = (*optimised.diagnostics.notes,
-             *(Note(note.code, f"pinv: {note.message}", note.joints) for note in plain.diagnostics.notes))
-    failed = Status.FAILED in (optimised.status, plain.status)
-    if failed:
+    notes = (*optimised.diagnostics.notes, *map(pinv_note, plain.diagnostics.notes))
+    failed = next((part for part in (optimised, plain) if part.status is Status.FAILED), None)
+    if failed is not None:  # the blend is the failed part's zero command, with its diagnostics
         dq = np.zeros_like(optimised.dq)
         status = Status.FAILED
+        residual, min_abs_dq, below = (failed.diagnostics.task_residual, failed.diagnostics.min_abs_dq,
+                                       failed.diagnostics.joints_below_stribeck)
     else:
         dq = weight * optimised.dq + (1.0 - weight) * plain.dq
         status = Status.DEGRADED if Status.DEGRADED in (optimised.status, plain.status) else Status.OK
-    residual, min_abs_dq, below = command_diagnostics(jacobian, twist, dq, stribeck_velocity)
+        residual, min_abs_dq, below = command_diagnostics(jacobian, twist, dq, stribeck_velocity)
     first, second = optimised.diagnostics, plain.diagnostics
     diagnostics = replace(
         first,

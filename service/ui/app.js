@@ -406,7 +406,7 @@ async function start() {
   form.querySelectorAll("input[name=mode]").forEach((radio) => radio.addEventListener("change", showMode));
   $("#cancel").addEventListener("click", () => {
     cancelRequested = true;
-    $("#progress-text").textContent = "cancelling (a compare stops at its next control step, a sweep after the runs in flight)";
+    $("#progress-text").textContent = "cancelling (a compare stops within 1 % of its run, a sweep after the runs in flight)";
   });
   $("#sweep-metric").addEventListener("change", () => showPlot($("#sweep-plot"), lastSweep, $("#sweep-metric").value).catch(reportError));
   for (const kind of ["json", "csv", "parquet"]) {

@@ -33,31 +33,46 @@ struct Resolution {
     Vector dq;
     StepStatus status;
     Indices limited;
+    PartReport report;
 };
 
-// A side of some joint's floor beyond its limits (qp/answers.limit_notes' second note).
-bool floor_beyond_limits(const std::vector<double>& signs, const Vector& lower, const Vector& upper, double floor) {
+// The joints whose floor side lies beyond the box (qp/answers.limit_notes' second note).
+Indices floor_beyond_limits(const std::vector<double>& signs, const Vector& lower, const Vector& upper, double floor) {
+    Indices beyond;
     for (size_t i = 0; i < signs.size(); ++i) {
         const auto j = static_cast<Eigen::Index>(i);
-        if ((signs[i] > 0.0 && upper(j) < floor) || (signs[i] < 0.0 && lower(j) > -floor)) return true;
+        if ((signs[i] > 0.0 && upper(j) < floor) || (signs[i] < 0.0 && lower(j) > -floor)) {
+            beyond.push_back(static_cast<long>(i));
+        }
     }
-    return false;
+    return beyond;
 }
 
 // The lane's checked answer as a Resolution: ``degraded`` when it has notes (slack, a held bound,
 // a floor beyond the limits), its limited joints those held at a bound (qp/lanes.py).
-Resolution lane_resolution(LineAnswer& answer, bool slack_noted, const std::vector<double>& signs,
+Resolution lane_resolution(LineAnswer& answer, bool interval, LineStage stage, const std::vector<double>& signs,
                            const StepConfig& config, const StepWork& work) {
     const double vs = config.line.stribeck_velocity;
-    bool outside = false;
-    Indices held = at_bounds_core(view(answer.dq), view(work.lower), view(work.upper),
-                                  config.floor_tolerance * vs, outside);
-    bool noted = false;
-    if (slack_noted) {
-        for (double value : answer.slack) noted = noted || value > 0.0;
+    PartReport report;
+    report.lane = true;
+    report.interval = interval;
+    report.stage = stage;
+    report.objective = answer.objective;
+    for (size_t i = 0; i < signs.size(); ++i) report.signs.push_back(signs[i] > 0.0 ? 1.0 : -1.0);
+    if (interval || stage == LineStage::slack) {  // the closed form's hard stage has no slack note
+        for (size_t i = 0; i < answer.slack.size(); ++i) {
+            if (answer.slack[i] > 0.0) report.active.push_back(static_cast<long>(i));
+        }
     }
-    noted = noted || !held.empty() || floor_beyond_limits(signs, work.lower, work.upper, config.line.floor);
-    return Resolution{std::move(answer.dq), noted ? StepStatus::degraded : StepStatus::ok, std::move(held)};
+    bool outside = false;
+    report.held = at_bounds_core(view(answer.dq), view(work.lower), view(work.upper), config.floor_tolerance * vs,
+                                 outside);
+    report.beyond = floor_beyond_limits(report.signs, work.lower, work.upper, config.line.floor);
+    report.slack = std::move(answer.slack);
+    const bool noted = !report.active.empty() || !report.held.empty() || !report.beyond.empty();
+    Indices held = report.held;
+    return Resolution{std::move(answer.dq), noted ? StepStatus::degraded : StepStatus::ok, std::move(held),
+                      std::move(report)};
 }
 
 // lanes.IntervalLane (task_tolerance null): the interval chosen, or keep's signs and the slack
@@ -81,7 +96,7 @@ std::optional<Resolution> interval_lane(const StepConfig& config, const ConstMat
                                          choice->signs, stage, choice->z, p, config.floor_tolerance,
                                          config.residual_tolerance);
     if (!answer.ok) return std::nullopt;
-    return lane_resolution(answer, true, choice->signs, config, work);
+    return lane_resolution(answer, true, stage, choice->signs, config, work);
 }
 
 // lanes.ClosedFormLane: keep's signs and the first feasible closed-form stage in the window.
@@ -97,7 +112,7 @@ std::optional<Resolution> closed_form_lane(const StepConfig& config, const Const
                                          solution.signs, solution.stage, solution.z, config.line,
                                          config.floor_tolerance, config.residual_tolerance);
     if (!answer.ok) return std::nullopt;
-    return lane_resolution(answer, solution.stage == LineStage::slack, solution.signs, config, work);
+    return lane_resolution(answer, false, solution.stage, solution.signs, config, work);
 }
 
 // resolve()'s checks, safety layer and status policy (resolvers/base.py: _checked, _safety_layer,
@@ -106,9 +121,13 @@ StepAnswer checked(const StepConfig& config, const ConstMatrixMap& jac, const Co
                    Resolution resolution, const StepWork& work) {
     const double vs = config.line.stribeck_velocity;
     const double floor = vs * (1.0 - config.floor_tolerance);
-    StepAnswer out{std::move(resolution.dq), resolution.status, 0.0, 0.0, {}, std::move(resolution.limited), 1.0, 0.0};
+    StepAnswer out{std::move(resolution.dq), resolution.status, 0.0, 0.0, {}, std::move(resolution.limited), 1.0, 0.0,
+                   0.0};
+    PartReport& report = out.optimised;
+    report = std::move(resolution.report);
     Diagnosis diagnosis = diagnose_core(jac, twist, view(out.dq), floor);
     bool withheld = !diagnosis.finite;
+    report.non_finite = withheld;
     if (!withheld) {
         const ScaleFactor scaling = scale_factor_core(view(out.dq), view(work.lower), view(work.upper),
                                                       config.floor_tolerance * vs);
@@ -118,6 +137,8 @@ StepAnswer checked(const StepConfig& config, const ConstMatrixMap& jac, const Co
                 out.dq(i) = std::min(std::max(scale * out.dq(i), work.lower(i)), work.upper(i));
             }
             if (scale < 1.0) {
+                report.scale = scale;
+                report.scaled = scaling.limited;
                 out.limit_scale *= scale;
                 out.limited = sorted_union(out.limited, scaling.limited);
                 diagnosis = diagnose_core(jac, twist, view(out.dq), floor);
@@ -132,7 +153,10 @@ StepAnswer checked(const StepConfig& config, const ConstMatrixMap& jac, const Co
     if ((!out.limited.empty() || out.limit_scale < 1.0) && out.status == StepStatus::ok) {
         out.status = StepStatus::degraded;
     }
-    if (!withheld && !(diagnosis.residual <= kLargest)) withheld = true;
+    if (!withheld && !(diagnosis.residual <= kLargest)) {
+        withheld = true;
+        report.overflow = true;
+    }
     if (withheld) {
         out.status = StepStatus::failed;
         out.dq.setZero();
@@ -148,8 +172,13 @@ StepAnswer checked(const StepConfig& config, const ConstMatrixMap& jac, const Co
 // stepping.blend: w theta_dot_opt + (1 - w) J^+ x_dot with the diagnostics of that command.
 StepAnswer blend(const StepConfig& config, const ConstMatrixMap& jac, const ConstVectorMap& twist,
                  StepAnswer optimised, const StepAnswer& plain, double weight) {
-    const bool failed = optimised.status == StepStatus::failed || plain.status == StepStatus::failed;
-    if (failed) {
+    if (optimised.status == StepStatus::failed || plain.status == StepStatus::failed) {
+        // the failed part's zero command, with that part's diagnostics
+        if (optimised.status != StepStatus::failed) {
+            optimised.residual = plain.residual;
+            optimised.min_abs = plain.min_abs;
+            optimised.below = plain.below;
+        }
         optimised.dq.setZero();
         optimised.status = StepStatus::failed;
     } else {
@@ -158,22 +187,24 @@ StepAnswer blend(const StepConfig& config, const ConstMatrixMap& jac, const Cons
         }
         const bool degraded = optimised.status == StepStatus::degraded || plain.status == StepStatus::degraded;
         optimised.status = degraded ? StepStatus::degraded : StepStatus::ok;
+        Diagnosis diagnosis = diagnose_core(jac, twist, view(optimised.dq),
+                                            config.line.stribeck_velocity * (1.0 - config.floor_tolerance));
+        optimised.residual = diagnosis.residual;
+        optimised.min_abs = diagnosis.min_abs;
+        optimised.below = std::move(diagnosis.below);
     }
-    Diagnosis diagnosis = diagnose_core(jac, twist, view(optimised.dq),
-                                        config.line.stribeck_velocity * (1.0 - config.floor_tolerance));
-    optimised.residual = diagnosis.residual;
-    optimised.min_abs = diagnosis.min_abs;
-    optimised.below = std::move(diagnosis.below);
     optimised.solve_us += plain.solve_us;
     optimised.limited = sorted_union(optimised.limited, plain.limited);
     optimised.limit_scale = std::min(optimised.limit_scale, plain.limit_scale);
+    optimised.plain = plain.plain;
+    optimised.has_plain = true;
     return optimised;
 }
 
 }  // namespace
 
 StepConfig step_config(const py::tuple& values) {
-    if (values.size() != 8) throw py::value_error("step config must be an 8-tuple");
+    if (values.size() != 9) throw py::value_error("step config must be a 9-tuple");
     const auto line = values[1].cast<py::tuple>();
     if (line.size() != 7) throw py::value_error("line parameters must be a 7-tuple");
     const int policy = values[0].cast<int>();
@@ -183,7 +214,8 @@ StepConfig step_config(const py::tuple& values) {
                                      line[3].cast<double>(), line[4].cast<double>(), line[5].cast<double>(),
                                      line[6].cast<double>()},
                       values[2].cast<double>(), values[3].cast<double>(), values[4].cast<double>(),
-                      values[5].cast<double>(), values[6].cast<double>(), values[7].cast<double>()};
+                      values[5].cast<double>(), values[6].cast<double>(), values[7].cast<double>(),
+                      values[8].cast<double>()};
 }
 
 bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const ConstVectorMap& twist,
@@ -203,16 +235,23 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
     StepAnswer plain;
     if (weight < 1.0 || config.policy == StepPolicy::pinv) {
         const auto started = Clock::now();
-        plain = checked(config, jac, twist, Resolution{work.pinv.particular, StepStatus::ok, {}}, work);
+        plain = checked(config, jac, twist, Resolution{work.pinv.particular, StepStatus::ok, {}, {}}, work);
         plain.solve_us = pinv_us + microseconds_since(started);
+        plain.plain = std::move(plain.optimised);  // checked() reports in the optimised slot
+        plain.optimised = PartReport{};
+        plain.has_plain = true;
     }
     if (weight <= 0.0) {
         out = std::move(plain);
+        out.sigma_min = work.pinv.sigma_min;
         return true;
     }
     StepAnswer optimised;
     if (config.policy == StepPolicy::pinv) {
         optimised = plain;  // pinv optimises nothing: its answer is J^+ x_dot inside the window too
+        optimised.optimised = std::move(optimised.plain);
+        optimised.plain = PartReport{};
+        optimised.has_plain = false;
     } else {
         if (work.pinv.kernel.rows() != 1) return false;  // the lanes need a one-dimensional kernel
         const auto started = Clock::now();
@@ -224,10 +263,15 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
         }
         if (!lane) lane = closed_form_lane(config, jac, twist, normal, particular, dq_now, work, reach);
         if (!lane) return false;  // the general path (qp/resolver.py) answers
+        // a lane answer slower than the time limit is rejected (QpResolver._over_time): the
+        // Python step then times its own attempt and hands over to the next backend if late
+        if (microseconds_since(started) > config.time_limit_us) return false;
         optimised = checked(config, jac, twist, std::move(*lane), work);
         optimised.solve_us = pinv_us + microseconds_since(started);
     }
+    optimised.has_optimised = true;
     out = weight < 1.0 ? blend(config, jac, twist, std::move(optimised), plain, weight) : std::move(optimised);
+    out.sigma_min = work.pinv.sigma_min;
     return true;
 }
 
@@ -237,8 +281,28 @@ namespace {
 
 using namespace native;
 
+py::list float_list(const std::vector<double>& values) {
+    py::list out(values.size());
+    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
+    return out;
+}
+
+// A part's report as the tuple solvers/compiled_step.py reads: (lane, stage, slack, signs,
+// objective, active, held, beyond, scale, scaled, non_finite, overflow); lane None, "interval" or
+// "closed_form".
+py::object part_report(bool made, const PartReport& report) {
+    if (!made) return py::none();
+    py::object lane = report.lane ? py::object(py::str(report.interval ? "interval" : "closed_form")) : py::none();
+    py::list signs(report.signs.size());
+    for (size_t i = 0; i < report.signs.size(); ++i) signs[i] = report.signs[i] > 0.0 ? 1 : -1;
+    return py::make_tuple(lane, report.stage == LineStage::hard ? "hard" : "slack", float_list(report.slack), signs,
+                          report.objective, indices_tuple(report.active), indices_tuple(report.held),
+                          indices_tuple(report.beyond), report.scale, indices_tuple(report.scaled),
+                          report.non_finite, report.overflow);
+}
+
 // _native.command_step: None (not covered) or (dq, status code, residual, min_abs_dq, below,
-// limited, limit_scale, solve_us).
+// limited, limit_scale, solve_us, sigma_min, optimised report or None, plain report or None).
 py::object command_step_py(const py::tuple& config, const InArray& jacobian_in, const InArray& twist_in,
                            const InArray& q_in, const InArray& limits_in, const InArray& dq_now_in, double weight) {
     const StepConfig parsed = step_config(config);
@@ -256,7 +320,8 @@ py::object command_step_py(const py::tuple& config, const InArray& jacobian_in, 
     vector_view(dq) = answer.dq;
     return py::make_tuple(dq, static_cast<int>(answer.status), answer.residual, answer.min_abs,
                           indices_tuple(answer.below), indices_tuple(answer.limited), answer.limit_scale,
-                          answer.solve_us);
+                          answer.solve_us, answer.sigma_min, part_report(answer.has_optimised, answer.optimised),
+                          part_report(answer.has_plain, answer.plain));
 }
 
 }  // namespace

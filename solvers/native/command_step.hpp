@@ -31,13 +31,32 @@ struct StepConfig {
     double singular_threshold;  // linalg.SINGULAR_THRESHOLD
     double period;              // h, s
     double rate;                // position gain / h, 1/s
+    double time_limit_us;       // the qp's time_limit_s, us; inf: none
 };
 
 // From the Python tuple (policy, line parameters 7-tuple, max_acceleration, floor_tolerance,
-// residual_tolerance, singular_threshold, period, rate) that solvers/simulation/compiled.py builds.
+// residual_tolerance, singular_threshold, period, rate, time limit in us) that
+// solvers/command_step.py builds.
 StepConfig step_config(const py::tuple& values);
 
-// The command of one step, with what the simulator records of it.
+// What one resolve() of the step did, for the notes and details the Python side writes
+// (solvers/compiled_step.py): the lane that answered and what resolve()'s checks changed.
+struct PartReport {
+    bool lane = false;      // a qp lane answered (else J^+ x_dot: pinv, or the plain part of a blend)
+    bool interval = false;  // that lane: the interval lane (else the closed form)
+    LineStage stage = LineStage::hard;
+    std::vector<double> slack;
+    std::vector<double> signs;  // +-1
+    double objective = 0.0;
+    Indices active;  // joints whose floor took slack (the lane's note)
+    Indices held;    // joints the box holds at a bound
+    Indices beyond;  // joints whose floor side lies beyond the box
+    double scale = 1.0;  // the safety layer's factor (1: none)
+    Indices scaled;      // the joints it scaled for
+    bool non_finite = false, overflow = false;  // withheld: a non-finite answer, an overflowing residual
+};
+
+// The command of one step, with what the simulator records of it and what the stepper reports.
 struct StepAnswer {
     Vector dq;
     StepStatus status;
@@ -45,6 +64,9 @@ struct StepAnswer {
     Indices below, limited;
     double limit_scale;
     double solve_us;  // the resolver calls' time (the box and J^+ x_dot included), us
+    double sigma_min;
+    bool has_optimised = false, has_plain = false;  // which resolve() calls the step made
+    PartReport optimised, plain;
 };
 
 // Buffers one sequence of steps reuses.

@@ -196,7 +196,7 @@ def _checked(resolution: Resolution, task: VelocityTask, bounds: VelocityBounds 
                                                                                 answer.floor)
     answer.dq = dq
     if not finite:
-        answer.refuse(Note("non_finite", "resolver produced non-finite joint velocities"))
+        answer.refuse(NON_FINITE_NOTE)
     return answer
 
 
@@ -216,12 +216,9 @@ def _safety_layer(answer: _Answer, task: VelocityTask, bounds: VelocityBounds) -
     if scaling.scale > 0.0:
         if answer.status is Status.OK:
             answer.status = Status.DEGRADED
-        answer.notes.append(Note("joint_limit_scaled", f"joint velocities scaled by {scaling.scale:.3g} into the joint "
-                                 f"limits (direction kept, twist followed {scaling.scale:.3g}x as fast): "
-                                 f"{bounds.describe(joints)}", joints))
+        answer.notes.append(scaled_note(scaling.scale, bounds, joints))
     else:
-        answer.refuse(Note("joint_limit_stop", "no motion along this command is within the joint limits: "
-                           f"{bounds.describe(joints)} at its limit; zero command", joints))
+        answer.refuse(stop_note(bounds, joints))
 
 
 def _status_policy(answer: _Answer, task: VelocityTask) -> None:
@@ -234,14 +231,36 @@ def _status_policy(answer: _Answer, task: VelocityTask) -> None:
         answer.notes.append(Note("near_singular", f"near-singular Jacobian (sigma_min={task.pinv.sigma_min:.3g}): "
                                  "damped pseudo-inverse"))
     if answer.dq is not None and not answer.residual <= _LARGEST:  # overflow or NaN (a non-finite twist)
-        answer.refuse(Note("residual_overflow", "task residual is not representable (overflow): joint velocities "
-                           "withheld"))
+        answer.refuse(OVERFLOW_NOTE)
     if answer.dq is None:
         answer.status = Status.FAILED
         answer.dq = np.zeros(task.dof)
         _, residual, answer.min_abs_dq, answer.below = _native.diagnose(task.jacobian, task.twist, answer.dq,
                                                                         answer.floor)
         answer.residual = residual if residual <= _LARGEST else _LARGEST
+
+
+#: Why a command is withheld: not finite, or its residual overflows.
+NON_FINITE_NOTE = Note("non_finite", "resolver produced non-finite joint velocities")
+OVERFLOW_NOTE = Note("residual_overflow", "task residual is not representable (overflow): joint velocities withheld")
+
+
+def scaled_note(scale: float, bounds: VelocityBounds, joints: tuple[int, ...]) -> Note:
+    """The safety layer's note of a command scaled by ``scale`` into ``bounds`` for ``joints``."""
+    return Note("joint_limit_scaled", f"joint velocities scaled by {scale:.3g} into the joint limits (direction "
+                f"kept, twist followed {scale:.3g}x as fast): {bounds.describe(joints)}", joints)
+
+
+def stop_note(bounds: VelocityBounds, joints: tuple[int, ...]) -> Note:
+    """The safety layer's note of a command only stopping makes safe (``joints`` at their limits)."""
+    return Note("joint_limit_stop", "no motion along this command is within the joint limits: "
+                f"{bounds.describe(joints)} at its limit; zero command", joints)
+
+
+def pinv_note(note: Note) -> Note:
+    """A note of the plain J^+ x_dot part of a window blend (:func:`solvers.stepping.blend`), as
+    the blend reports it."""
+    return Note(note.code, f"pinv: {note.message}", note.joints)
 
 
 def command_diagnostics(jacobian, twist, dq, stribeck_velocity) -> tuple[float, float, tuple[int, ...]]:

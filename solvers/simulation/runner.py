@@ -130,7 +130,7 @@ def simulate(
     h, samples = scenario.control_period, scenario.steps + 1
     t = np.arange(samples) * h
     stepper = CommandStepper(resolver, StepSettings(scenario.stribeck_velocity, limits, h, scenario.position_limit_gain),
-                             model.dof, plan=plan)
+                             model.dof, plan=plan, compiled=compiled)
     weights = window_weights(t, scenario.window, scenario.window_blend_for(getattr(resolver, "name", "")), h)
     start, desired, goal_position, goal_rot = scenario_path(model, scenario, t)
     recorder = _Recorder(model, samples, 3 if scenario.task == "position" else 6)

@@ -21,8 +21,9 @@ from tests.reliability.server import HOST, LocalServer
 
 WARM_UP = 500
 ABORTED = 5000
-#: 40 s at 0.1 s: 401 samples per array, allocated when the run starts.
-BODY = json.dumps({"resolver": "qp", "duration": 40.0}).encode()
+#: 40 s at 10 ms: 4,001 samples per array, allocated when the run starts; the run (~0.1 s in the
+#: compiled loop) is still going when its reset arrives, and stops at its next progress report.
+BODY = json.dumps({"resolver": "qp", "duration": 40.0, "control_period": 0.01}).encode()
 REQUEST = (b"POST /v1/simulate?max_points=2 HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
            b"Content-Length: %d\r\n\r\n" % len(BODY)) + BODY
 

@@ -19,8 +19,9 @@ import pytest
 
 from tests.reliability.server import LocalServer
 
-#: About 3 s of work on an idle core (10,000 pinv steps): running when the signal comes.
-LONG = {"resolver": "pinv", "duration": 1000.0}
+#: About 3 s of work on an idle core (100,000 pinv steps in the compiled loop, with their friction
+#: and torques): running when the signal comes.
+LONG = {"resolver": "pinv", "duration": 1000.0, "control_period": 0.01}
 FINAL = ("done", "failed", "cancelled")
 
 

@@ -67,7 +67,7 @@ def test_serve_answers_and_exits_cleanly_on_sigterm():
 
 def test_sigterm_during_a_simulation_answers_it_and_exits():
     server = LiveServer()
-    body = {"resolver": "pinv", "duration": 4000.0}  # ~3 s of work: still running at SIGTERM
+    body = {"resolver": "pinv", "duration": 4000.0, "control_period": 0.025}  # 160,000 steps, ~3 s: running at SIGTERM
     with concurrent.futures.ThreadPoolExecutor(1) as executor:
         pending = executor.submit(httpx.post, server.url + "/v1/simulate?max_points=2", json=body, timeout=60)
         deadline = time.monotonic() + 10

@@ -20,8 +20,9 @@ TIMINGS = ("wall_time_s", "solve_time_us")
 #: The /v1 routes of this file (tests/service/test_security.py counts them as covered).
 JOB_ROUTES = ("/v1/simulate/jobs", "/v1/compare/jobs", "/v1/jobs/{job_id}")
 SHORT = {"resolver": "qp", "duration": 4.0}
-#: 40,000 control steps: seconds of work, long enough to be seen running and to be cancelled.
-LONG = {"resolver": "pinv", "duration": 4000.0}
+#: 160,000 control steps (the compiled loop's pinv: seconds of work), long enough to be seen
+#: running and to be cancelled.
+LONG = {"resolver": "pinv", "duration": 4000.0, "control_period": 0.025}
 FINAL = ("done", "failed", "cancelled")
 
 

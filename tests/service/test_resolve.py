@@ -185,13 +185,13 @@ def test_resolve_gives_unbounded_qp_requests_the_server_time_limit(client, monke
     from solvers import stepping
 
     seen = []
-    real = stepping.resolve
+    real = stepping.CommandStepper.__init__
 
-    def spy(resolver, *args, **kwargs):
+    def spy(self, resolver, *args, **kwargs):  # the resolver every step of the request runs
         seen.append(resolver.parameters)
-        return real(resolver, *args, **kwargs)
+        real(self, resolver, *args, **kwargs)
 
-    monkeypatch.setattr(stepping, "resolve", spy)
+    monkeypatch.setattr(stepping.CommandStepper, "__init__", spy)
     client.post("/v1/resolve", json=resolve_body("qp"))
     client.post("/v1/resolve", json=resolve_body("qp", qp={"margin": 0.2}))
     assert [p.time_limit_s for p in seen] == [0.02, 0.02]

@@ -16,6 +16,25 @@ def floor_slack_note(active: list[int]) -> Note:
     return Note("floor_slack", f"floor slack active at joints {active}", tuple(active))
 
 
+def slewing_note(active: list[int], following: str | None = None) -> Note:
+    """The note of an interval-lane answer whose floors took slack at ``active``: moving between
+    band-free intervals, or ``following`` a plan (what it follows, in words)."""
+    doing = following or "moving between band-free intervals"
+    return Note("following_plan" if following else "slewing", f"{doing}: floor slack at joints {active}", tuple(active))
+
+
+def held_note(bounds, held: tuple[int, ...]) -> Note:
+    """The note of an answer the joint limits (``bounds``, :class:`solvers.limits.VelocityBounds`)
+    hold at a bound at joints ``held``."""
+    return Note("joint_limit_bound", f"joint limits hold the answer at a bound: {bounds.describe(held)}", held)
+
+
+def beyond_note(beyond: list[int]) -> Note:
+    """The note of an answer whose floor side lies beyond the joint limits at ``beyond``."""
+    return Note("floor_beyond_limits", f"Stribeck floor beyond the joint limits at joints {beyond}: the limits win "
+                "(floor slack)", tuple(beyond))
+
+
 def limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, notes: list[Note]) -> tuple[int, ...]:
     """The joints the limits held at a bound (``held``), with notes saying so (appended to ``notes``).
 
@@ -27,12 +46,11 @@ def limit_notes(task: VelocityTask, held: tuple[int, ...], signs, floor: float, 
     if bounds is None:
         return ()
     if held:
-        notes.append(Note("joint_limit_bound", f"joint limits hold the answer at a bound: {bounds.describe(held)}", held))
+        notes.append(held_note(bounds, held))
     beyond = [i for i, (sign, low, high) in enumerate(zip(signs, bounds.lower.tolist(), bounds.upper.tolist()))
               if (sign > 0 and high < floor) or (sign < 0 and low > -floor)]
     if beyond:
-        notes.append(Note("floor_beyond_limits", f"Stribeck floor beyond the joint limits at joints {beyond}: the limits "
-                          "win (floor slack)", tuple(beyond)))
+        notes.append(beyond_note(beyond))
     return held
 
 

@@ -25,7 +25,7 @@ from ...band import line_intervals
 from ...limits import held_at_bounds
 from ...parameters.notes import Note
 from ..base import FLOOR_TOLERANCE, Resolution, Status, VelocityTask
-from .answers import floor_slack_note, lane_details, limit_notes
+from .answers import floor_slack_note, lane_details, limit_notes, slewing_note
 from .constraints import QpConstraints, null_coordinate, slew_bounds
 from .intervals import IntervalChoice, interval_for_task
 from .line import fast_lane, line_answer, solve_line
@@ -158,10 +158,8 @@ class IntervalLane:
             return relaxed
         notes = []
         if active:
-            doing = _FOLLOWING.get(parameters.sign_policy, "following the preview plan") if planned \
-                else "moving between band-free intervals"
-            notes.append(Note("following_plan" if planned else "slewing", f"{doing}: floor slack at joints {active}",
-                              tuple(active)))
+            notes.append(slewing_note(active, _FOLLOWING.get(parameters.sign_policy, "following the preview plan")
+                                      if planned else None))
         held = () if task.bounds is None else held_at_bounds(dq, task.bounds, FLOOR_TOLERANCE * vs)[0]
         signs = [1 if v > 0 else -1 for v in choice.signs]
         limited = limit_notes(task, held, signs, constraints.floor, notes)

@@ -1,10 +1,9 @@
 """The compiled control loop against its reference, the Python loop (solvers/simulation/compiled.py).
 
 A run through ``solvers._kinematics.KinematicLoop`` must give the series of the same run through
-the Python loop (``simulate(..., compiled=False)``), whose every step is ``CommandStepper.step``:
-the loop commands what the stepper of ``/v1/resolve`` and of a stream would. One compiled step
-(``_native.command_step``) is compared with ``CommandStepper.step`` on random states, and where it
-declines the Python stepper's answer must be one the compiled lanes do not give.
+the Python loop (``simulate(..., compiled=False)``), whose every step is the Python
+``CommandStepper.step``: the loop commands what the stepper of ``/v1/resolve`` and of a stream
+would. (One step of each, compiled against Python: tests/solvers/test_command_step.py.)
 """
 
 from __future__ import annotations
@@ -14,16 +13,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from solvers import _native
 from solvers.parameters.fields import build
 from solvers.resolvers import make_resolver
 from solvers.resolvers.qp import QpParameters
-from solvers.resolvers.qp import backends
 from solvers.simulation import Scenario, simulate
-from solvers.simulation.compiled import step_config
-from solvers.simulation.runner import STATUS_CODES
-from solvers.stepping import CommandStepper, StepSettings
-from tests.conftest import VS, random_arm_state
+from solvers.stepping import CommandStepper
+from tests.conftest import VS
 
 #: Series that are not functions of the run (the resolvers' own timers).
 TIMERS = ("solve_time_us",)
@@ -137,53 +132,6 @@ def test_samples_handed_to_python_continue_the_same_run(paper_model, monkeypatch
     compiled = simulate(paper_model, scenario, make_resolver("qp"))
     assert len(python_steps) == len(range(0, scenario.steps + 1, 7))
     _assert_same_series(compiled, reference)
-
-
-@pytest.mark.parametrize("fields", [None, {"sign_policy": "keep"}, {"max_acceleration": None}, "pinv"])
-@pytest.mark.parametrize("weight", [1.0, 0.35, 0.0])
-def test_one_compiled_step_is_the_python_stepper_step(paper_model, rng, fields, weight):
-    resolver = make_resolver("pinv") if fields == "pinv" else _resolver("qp", fields)
-    period, gain = 0.01, 0.5
-    tight = paper_model.limits.tightened({"velocity": [0.02] * 7})
-    compared = declined = 0
-    for limits in (paper_model.limits, tight):
-        config = step_config(resolver, VS, period, gain)
-        for _ in range(150):
-            jac, twist, dq_now = random_arm_state(rng, speed=rng.choice([1.0, 10.0]))
-            q = rng.uniform(limits.position_lower, limits.position_upper) if np.all(
-                np.isfinite(limits.position_lower)) else rng.uniform(-3.0, 3.0, 7)
-            stepper = CommandStepper(resolver, StepSettings(VS, limits, period, gain), 7, history=False)
-            expected = stepper.step(jac, twist, q, dq_now, weight)
-            found = _native.command_step(config, jac, twist, q, limits.kinematic_rows, dq_now, weight)
-            if found is None:
-                declined += 1
-                # declined only where the compiled lanes do not answer: the general path (another
-                # backend, or the twist scaled into the limits first), a damped J*
-                codes = {note.code for note in expected.diagnostics.notes}
-                assert expected.details is None or expected.details.backend != "nullspace" or \
-                    expected.diagnostics.damping > 0.0 or "twist_scaled" in codes, expected
-                continue
-            compared += 1
-            dq, status, residual, min_abs, below, limited, limit_scale, solve_us = found
-            np.testing.assert_allclose(dq, expected.dq, rtol=0.0, atol=1e-13)
-            assert status == STATUS_CODES[expected.status]
-            diagnostics = expected.diagnostics
-            assert residual == pytest.approx(diagnostics.task_residual, rel=1e-9, abs=1e-15)
-            assert min_abs == pytest.approx(diagnostics.min_abs_dq, rel=1e-12, abs=1e-15)
-            assert below == diagnostics.joints_below_stribeck
-            assert limited == diagnostics.limited_joints and limit_scale == pytest.approx(diagnostics.limit_scale)
-            assert solve_us > 0.0
-    assert compared > 0.5 * (compared + declined)  # the tight box scales many random twists (declined)
-
-
-def test_configurations_the_compiled_step_leaves_to_python(paper_model, monkeypatch):
-    assert step_config(make_resolver("gpm"), VS, 0.01, 0.5) is None
-    for fields in ({"sign_policy": "preview"}, {"task_tolerance": 1e-3}, {"time_limit_s": 0.01},
-                   {"backend": "daqp"}):
-        assert step_config(_resolver("qp", fields), VS, 0.01, 0.5) is None, fields
-    assert step_config(make_resolver("qp"), (VS,) * 7, 0.01, 0.5) is None  # one v_s per joint
-    monkeypatch.setitem(backends.BACKENDS, "nullspace", backends.BACKENDS["daqp"])  # fault injection
-    assert step_config(make_resolver("qp"), VS, 0.01, 0.5) is None
 
 
 @pytest.mark.parametrize("scenario", [
