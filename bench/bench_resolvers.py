@@ -97,8 +97,8 @@ def paper_states(model: FreeFloatingModel, count: int, resolver_name: str = "qp"
         return inner_resolve(resolver, jacobian, twist, dq_now, stribeck_velocity, optimise=optimise, **options)
 
     stepping.resolve, model.kinematics, model.step_kinematics = recording, kinematics, step_kinematics
-    try:
-        simulate(model, Scenario(), make_resolver(resolver_name))
+    try:  # the Python loop and step (the compiled ones call no resolve() to record): the same states
+        simulate(model, Scenario(), make_resolver(resolver_name), compiled=False)
     finally:
         stepping.resolve = inner_resolve
         del model.kinematics, model.step_kinematics  # back to the class attributes
