@@ -45,8 +45,10 @@ def cmeel_prefix(header: str, library: str, wheel: str) -> Path:
 # One compiler process per core for each module's files (NPY_NUM_BUILD_JOBS overrides the count).
 ParallelCompile("NPY_NUM_BUILD_JOBS").install()
 
-# -O3 and no -ffast-math: the kernels rely on NaN comparing false (IEEE semantics).
-OPTIMISE = ["-O3", "-DNDEBUG", "-DEIGEN_MPL2_ONLY"]
+# -O3 and no -ffast-math: the kernels rely on NaN comparing false (IEEE semantics). No fused
+# multiply-adds either (-ffp-contract=off): the compiled step and loop must give the Python
+# step's numbers bit for bit (numpy never fuses), on any target.
+OPTIMISE = ["-O3", "-DNDEBUG", "-DEIGEN_MPL2_ONLY", "-ffp-contract=off"]
 
 NATIVE_HEADERS = ["solvers/native/arrays.hpp", "solvers/native/floating_base.hpp", "solvers/native/kernels.hpp",
                   "solvers/native/command_step.hpp"]

@@ -61,8 +61,10 @@ class TimedResolve:
     def __init__(self):
         self.inner = stepping.resolve
         self.seconds = 0.0
+        self.calls = 0
 
     def __call__(self, *args, **kwargs):
+        self.calls += 1
         start = clock()
         try:
             return self.inner(*args, **kwargs)
@@ -73,16 +75,21 @@ class TimedResolve:
 def timed_run(model, scenario, resolver):
     """One simulate() with resolve() calls timed from outside: (result, resolve CPU s, total CPU s).
 
-    Samples the compiled loop takes (solvers/simulation/compiled.py) call no Python resolve(): their
-    resolve time is the compiled step's own timer (the series' solve_time_us: the box, J^+ x_dot,
-    the lanes, the diagnostics), added for every sample the Python stepper did not take."""
+    Samples the compiled loop or the compiled step takes (solvers/simulation/compiled.py,
+    solvers/command_step.py) call no Python resolve(): their resolve time is the compiled step's
+    own timer (the series' solve_time_us: J^+ x_dot, the lane, the diagnostics), added for every
+    sample whose step called no Python resolve()."""
     timer = TimedResolve()
-    python_samples = []
+    python_samples = []  # the samples whose step called the Python resolve()
     step = stepping.CommandStepper.step
 
     def counted(self, *args, **kwargs):
-        python_samples.append(self.steps)
-        return step(self, *args, **kwargs)
+        before = timer.calls
+        try:
+            return step(self, *args, **kwargs)
+        finally:
+            if timer.calls > before:
+                python_samples.append(self.steps - 1)
 
     stepping.resolve, stepping.CommandStepper.step = timer, counted
     start = clock()

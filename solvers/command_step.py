@@ -12,8 +12,11 @@ equation has a compiled kernel:
 
 It declines a step those lanes do not answer (a damped or ill-conditioned J*, a kernel that is
 not one-dimensional, the qp's general path, a state outside the position limits, malformed
-input): the Python step answers it, as it answers every other configuration (one v_s per joint,
-gpm, ``preview``, ``plan``). The stepper of ``/v1/resolve``, of a stream and of the simulator
+input, a lane answer later than ``time_limit_s``): the Python step answers it, as it answers every
+other configuration (one v_s per joint, gpm, ``preview``, ``plan``). A late answer is not
+retried in C++ by the stepper: the Python step times its own lane and, late again, hands over to
+the next backend (the compiled loop hands such a sample to the stepper, whose compiled attempt is
+then the second). The stepper of ``/v1/resolve``, of a stream and of the simulator
 calls it first (:meth:`CommandStepper.step`); the compiled simulation loop calls the same C++
 function (solvers/native/kinematics/loop.cpp). The Python step (``CommandStepper(...,
 compiled=False)``) is its reference: the tests compare whole answers, notes and details included
@@ -29,7 +32,7 @@ import math
 
 from . import _native
 from .band import STILL_JOINT
-from .limits import velocity_bounds
+from .limits import MIN_CONTROL_PERIOD, velocity_bounds
 from .linalg import SINGULAR_THRESHOLD
 from .parameters.notes import Note
 from .resolvers.base import (FLOOR_TOLERANCE, NON_FINITE_NOTE, OVERFLOW_NOTE, Diagnostics, ResolveResult, Status,
@@ -38,13 +41,14 @@ from .resolvers.pinv import PINV, PinvResolver
 from .resolvers.qp import QpResolver, backends
 from .resolvers.qp.answers import beyond_note, floor_slack_note, held_note, lane_details, slewing_note
 from .resolvers.qp.backends.nullspace import solve_nullspace
-from .resolvers.qp.constraints import VELOCITY_BOUNDS, joint_limit_box
+from .resolvers.qp import constraints
 from .resolvers.qp.line import line_parameters
 from .resolvers.qp.signs import ZERO_FRACTION
 from .resolvers.qp.verify import RESIDUAL_TOLERANCE
 
 #: The compiled step's resolver codes (command_step.hpp's StepPolicy).
 STEP_POLICIES = {"pinv": 0, "interval": 1, "keep": 2}
+PINV_POLICY = STEP_POLICIES["pinv"]
 #: Its status codes, in order (StepStatus).
 STATUSES = tuple(Status)
 
@@ -53,13 +57,15 @@ def step_config(resolver, stribeck_velocity, control_period: float, position_gai
     """The compiled step's configuration (command_step.hpp's StepConfig) for ``resolver`` with one
     v_s (rad/s), the control period h (s) and the position gain, or None when its steps are not
     compiled (module docstring)."""
-    if not isinstance(stribeck_velocity, float):
-        return None
+    if not (isinstance(stribeck_velocity, float) and 0.0 < stribeck_velocity < math.inf):
+        return None  # one v_s per joint, or one the Python step refuses (its failed answer says why)
+    if not (MIN_CONTROL_PERIOD <= control_period < math.inf and 0.0 < position_gain <= 1.0):
+        return None  # the Python step raises, naming the setting
     vs = stribeck_velocity
     time_limit = math.inf
     if isinstance(resolver, PinvResolver):
         policy, line, acceleration = STEP_POLICIES["pinv"], (vs, vs, 0.0, 0.0, 0.0, ZERO_FRACTION, STILL_JOINT), math.inf
-    elif isinstance(resolver, QpResolver) and _lanes_compiled(resolver):
+    elif isinstance(resolver, QpResolver) and lanes_compiled(resolver):
         parameters = resolver.parameters
         policy = STEP_POLICIES[parameters.sign_policy]
         line = line_parameters(vs, vs * (1.0 + parameters.margin), parameters)
@@ -72,25 +78,28 @@ def step_config(resolver, stribeck_velocity, control_period: float, position_gai
             position_gain / control_period, time_limit)
 
 
-def _lanes_compiled(resolver: QpResolver) -> bool:
+def lanes_compiled(resolver: QpResolver) -> bool:
     """The qp answers from the lanes the compiled step has: ``interval`` or ``keep`` on the
     null-space backend, no task relaxation (``task_tolerance``), the joint limits as the only
-    velocity bound, the backend not replaced (fault injection). A ``time_limit_s`` is kept: a lane
-    answer slower than it is declined, and the Python step tries again on its own clock."""
+    velocity bound, the backend not replaced (fault injection). Checked at every step too: a bound
+    or a backend changed after a stepper was made is honoured from its next step on. A
+    ``time_limit_s`` is kept: a lane answer slower than it is declined (module docstring)."""
     parameters = resolver.parameters
     return (resolver.lanes is not None and parameters.sign_policy in ("interval", "keep")
-            and parameters.task_tolerance is None
-            and backends.BACKENDS.get("nullspace") is solve_nullspace and VELOCITY_BOUNDS == [joint_limit_box])
+            and parameters.task_tolerance is None and backends.BACKENDS.get("nullspace") is solve_nullspace
+            and constraints.VELOCITY_BOUNDS == [constraints.joint_limit_box])
 
 
 def command_step(config: tuple, resolver, settings, jacobian, twist, q, dq_now, weight: float) -> ResolveResult | None:
     """The compiled step's answer as the Python step's :class:`ResolveResult`, or None where it
     declines (module docstring). ``settings`` the stepper's :class:`~solvers.stepping.StepSettings`;
     the rest as :meth:`~solvers.stepping.CommandStepper.step` takes them."""
+    if config[0] != PINV_POLICY and not lanes_compiled(resolver):
+        return None
     try:
         found = _native.command_step(config, jacobian, twist, q, settings.limits.kinematic_rows, dq_now, weight)
-    except (ValueError, TypeError):  # malformed input: the Python step's failed answer says what
-        return None
+    except (ValueError, TypeError):  # shapes or types the kernel refuses: the Python step's failed
+        return None                  # answer says what is wrong (tests/solvers/test_command_step.py)
     if found is None:
         return None
     dq, code, residual, min_abs, below, limited, limit_scale, solve_us, sigma_min, optimised, plain = found

@@ -76,9 +76,11 @@ class CommandStepper:
         preview: the look-ahead state this sequence feeds (or the plan's follower), or None.
         command: the last command, rad/s (zeros before the first step).
         steps: how many steps were taken.
+        compiled_config: the compiled step's configuration (:func:`.command_step.step_config`), or
+            None: every step in Python.
     """
 
-    __slots__ = ("resolver", "settings", "preview", "command", "steps", "compiled")
+    __slots__ = ("resolver", "settings", "preview", "command", "steps", "compiled_config")
 
     def __init__(self, resolver, settings: StepSettings, dof: int, *, history: bool = True, plan=None,
                  compiled: bool = True):
@@ -91,10 +93,9 @@ class CommandStepper:
             self.preview = path_preview() if callable(path_preview) else None
         self.command = np.zeros(dof)
         self.steps = 0
-        #: the compiled step's configuration (:func:`.command_step.step_config`), or None: every
-        #: step in Python (no compiled step for this resolver, a look-ahead history, or ``compiled`` false)
-        self.compiled = step_config(resolver, settings.stribeck_velocity, settings.control_period,
-                                    settings.position_gain) if compiled and self.preview is None else None
+        # None: no compiled step for this resolver, a look-ahead history, or ``compiled`` false
+        self.compiled_config = step_config(resolver, settings.stribeck_velocity, settings.control_period,
+                                           settings.position_gain) if compiled and self.preview is None else None
 
     def step(self, jacobian: np.ndarray, twist: np.ndarray, q, dq_now: np.ndarray,
              window_weight: float = 1.0) -> ResolveResult:
@@ -108,8 +109,9 @@ class CommandStepper:
         command; a zero command is no term of a task-meeting blend).
         """
         settings = self.settings
-        if self.compiled is not None:
-            result = command_step(self.compiled, self.resolver, settings, jacobian, twist, q, dq_now, window_weight)
+        if self.compiled_config is not None:
+            result = command_step(self.compiled_config, self.resolver, settings, jacobian, twist, q, dq_now,
+                                  window_weight)
             if result is not None:
                 self.command = result.dq
                 self.steps += 1

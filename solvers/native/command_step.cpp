@@ -116,14 +116,18 @@ std::optional<Resolution> closed_form_lane(const StepConfig& config, const Const
 }
 
 // resolve()'s checks, safety layer and status policy (resolvers/base.py: _checked, _safety_layer,
-// _status_policy) on a resolver's answer, with the bounds of ``work``.
+// _status_policy) on a resolver's answer, with the bounds of ``work``; what they did goes into the
+// answer's report of that call (``plain_part``: the plain J^+ x_dot call, else the optimising one).
 StepAnswer checked(const StepConfig& config, const ConstMatrixMap& jac, const ConstVectorMap& twist,
-                   Resolution resolution, const StepWork& work) {
+                   Resolution resolution, const StepWork& work, bool plain_part) {
     const double vs = config.line.stribeck_velocity;
     const double floor = vs * (1.0 - config.floor_tolerance);
-    StepAnswer out{std::move(resolution.dq), resolution.status, 0.0, 0.0, {}, std::move(resolution.limited), 1.0, 0.0,
-                   0.0};
-    PartReport& report = out.optimised;
+    StepAnswer out;
+    out.dq = std::move(resolution.dq);
+    out.status = resolution.status;
+    out.limited = std::move(resolution.limited);
+    (plain_part ? out.has_plain : out.has_optimised) = true;
+    PartReport& report = plain_part ? out.plain : out.optimised;
     report = std::move(resolution.report);
     Diagnosis diagnosis = diagnose_core(jac, twist, view(out.dq), floor);
     bool withheld = !diagnosis.finite;
@@ -222,6 +226,8 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
                   const ConstVectorMap& q, const ConstMatrixMap& limits, const ConstVectorMap& dq_now, double weight,
                   StepWork& work, StepAnswer& out) {
     const auto n = jac.cols();
+    // an empty or non-finite J: the Python step's LinAlgError and failed answer
+    if (jac.rows() == 0 || n == 0 || !jac.allFinite()) return false;
     work.lower.resize(n);
     work.upper.resize(n);
     bool finite = true;
@@ -232,16 +238,15 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
     if (!minimum_norm_qr_core(jac, twist, config.singular_threshold, work.pinv)) return false;  // SVD route
     const double pinv_us = microseconds_since(start);
     const ConstVectorMap particular = view(work.pinv.particular);
+    // As the Python stepper: optimise where w > 0 (NaN is not), blend where w < 1 as well.
+    const bool optimising = weight > 0.0;
     StepAnswer plain;
-    if (weight < 1.0 || config.policy == StepPolicy::pinv) {
+    if (!optimising || weight < 1.0 || config.policy == StepPolicy::pinv) {
         const auto started = Clock::now();
-        plain = checked(config, jac, twist, Resolution{work.pinv.particular, StepStatus::ok, {}, {}}, work);
+        plain = checked(config, jac, twist, Resolution{work.pinv.particular, StepStatus::ok, {}, {}}, work, true);
         plain.solve_us = pinv_us + microseconds_since(started);
-        plain.plain = std::move(plain.optimised);  // checked() reports in the optimised slot
-        plain.optimised = PartReport{};
-        plain.has_plain = true;
     }
-    if (weight <= 0.0) {
+    if (!optimising) {
         out = std::move(plain);
         out.sigma_min = work.pinv.sigma_min;
         return true;
@@ -251,6 +256,7 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
         optimised = plain;  // pinv optimises nothing: its answer is J^+ x_dot inside the window too
         optimised.optimised = std::move(optimised.plain);
         optimised.plain = PartReport{};
+        optimised.has_optimised = true;
         optimised.has_plain = false;
     } else {
         if (work.pinv.kernel.rows() != 1) return false;  // the lanes need a one-dimensional kernel
@@ -266,10 +272,9 @@ bool command_step(const StepConfig& config, const ConstMatrixMap& jac, const Con
         // a lane answer slower than the time limit is rejected (QpResolver._over_time): the
         // Python step then times its own attempt and hands over to the next backend if late
         if (microseconds_since(started) > config.time_limit_us) return false;
-        optimised = checked(config, jac, twist, std::move(*lane), work);
+        optimised = checked(config, jac, twist, std::move(*lane), work, false);
         optimised.solve_us = pinv_us + microseconds_since(started);
     }
-    optimised.has_optimised = true;
     out = weight < 1.0 ? blend(config, jac, twist, std::move(optimised), plain, weight) : std::move(optimised);
     out.sigma_min = work.pinv.sigma_min;
     return true;
@@ -281,19 +286,13 @@ namespace {
 
 using namespace native;
 
-py::list float_list(const std::vector<double>& values) {
-    py::list out(values.size());
-    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
-    return out;
-}
-
-// A part's report as the tuple solvers/compiled_step.py reads: (lane, stage, slack, signs,
+// A part's report as the tuple solvers/command_step.py reads: (lane, stage, slack, signs,
 // objective, active, held, beyond, scale, scaled, non_finite, overflow); lane None, "interval" or
 // "closed_form".
 py::object part_report(bool made, const PartReport& report) {
     if (!made) return py::none();
     py::object lane = report.lane ? py::object(py::str(report.interval ? "interval" : "closed_form")) : py::none();
-    py::list signs(report.signs.size());
+    py::list signs(report.signs.size());  // +-1 as Python ints, as the lanes' details give them
     for (size_t i = 0; i < report.signs.size(); ++i) signs[i] = report.signs[i] > 0.0 ? 1 : -1;
     return py::make_tuple(lane, report.stage == LineStage::hard ? "hard" : "slack", float_list(report.slack), signs,
                           report.objective, indices_tuple(report.active), indices_tuple(report.held),

@@ -9,7 +9,7 @@
 // stepper would leave those lanes (a damped or ill-conditioned J*, a kernel that is not
 // one-dimensional, no lane answer, a state outside the position limits) the step says it is
 // not covered and the Python stepper answers it: the general path has one home, in Python. The
-// Python stepper is this step's reference (tests/solvers/simulation/test_compiled_loop.py).
+// Python stepper is this step's reference (tests/solvers/test_command_step.py).
 
 #pragma once
 
@@ -19,7 +19,7 @@ namespace native {
 
 enum class StepStatus : int { ok = 0, degraded = 1, failed = 2 };  // resolvers.task.Status, in order
 
-// The resolvers the compiled step answers for (solvers/simulation/compiled.py maps them).
+// The resolvers the compiled step answers for (solvers/command_step.py's STEP_POLICIES maps them).
 enum class StepPolicy : int { pinv = 0, interval = 1, keep = 2 };
 
 struct StepConfig {
@@ -40,7 +40,7 @@ struct StepConfig {
 StepConfig step_config(const py::tuple& values);
 
 // What one resolve() of the step did, for the notes and details the Python side writes
-// (solvers/compiled_step.py): the lane that answered and what resolve()'s checks changed.
+// (solvers/command_step.py): the lane that answered and what resolve()'s checks changed.
 struct PartReport {
     bool lane = false;      // a qp lane answered (else J^+ x_dot: pinv, or the plain part of a blend)
     bool interval = false;  // that lane: the interval lane (else the closed form)
@@ -59,12 +59,12 @@ struct PartReport {
 // The command of one step, with what the simulator records of it and what the stepper reports.
 struct StepAnswer {
     Vector dq;
-    StepStatus status;
-    double residual, min_abs;
+    StepStatus status = StepStatus::ok;
+    double residual = 0.0, min_abs = 0.0;
     Indices below, limited;
-    double limit_scale;
-    double solve_us;  // the resolver calls' time (the box and J^+ x_dot included), us
-    double sigma_min;
+    double limit_scale = 1.0;
+    double solve_us = 0.0;  // the resolver calls' time (J^+ x_dot included, the box not), us
+    double sigma_min = 0.0;
     bool has_optimised = false, has_plain = false;  // which resolve() calls the step made
     PartReport optimised, plain;
 };

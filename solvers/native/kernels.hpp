@@ -98,7 +98,7 @@ bool minimum_norm_qr_core(const ConstMatrixMap& jac, const ConstVectorMap& twist
 // -- limits.cpp: the joint limits' box and the safety layer (solvers/limits.py) ---------------
 
 // The box at joint angles q into lower and upper; returns the joints outside their position
-// limits. Throws py::value_error for a non-finite q (before touching any Python object).
+// limits. ``finite`` false (the box unfinished) for a non-finite q.
 Indices velocity_box_core(const ConstVectorMap& q, const ConstMatrixMap& limits, double rate, VectorMap lower,
                           VectorMap upper, bool& finite);
 
@@ -126,8 +126,9 @@ struct Diagnosis {
 
 Diagnosis diagnose_core(const ConstMatrixMap& jac, const ConstVectorMap& twist, const ConstVectorMap& dq, double floor);
 
-// Joint indices as the Python tuple the wrappers return (limits.cpp).
+// Joint indices as the Python tuple, and floats as the Python list, the wrappers return (limits.cpp).
 py::tuple indices_tuple(const Indices& indices);
+py::list float_list(const std::vector<double>& values);
 
 inline ConstVectorMap view(const Vector& vector) { return ConstVectorMap(vector.data(), vector.size()); }
 

@@ -75,6 +75,12 @@ Indices at_bounds_core(const ConstVectorMap& dq, const ConstVectorMap& lower, co
     return held;
 }
 
+py::list float_list(const std::vector<double>& values) {
+    py::list out(values.size());
+    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
+    return out;
+}
+
 py::tuple indices_tuple(const Indices& indices) {
     py::tuple out(indices.size());
     for (size_t i = 0; i < indices.size(); ++i) out[i] = py::int_(indices[i]);

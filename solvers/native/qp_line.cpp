@@ -386,11 +386,6 @@ py::array_t<double> to_array(const Vector& values) {
     return out;
 }
 
-py::list to_list(const std::vector<double>& values) {
-    py::list out(values.size());
-    for (size_t i = 0; i < values.size(); ++i) out[i] = values[i];
-    return out;
-}
 
 // (stage, z or None, signs list) for the given stage (None: the first feasible of hard and slack).
 py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, const InArray& current_in,
@@ -405,7 +400,7 @@ py::tuple solve_line(const InArray& normal_in, const InArray& particular_in, con
     const LineSolution solution = solve_line_core(normal, particular, current, signs, line_parameters(parameters),
                                                   Window{window.first, window.second}, stage);
     py::object z = std::isnan(solution.z) ? py::object(py::none()) : py::object(py::float_(solution.z));
-    return py::make_tuple(stage_name(solution.stage), z, to_list(solution.signs));
+    return py::make_tuple(stage_name(solution.stage), z, float_list(solution.signs));
 }
 
 struct LaneVectors {
@@ -451,7 +446,7 @@ py::object line_answer(const InArray& jacobian_in, const InArray& twist_in, cons
     LineAnswer answer = line_answer_core(jac, twist, normal, particular, current, lower, upper, signs, stage, z,
                                          line_parameters(parameters), floor_tolerance, residual_tolerance);
     if (!answer.ok) return py::none();
-    return py::make_tuple(to_array(answer.dq), to_list(answer.slack), answer.objective);
+    return py::make_tuple(to_array(answer.dq), float_list(answer.slack), answer.objective);
 }
 
 // The fast lane: solve_line (first feasible stage) then line_answer. None when the lane cannot
@@ -478,7 +473,7 @@ py::object qp_lane(const InArray& jacobian_in, const InArray& twist_in, const In
     if (!answer.ok) return py::none();
     py::list sign_ints(static_cast<size_t>(n));
     for (size_t i = 0; i < static_cast<size_t>(n); ++i) sign_ints[i] = solution.signs[i] > 0.0 ? 1 : -1;
-    return py::make_tuple(stage_name(solution.stage), to_array(answer.dq), to_list(answer.slack), sign_ints,
+    return py::make_tuple(stage_name(solution.stage), to_array(answer.dq), float_list(answer.slack), sign_ints,
                           answer.objective);
 }
 
@@ -523,7 +518,7 @@ py::object choose_interval(const InArray& normal_in, const InArray& particular_i
         vector_arg(lower_in, "lower", n), vector_arg(upper_in, "upper", n), stribeck_velocity, floor,
         continuity_weight, reach);
     if (!choice) return py::none();
-    return py::make_tuple(choice->lo, choice->hi, to_list(choice->signs), choice->z_now, choice->z, choice->inside,
+    return py::make_tuple(choice->lo, choice->hi, float_list(choice->signs), choice->z_now, choice->z, choice->inside,
                           static_cast<py::ssize_t>(choice->count));
 }
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..command_step import step_config
+from ..command_step import PINV_POLICY, step_config
 from .plants import KinematicPlant
 
 
@@ -32,6 +32,10 @@ def compiled_loop(model, scenario, resolver, plan, plant, limits, desired, weigh
         return None
     config = step_config(resolver, scenario.stribeck_velocity, scenario.control_period, scenario.position_limit_gain)
     if config is None:
+        return None
+    # Arms whose every step the compiled step would decline: a square J* (6 joints: no QR route),
+    # or, for the qp's lanes, a kernel that is not one-dimensional (6-D task on other than 7 joints).
+    if model.dof <= 6 or (config[0] != PINV_POLICY and model.dof != 7):
         return None
     return model.kinematic_loop(config, limits.kinematic_rows, desired, np.ascontiguousarray(weights, dtype=float),
                                 scenario.clik_gain)

@@ -14,6 +14,10 @@ Each control sample ``t_k = k h`` (k = 0..N):
    commanded rate (``kinematic``), or through its dynamics, friction and joint servo (``servo``).
 
 Torques, friction and accelerations per sample come from the plant at the end (:meth:`Plant.series`).
+
+On the kinematic plant, with a resolver whose step is compiled, steps 2-5 run compiled, many
+samples per call (:mod:`.compiled`); the Python loop here takes the samples that loop leaves, and
+every sample of every other run.
 """
 
 from __future__ import annotations
@@ -66,7 +70,8 @@ STATUS_NAMES = np.array([status.value for status in Status])
 
 
 class _Recorder:
-    """The per-sample arrays of one run of ``samples`` samples, written one control step at a time."""
+    """The per-sample arrays of one run of ``samples`` samples, written one control step at a time
+    (by the Python loop's :meth:`record`, or in place by the compiled loop: :meth:`record_into`)."""
 
     def __init__(self, model: FreeFloatingModel, samples: int, task_rows: int):
         n = model.dof

@@ -62,13 +62,13 @@ def test_the_compiled_step_gives_the_python_steps_answer(paper_model, rng, label
     noted = set()
     for limits in (paper_model.limits, tight):
         compiled, python = _steppers(resolver, limits)
-        assert compiled.compiled is not None and python.compiled is None
+        assert compiled.compiled_config is not None and python.compiled_config is None
         for _ in range(120):
             jac, twist, dq_now = random_arm_state(rng, speed=rng.choice([1.0, 10.0]))
             q = _joint_angles(rng, limits)
             expected = python.step(jac, twist, q, dq_now, weight)
             assert_same_answer(compiled.step(jac, twist, q, dq_now, weight), expected)
-            found = command_step(compiled.compiled, resolver, compiled.settings, jac, twist, q, dq_now, weight)
+            found = command_step(compiled.compiled_config, resolver, compiled.settings, jac, twist, q, dq_now, weight)
             if found is None:
                 declined += 1
                 # only where the compiled lanes do not answer: the general path (another backend,
@@ -105,8 +105,10 @@ def test_malformed_and_unsafe_steps_answer_as_the_python_step(paper_model, rng, 
         (jac[:5], twist, q, dq_now),
         (jac, twist[:5], q, dq_now),
         (jac, twist, q, dq_now[:6]),
+        (np.zeros((0, 7)), np.zeros(0), q, dq_now),
+        (np.where(np.arange(42).reshape(6, 7) == 9, np.nan, jac), twist, q, dq_now),
     ]
-    for weight in (1.0, 0.5, 0.0):
+    for weight in (1.0, 0.5, 0.0, np.nan):
         for case in cases:
             compiled, python = _steppers(resolver, limits)
             assert_same_answer(compiled.step(*case, weight), python.step(*case, weight))
@@ -117,15 +119,40 @@ def test_a_lane_answer_later_than_the_time_limit_is_left_to_the_python_step(pape
     compiled, _ = _steppers(resolver, paper_model.limits)
     jac, twist, dq_now = random_arm_state(rng)
     q = _joint_angles(rng, paper_model.limits)
-    assert command_step(compiled.compiled, resolver, compiled.settings, jac, twist, q, dq_now, 1.0) is None
+    assert command_step(compiled.compiled_config, resolver, compiled.settings, jac, twist, q, dq_now, 1.0) is None
     answer = compiled.step(jac, twist, q, dq_now, 1.0)
     assert answer.details.fallbacks and answer.details.fallbacks[0].backend == "nullspace"  # late, in Python too
+
+
+def test_a_bound_or_backend_changed_after_the_stepper_was_made_is_honoured(paper_model, rng, monkeypatch):
+    from solvers.resolvers.qp import backends, constraints
+
+    resolver = make_resolver("qp")
+    compiled, python = _steppers(resolver, paper_model.limits)
+    jac, twist, dq_now = random_arm_state(rng)
+    q = _joint_angles(rng, paper_model.limits)
+
+    def capped(task, parameters):  # |theta_dot_3| <= 1e-3 rad/s
+        lower, upper = np.full(7, -np.inf), np.full(7, np.inf)
+        lower[3], upper[3] = -1e-3, 1e-3
+        return lower, upper
+
+    monkeypatch.setattr(constraints, "VELOCITY_BOUNDS", [constraints.joint_limit_box, capped])
+    assert command_step(compiled.compiled_config, resolver, compiled.settings, jac, twist, q, dq_now, 1.0) is None
+    assert_same_answer(compiled.step(jac, twist, q, dq_now, 1.0), python.step(jac, twist, q, dq_now, 1.0))
+    monkeypatch.undo()
+    monkeypatch.setitem(backends.BACKENDS, "nullspace", backends.BACKENDS["daqp"])  # fault injection
+    assert command_step(compiled.compiled_config, resolver, compiled.settings, jac, twist, q, dq_now, 1.0) is None
 
 
 def test_configurations_without_a_compiled_step(paper_model, monkeypatch):
     from solvers.resolvers.qp import backends
 
     assert step_config(make_resolver("gpm"), VS, PERIOD, GAIN) is None
+    for vs in (0.0, -VS, np.nan, np.inf):  # the Python step refuses these
+        assert step_config(make_resolver("qp"), float(vs), PERIOD, GAIN) is None
+    for period, gain in ((0.0, GAIN), (np.inf, GAIN), (PERIOD, 0.0), (PERIOD, 1.5)):
+        assert step_config(make_resolver("pinv"), VS, period, gain) is None
     for fields in ({"sign_policy": "preview"}, {"task_tolerance": 1e-3}, {"backend": "daqp"}):
         assert step_config(make_resolver("qp", build(QpParameters, fields)), VS, PERIOD, GAIN) is None, fields
     assert step_config(make_resolver("qp"), (VS,) * 7, PERIOD, GAIN) is None  # one v_s per joint

@@ -14,6 +14,7 @@
 #include "workspace.hpp"
 #include "../command_step.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -26,22 +27,31 @@ using BoolArray = py::array_t<bool, py::array::c_style>;
 using CodeArray = py::array_t<std::int8_t, py::array::c_style>;
 using OutArray = py::array_t<double, py::array::c_style>;
 
-// A C-contiguous float64 array of ``shape``, written in place (ValueError naming it otherwise).
-template <typename Array>
-Array checked_out(const py::object& value, const char* name, std::initializer_list<py::ssize_t> shape) {
-    if (!py::isinstance<Array>(value)) throw py::value_error(std::string(name) + " must be a C-contiguous array of the right dtype");
-    Array array = value.cast<Array>();
-    if (!(array.flags() & py::array::c_style) || array.ndim() != static_cast<py::ssize_t>(shape.size())) {
-        throw py::value_error(std::string(name) + " must be C-contiguous with " + std::to_string(shape.size()) +
-                              " dimensions");
-    }
+bool has_shape(const py::array& array, std::initializer_list<py::ssize_t> shape) {
+    if (array.ndim() != static_cast<py::ssize_t>(shape.size())) return false;
     py::ssize_t axis = 0;
     for (py::ssize_t size : shape) {
-        if (array.shape(axis++) != size) throw py::value_error(std::string(name) + " has the wrong shape");
+        if (array.shape(axis++) != size) return false;
+    }
+    return true;
+}
+
+// A writable C-contiguous array of the dtype of ``Array`` (float64, int8 or bool) and of
+// ``shape``, written in place (ValueError naming it otherwise).
+template <typename Array>
+Array checked_out(const py::object& value, const char* name, std::initializer_list<py::ssize_t> shape) {
+    if (!py::isinstance<Array>(value)) {
+        throw py::value_error(std::string(name) + " must be a C-contiguous array of the right dtype");
+    }
+    Array array = value.cast<Array>();
+    if (!(array.flags() & py::array::c_style) || !array.writeable() || !has_shape(array, shape)) {
+        throw py::value_error(std::string(name) + " must be writable and C-contiguous, of the run's shape");
     }
     return array;
 }
 
+// Not thread-safe, as a Workspace is not: one loop per run (solvers/simulation/runner.py makes
+// one), its record arrays set once before run() and not changed while it runs.
 class KinematicLoop {
 public:
     // ``path_position`` (S, 3), ``path_rotation`` (S, 3, 3), ``feed_forward`` (S, 6): the path
@@ -54,21 +64,18 @@ public:
           path_position_(path_position), path_rotation_(path_rotation), feed_forward_(feed_forward),
           weights_(weights), gain_(gain), samples_(weights.ndim() == 1 ? weights.shape(0) : 0),
           dof_(workspace_.dof()) {
-        const auto shape_is = [](const InArray& array, std::initializer_list<py::ssize_t> shape) {
-            if (array.ndim() != static_cast<py::ssize_t>(shape.size())) return false;
-            py::ssize_t axis = 0;
-            for (py::ssize_t size : shape) {
-                if (array.shape(axis++) != size) return false;
-            }
-            return true;
-        };
         if (samples_ < 1) throw py::value_error("weights must be a vector of one weight per sample");
-        if (!shape_is(limits, {3, dof_})) throw py::value_error("limits must be (3, n)");
-        if (!shape_is(path_position, {samples_, 3}) || !shape_is(path_rotation, {samples_, 3, 3}) ||
-            !shape_is(feed_forward, {samples_, 6})) {
+        if (model_->model.nq != 7 + dof_) {  // theta = q_full[7:]: one coordinate per joint
+            throw py::value_error("the model must have one configuration coordinate per joint");
+        }
+        if (!has_shape(limits, {3, dof_})) throw py::value_error("limits must be (3, n)");
+        if (!has_shape(path_position, {samples_, 3}) || !has_shape(path_rotation, {samples_, 3, 3}) ||
+            !has_shape(feed_forward, {samples_, 6})) {
             throw py::value_error("the path must have one position, rotation and twist per sample");
         }
-        if (config_.period <= 0.0) throw py::value_error("the control period must be positive");
+        if (!(config_.period > 0.0 && std::isfinite(config_.period))) {
+            throw py::value_error("the control period must be positive and finite");
+        }
     }
 
     // The run's record (runner._Recorder's arrays, S samples each), written by ``run``.
@@ -138,7 +145,9 @@ private:
                         r.limit_scale.mutable_data()};
     }
 
-    // Sample k (module comment); false, with nothing recorded or moved, where the step is not covered.
+    // Sample k (module comment); false where the step is not covered: q and the command are
+    // unchanged, and the sample's rows written so far (pose, J*, twist) are the Python loop's to
+    // overwrite.
     bool sample(py::ssize_t k, Eigen::VectorXd& q, Eigen::VectorXd& command, const Pointers& out) {
         const Eigen::Index n = dof_, nq = q.size(), nv = n + 6;
         MatrixMap jacobian(out.jacobian + k * 6 * n, 6, n);

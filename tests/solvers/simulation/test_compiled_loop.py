@@ -55,10 +55,7 @@ def _assert_same_series(compiled, reference):
             continue
         other = compiled.series[name]
         assert other.dtype == values.dtype and other.shape == values.shape, name
-        if values.dtype.kind == "f":
-            np.testing.assert_allclose(other, values, rtol=0.0, atol=1e-12, err_msg=name)
-        else:
-            assert np.array_equal(other, values), name
+        np.testing.assert_array_equal(other, values, err_msg=name)  # bit for bit (NaN equals NaN)
     summary = {k: v for k, v in compiled.summary.items() if "time" not in k}
     assert summary == {k: v for k, v in reference.summary.items() if "time" not in k}
 
